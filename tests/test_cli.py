@@ -1,0 +1,61 @@
+"""The command line: summary line, files, one-line errors and exit codes."""
+import subprocess
+import sys
+
+import numpy as np
+
+from cosim import recording as rec_io
+
+
+def cosim(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_run_prints_one_summary_line_and_writes_recording_and_figures(fmu_dir, tmp_path):
+    result = cosim("run", "--controller", "pi", "--reference", "sine", "--t-end", "1", "--out", str(tmp_path),
+                   "--plot", "--fmu-dir", str(fmu_dir), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert len(lines) == 1 and "RMS error" in lines[0] and "real-time factor" in lines[0]
+    for suffix in (".csv", ".json", "_tracking.png", "_error.png", "_input.png"):
+        assert (tmp_path / f"pi_sine{suffix}").stat().st_size > 0
+    rec = rec_io.read(tmp_path / "pi_sine.csv")
+    assert len(rec.time) == 1001
+
+
+def test_pi_holds_zero_steady_state_error_on_a_step(fmu_dir, tmp_path):
+    result = cosim("run", "--controller", "pi", "--reference", "step", "--t-end", "30", "--out", str(tmp_path),
+                   "--fmu-dir", str(fmu_dir), "--set", "Reference.levels=0 0.05", "--set", "Reference.times=1",
+                   cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    rec = rec_io.read(tmp_path / "pi_step.csv")
+    e = np.abs(rec["y_r"] - rec["y"])
+    t = rec.time
+    assert e[np.searchsorted(t, 29.99):].max() < 1e-7
+    assert e[np.searchsorted(t, 20.0)] < e[np.searchsorted(t, 10.0)] < e[np.searchsorted(t, 3.0)]
+
+
+def test_bad_parameter_gives_one_line_and_exit_status_1(fmu_dir, tmp_path):
+    result = cosim("run", "--controller", "pi", "--reference", "step", "--out", str(tmp_path),
+                   "--fmu-dir", str(fmu_dir), "--set", "Plant.beta=-1", cwd=tmp_path)
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: Plant at t = 0 s") and "beta" in lines[0]
+
+
+def test_failure_during_the_run_keeps_the_rows(fmu_dir, tmp_path):
+    result = cosim("run", "--controller", "pi", "--reference", "sine", "--t-end", "2", "--out", str(tmp_path),
+                   "--fmu-dir", str(fmu_dir), "--set", "Plant.V_t=2e-5", cwd=tmp_path)
+    assert result.returncode == 1 and "Plant at t = " in result.stderr
+    rec = rec_io.read(tmp_path / "pi_sine.csv")
+    assert 10 < len(rec.time) < 2001
+
+
+def test_zero_step_size_is_refused(fmu_dir, tmp_path):
+    result = cosim("run", "--controller", "pi", "--reference", "sine", "--step-size", "0", cwd=tmp_path)
+    assert result.returncode == 2 and "step-size" in result.stderr
+
+
+def test_missing_fmus_are_reported(tmp_path):
+    result = cosim("run", "--controller", "pi", "--reference", "sine", "--fmu-dir", str(tmp_path), cwd=tmp_path)
+    assert result.returncode == 1 and "build_fmus.py" in result.stderr
