@@ -5,7 +5,8 @@
 Each FMU is a pythonfmu co-simulation FMU bundling its wrapper script, the
 shared glue ``fmus/fmu_base.py`` and the model package ``hydroservo``; the
 Plant FMU also carries the plant's numba kernels compiled ahead of time, so
-that it starts without numba.  Its
+that it starts without numba, and the backstepping FMUs their generated laws
+compiled the same way.  Its
 Linux binary is the status shim (``fmus/status_shim.c``, compiled here with
 the system C compiler) in front of pythonfmu's own library, so that bad
 input is answered with fmi2Error.  Every FMU must pass
@@ -36,6 +37,8 @@ FMUS = {
     "Plant": FMU_SOURCES / "plant" / "Plant.py",
     "Reference": FMU_SOURCES / "reference" / "Reference.py",
     "PI": FMU_SOURCES / "controller" / "PI.py",
+    "BS1": FMU_SOURCES / "controller" / "BS1.py",
+    "BS2": FMU_SOURCES / "controller" / "BS2.py",
 }
 
 
@@ -64,15 +67,14 @@ def compile_shim(dest: Path) -> Path:
     return out
 
 
-def compile_kernels(dest: Path) -> Path | None:
-    """Compile the plant's numba kernels ahead of time; None where numba cannot."""
-    from hydroservo import plant_kernels
+def compile_ahead(module, dest: Path) -> Path | None:
+    """Compile ``module``'s numba code ahead of time (``module.compile_ahead_of_time``); None where it cannot."""
     try:
-        plant_kernels.compile_ahead_of_time(dest)
-    except Exception as err:  # the FMU then compiles them with numba at run time
-        print(f"warning: no ahead-of-time kernels ({err}); Plant.fmu will need numba", file=sys.stderr)
+        module.compile_ahead_of_time(dest)
+    except Exception as err:  # the FMU then falls back as its module describes
+        print(f"warning: {module.__name__} not compiled ahead of time ({err})", file=sys.stderr)
         return None
-    return next(dest.glob(f"{plant_kernels.AOT_MODULE}.*"))
+    return next(dest.glob(f"{module.AOT_MODULE}.*"))
 
 
 def patch(fmu: Path, model_identifier: str, shim: Path, extra: dict[str, Path]) -> None:
@@ -110,12 +112,17 @@ def build(out: Path, force: bool = False) -> list[Path]:
         if p not in sys.path:
             sys.path.insert(0, p)
     with tempfile.TemporaryDirectory() as tmp:
+        from hydroservo import laws_aot, plant_kernels
         shim = compile_shim(Path(tmp))
-        kernels = compile_kernels(Path(tmp))
+        compiled = {"Plant": compile_ahead(plant_kernels, Path(tmp))}
+        compiled["BS1"] = compiled["BS2"] = compile_ahead(laws_aot, Path(tmp))
         for name, script in FMUS.items():
             fmu = out / f"{name}.fmu"
-            FmuBuilder.build_FMU(script, dest=fmu, project_files=[PACKAGE, FMU_SOURCES / "fmu_base.py"])
-            extra = {f"resources/{kernels.name}": kernels} if kernels and name == "Plant" else {}
+            shared = [PACKAGE, FMU_SOURCES / "fmu_base.py"]
+            if name.startswith("BS"):
+                shared.append(FMU_SOURCES / "controller" / "backstepping_fmu.py")
+            FmuBuilder.build_FMU(script, dest=fmu, project_files=shared)
+            extra = {f"resources/{compiled[name].name}": compiled[name]} if compiled.get(name) else {}
             patch(fmu, name, shim, extra)
             problems = validate_fmu(str(fmu))
             if problems:

@@ -8,7 +8,10 @@
   Plant FMU's setReal + doStep + getReal, both replaying the currents of
   that run;
 * the FMI floor: the same loop with FMUs of the same interface and FMI glue
-  but no computation, and the ratio of the real loop to it.
+  but no computation, and the ratio of the real loop to it;
+* BS1: cost of one control-law evaluation (the generated law alone, and a
+  whole sample with branch, guard and adaptation), and the BS1 closed loop's
+  wall time and real-time factor for the same 20 s sine.
 
 Targets (issue 2): PI loop at most 1.5 s wall (real-time factor >= 13),
 plant at most 50 us per 1 ms step.
@@ -30,6 +33,24 @@ import build_fmus  # noqa: E402
 from cosim.master import CoSimulation, Slave  # noqa: E402
 
 T_END, H = 20.0, 1e-3
+
+
+def law_cost(controller: str, repeat: int = 20000) -> tuple[float, float]:
+    """Seconds per evaluation of the generated law, and per whole sample, of ``controller``."""
+    from hydroservo import backstepping as B
+    from hydroservo import parameters as P
+    c = B.BS1Controller(P.controller_model_parameters())
+    refs = (0.01, 0.1, -1.0, -10.0)
+    args = (0.012, 0.09, 50.0, *c.theta_hat, c.lambda_hat, *refs, *c.gains, *c.adapt, c.gamma)
+    law = B.bs1_law
+    t0 = time.perf_counter()
+    for _ in range(repeat):
+        law(*args)
+    alone = (time.perf_counter() - t0) / repeat
+    t0 = time.perf_counter()
+    for k in range(repeat):
+        c.sample(0.012, 0.09, 2e6, refs)
+    return alone, (time.perf_counter() - t0) / repeat
 
 
 def pi_loop(fmu_dir: Path, names=("Reference", "PI", "Plant"), stems=None):
@@ -118,6 +139,13 @@ def main() -> None:
         _, null_wall, null_loop = pi_loop(null_dir, stems=("NullReference", "NullPI", "NullPlant"))
     print(f"FMI floor (same interfaces and glue, no computation): loop {null_loop:.3f} s, "
           f"{1e6 * null_loop / (T_END / H):.1f} us per step; loop / floor = {loop / null_loop:.2f}")
+    alone, whole = law_cost("bs1")
+    print(f"BS1 law: {1e6 * alone:.1f} us per evaluation of the generated law, {1e6 * whole:.1f} us per sample "
+          "(law, branch, guard, adaptation)")
+    pi_loop(fmu_dir, names=("Reference", "BS1", "Plant"))
+    _, wall, loop = pi_loop(fmu_dir, names=("Reference", "BS1", "Plant"))
+    print(f"BS1 loop, sine, {T_END:g} s at {1 / H:g} Hz: wall {wall:.3f} s (loop alone {loop:.3f} s), "
+          f"real-time factor {T_END / wall:.1f}")
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ import hashlib
 import os
 import shutil
 import time
+import weakref
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -117,6 +118,7 @@ class Slave:
         self.messages: list[tuple[int, str]] = []
         self._logger = logger
         self.fmu = None
+        self.fatal = False
 
     def defaults(self) -> dict:
         """Start values of the parameters as the model description declares them."""
@@ -131,15 +133,7 @@ class Slave:
         unzipdir = extract_cached(self.path)
         self.fmu = FMU2Slave(guid=self.guid, unzipDirectory=str(unzipdir),
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(self._callbacks))
-        except Exception:  # messages then arrive unformatted, which ours are not
-            pass
+        self._callbacks = _callbacks_for(self)
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
         dll = self.fmu.dll
         self._c = self.fmu.component
@@ -172,17 +166,17 @@ class Slave:
                     "fmi2ExitInitializationMode", t)
 
     def free(self) -> None:
-        if self.fmu is not None:
+        """Terminate and free the instance; after fmi2Fatal the standard allows no further call."""
+        if self.fmu is not None and not self.fatal:
             try:
                 self.fmu.fmi2Terminate(self._c)
                 self.fmu.freeInstance()
             except Exception:
                 pass
-            self.fmu = None
+        self.fmu = None
 
     # -- errors ---------------------------------------------------------------
-    def _log(self, env, instance, status, category, message):
-        text = message.decode("utf-8", "replace") if message else ""
+    def log(self, status: int, text: str) -> None:
         self.messages.append((status, text))
         if self._logger is not None:
             self._logger(self.name, status, text)
@@ -192,6 +186,7 @@ class Slave:
             raise self.error(status, what, t)
 
     def error(self, status: int, what: str, t: float) -> CoSimulationError:
+        self.fatal = self.fatal or status >= 4
         return CoSimulationError(self.name, t, self.last_error(f"{what} returned fmi2{STATUS[status]}"),
                                  status=status)
 
@@ -209,18 +204,40 @@ def _raw(dll, name, argtypes):
     return f
 
 
-_libc = ctypes.CDLL(None)
-_libc.calloc.restype = ctypes.c_void_p
-_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
-_libc.free.argtypes = [ctypes.c_void_p]
+# FMU log messages.  fmpy's native proxy (which formats messages with their
+# arguments) calls one Python logger for the whole process, so the callbacks
+# are made once and each slave gets a copy whose componentEnvironment is its
+# key in _LISTENERS.
+_LISTENERS: dict[int, "weakref.ref"] = {}
+_TEMPLATE = None
 
 
-def _calloc(n, size):
-    return _libc.calloc(n, size)
+def _dispatch(env, instance, status, category, message):
+    listener = _LISTENERS.get(env or 0)
+    slave = listener() if listener is not None else None
+    if slave is not None:
+        slave.log(status, message.decode("utf-8", "replace") if message else "")
 
 
-def _free(ptr):
-    _libc.free(ptr)
+def _callbacks_for(slave) -> fmi2CallbackFunctions:
+    global _TEMPLATE
+    if _TEMPLATE is None:
+        from fmpy import calloc, free
+        _TEMPLATE = fmi2CallbackFunctions()
+        _TEMPLATE.logger = fmi2CallbackLoggerTYPE(_dispatch)
+        _TEMPLATE.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        _TEMPLATE.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(_TEMPLATE))
+        except Exception:  # without the proxy, messages with format arguments arrive unformatted
+            pass
+    key = len(_LISTENERS) + 1
+    _LISTENERS[key] = weakref.ref(slave)
+    callbacks = fmi2CallbackFunctions()
+    ctypes.pointer(callbacks)[0] = _TEMPLATE
+    callbacks.componentEnvironment = key
+    return callbacks
 
 
 @dataclass

@@ -33,10 +33,10 @@ UNITS = {
     "m2": {"m": 2}, "m3": {"m": 3}, "m3/s": {"m": 3, "s": -1}, "kg/m3": {"kg": 1, "m": -3},
     "Pa": {"kg": 1, "m": -1, "s": -2}, "N": {"kg": 1, "m": 1, "s": -2}, "N/m": {"kg": 1, "s": -2},
     "N.s/m": {"kg": 1, "s": -1}, "m3/(s.Pa)": {"kg": -1, "m": 4, "s": 1}, "m/A": {"m": 1, "A": -1},
-    "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "1/s": {"s": -1}, "1/s2": {"s": -2},
-    "A/m": {"A": 1, "m": -1}, "A/(m.s)": {"A": 1, "m": -1, "s": -1},
+    "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "1/s": {"s": -1}, "1/s2": {"s": -2}, "1/s3": {"s": -3},
+    "A/m": {"A": 1, "m": -1}, "A/(m.s)": {"A": 1, "m": -1, "s": -1}, "1/m": {"m": -1},
 }
-NAMED_ONLY_UNITS = {"s3.A.Pa^0.5/m", "m/(s3.A.Pa^0.5)"}
+NAMED_ONLY_UNITS = {"s3.A.Pa^0.5/m", "s3.Pa^0.5/m", "m/(s3.Pa^0.5)"}
 
 
 class ServoSlave(Fmi2Slave):
@@ -125,6 +125,8 @@ class ServoSlave(Fmi2Slave):
             message = self.initialize()
         except ValueError as err:
             message = f"parameter {err}"
+        except Exception as err:  # an exception reaching pythonfmu would be fmi2Fatal and end the instance
+            message = f"{type(err).__name__}: {err}"
         if message is not None:
             self.fail(message)
             return
@@ -132,14 +134,17 @@ class ServoSlave(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         if self.failed:
-            return self.fail(f"cannot step at t = {current_time} s after an earlier error")
+            return self.fail(f"cannot step at t = {current_time:.9g} s after an earlier error")
         if not self.initialized:
-            return self.fail(f"cannot step at t = {current_time} s before initialisation")
+            return self.fail(f"cannot step at t = {current_time:.9g} s before initialisation")
         if not (step_size > 0.0 and math.isfinite(step_size)):
             return self.fail(f"communication step size {step_size} s must be a positive number")
-        message = self.step(current_time, step_size)
+        try:
+            message = self.step(current_time, step_size)
+        except Exception as err:
+            message = f"{type(err).__name__}: {err}"
         if message is not None:
-            return self.fail(f"step from t = {current_time} s: {message}")
+            return self.fail(f"step from t = {current_time:.9g} s: {message}")
         return True
 
     # -- errors ------------------------------------------------------------

@@ -11,7 +11,7 @@ from fmpy.validation import validate_fmu
 
 from cosim.master import CoSimulationError, Slave
 
-FMU_NAMES = ("Plant", "Reference", "PI")
+FMU_NAMES = ("Plant", "Reference", "PI", "BS1", "BS2")
 FMI2_ERROR = 3
 
 

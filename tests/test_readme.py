@@ -17,5 +17,5 @@ def test_ci_runs_the_readme_test_command():
 
 def test_readme_variable_tables_match_the_fmus(fmu_dir):
     section = README.split("<!-- fmu-tables:start -->\n")[1].split("<!-- fmu-tables:end -->")[0]
-    expected = tables([fmu_dir / f"{n}.fmu" for n in ("Reference", "PI", "Plant")])
+    expected = tables([fmu_dir / f"{n}.fmu" for n in ("Reference", "PI", "BS1", "BS2", "Plant")])
     assert section == expected

@@ -1,0 +1,55 @@
+"""Numerical proof of the Lyapunov identity V' = -sum L_k z_k^2 for the generated laws.
+
+The generated source is executed on mpmath numbers (150 digits).  V' is the
+derivative of V along the closed-loop vector field of the design model with
+the true parameters known to the test, taken as a central difference whose
+step moves no coordinate by more than 1e-45 of its size (truncation error
+~1e-90, rounding ~1e-100): the check uses nothing of the symbolic derivation
+but the generated code itself.
+"""
+from __future__ import annotations
+
+import re
+
+import mpmath as mp
+
+PRECISION = 150
+RELATIVE_STEP = mp.mpf("1e-45")
+
+
+def load(source: str, function: str):
+    """The generated ``function`` from ``source`` (it runs on mpmath numbers as on floats)."""
+    namespace = {}
+    exec(compile(source, "<generated>", "exec"), namespace)
+    return namespace[function]
+
+
+def mutants(source: str):
+    """(description, source) pairs, each with the sign of one returned expression flipped."""
+    lines = source.splitlines()
+    start = lines.index("    return (")  # the law's (the constants function returns on one line)
+    end = lines.index("    )", start)
+    for i in range(start + 1, end):
+        match = re.match(r"(\s+)(.+),  # (\w+)$", lines[i])
+        if match:
+            indent, expr, name = match.groups()
+            mutated = lines[:i] + [f"{indent}-({expr}),  # {name}"] + lines[i + 1:]
+            yield f"sign of {name} flipped", "\n".join(mutated) + "\n"
+
+
+def directional_derivative(fn, state: dict, field: dict):
+    """d/dt fn(state) along ``field`` (central difference, see the module docstring)."""
+    rate = max(abs(field[k]) / max(abs(state[k]), mp.mpf("1e-6")) for k in field)
+    eps = RELATIVE_STEP / rate
+    ahead = {k: v + eps * field.get(k, 0) for k, v in state.items()}
+    behind = {k: v - eps * field.get(k, 0) for k, v in state.items()}
+    a, b = fn(ahead), fn(behind)
+    if isinstance(a, (list, tuple)):
+        return [(x - y) / (2 * eps) for x, y in zip(a, b)]
+    return (a - b) / (2 * eps)
+
+
+def relative_residual(vdot, terms, target):
+    """|V' - target| relative to |target| plus the largest single term of V'."""
+    scale = abs(target) + max(abs(t) for t in terms)
+    return abs(vdot - target) / scale

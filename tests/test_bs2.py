@@ -1,0 +1,211 @@
+"""BS2: the generated law proves its Lyapunov identity (eqs. 86-87), drives z to zero, and runs as an FMU."""
+import random
+
+import mpmath as mp
+import numpy as np
+import pytest
+
+import lyapunov
+from hydroservo import backstepping as B
+from hydroservo import derive
+from hydroservo import parameters as P
+
+THETA0, B0 = B.design_parameters(P.default_plant_parameters(), valve=True)
+N_POINTS = 1000
+
+
+@pytest.fixture(scope="module")
+def source():
+    return (derive.HERE / "bs2_law.py").read_text()
+
+
+def laws(source):
+    ns = {}
+    exec(compile(source, "<bs2>", "exec"), ns)
+    return ns["bs2_law_constants"], ns["bs2_law"], ns["bs2_law_branch"]
+
+
+def random_point(rng: random.Random):
+    mp.mp.dps = lyapunov.PRECISION
+    u = lambda lo, hi: mp.mpf(rng.uniform(lo, hi))
+    theta = [mp.mpf(t) * u(0.7, 1.3) for t in THETA0]
+    # the design's spool coordinates are scaled (BS2Controller.spool_scale), and so is its b
+    scale = mp.mpf(B.BS2_SPOOL_SCALE)
+    b = mp.mpf(B0) / scale * u(0.7, 1.3)
+    state = {"x1": u(-0.05, 0.05), "x2": u(-0.5, 0.5), "x3": u(-150, 150), "x4": scale * u(-4e-3, 4e-3),
+             "x5": scale * u(-0.3, 0.3),
+             "b_hat": b * u(0.6, 1.4), "lambda_hat": u(0.6, 1.4) / b,
+             **{f"yr{k}": u(-1, 1) * 10 ** (k - 1.3) for k in range(6)}}
+    for j, t in enumerate(theta):
+        state[f"theta_hat{j + 1}"] = t * u(0.6, 1.4)
+    gains = {**{f"L{k}": u(20, 400) for k in range(1, 6)}, **{f"Gamma{j}": mp.mpf(10) ** u(-3, 4) for j in range(1, 7)},
+             "gamma": mp.mpf(10) ** u(-13, -9), "gamma_b": mp.mpf(10) ** u(3, 7)}
+    plant = {"theta": theta, "b": b, "p": u(6e6, 9e6), "m_over_a": u(3e4, 5e4)}
+    return state, gains, plant
+
+
+VARS = ["x1", "x2", "x3", "x4", "x5"] + [f"theta_hat{j}" for j in range(1, 7)] + ["b_hat", "lambda_hat"] + \
+    [f"yr{k}" for k in range(6)]
+
+
+def identity_residual(fns, state, gains, plant):
+    constants_fn, law, branch = fns
+    consts = constants_fn(*(gains[f"L{k}"] for k in range(1, 6)), *(gains[f"Gamma{j}"] for j in range(1, 7)),
+                          gains["gamma"], gains["gamma_b"], plant["m_over_a"])
+    w = branch(*(state[k] for k in VARS), 0, 0, *consts)[0]
+    s = 1 if state["lambda_hat"] * w >= 0 else -1
+    if (state["x4"] >= 0) != (s > 0):
+        return None  # the branch of f must be the sign of the opening
+    f_of = lambda st: mp.sqrt(plant["p"] - s * plant["m_over_a"] * st["x3"])
+    if plant["p"] - s * plant["m_over_a"] * state["x3"] < 0.05 * plant["p"]:
+        return None
+    run = lambda st: law(*(st[k] for k in VARS), f_of(st), s, *consts)
+    out = run(state)
+    th, b, f = plant["theta"], plant["b"], f_of(state)
+    x = state
+    field = {"x1": x["x2"], "x2": x["x3"] + th[0] * x["x1"] + th[1] * x["x2"],
+             "x3": b * f * x["x4"] + th[2] * x["x2"] + th[3] * x["x3"], "x4": x["x5"],
+             "x5": out[0] + th[4] * x["x4"] + th[5] * x["x5"],
+             **{f"theta_hat{j + 1}": out[6 + j] for j in range(6)}, "b_hat": out[12], "lambda_hat": out[13],
+             **{f"yr{k}": x[f"yr{k + 1}"] for k in range(5)}}
+
+    def terms(st):
+        o = run(st)
+        parts = [z * z / 2 for z in o[1:6]]
+        parts += [(th[j] - st[f"theta_hat{j + 1}"]) ** 2 / (2 * gains[f"Gamma{j + 1}"]) for j in range(6)]
+        parts.append((b - st["b_hat"]) ** 2 / (2 * gains["gamma_b"]))
+        parts.append(b / (2 * gains["gamma"]) * (1 / b - st["lambda_hat"]) ** 2)
+        return parts
+    dterms = lyapunov.directional_derivative(terms, state, field)
+    target = -sum(gains[f"L{k}"] * out[k] ** 2 for k in range(1, 6))
+    return lyapunov.relative_residual(sum(dterms), dterms, target)
+
+
+def points(n, seed):
+    rng = random.Random(seed)
+    chosen = []
+    while len(chosen) < n:
+        chosen.append(random_point(rng))
+    return chosen
+
+
+def test_lyapunov_identity_holds_at_1000_random_points(source):
+    fns = laws(source)
+    rng = random.Random(21)
+    residuals = []
+    while len(residuals) < N_POINTS:
+        r = identity_residual(fns, *random_point(rng))
+        if r is not None:
+            residuals.append(r)
+    assert max(residuals) < 1e-9
+
+
+def test_a_flipped_sign_breaks_the_identity(source):
+    chosen = []
+    rng = random.Random(22)
+    fns = laws(source)
+    while len(chosen) < 100:
+        p = random_point(rng)
+        if identity_residual(fns, *p) is not None:
+            chosen.append(p)
+    mutants = [m for m in lyapunov.mutants(source) if not any(f"z{k}" in m[0] for k in range(1, 6))]
+    assert len(mutants) >= 9  # u, six theta_hat rates, b_hat and lambda_hat rates
+    for description, mutated in mutants:
+        fns = laws(mutated)
+        residuals = [identity_residual(fns, *p) for p in chosen]
+        assert max(r for r in residuals if r is not None) > 1e-6, description
+
+
+def test_generated_code_is_reproduced_by_the_derivation(source):
+    assert derive.bs2_source() == source
+
+
+def test_compiled_laws_return_the_same_numbers():
+    """The ahead-of-time compiled laws (in the controller FMUs) equal the generated Python bit for bit."""
+    import inspect
+    import tempfile
+    import importlib.util
+    from hydroservo import bs2_law, laws_aot
+    with tempfile.TemporaryDirectory() as tmp:
+        laws_aot.compile_ahead_of_time(tmp)
+        path = next(__import__("pathlib").Path(tmp).glob("_laws_aot.*"))
+        spec = importlib.util.spec_from_file_location("_laws_aot", path)
+        compiled = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(compiled)
+    rng = random.Random(5)
+    n = len(inspect.signature(bs2_law.bs2_law).parameters)
+    for _ in range(50):
+        args = [rng.uniform(-2.0, 2.0) for _ in range(n)]
+        assert compiled.bs2_law(*args) == bs2_law.bs2_law(*args)
+        assert compiled.bs2_law_branch(*args) == bs2_law.bs2_law_branch(*args)
+
+
+def matched_closed_loop(model_values, t_end=1.0):
+    """Design model with Table 1's values as plant and the continuous BS2 law."""
+    import math
+    from scipy.integrate import solve_ivp
+    from hydroservo import bs2_law as L
+    from hydroservo.reference import Sine
+    values = P.default_plant_parameters()
+    c = B.BS2Controller(model_values)
+    theta, b = B.design_parameters(values, valve=True)
+    b /= c.scale
+    m_over_a, p_s = values["M"] / values["A"], values["p_s"]
+    ref = Sine(0.02, 1.0)
+
+    def law(t, x):
+        r = ref(t)
+        args = (*x[:11], x[11], x[12], *r)
+        w = L.bs2_law_branch(*args, 0.0, 0.0, *c.constants)[0]
+        s = 1.0 if x[12] * w >= 0 else -1.0
+        f = math.sqrt(p_s - s * m_over_a * x[2])
+        return L.bs2_law(*args, f, s, *c.constants), f
+
+    def rhs(t, x):
+        out, f = law(t, x)
+        return [x[1], x[2] + theta[0] * x[0] + theta[1] * x[1], b * f * x[3] + theta[2] * x[1] + theta[3] * x[2],
+                x[4], out[0] + theta[4] * x[3] + theta[5] * x[4], *out[6:12], out[12], out[13]]
+
+    sol = solve_ivp(rhs, (0.0, t_end), [0.0] * 5 + [*c.theta_hat, c.b_hat, c.lambda_hat], method="LSODA",
+                    rtol=1e-9, atol=1e-12, dense_output=True)
+    assert sol.success
+    times = np.linspace(0.0, t_end, 2001)
+    V, z, branch = [], [], []
+    for t in times:
+        x = sol.sol(t)
+        out, _ = law(t, x)
+        c.z, c.theta_hat, c.b_hat, c.lambda_hat = out[1:6], list(x[5:11]), x[11], x[12]
+        V.append(c.lyapunov())
+        z.append(np.abs(out[1:6]))
+        w = L.bs2_law_branch(*x[:11], x[11], x[12], *ref(t), 0.0, 0.0, *c.constants)[0]
+        branch.append(x[12] * w >= 0)
+    return times, np.array(V), np.array(z), np.array(branch)
+
+
+def non_increasing_within_branches(V, branch):
+    """V' = -sum L z^2 holds within a branch of f; where the branch switches, z4 and z5 jump."""
+    same = branch[1:] == branch[:-1]
+    return np.all(np.diff(V)[same] <= 1e-9 * V[0]), int((~same).sum())
+
+
+def test_continuous_closed_loop_on_the_matched_model_decreases_v_and_drives_z_to_zero():
+    times, V, z, branch = matched_closed_loop(P.default_plant_parameters())
+    monotone, switches = non_increasing_within_branches(V, branch)
+    assert monotone and switches < 10
+    assert V[-1] < 1e-4 * V[0]
+    assert np.all(z[times >= 0.9].max(axis=0) < 1e-2 * z[:40].max(axis=0))
+
+
+def test_continuous_closed_loop_with_uncertain_start_does_not_increase_v():
+    times, V, z, branch = matched_closed_loop(P.controller_model_parameters(), t_end=0.5)
+    monotone, switches = non_increasing_within_branches(V, branch)
+    assert monotone and switches < 10
+    assert z[times >= 0.4, 0].max() < 0.2 * z[:, 0].max()
+
+
+def test_bs2_fmu_beats_bs1_on_the_sine(fmu_dir):
+    from cosim.scenarios import Scenario, summary
+    results = {c: summary(Scenario(c, "sine", fmu_dir=fmu_dir).run()) for c in ("bs1", "bs2")}
+    assert results["bs2"]["rms_error"] < results["bs1"]["rms_error"]
+    assert results["bs2"]["max_error"] < results["bs1"]["max_error"]
+    assert not results["bs2"]["spool_saturated"]
