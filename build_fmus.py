@@ -12,6 +12,11 @@ the system C compiler) in front of pythonfmu's own library, so that bad
 input is answered with fmi2Error.  Every FMU must pass
 ``fmpy.validation.validate_fmu`` with zero problems, or the build fails.
 
+It also writes one SSP 1.0 package per controller into build/ssp/
+(``HydraulicServo_<controller>.ssp``: the three FMUs of the loop, their
+connections by name, the default scenario's parameters and the sample
+period as step size), validated against the SSP schema that FMPy ships.
+
 The build is skipped when a digest of every source that goes into the FMUs
 matches the one stored with the last build.
 """
@@ -103,7 +108,8 @@ def build(out: Path, force: bool = False) -> list[Path]:
     stamp = out / ".source-digest"
     digest = source_digest()
     paths = [out / f"{name}.fmu" for name in FMUS]
-    if not force and stamp.exists() and stamp.read_text() == digest and all(p.exists() for p in paths):
+    ssps = [out.parent / "ssp" / f"HydraulicServo_{stem}.ssp" for stem in ("PI", "BS1", "BS2")]
+    if not force and stamp.exists() and stamp.read_text() == digest and all(p.exists() for p in paths + ssps):
         print(f"FMUs in {out} are up to date")
         return paths
     if sys.platform != "linux":
@@ -128,8 +134,22 @@ def build(out: Path, force: bool = False) -> list[Path]:
             if problems:
                 raise SystemExit(f"{fmu} fails validation:\n  " + "\n  ".join(problems))
             print(f"built {fmu.relative_to(ROOT) if fmu.is_relative_to(ROOT) else fmu}: valid")
+    write_ssps(out.parent / "ssp", out)
     stamp.write_text(digest)
     return paths
+
+
+def write_ssps(ssp_dir: Path, fmu_dir: Path) -> list[Path]:
+    """One SSP package per controller: the default (sine) scenario at the default sample period."""
+    from cosim.scenarios import CONTROLLERS, Scenario
+    from fmpy.ssp.ssd import read_ssd
+    written = []
+    for controller, stem in CONTROLLERS.items():
+        path = Scenario(controller, "sine", fmu_dir=fmu_dir).write_ssp(ssp_dir / f"HydraulicServo_{stem}.ssp")
+        read_ssd(str(path), validate=True)  # against the SSP schema fmpy ships
+        print(f"built {path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}: valid")
+        written.append(path)
+    return written
 
 
 def main(argv=None) -> int:

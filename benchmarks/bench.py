@@ -9,12 +9,14 @@
   that run;
 * the FMI floor: the same loop with FMUs of the same interface and FMI glue
   but no computation, and the ratio of the real loop to it;
-* BS1: cost of one control-law evaluation (the generated law alone, and a
-  whole sample with branch, guard and adaptation), and the BS1 closed loop's
-  wall time and real-time factor for the same 20 s sine.
+* BS1 and BS2: cost of one control-law evaluation (the generated law in
+  CPython and compiled ahead of time, and a whole sample with branch, guard
+  and adaptation), and the closed loop's wall time and real-time factor for
+  the same 20 s sine.
 
-Targets (issue 2): PI loop at most 1.5 s wall (real-time factor >= 13),
-plant at most 50 us per 1 ms step.
+Targets: PI loop at most 1.5 s wall (real-time factor >= 13), plant at most
+50 us per 1 ms step, BS2 law at most 100 us in CPython, BS2 loop real-time
+factor >= 10.
 """
 from __future__ import annotations
 
@@ -35,22 +37,49 @@ from cosim.master import CoSimulation, Slave  # noqa: E402
 T_END, H = 20.0, 1e-3
 
 
-def law_cost(controller: str, repeat: int = 20000) -> tuple[float, float]:
-    """Seconds per evaluation of the generated law, and per whole sample, of ``controller``."""
+def law_cost(controller: str, repeat: int = 20000) -> tuple[float, float, float]:
+    """Seconds per evaluation of the generated law in CPython, compiled ahead of time, and per whole sample."""
+    import importlib.util
     from hydroservo import backstepping as B
+    from hydroservo import laws_aot
     from hydroservo import parameters as P
-    c = B.BS1Controller(P.controller_model_parameters())
-    refs = (0.01, 0.1, -1.0, -10.0)
-    args = (0.012, 0.09, 50.0, *c.theta_hat, c.lambda_hat, *refs, *c.gains, *c.adapt, c.gamma)
-    law = B.bs1_law
+    with tempfile.TemporaryDirectory() as tmp:
+        laws_aot.compile_ahead_of_time(tmp)
+        path = next(Path(tmp).glob("_laws_aot.*"))
+        spec = importlib.util.spec_from_file_location("_laws_aot", path)
+        compiled = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(compiled)
+    if controller == "bs1":
+        c = B.BS1Controller(P.controller_model_parameters())
+        refs = (0.01, 0.1, -1.0, -10.0)
+        args = (0.012, 0.09, 50.0, *c.theta_hat, c.lambda_hat, *refs, *c.constants)
+        python, native = B._bs1.bs1_law, compiled.bs1_law
+        c._law = native
+        sample = lambda: c.sample(0.012, 0.09, 2e6, refs)
+    else:
+        c = B.BS2Controller(P.controller_model_parameters())
+        refs = (0.01, 0.1, -1.0, -10.0, 100.0, 1000.0)
+        args = (0.012, 0.09, 50.0, 30.0, 300.0, *c.theta_hat, c.b_hat, c.lambda_hat, *refs, 2500.0, 1.0,
+                *c.constants)
+        python, native = B._bs2.bs2_law, compiled.bs2_law
+        c._law, c._branch = native, compiled.bs2_law_branch
+        sample = lambda: c.sample(0.012, 0.09, 2e6, 1e-4, 1e-3, refs)
+    times = []
+    for fn in (python, native):
+        t0 = time.perf_counter()
+        for _ in range(repeat):
+            fn(*args)
+        times.append((time.perf_counter() - t0) / repeat)
+    theta0, lambda0, b0 = list(c.theta_hat), c.lambda_hat, getattr(c, "b_hat", None)
     t0 = time.perf_counter()
     for _ in range(repeat):
-        law(*args)
-    alone = (time.perf_counter() - t0) / repeat
-    t0 = time.perf_counter()
-    for k in range(repeat):
-        c.sample(0.012, 0.09, 2e6, refs)
-    return alone, (time.perf_counter() - t0) / repeat
+        # the same sample over and over would wind the estimates up: restore them each time
+        c.theta_hat[:] = theta0
+        c.lambda_hat = lambda0
+        if b0 is not None:
+            c.b_hat = b0
+        sample()
+    return times[0], times[1], (time.perf_counter() - t0) / repeat
 
 
 def pi_loop(fmu_dir: Path, names=("Reference", "PI", "Plant"), stems=None):
@@ -139,13 +168,16 @@ def main() -> None:
         _, null_wall, null_loop = pi_loop(null_dir, stems=("NullReference", "NullPI", "NullPlant"))
     print(f"FMI floor (same interfaces and glue, no computation): loop {null_loop:.3f} s, "
           f"{1e6 * null_loop / (T_END / H):.1f} us per step; loop / floor = {loop / null_loop:.2f}")
-    alone, whole = law_cost("bs1")
-    print(f"BS1 law: {1e6 * alone:.1f} us per evaluation of the generated law, {1e6 * whole:.1f} us per sample "
-          "(law, branch, guard, adaptation)")
-    pi_loop(fmu_dir, names=("Reference", "BS1", "Plant"))
-    _, wall, loop = pi_loop(fmu_dir, names=("Reference", "BS1", "Plant"))
-    print(f"BS1 loop, sine, {T_END:g} s at {1 / H:g} Hz: wall {wall:.3f} s (loop alone {loop:.3f} s), "
-          f"real-time factor {T_END / wall:.1f}")
+    for controller, name in (("bs1", "BS1"), ("bs2", "BS2")):
+        python, native, whole = law_cost(controller)
+        print(f"{name} law: {1e6 * python:.1f} us per evaluation in CPython, {1e6 * native:.2f} us compiled ahead "
+              f"of time (as in {name}.fmu), {1e6 * whole:.1f} us per whole sample as the FMU runs it (compiled law, "
+              "branch, guard, adaptation)"
+              + (" (target <= 100 us in CPython)" if controller == "bs2" else ""))
+        pi_loop(fmu_dir, names=("Reference", name, "Plant"))
+        _, wall, loop = pi_loop(fmu_dir, names=("Reference", name, "Plant"))
+        print(f"{name} loop, sine, {T_END:g} s at {1 / H:g} Hz: wall {wall:.3f} s (loop alone {loop:.3f} s), "
+              f"real-time factor {T_END / wall:.1f}" + (" (target >= 10)" if controller == "bs2" else ""))
 
 
 if __name__ == "__main__":

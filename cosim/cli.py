@@ -2,6 +2,7 @@
 
     cosim run --controller pi --reference sine [--t-end S] [--step-size S] [--out DIR] [--plot]
               [--scheme gauss-seidel|jacobi] [--fmu-dir DIR] [--set FMU.parameter=value ...]
+    cosim compare [--out DIR] [--jobs N] [--fmu-dir DIR]
     cosim describe FMU...
 
 prints one summary line and writes ``<out>/<controller>_<reference>.csv``
@@ -64,6 +65,10 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--plot", action="store_true", help="write PNG figures of tracking, error and valve input")
     run.add_argument("--set", type=_assignment, action="append", default=[], metavar="FMU.NAME=VALUE",
                      help="set a parameter, e.g. --set Plant.p_s=4e6 (repeatable)")
+    comp = sub.add_parser("compare", help="run PI, BS1 and BS2 on both references and compare them (section 5.2)")
+    comp.add_argument("--out", type=Path, default=Path("out") / "compare", help="output folder (default out/compare)")
+    comp.add_argument("--jobs", type=int, default=None, help="parallel processes (default: one per CPU)")
+    comp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
     describe = sub.add_parser("describe", help="print markdown tables of the variables of FMUs")
     describe.add_argument("fmus", nargs="+", type=Path)
     return p
@@ -113,11 +118,28 @@ def run(args) -> int:
     return 0
 
 
+def compare(args) -> int:
+    from .compare import claims, compare as run_comparison
+    if args.jobs is not None and args.jobs < 1:
+        print(f"error: --jobs {args.jobs} must be at least 1", file=sys.stderr)
+        return 2
+    table, results = run_comparison(args.out, args.jobs, args.fmu_dir, progress=progress_bar())
+    failed = [r for r in results if r["error"]]
+    verdicts = claims(table)
+    print(f"compared PI, BS1 and BS2 in {len(results)} runs; {sum(v['reproduced'] for v in verdicts)} of "
+          f"{len(verdicts)} claims of the paper reproduced; report: {args.out / 'report.md'}")
+    for r in failed:
+        print(f"error: {r['job']}: {r['error']}", file=sys.stderr)
+    return 1 if failed else 0
+
+
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
     try:
         if args.command == "run":
             return run(args)
+        if args.command == "compare":
+            return compare(args)
         if args.command == "describe":
             from .describe import tables
             print(tables(args.fmus), end="")

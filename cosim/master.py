@@ -264,6 +264,32 @@ class Recording:
         return [s.name if counts[s.name] == 1 else f"{s.fmu}.{s.name}" for s in self.signals]
 
 
+def connect_by_name(signatures):
+    """Connections between FMUs by signal name.
+
+    ``signatures`` lists (instance, output names, input names).  Each input
+    connects to the one output of another instance with its name; returns
+    (connections as (source, output, target, input), unconnected inputs as
+    "instance.input").  An input that matches outputs of two instances is an
+    error.
+    """
+    by_name = {}
+    for instance, outputs, _ in signatures:
+        for name in outputs:
+            by_name.setdefault(name, []).append(instance)
+    connections, unconnected = [], []
+    for instance, _, inputs in signatures:
+        for name in inputs:
+            sources = [src for src in by_name.get(name, []) if src != instance]
+            if not sources:
+                unconnected.append(f"{instance}.{name}")
+            elif len(sources) > 1:
+                raise ValueError(f"input {instance}.{name} matches outputs of {sources}")
+            else:
+                connections.append((sources[0], name, instance, name))
+    return connections, unconnected
+
+
 class CoSimulation:
     """FMUs connected by signal name, stepped together at a fixed rate.
 
@@ -294,25 +320,16 @@ class CoSimulation:
                 self._column[(s.name, v.name)] = len(self.signals)
                 self.signals.append(Signal(s.name, v.name, v.unit or (v.declaredType.unit if v.declaredType else "")
                                            or "", v.variability == "discrete"))
-        self.connections = []  # (source FMU, output, destination FMU, input)
-        self.unconnected = []
-        by_name = {}
-        for s in slaves:
-            for v in s.outputs:
-                by_name.setdefault(v.name, []).append(s)
+        # (source FMU, output, destination FMU, input)
+        self.connections, self.unconnected = connect_by_name(
+            [(s.name, [v.name for v in s.outputs], [v.name for v in s.inputs]) for s in slaves])
+        by_instance = {s.name: s for s in slaves}
         for s in slaves:
             s.in_vr, s.in_columns = [], []
-            for v in s.inputs:
-                sources = [src for src in by_name.get(v.name, []) if src is not s]
-                if not sources:
-                    self.unconnected.append(f"{s.name}.{v.name}")
-                    continue
-                if len(sources) > 1:
-                    raise ValueError(f"input {s.name}.{v.name} matches outputs of {[x.name for x in sources]}")
-                src = sources[0]
-                s.in_vr.append(v.valueReference)
-                s.in_columns.append(self._column[(src.name, v.name)])
-                self.connections.append((src.name, v.name, s.name, v.name))
+        for source, output, target, input_ in self.connections:
+            s = by_instance[target]
+            s.in_vr.append(s.variables[input_].valueReference)
+            s.in_columns.append(self._column[(source, output)])
 
     def run(self, t_end: float, t_start: float = 0.0, progress=None) -> Recording:
         """Simulate from ``t_start`` to ``t_end``; raise CoSimulationError with the partial recording."""
@@ -320,7 +337,12 @@ class CoSimulation:
         n_steps = int(round((t_end - t_start) / h))
         if n_steps < 1 or abs(t_start + n_steps * h - t_end) > 1e-9 * max(1.0, abs(t_end)):
             raise ValueError(f"the run of {t_end - t_start} s is not a whole number (>= 1) of steps of {h} s")
-        times = t_start + h * np.arange(n_steps + 1)
+        # communication points on a grid of whole nanoseconds, as libcosim counts time: the same
+        # times, to the last bit, in both tools
+        h_ns, t0_ns = round(h * 1e9), round(t_start * 1e9)
+        if abs(h_ns - h * 1e9) > 1e-6 * h * 1e9 or h_ns < 1:
+            raise ValueError(f"step size {h} s is not a whole number of nanoseconds")
+        times = (t0_ns + h_ns * np.arange(n_steps + 1, dtype=np.int64)) / 1e9
         ncol = len(self.signals)
         data = np.full((n_steps + 1, ncol), np.nan)
         meta = {"step_size": h, "t_start": t_start, "t_end": t_end, "scheme": self.scheme,
@@ -375,6 +397,8 @@ class CoSimulation:
         next_report = time.perf_counter() + 0.5
         for k in range(n_steps):
             t = times[k]
+            # the step from one grid point to the next, so that an FMU's t + h is the next point exactly
+            h = times[k + 1] - t
             now = data[k]
             row_next = base + (k + 1) * stride
             for s, n_in, in_vr, buf, buf_ptr, columns, discrete in plan:

@@ -62,6 +62,17 @@ class Scenario:
             parameters[fmu].update(values)
         return [Slave(name, self.fmu_path(name), parameters[name]) for name in ("Reference", controller, "Plant")]
 
+    def fmu_parameters(self) -> dict:
+        """FMU instance -> the parameters this scenario sets on it."""
+        return {s.name: dict(s.parameters) for s in self.slaves()}
+
+    def write_ssp(self, path: Path) -> Path:
+        """This loop as an SSP 1.0 package (the FMUs, connections by name, parameters, step size)."""
+        from .ssp import write_ssp
+        slaves = self.slaves()
+        return write_ssp(path, f"HydraulicServo_{self.controller}", {s.name: s.path for s in slaves},
+                         {s.name: s.parameters for s in slaves}, self.step_size, self.t_end)
+
     def describe(self) -> dict:
         return {"controller": self.controller, "reference": self.reference, "t_end": self.t_end,
                 "step_size": self.step_size, "scheme": self.scheme, "parameters": self.parameters}

@@ -35,17 +35,19 @@ BS2_MODEL_NAMES = MODEL_NAMES + ("omega_v", "D")
 
 BS1_GAINS = (180.0, 180.0, 180.0)
 BS2_GAINS = (180.0, 180.0, 180.0, 350.0, 350.0)
-#: Adaptation gains (docs/derivation.md): Gamma_j = |theta_j*| / rms(tau_j) per second, gamma and gamma_b
-#: likewise, with the rms of each tuning function measured on the default sine run without adaptation;
-#: the rate 1/s was the best of 0.1, 1, 3 and 10 per second for both controllers (sum of the RMS errors
-#: of the sine and point-to-point runs).
-BS1_ADAPT = (3.9, 0.034, 9.0e4, 0.032)
-BS1_GAMMA = 8.8e-11
-BS2_ADAPT = (1.8e-10, 2.4e-13, 1.6e-6, 1.3e-12, 2.3e-5, 2.3e-8)
+#: Adaptation gains, found by ``python -m hydroservo.adaptation bs1|bs2`` (docs/derivation.md): a
+#: start from the size of each estimate and of its tuning function, a search on a grid of decades
+#: for the lowest sum of the sine and point-to-point RMS errors, and a margin of 10 against
+#: divergence of the adaptation.
+BS1_ADAPT = (3.9, 0.0034, 9.0e3, 0.0031)
+BS1_GAMMA = 8.5e-12
+BS2_ADAPT = (1.8e-5, 2.4e-13, 1.6e-6, 1.3e-12, 2.3e-3, 2.3e-5)
 BS2_GAMMA = 2.2e-5
 BS2_GAMMA_B = 4.3e-19
 #: The design's spool coordinates are spool_scale times the spool position and velocity (docs/derivation.md).
 BS2_SPOOL_SCALE = 3e5
+#: BS2 keeps its branch of f while |alpha3_bar + yr3| is below this [m/s3] (docs/derivation.md).
+BRANCH_BAND = 1e-6
 
 
 class ControlError(ArithmeticError):
@@ -216,6 +218,7 @@ class BS2Controller(_Backstepping):
         self.constants = _bs2.bs2_law_constants(*self.gains, *self.adapt, self.gamma, self.gamma_b, self.m_over_a)
         _, self._law, self._branch = laws()
         self.z = (0.0,) * 5
+        self.s = 1.0
 
     def sample(self, y: float, v: float, p_l: float, x_v: float, v_v: float, refs) -> float:
         """One sample: the valve current to hold until the next [A]."""
@@ -223,7 +226,12 @@ class BS2Controller(_Backstepping):
         x3, x4, x5 = p_l / self.m_over_a, self.scale * x_v, self.scale * v_v
         c = self.constants
         w = self._branch(y, v, x3, x4, x5, *th, self.b_hat, self.lambda_hat, *refs, 0.0, 0.0, *c)[0]
-        s = 1.0 if self.lambda_hat * w >= 0.0 else -1.0
+        # z4 and z5 hold df/dx3 = -s (M/A)/(2f): the law jumps where the branch changes, so the branch
+        # changes only once v leaves a band of BRANCH_BAND around zero; rounding-level noise at rest
+        # (v = 0) cannot flip it
+        if abs(w) > BRANCH_BAND:
+            self.s = 1.0 if self.lambda_hat * w > 0.0 else -1.0
+        s = self.s
         out = self._law(y, v, x3, x4, x5, *th, self.b_hat, self.lambda_hat, *refs, self.f(p_l, s), s, *c)
         self.z = out[1:6]
         self.V = self.lyapunov()

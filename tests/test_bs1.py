@@ -108,7 +108,8 @@ def closed_loop(model_values, t_end=5.0):
     from hydroservo.reference import Sine
     values = P.default_plant_parameters()
     theta, b = B.design_parameters(values)
-    c = B.BS1Controller(model_values)
+    # the start of the adaptation-gain search (docs/derivation.md): quick adaptation on the matched model
+    c = B.BS1Controller(model_values, adapt=(3.9, 0.034, 9.0e4, 0.032), gamma=8.8e-11)
     m_over_a, p_s = values["M"] / values["A"], values["p_s"]
     ref = Sine(0.02, 1.0)
 

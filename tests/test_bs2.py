@@ -147,7 +147,9 @@ def matched_closed_loop(model_values, t_end=1.0):
     from hydroservo import bs2_law as L
     from hydroservo.reference import Sine
     values = P.default_plant_parameters()
-    c = B.BS2Controller(model_values)
+    # the start of the adaptation-gain search (docs/derivation.md)
+    c = B.BS2Controller(model_values, adapt=(1.8e-10, 2.4e-13, 1.6e-6, 1.3e-12, 2.3e-5, 2.3e-8), gamma=2.2e-5,
+                        gamma_b=4.3e-19)
     theta, b = B.design_parameters(values, valve=True)
     b /= c.scale
     m_over_a, p_s = values["M"] / values["A"], values["p_s"]

@@ -22,8 +22,9 @@ def replay_plant(recording, values, drive_rows):
     p = plant.Plant(dict(values), **P.REALISTIC)
     ys = [p.out[0]]
     i_v = recording["i_v"]
+    steps = np.diff(recording.time)  # the master steps from grid point to grid point
     for k in range(len(recording.time) - 1):
-        p.step(1e-3, i_v[drive_rows[k]])
+        p.step(steps[k], i_v[drive_rows[k]])
         ys.append(p.out[0])
     return np.array(ys)
 
