@@ -127,7 +127,8 @@ def build(out: Path, force: bool = False) -> list[Path]:
             shared = [PACKAGE, FMU_SOURCES / "fmu_base.py"]
             if name.startswith("BS"):
                 shared.append(FMU_SOURCES / "controller" / "backstepping_fmu.py")
-            FmuBuilder.build_FMU(script, dest=fmu, project_files=shared)
+            FmuBuilder.build_FMU(script, dest=fmu, project_files=shared, canGetAndSetFMUstate=True,
+                                 canSerializeFMUstate=True)
             extra = {f"resources/{compiled[name].name}": compiled[name]} if compiled.get(name) else {}
             patch(fmu, name, shim, extra)
             problems = validate_fmu(str(fmu))

@@ -179,6 +179,38 @@ class ServoSlave(Fmi2Slave):
                     continue
             setters[vr](value)
 
+    # -- FMU state (fmi2GetFMUstate / fmi2SetFMUstate, serialisable) ---------
+    def internal_state(self) -> dict:
+        """What evolves beyond the variables (subclasses add their model's state)."""
+        return {}
+
+    def restore_internal_state(self, state: dict) -> None:
+        pass
+
+    def _get_fmu_state(self):
+        values = {}
+        for vr, getter in self._real_getters.items():
+            values[self.vars[vr].name] = float(getter())
+        for var in self.vars.values():
+            if not isinstance(var, Real):
+                values[var.name] = var.getter()
+        return {"variables": values, "out": list(self.out), "failed": self.failed,
+                "initialized": self.initialized, "internal": self.internal_state()}
+
+    def _set_fmu_state(self, state):
+        for var in self.vars.values():
+            name = var.name
+            if name in state["variables"] and var.setter is not None and var.causality != Fmi2Causality.output:
+                var.setter(state["variables"][name])
+        if state["initialized"] and not self.initialized:
+            # a state deserialised into a fresh instance: build the model from the parameters first
+            message = self.initialize()
+            if message is not None:
+                raise ValueError(message)
+        self.out = list(state["out"])
+        self.failed, self.initialized = state["failed"], state["initialized"]
+        self.restore_internal_state(state["internal"])
+
     # -- model description ------------------------------------------------
     def to_xml(self, model_options=dict()) -> Element:
         root = super().to_xml(model_options)
@@ -228,6 +260,15 @@ class SampledController(ServoSlave):
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._start_time = start_time
+
+    def internal_state(self):
+        law = getattr(self, "law", None)
+        return {"samples": self._samples, "start": self._start_time, "law": law.state() if law else None}
+
+    def restore_internal_state(self, state):
+        self._samples, self._start_time = state["samples"], state["start"]
+        if state["law"] is not None:
+            self.law.restore(state["law"])
 
     def step(self, t, h):
         if h > self.T_s * (1.0 + 1e-9):

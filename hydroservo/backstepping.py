@@ -112,6 +112,17 @@ class _Backstepping:
         self.u = 0.0
         self.V = 0.0
 
+    #: What evolves from sample to sample (for saving and restoring the controller).
+    _state = ("theta_hat", "lambda_hat", "z", "u", "V")
+
+    def state(self) -> dict:
+        return {k: list(v) if isinstance(v, (list, tuple)) else v for k, v in
+                ((k, getattr(self, k)) for k in self._state)}
+
+    def restore(self, state: dict) -> None:
+        for k in self._state:
+            setattr(self, k, list(state[k]) if isinstance(state[k], list) else state[k])
+
     def f(self, p_l: float, s: float) -> float:
         """sqrt(p_s - s p_L), the argument kept >= f_guard p_s."""
         return math.sqrt(max(self.p_s - s * p_l, self.p_min))
@@ -198,6 +209,7 @@ class BS2Controller(_Backstepping):
 
     valve = True
     names = BS2_MODEL_NAMES
+    _state = _Backstepping._state + ("b_hat", "s")
 
     def __init__(self, model: dict[str, float], gains=BS2_GAINS, adapt=BS2_ADAPT, gamma: float = BS2_GAMMA,
                  gamma_b: float = BS2_GAMMA_B, sample_period: float = 1e-3, i_max: float = 5e-3,

@@ -47,6 +47,12 @@ class PIController:
         self.k_p, self.k_i, self.sample_period, self.i_max = k_p, k_i, sample_period, i_max
         self.integral = 0.0
 
+    def state(self) -> dict:
+        return {"integral": self.integral}
+
+    def restore(self, state: dict) -> None:
+        self.integral = state["integral"]
+
     def sample(self, y_r: float, y: float) -> float:
         """One sample: the current to hold until the next one [A]."""
         e = y_r - y

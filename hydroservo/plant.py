@@ -171,6 +171,14 @@ class Plant:
         self.rejected += rejected
         return status
 
+    def state(self) -> dict:
+        """Everything that evolves (JSON-serialisable), for saving and restoring the plant."""
+        return {"s": self.s.tolist(), "h": self.h, "steps": self.steps, "rejected": self.rejected}
+
+    def restore(self, state: dict) -> None:
+        self.s[:] = state["s"]
+        self.h, self.steps, self.rejected = state["h"], state["steps"], state["rejected"]
+
     def outputs(self, i_v: float) -> np.ndarray:
         """Output vector (:data:`OUTPUT_NAMES`) of the current state with valve current ``i_v``."""
         self._kernels.outputs(self.s, i_v, self.p, *self.modes, self.out)

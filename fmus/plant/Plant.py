@@ -47,6 +47,13 @@ class Plant(ServoSlave):
         self.plant = model.Plant(values, self.friction, self.hydraulics, self.valve, rtol=self.rtol)
         self.out = self.plant.outputs(self.i_v).tolist()
 
+    def internal_state(self):
+        return self.plant.state() if self.plant else None
+
+    def restore_internal_state(self, state):
+        if state is not None:
+            self.plant.restore(state)
+
     def step(self, t, h):
         status = self.plant.step(h, self.i_v, self.F_ext)
         self.out = self.plant.out.tolist()

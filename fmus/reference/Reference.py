@@ -47,6 +47,12 @@ class Reference(ServoSlave):
             raise ParameterError("shape", f"{self.shape} is not {SINE} (sine) or {POINT_TO_POINT} (point-to-point)")
         self.out = list(self.signal(self._t0))
 
+    def internal_state(self):
+        return {"t0": self._t0}
+
+    def restore_internal_state(self, state):
+        self._t0 = state["t0"]
+
     def step(self, t, h):
         self.out = list(self.signal(t + h))
         return None
