@@ -12,7 +12,8 @@
 * BS1 and BS2: cost of one control-law evaluation (the generated law in
   CPython and compiled ahead of time, and a whole sample with branch, guard
   and adaptation), and the closed loop's wall time and real-time factor for
-  the same 20 s sine.
+  the same 20 s sine;
+* the BS2 sine loop in our master and in libcosim, as a ratio.
 
 Targets: PI loop at most 1.5 s wall (real-time factor >= 13), plant at most
 50 us per 1 ms step, BS2 law at most 100 us in CPython, BS2 loop real-time
@@ -178,6 +179,28 @@ def main() -> None:
         _, wall, loop = pi_loop(fmu_dir, names=("Reference", name, "Plant"))
         print(f"{name} loop, sine, {T_END:g} s at {1 / H:g} Hz: wall {wall:.3f} s (loop alone {loop:.3f} s), "
               f"real-time factor {T_END / wall:.1f}" + (" (target >= 10)" if controller == "bs2" else ""))
+    master, peer = beside_libcosim(fmu_dir)
+    print(f"BS2 loop, sine, {T_END:g} s, Jacobi, beside libcosim (loading included in both): our master "
+          f"{master:.3f} s, libcosim {peer:.3f} s; libcosim / ours = {peer / master:.2f}")
+
+
+def beside_libcosim(fmu_dir: Path) -> tuple[float, float]:
+    """Wall seconds of the BS2 sine loop in our master and in libcosim (the same SSP, both Jacobi)."""
+    from cosim.peers import run_libcosim
+    from cosim.scenarios import Scenario
+    scenario = Scenario("bs2", "sine", t_end=T_END, step_size=H, scheme="jacobi", fmu_dir=fmu_dir)
+    with tempfile.TemporaryDirectory() as tmp:
+        ssp = scenario.write_ssp(Path(tmp) / "bs2.ssp")
+        signals = ["Plant.y", "Plant.p_L", "BS2.i_v"]
+        run_libcosim(ssp, 1.0, H, signals)  # warm both: imports, the FMUs' extraction
+        scenario.run()
+        t0 = time.perf_counter()
+        scenario.run()
+        master = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        run_libcosim(ssp, T_END, H, signals)
+        peer = time.perf_counter() - t0
+    return master, peer
 
 
 if __name__ == "__main__":

@@ -213,10 +213,14 @@ def report(t: dict, results: list[dict], out: Path, wall: float) -> Path:
             lines += [f"![{label} {kind}](figures/{label}_{kind}.png)" for kind in ("tracking", "error", "input")]
             lines.append("")
     lines += ["## The paper's claims", ""]
-    for item in claims(t):
+    verdicts = claims(t)
+    for item in verdicts:
         lines.append(f"* **{'reproduced' if item['reproduced'] else 'not reproduced'}**: {item['claim']}. "
                      f"{item['evidence']}.")
     lines.append("")
+    if not all(item["reproduced"] for item in verdicts):
+        lines += ["What was tried for the claims not reproduced, and why they may differ: the section "
+                  "\"The paper's claims\" of docs/criteria.md (`python benchmarks/claims.py` reruns it).", ""]
     if failed:
         lines += ["## Runs that failed", ""] + [f"* {r['job']}: {r['error']}" for r in failed] + [""]
     lines.append(f"{len(results)} runs, {wall:.1f} s wall time in all; recordings in runs/.")

@@ -45,6 +45,10 @@ def system_structure(name: str, components: dict, parameters: dict, step_size: f
     system = ET.SubElement(root, _q(SSD, "System"), {"name": name})
     elements = ET.SubElement(system, _q(SSD, "Elements"))
     units = set()
+    signatures = [(instance, [v.name for v in md.modelVariables if v.causality == "output"],
+                   [v.name for v in md.modelVariables if v.causality == "input"])
+                  for instance, md in descriptions.items()]
+    links, unconnected = connect_by_name(signatures)
     for instance, md in descriptions.items():
         component = ET.SubElement(elements, _q(SSD, "Component"), {
             "name": instance, "type": "application/x-fmu-sharedlibrary",
@@ -52,6 +56,10 @@ def system_structure(name: str, components: dict, parameters: dict, step_size: f
         connectors = ET.SubElement(component, _q(SSD, "Connectors"))
         for v in md.modelVariables:
             if v.causality not in ("input", "output", "parameter"):
+                continue
+            # An unconnected input gets no connector: FMPy's SSP runner would wire it to the source
+            # of the input before it (FMPy issue #690); the FMU keeps the input at its start value.
+            if f"{instance}.{v.name}" in unconnected:
                 continue
             connector = ET.SubElement(connectors, _q(SSD, "Connector"), {"name": v.name, "kind": v.causality})
             attributes = {}
@@ -78,10 +86,6 @@ def system_structure(name: str, components: dict, parameters: dict, step_size: f
                     units.add(variables[key].unit)
                 ET.SubElement(p, _q(SSV, kind), attrs)
     connections = ET.SubElement(system, _q(SSD, "Connections"))
-    signatures = [(instance, [v.name for v in md.modelVariables if v.causality == "output"],
-                   [v.name for v in md.modelVariables if v.causality == "input"])
-                  for instance, md in descriptions.items()]
-    links, _ = connect_by_name(signatures)
     for source, output, target, input_ in links:
         ET.SubElement(connections, _q(SSD, "Connection"), {
             "startElement": source, "startConnector": output, "endElement": target, "endConnector": input_})

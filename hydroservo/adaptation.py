@@ -7,13 +7,16 @@
    likewise), with the rms measured on the default sine run without
    adaptation.
 2. Search on a grid of decades: of all moves that multiply one gain by 10
-   or 100, take the one that lowers the cost most (the cost being the sum of
-   the RMS tracking errors of the default sine and point-to-point runs,
-   20 s each, on the realistic plant at 1 ms, infinite where the estimates
-   diverge), until no move lowers it by 0.1 %.
-3. Margin: while ten times a gain makes a run diverge, divide that gain by
-   ten, so every gain sits at least a factor 10 below instability of the
-   adaptation.
+   or 100, take the one that lowers the cost most, until no move lowers it
+   by 0.1 %.  The cost is the sum of the RMS tracking errors of four runs,
+   20 s each, on the realistic plant at 1 ms: the default sine and
+   point-to-point references, each without and with one sample of delay
+   between controller and plant (the delay of a Jacobi co-simulation, as in
+   libcosim, and of a controller that needs a sample to compute); infinite
+   where the estimates diverge.
+3. Margin: while ten times a gain makes one of the four runs diverge,
+   divide that gain by ten, so every gain sits at least a factor 10 below
+   instability of the adaptation.
 
 The runs use :func:`closed_loop`, the sampled loop of layer 1 (the same
 semantics as the co-simulation master's Gauss-Seidel scheme).
@@ -31,8 +34,14 @@ from . import plant as plant_model
 from . import reference as R
 
 
-def closed_loop(make_controller, reference: str, t_end: float = 20.0, sample_period: float = 1e-3):
-    """(RMS error, max error) of a controller on the realistic plant; (inf, inf) if it diverges."""
+def closed_loop(make_controller, reference: str, t_end: float = 20.0, sample_period: float = 1e-3,
+                delay: bool = False):
+    """(RMS error, max error) of a controller on the realistic plant; (inf, inf) if it diverges.
+
+    With ``delay`` the command reaches the plant one sample late (the
+    semantics of a Jacobi co-simulation, and of a controller whose
+    computation takes one sample).
+    """
     values = P.default_plant_parameters()
     values.update({p.name: p.default for p in P.PLANT_INITIAL})
     plant = plant_model.Plant(values, **P.REALISTIC)
@@ -40,6 +49,7 @@ def closed_loop(make_controller, reference: str, t_end: float = 20.0, sample_per
     controller = make_controller(sample_period)
     n = int(round(t_end / sample_period))
     errors = np.empty(n)
+    held = 0.0
     for k in range(n):
         r = ref(k * sample_period)
         o = plant.out
@@ -51,6 +61,8 @@ def closed_loop(make_controller, reference: str, t_end: float = 20.0, sample_per
         except B.ControlError:
             return math.inf, math.inf
         errors[k] = r[0] - o[0]
+        if delay:
+            u, held = held, u
         if plant.step(sample_period, u) != plant_model.OK:
             return math.inf, math.inf
     return float(np.sqrt(np.mean(errors ** 2))), float(np.max(np.abs(errors)))
@@ -66,7 +78,8 @@ def factory(kind: str, adapt, gamma, gamma_b=None):
 def cost(kind: str, gains: list[float]) -> float:
     n = 4 if kind == "bs1" else 6
     make = factory(kind, tuple(gains[:n]), gains[n], *(gains[n + 1:]))
-    return sum(closed_loop(make, reference)[0] for reference in ("sine", "step"))
+    return sum(closed_loop(make, reference, delay=delay)[0] for reference in ("sine", "step")
+               for delay in (False, True))
 
 
 def starting_gains(kind: str) -> list[float]:

@@ -37,11 +37,11 @@ BS1_GAINS = (180.0, 180.0, 180.0)
 BS2_GAINS = (180.0, 180.0, 180.0, 350.0, 350.0)
 #: Adaptation gains, found by ``python -m hydroservo.adaptation bs1|bs2`` (docs/derivation.md): a
 #: start from the size of each estimate and of its tuning function, a search on a grid of decades
-#: for the lowest sum of the sine and point-to-point RMS errors, and a margin of 10 against
-#: divergence of the adaptation.
+#: for the lowest sum of the sine and point-to-point RMS errors with and without one sample of
+#: delay in the loop, and a margin of 10 against divergence of the adaptation.
 BS1_ADAPT = (3.9, 0.0034, 9.0e3, 0.0031)
 BS1_GAMMA = 8.5e-12
-BS2_ADAPT = (1.8e-5, 2.4e-13, 1.6e-6, 1.3e-12, 2.3e-3, 2.3e-5)
+BS2_ADAPT = (1.8e-5, 2.4e-13, 1.6e-6, 1.3e-12, 2.3e-2, 2.3e-8)
 BS2_GAMMA = 2.2e-5
 BS2_GAMMA_B = 4.3e-19
 #: The design's spool coordinates are spool_scale times the spool position and velocity (docs/derivation.md).
@@ -239,8 +239,8 @@ class BS2Controller(_Backstepping):
         c = self.constants
         w = self._branch(y, v, x3, x4, x5, *th, self.b_hat, self.lambda_hat, *refs, 0.0, 0.0, *c)[0]
         # z4 and z5 hold df/dx3 = -s (M/A)/(2f): the law jumps where the branch changes, so the branch
-        # changes only once v leaves a band of BRANCH_BAND around zero; rounding-level noise at rest
-        # (v = 0) cannot flip it
+        # changes only once w = alpha3_bar + yr3 leaves a band of BRANCH_BAND around zero; rounding-level
+        # noise at rest cannot flip it
         if abs(w) > BRANCH_BAND:
             self.s = 1.0 if self.lambda_hat * w > 0.0 else -1.0
         s = self.s

@@ -19,3 +19,25 @@ def test_readme_variable_tables_match_the_fmus(fmu_dir):
     section = README.split("<!-- fmu-tables:start -->\n")[1].split("<!-- fmu-tables:end -->")[0]
     expected = tables([fmu_dir / f"{n}.fmu" for n in ("Reference", "PI", "BS1", "BS2", "Plant")])
     assert section == expected
+
+
+def test_readme_fmpy_command_simulates_the_plant_alone(fmu_dir, tmp_path):
+    import shlex
+    import subprocess
+    import sys
+
+    import numpy as np
+    command = next(c for c in re.findall(r"```sh\n(.+?)\n```", README) if "fmpy simulate" in c)
+    args = shlex.split(command)
+    assert args[0].endswith("bin/fmpy")
+    fmpy = Path(sys.executable).parent / "fmpy"  # the same script, in the environment running the tests
+    out = tmp_path / "plant.csv"
+    args = [str(fmpy)] + [str(out) if a == "plant.csv" else str(ROOT / a) if a.startswith(("build/", "examples/"))
+                          else a for a in args[1:]]
+    assert fmu_dir == ROOT / "build" / "fmus"
+    subprocess.run(args, check=True, cwd=tmp_path, capture_output=True, timeout=300)
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    assert data["time"][-1] == 2.4 and len(data) > 2000
+    # the staircase of currents moves the piston both ways and the spool follows
+    assert data["y"].max() > 1e-3 and data["y"].min() < -1e-3
+    assert np.all(np.abs(data["x_v"]) <= 5e-3 * (1 + 1e-9))

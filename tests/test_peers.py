@@ -1,0 +1,107 @@
+"""The FMUs in other FMI tools: the SSP packages, libcosim and FMPy's SSP runner against our master.
+
+libcosim and fmpy.ssp both couple the FMUs the Jacobi way (every FMU steps on the values of
+the previous communication point), so they are compared with our master's ``"jacobi"`` scheme.
+"""
+import zipfile
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.ssp.ssd import read_ssd
+
+from cosim.master import connect_by_name
+from cosim.peers import run_fmpy_ssp, run_libcosim
+from cosim.scenarios import CONTROLLERS, Scenario
+
+T_END = 5.0
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+LOOPS = [(c, r) for c in CONTROLLERS for r in ("sine", "step")]
+
+
+def _signals(controller):
+    return ["Plant.y", "Plant.p_L", f"{CONTROLLERS[controller]}.i_v"]
+
+
+def _relative(a, b):
+    """max |a - b| over max |a|."""
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(a)))
+
+
+@pytest.mark.parametrize("stem", ["PI", "BS1", "BS2"])
+def test_ssp_package_holds_the_loop_wired_by_name(fmu_dir, stem):
+    path = fmu_dir.parent / "ssp" / f"HydraulicServo_{stem}.ssp"
+    ssd = read_ssd(str(path), validate=True)
+    components = {c.name: c for c in ssd.system.elements}
+    assert set(components) == {"Reference", stem, "Plant"}
+    wired = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
+    signatures = []
+    for name in ("Reference", stem, "Plant"):
+        md = read_model_description(str(fmu_dir / f"{name}.fmu"))
+        signatures.append((name, [v.name for v in md.modelVariables if v.causality == "output"],
+                           [v.name for v in md.modelVariables if v.causality == "input"]))
+    expected, _ = connect_by_name(signatures)
+    assert wired == set(expected) and len(wired) >= 3
+    bound = {p.name: p.value for b in components[stem].parameterBindings for s in b.parameterValues
+             for p in s.parameters}
+    assert float(bound["T_s"]) == 1e-3
+    with zipfile.ZipFile(path) as zf:  # fmpy's reader skips the DefaultExperiment
+        root = ET.fromstring(zf.read("SystemStructure.ssd"))
+        assert {f"resources/{n}.fmu" for n in components} <= set(zf.namelist())
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    assert float(experiment.get("stopTime")) == 20.0
+    step = experiment.find(".//osp:FixedStepAlgorithm", NS)
+    assert float(step.get("baseStepSize")) == 1e-3
+
+
+@pytest.fixture(scope="module")
+def ssp_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("ssp")
+
+
+@pytest.mark.parametrize("controller,reference", LOOPS)
+def test_libcosim_reproduces_the_jacobi_master(fmu_dir, ssp_dir, controller, reference, record_property):
+    scenario = Scenario(controller, reference, t_end=T_END, scheme="jacobi", fmu_dir=fmu_dir)
+    ssp = scenario.write_ssp(ssp_dir / f"{controller}_{reference}.ssp")
+    ours = scenario.run()
+    peer = run_libcosim(ssp, T_END, scenario.step_size, _signals(controller))
+    np.testing.assert_array_equal(peer["time"], ours.time[:len(peer["time"])])
+    assert len(peer["time"]) >= len(ours.time) - 1
+    for signal in _signals(controller):
+        n = len(peer[signal])
+        assert _relative(ours[signal][:n], peer[signal]) <= 1e-9, signal
+    # the scheme matters: Gauss-Seidel has no one-sample delay in the loop
+    gauss_seidel = Scenario(controller, reference, t_end=T_END, fmu_dir=fmu_dir).run()
+    differences = {s: _relative(gauss_seidel[s], ours[s]) for s in _signals(controller)}
+    record_property("gauss_seidel_vs_jacobi", differences)
+    assert differences["Plant.y"] > 1e-5
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_fmpy_ssp_reproduces_the_master_exactly_on_a_binary_step(fmu_dir, ssp_dir, controller):
+    # With h = 2^-9 s fmpy's running sum t += h is exact, and the step scenario starts with every
+    # connected signal at 0, which is where fmpy starts its connectors: the runs must agree to the bit.
+    h = 2.0 ** -9
+    scenario = Scenario(controller, "step", t_end=T_END, step_size=h, scheme="jacobi", fmu_dir=fmu_dir)
+    ssp = scenario.write_ssp(ssp_dir / f"{controller}_binary.ssp")
+    ours = scenario.run()
+    peer = run_fmpy_ssp(ssp, T_END, h, _signals(controller))
+    np.testing.assert_array_equal(peer["time"], ours.time)
+    for signal in _signals(controller):
+        np.testing.assert_array_equal(peer[signal][1:], ours[signal][1:], err_msg=signal)
+
+
+def test_fmpy_ssp_on_the_default_sine_differs_only_by_its_clock(fmu_dir, ssp_dir):
+    # On the 1 ms grid fmpy's clock t += 0.001 drifts from k * 0.001 by rounding, and it starts the
+    # reference derivatives at 0; the PI loop reads y_r and y only, which start at 0, so only the
+    # rounding of the reference time is left.
+    scenario = Scenario("pi", "sine", t_end=T_END, scheme="jacobi", fmu_dir=fmu_dir)
+    ssp = scenario.write_ssp(ssp_dir / "pi_sine_fmpy.ssp")
+    ours = scenario.run()
+    peer = run_fmpy_ssp(ssp, T_END, scenario.step_size, _signals("pi"))
+    assert np.max(np.abs(peer["time"] - ours.time)) < 1e-12
+    for signal in _signals("pi"):
+        rel = _relative(ours[signal][1:], peer[signal][1:])
+        assert rel < 1e-9, (signal, rel)
