@@ -53,3 +53,13 @@ def relative_residual(vdot, terms, target):
     """|V' - target| relative to |target| plus the largest single term of V'."""
     scale = abs(target) + max(abs(t) for t in terms)
     return abs(vdot - target) / scale
+
+
+def residuals_at_valid_points(residual, random_point, rng, n: int) -> list:
+    """``residual(*random_point(rng))`` at the first ``n`` points where it is defined (not None)."""
+    found = []
+    while len(found) < n:
+        r = residual(*random_point(rng))
+        if r is not None:
+            found.append(r)
+    return found

@@ -71,12 +71,8 @@ def laws(source):
 
 def test_lyapunov_identity_holds_at_1000_random_points():
     law = laws(SOURCE)
-    rng = random.Random(11)
-    residuals = []
-    while len(residuals) < N_POINTS:
-        r = identity_residual(law, *random_point(rng))
-        if r is not None:
-            residuals.append(r)
+    residuals = lyapunov.residuals_at_valid_points(
+        lambda *p: identity_residual(law, *p), random_point, random.Random(11), N_POINTS)
     assert max(residuals) < 1e-9
 
 

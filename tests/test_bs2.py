@@ -91,12 +91,8 @@ def points(n, seed):
 
 def test_lyapunov_identity_holds_at_1000_random_points(source):
     fns = laws(source)
-    rng = random.Random(21)
-    residuals = []
-    while len(residuals) < N_POINTS:
-        r = identity_residual(fns, *random_point(rng))
-        if r is not None:
-            residuals.append(r)
+    residuals = lyapunov.residuals_at_valid_points(
+        lambda *p: identity_residual(fns, *p), random_point, random.Random(21), N_POINTS)
     assert max(residuals) < 1e-9
 
 
