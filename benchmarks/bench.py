@@ -15,6 +15,8 @@
   the same 20 s sine;
 * the BS2 sine loop in our master and in libcosim, as a ratio.
 
+Wall times are the best of REPEAT runs.
+
 Targets: PI loop at most 1.5 s wall (real-time factor >= 13), plant at most
 50 us per 1 ms step, BS2 law at most 100 us in CPython, BS2 loop real-time
 factor >= 10.
@@ -36,6 +38,8 @@ import build_fmus  # noqa: E402
 from cosim.master import CoSimulation, Slave  # noqa: E402
 
 T_END, H = 20.0, 1e-3
+#: wall times are the best of this many runs (as timeit reports), against a busy machine's noise
+REPEAT = 3
 
 
 def law_cost(controller: str, repeat: int = 20000) -> tuple[float, float, float]:
@@ -84,6 +88,12 @@ def law_cost(controller: str, repeat: int = 20000) -> tuple[float, float, float]
 
 
 def pi_loop(fmu_dir: Path, names=("Reference", "PI", "Plant"), stems=None):
+    """(recording, best wall time, best loop time) of REPEAT runs of the 20 s sine loop."""
+    runs = [_timed_loop(fmu_dir, names, stems) for _ in range(REPEAT)]
+    return runs[0][0], min(r[1] for r in runs), min(r[2] for r in runs)
+
+
+def _timed_loop(fmu_dir: Path, names, stems):
     stems = stems or names
     slaves = [Slave(n, fmu_dir / f"{s}.fmu") for n, s in zip(names, stems)]
     sim = CoSimulation(slaves, H)
@@ -154,7 +164,7 @@ def build_null_fmus(out: Path) -> None:
 def main() -> None:
     fmu_dir = ROOT / "build" / "fmus"
     build_fmus.build(fmu_dir)
-    pi_loop(fmu_dir)  # warm the extraction cache
+    _timed_loop(fmu_dir, ("Reference", "PI", "Plant"), None)  # warm the extraction cache
     rec, wall, loop = pi_loop(fmu_dir)
     print(f"PI loop, sine, {T_END:g} s at {1 / H:g} Hz: wall {wall:.3f} s (loop alone {loop:.3f} s), "
           f"real-time factor {T_END / wall:.1f} (target: wall <= 1.5 s, factor >= 13)")
@@ -175,7 +185,6 @@ def main() -> None:
               f"of time (as in {name}.fmu), {1e6 * whole:.1f} us per whole sample as the FMU runs it (compiled law, "
               "branch, guard, adaptation)"
               + (" (target <= 100 us in CPython)" if controller == "bs2" else ""))
-        pi_loop(fmu_dir, names=("Reference", name, "Plant"))
         _, wall, loop = pi_loop(fmu_dir, names=("Reference", name, "Plant"))
         print(f"{name} loop, sine, {T_END:g} s at {1 / H:g} Hz: wall {wall:.3f} s (loop alone {loop:.3f} s), "
               f"real-time factor {T_END / wall:.1f}" + (" (target >= 10)" if controller == "bs2" else ""))
@@ -194,13 +203,16 @@ def beside_libcosim(fmu_dir: Path) -> tuple[float, float]:
         signals = ["Plant.y", "Plant.p_L", "BS2.i_v"]
         run_libcosim(ssp, 1.0, H, signals)  # warm both: imports, the FMUs' extraction
         scenario.run()
-        t0 = time.perf_counter()
-        scenario.run()
-        master = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        run_libcosim(ssp, T_END, H, signals)
-        peer = time.perf_counter() - t0
-    return master, peer
+        master, peer = [], []
+        # alternate, so that a slow phase of a shared machine hits both
+        for _ in range(REPEAT):
+            t0 = time.perf_counter()
+            scenario.run()
+            master.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            run_libcosim(ssp, T_END, H, signals)
+            peer.append(time.perf_counter() - t0)
+    return min(master), min(peer)
 
 
 if __name__ == "__main__":
