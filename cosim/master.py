@@ -382,7 +382,6 @@ class CoSimulation:
         after a step is copied from row k+1 into row k, so the FMUs later in
         the order read the new command within the same step.
         """
-        h = self.step_size
         gauss_seidel = self.scheme == "gauss-seidel"
         n_steps = len(times) - 1
         plan = []

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -86,11 +85,6 @@ def run_fmpy_ssp(ssp: Path, t_end: float, step_size: float, signals: list[str]) 
 
 def _text(value) -> str:
     return value.decode() if isinstance(value, bytes) else value
-
-
-def ssp_members(ssp: Path) -> list[str]:
-    with zipfile.ZipFile(ssp) as zf:
-        return zf.namelist()
 
 
 def agreement(fmu_dir: Path, t_end: float = 5.0) -> list[dict]:

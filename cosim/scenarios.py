@@ -62,10 +62,6 @@ class Scenario:
             parameters[fmu].update(values)
         return [Slave(name, self.fmu_path(name), parameters[name]) for name in ("Reference", controller, "Plant")]
 
-    def fmu_parameters(self) -> dict:
-        """FMU instance -> the parameters this scenario sets on it."""
-        return {s.name: dict(s.parameters) for s in self.slaves()}
-
     def write_ssp(self, path: Path) -> Path:
         """This loop as an SSP 1.0 package (the FMUs, connections by name, parameters, step size)."""
         from .ssp import write_ssp
