@@ -1,154 +1,293 @@
-"""Build the project's FMUs into build/fmus/ and validate them.
+"""Build the project's FMUs, both sets, from the compiled core, and validate them.
 
     python build_fmus.py [--force] [--out DIR]
 
-Each FMU is a pythonfmu co-simulation FMU bundling its wrapper script, the
-shared glue ``fmus/fmu_base.py`` and the model package ``hydroservo``; the
-Plant FMU also carries the plant's numba kernels compiled ahead of time, so
-that it starts without numba, and the backstepping FMUs their generated laws
-compiled the same way.  Its
-Linux binary is the status shim (``fmus/status_shim.c``, compiled here with
-the system C compiler) in front of pythonfmu's own library, so that bad
-input is answered with fmi2Error.  Every FMU must pass
-``fmpy.validation.validate_fmu`` with zero problems, or the build fails.
+For every model (the Plant, the Reference and every controller of the
+registry, :mod:`hydroservo.controllers`) it writes
 
-It also writes one SSP 1.0 package per controller into build/ssp/
-(``HydraulicServo_<controller>.ssp``: the three FMUs of the loop, their
-connections by name, the default scenario's parameters and the sample
-period as step size), validated against the SSP schema that FMPy ships.
+* ``DIR/fmus-native/<Model>.fmu``: a native FMI 2.0 co-simulation FMU: the core's
+  sources for this one model with the FMI glue (``fmus/native/fmi2.c``) in
+  ``sources/``, listed in ``<SourceFiles>``, compiled for linux64 (the system
+  C compiler) and win64 (mingw-w64, where installed).  No Python anywhere;
+* ``DIR/fmus/<Model>.fmu``: the pythonfmu FMU: pythonfmu's Python glue
+  (``fmus/python/slave.py``) over the same core library, compiled for both
+  platforms and bundled under a package name unique to the build
+  (``hydroservo_<model>_<digest>``), so that FMUs of any kind and of different
+  builds can share one Python process.  Its binary is the status shim
+  (``fmus/python/status_shim.c``) in front of pythonfmu's export library, so
+  that bad input is answered with fmi2Error;
+* ``DIR/ssp/`` and ``DIR/ssp-native/``: one SSP 1.0 package per controller
+  (``HydraulicServo_<controller>.ssp``: the three FMUs of the loop, their
+  connections by name, the default scenario's parameters and the sample
+  period as step size), validated against the SSP schema FMPy ships.
 
-The build is skipped when a digest of every source that goes into the FMUs
-matches the one stored with the last build.
+Both sets have the same variables (one generator, ``fmus/model_description.py``).
+Every FMU must pass ``fmpy.validation.validate_fmu`` with zero problems, or the
+build fails.  The build is skipped when a digest of everything it is made
+from matches the one stored with the last build.
 """
 from __future__ import annotations
 
 import argparse
 import hashlib
+import shutil
 import subprocess
 import sys
-import sysconfig
 import tempfile
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
+from importlib import metadata
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-FMU_SOURCES = ROOT / "fmus"
-PACKAGE = ROOT / "hydroservo"
-SHIM_SOURCE = FMU_SOURCES / "status_shim.c"
-INNER_NAME = "pythonfmu-export.so"
+sys.path.insert(0, str(ROOT))
 
-#: FMU name -> wrapper script.
-FMUS = {
-    "Plant": FMU_SOURCES / "plant" / "Plant.py",
-    "Reference": FMU_SOURCES / "reference" / "Reference.py",
-    "PI": FMU_SOURCES / "controller" / "PI.py",
-    "BS1": FMU_SOURCES / "controller" / "BS1.py",
-    "BS2": FMU_SOURCES / "controller" / "BS2.py",
-}
+from fmus import compile as native  # noqa: E402
+from fmus import model_description as md  # noqa: E402
+
+FMUS_DIR = ROOT / "fmus"
+DEFAULT_OUT = ROOT / "build"
+SHIM = FMUS_DIR / "python" / "status_shim.c"
+GLUE = FMUS_DIR / "python" / "slave.py"
+BINDING = ROOT / "hydroservo" / "core.py"
+INNER = {"linux64": "pythonfmu-export.so", "win64": "pythonfmu-export.dll"}
 
 
-def source_digest() -> str:
-    """Digest of everything an FMU is built from."""
+def version() -> str:
+    """The project's version (the FMUs' version attribute).
+
+    Returns
+    -------
+    str
+    """
+    try:
+        return metadata.version("hydroservo")
+    except metadata.PackageNotFoundError:
+        return "0.0.0"
+
+
+def specs():
+    """The models to build: the plant, the reference and every registered controller.
+
+    Returns
+    -------
+    list of hydroservo.spec.ModelSpec
+    """
+    from hydroservo import codegen
+    return codegen.core_specs()
+
+
+def source_digest(models) -> str:
+    """Digest of everything the FMUs are built from.
+
+    Returns
+    -------
+    str
+    """
     import pythonfmu
-    h = hashlib.sha256(pythonfmu.__version__.encode())
-    files = sorted(PACKAGE.rglob("*.py")) + sorted(FMU_SOURCES.rglob("*.py")) + [SHIM_SOURCE, Path(__file__)]
+    h = hashlib.sha256(f"{pythonfmu.__version__}\n{native.compiler_versions()}\n{version()}".encode())
+    files = sorted((ROOT / "hydroservo").rglob("*.py")) + sorted((ROOT / "hydroservo" / "csrc").rglob("*.[ch]"))
+    files += sorted(FMUS_DIR.rglob("*.py")) + sorted(FMUS_DIR.rglob("*.c")) + [Path(__file__)]
+    for spec in models:  # controllers registered from outside the tree
+        files += [Path(s) for s in spec.sources if Path(s).is_absolute()]
     for f in files:
         if "__pycache__" in f.parts:
             continue
-        h.update(str(f.relative_to(ROOT)).encode())
+        h.update(str(f).encode())
         h.update(f.read_bytes())
+    h.update(repr([(s.name, s.variables) for s in models]).encode())
     return h.hexdigest()
 
 
-def compile_shim(dest: Path) -> Path:
-    """Compile the status shim for this platform (Linux only)."""
-    import fmpy
-    headers = Path(fmpy.__file__).parent / "c-code"
-    cc = sysconfig.get_config_var("CC") or "cc"
-    out = dest / "status_shim.so"
-    cmd = cc.split() + ["-O2", "-shared", "-fPIC", f"-I{headers}", f'-DINNER_NAME="{INNER_NAME}"',
-                        str(SHIM_SOURCE), "-o", str(out), "-ldl"]
-    subprocess.run(cmd, check=True)
-    return out
+def platforms() -> list:
+    """The platforms this machine can compile for (linux64 always; win64 with mingw-w64).
+
+    Returns
+    -------
+    list of fmus.compile.Platform
+    """
+    return [p for p in native.PLATFORMS.values() if p.available()]
 
 
-def compile_ahead(module, dest: Path) -> Path | None:
-    """Compile ``module``'s numba code ahead of time (``module.compile_ahead_of_time``); None where it cannot."""
+def build_native(spec, out: Path, work: Path) -> Path:
+    """The native FMU of ``spec`` in ``out``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    files = native.model_sources(spec)
+    files["fmi2.c"] = native.NATIVE_GLUE
+    for header in native.fmi_headers():
+        files[header.name] = header
+    names = sorted(files)
+    c_files = sorted(n for n in names if n.endswith(".c")) + ["fmu.c"]
+    root = md.model_description(spec, version(), f"hydroservo {version()} (native core)", False,
+                                source_files=c_files)
+    files["fmu.c"] = native.fmu_source(spec, root.get("guid"))
+    sources = work / "native" / spec.name / "sources"
+    native.write_sources(sources, files)
+    binaries = {p.name: native.compile_library(sources, c_files, work / "native" / spec.name / "binaries" / p.name /
+                                               f"{spec.name}{p.suffix}", p) for p in platforms()}
+    fmu = out / f"{spec.name}.fmu"
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("modelDescription.xml", md.to_bytes(root))
+        for platform, path in binaries.items():
+            zf.write(path, f"binaries/{platform}/{path.name}")
+        for name in sorted(files):
+            zf.write(sources / name, f"sources/{name}")
+    return fmu
+
+
+def build_python(spec, out: Path, work: Path) -> Path:
+    """The pythonfmu FMU of ``spec`` in ``out``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from pythonfmu.builder import FmuBuilder
+    files = native.model_sources(spec)
+    c_files = sorted(n for n in files if n.endswith(".c")) + ["fmu.c"]
+    root = md.model_description(spec, version(), f"hydroservo {version()} (pythonfmu {_pythonfmu()} over the core)",
+                                True)
+    guid = root.get("guid")
+    # the bundle's name: unique to this model and build, so that no two different bundles share a name in a process
+    digest = hashlib.sha256(md.to_bytes(root) + GLUE.read_bytes() + BINDING.read_bytes()
+                            + "".join(str(v) for v in files.values()).encode()).hexdigest()[:10]
+    package = f"hydroservo_{spec.name.lower()}_{digest}"
+    stage = work / "python" / spec.name
+    bundle = stage / package
+    files["fmu.c"] = native.fmu_source(spec, guid)
+    sources = work / "python-sources" / spec.name
+    native.write_sources(sources, files)
+    for p in platforms():
+        library = "hscore.dll" if p.name == "win64" else "libhscore.so"
+        native.compile_library(sources, c_files, bundle / p.name / library, p)
+    (bundle / "__init__.py").write_text(f'"""The code the {spec.name} FMU runs (build {digest})."""\n')
+    shutil.copyfile(GLUE, bundle / "slave.py")
+    shutil.copyfile(BINDING, bundle / "core.py")
+    (bundle / "modelDescription.xml").write_bytes(md.to_bytes(root))
+    script = stage / f"{spec.name}_{digest}.py"
+    script.write_text(f'"""pythonfmu FMU {spec.name}: the core\'s {spec.name} model (build {digest})."""\n'
+                      "import ctypes\n\n"
+                      f"from {package}.slave import CoreSlave\n\n"
+                      "# pythonfmu 0.7's findClass releases this module's dictionary once per fmi2Instantiate (a\n"
+                      "# borrowed reference from PyModule_GetDict); it runs this file each time, and this gives it back\n"
+                      "ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))\n\n\n"
+                      f"class {spec.name}(CoreSlave):\n"
+                      f'    """{spec.description}"""\n\n'
+                      f'    model = "{spec.name}"\n')
+    fmu = out / f"{spec.name}.fmu"
+    sys.path.insert(0, str(stage))
     try:
-        module.compile_ahead_of_time(dest)
-    except Exception as err:  # the FMU then falls back as its module describes
-        print(f"warning: {module.__name__} not compiled ahead of time ({err})", file=sys.stderr)
-        return None
-    return next(dest.glob(f"{module.AOT_MODULE}.*"))
+        FmuBuilder.build_FMU(script, dest=fmu, project_files=[bundle], needsExecutionTool=True,
+                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+    finally:
+        sys.path.remove(str(stage))
+    shims = {p.name: native.compile_library(SHIM.parent, [SHIM.name], work / "shim" / p.name / f"shim{p.suffix}",
+                                            _shim_platform(p)) for p in platforms()}
+    _patch(fmu, spec.name, shims)
+    return fmu
 
 
-def patch(fmu: Path, model_identifier: str, shim: Path, extra: dict[str, Path]) -> None:
-    """Put the shim in front of pythonfmu's linux64 library and add ``extra`` files to ``fmu``."""
-    ours = f"binaries/linux64/{model_identifier}.so"
+def _pythonfmu() -> str:
+    import pythonfmu
+    return pythonfmu.__version__
+
+
+def _shim_platform(p):
+    """The shim's compile: FMI headers from FMPy, dlopen's library on Linux."""
+    from dataclasses import replace
+    headers = native.fmi_headers()[0].parent
+    extra = ("-ldl",) if p.name == "linux64" else ()
+    return replace(p, flags=p.flags + (f"-I{headers}", f'-DINNER_NAME="{INNER[p.name]}"'),
+                   libraries=p.libraries + extra)
+
+
+def _patch(fmu: Path, model_identifier: str, shims: dict) -> None:
+    """Put the status shim in front of pythonfmu's library on each platform."""
     tmp = fmu.with_suffix(".tmp")
+    ours = {f"binaries/{platform}/{model_identifier}{'.dll' if platform == 'win64' else '.so'}": platform
+            for platform in shims}
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
             data = src.read(item.filename)
-            if item.filename == ours:
-                dst.writestr(f"binaries/linux64/{INNER_NAME}", data)
-                dst.write(shim, ours)
+            platform = ours.get(item.filename)
+            if platform is not None:
+                dst.writestr(f"binaries/{platform}/{INNER[platform]}", data)
+                dst.write(shims[platform], item.filename)
             else:
                 dst.writestr(item, data)
-        for arcname, path in extra.items():
-            dst.write(path, arcname)
     tmp.replace(fmu)
 
 
-def build(out: Path, force: bool = False) -> list[Path]:
-    """Build every FMU into ``out``; return their paths."""
+def validate(fmu: Path) -> None:
+    """Raise SystemExit if fmpy's validation finds any problem in ``fmu``."""
     from fmpy.validation import validate_fmu
-    from pythonfmu.builder import FmuBuilder
+    problems = validate_fmu(str(fmu))
+    if problems:
+        raise SystemExit(f"{fmu} fails validation:\n  " + "\n  ".join(problems))
 
-    out.mkdir(parents=True, exist_ok=True)
+
+def build(out: Path = DEFAULT_OUT, force: bool = False, models=None, quiet: bool = False) -> dict:
+    """Build both FMU sets and the SSP packages into ``out``.
+
+    Parameters
+    ----------
+    models : list of ModelSpec, optional
+        The models to build (all by default).
+
+    Returns
+    -------
+    dict
+        ``{"python": folder, "native": folder, "ssp": folder, "ssp-native": folder}``.
+    """
+    out = Path(out)
+    models = models or specs()
+    folders = {"python": out / "fmus", "native": out / "fmus-native", "ssp": out / "ssp",
+               "ssp-native": out / "ssp-native"}
     stamp = out / ".source-digest"
-    digest = source_digest()
-    paths = [out / f"{name}.fmu" for name in FMUS]
-    ssps = [out.parent / "ssp" / f"HydraulicServo_{stem}.ssp" for stem in ("PI", "BS1", "BS2")]
-    if not force and stamp.exists() and stamp.read_text() == digest and all(p.exists() for p in paths + ssps):
-        print(f"FMUs in {out} are up to date")
-        return paths
-    if sys.platform != "linux":
-        raise SystemExit("build_fmus.py builds Linux FMUs (the status shim is compiled for linux64)")
-    for p in (str(FMU_SOURCES), str(ROOT)):
-        if p not in sys.path:
-            sys.path.insert(0, p)
+    digest = source_digest(models)
+    expected = [folders[kind] / f"{s.name}.fmu" for s in models for kind in ("python", "native")]
+    if not force and stamp.exists() and stamp.read_text() == digest and all(p.exists() for p in expected):
+        if not quiet:
+            print(f"FMUs in {out} are up to date")
+        return folders
+    for folder in folders.values():
+        folder.mkdir(parents=True, exist_ok=True)
+    stamp.unlink(missing_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
-        from hydroservo import laws_aot, plant_kernels
-        shim = compile_shim(Path(tmp))
-        compiled = {"Plant": compile_ahead(plant_kernels, Path(tmp))}
-        compiled["BS1"] = compiled["BS2"] = compile_ahead(laws_aot, Path(tmp))
-        for name, script in FMUS.items():
-            fmu = out / f"{name}.fmu"
-            shared = [PACKAGE, FMU_SOURCES / "fmu_base.py"]
-            if name.startswith("BS"):
-                shared.append(FMU_SOURCES / "controller" / "backstepping_fmu.py")
-            FmuBuilder.build_FMU(script, dest=fmu, project_files=shared, canGetAndSetFMUstate=True,
-                                 canSerializeFMUstate=True)
-            extra = {f"resources/{compiled[name].name}": compiled[name]} if compiled.get(name) else {}
-            patch(fmu, name, shim, extra)
-            problems = validate_fmu(str(fmu))
-            if problems:
-                raise SystemExit(f"{fmu} fails validation:\n  " + "\n  ".join(problems))
-            print(f"built {fmu.relative_to(ROOT) if fmu.is_relative_to(ROOT) else fmu}: valid")
-    write_ssps(out.parent / "ssp", out)
+        work = Path(tmp)
+        with ThreadPoolExecutor(max_workers=4) as pool:
+            native_fmus = list(pool.map(lambda s: build_native(s, folders["native"], work), models))
+        python_fmus = [build_python(s, folders["python"], work) for s in models]  # pythonfmu's builder imports
+        for fmu in native_fmus + python_fmus:
+            validate(fmu)
+            if not quiet:
+                print(f"built {fmu.relative_to(ROOT) if fmu.is_relative_to(ROOT) else fmu}: valid")
+    write_ssps(folders["ssp"], folders["python"], quiet)
+    write_ssps(folders["ssp-native"], folders["native"], quiet)
     stamp.write_text(digest)
-    return paths
+    return folders
 
 
-def write_ssps(ssp_dir: Path, fmu_dir: Path) -> list[Path]:
-    """One SSP package per controller: the default (sine) scenario at the default sample period."""
-    from cosim.scenarios import CONTROLLERS, Scenario
+def write_ssps(ssp_dir: Path, fmu_dir: Path, quiet: bool = False) -> list[Path]:
+    """One SSP package per registered controller: the default (sine) scenario at the default sample period.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
     from fmpy.ssp.ssd import read_ssd
+    from hydrostudies.scenarios import Scenario
+    from hydroservo.controllers import CONTROLLERS
     written = []
-    for controller, stem in CONTROLLERS.items():
-        path = Scenario(controller, "sine", fmu_dir=fmu_dir).write_ssp(ssp_dir / f"HydraulicServo_{stem}.ssp")
+    for controller in CONTROLLERS.values():
+        path = Scenario(controller.name, "sine", fmu_dir=fmu_dir).write_ssp(ssp_dir / f"HydraulicServo_{controller.fmu}.ssp")
         read_ssd(str(path), validate=True)  # against the SSP schema fmpy ships
-        print(f"built {path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}: valid")
+        if not quiet:
+            print(f"built {path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}: valid")
         written.append(path)
     return written
 
@@ -156,9 +295,13 @@ def write_ssps(ssp_dir: Path, fmu_dir: Path) -> list[Path]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--force", action="store_true", help="rebuild even if the sources did not change")
-    parser.add_argument("--out", type=Path, default=ROOT / "build" / "fmus", help="output folder")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default build/)")
     args = parser.parse_args(argv)
-    build(args.out, force=args.force)
+    try:
+        build(args.out, force=args.force)
+    except (RuntimeError, OSError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -2,27 +2,34 @@
 
 The master knows FMUs and signal names, nothing of what they model:
 
-* every input is connected to the one output of another FMU that has the
-  same name (an input with no such output keeps its start value; an input
-  with two candidate outputs is an error);
-* all FMUs advance with one fixed communication step, in a fixed order;
-* every output of every FMU is recorded at every communication point.
+* every input is connected to the one output of another participant that has
+  the same name (an input with no such output keeps its start value; an
+  input with two candidate outputs is an error);
+* all participants advance with one fixed communication step, in a fixed order;
+* every output of every participant is recorded at every communication point.
+
+A participant is a :class:`Slave` (an FMU) or anything with the same protocol:
+a name, ``input_signals()``, ``output_signals()``, ``start()``,
+``stepper_functions()`` (a component and the addresses of its fmi2SetReal,
+fmi2GetReal and fmi2DoStep), ``last_error()`` and ``free_instance()``.  The
+stepping loop itself is compiled (``cosim/stepper.c``) and runs chunk by
+chunk; between chunks the master hands the rows to its sinks (a CSV that
+grows as the run goes, :mod:`cosim.recording`), reports progress and notices
+an interrupt.
 
 Coupling schemes
 ----------------
-``"gauss-seidel"`` (default) steps the FMUs in the order given.  An FMU's
-inputs take the values its sources had at the start of the step, with one
-exception: an output declared ``variability="discrete"`` by an FMU that
-comes earlier in the order (a sampled controller's zero-order-held command,
-computed in that FMU's ``doStep`` from its inputs at the start of the step)
+``"gauss-seidel"`` (default) steps the participants in the order given.  A
+participant's inputs take the values its sources had at the start of the
+step, with one exception: an output declared ``variability="discrete"`` by a
+participant earlier in the order (a sampled controller's zero-order-held
+command, computed in its ``doStep`` from its inputs at the start of the step)
 takes effect in the same step.  For the order reference, controller, plant
-this is the usual sampled-data loop with zero computation delay: at t_k the
-controller samples y(t_k) and y_r(t_k) and the plant is driven by the new
-command over [t_k, t_k+1].
+this is the usual sampled-data loop with zero computation delay.
 
-``"jacobi"`` steps every FMU on the values of the previous communication
-point, as parallel masters do (libcosim's fixed-step algorithm among them);
-the sampled command then reaches the plant one step later.
+``"jacobi"`` steps every participant on the values of the previous
+communication point, as parallel masters do (libcosim's fixed-step algorithm
+among them); the sampled command then reaches the plant one step later.
 
 Recording
 ---------
@@ -34,8 +41,11 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import importlib.machinery
 import os
 import shutil
+import signal
+import threading
 import time
 import weakref
 import zipfile
@@ -43,33 +53,41 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fmpy import read_model_description
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE)
 
 SCHEMES = ("gauss-seidel", "jacobi")
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
 
 
 class CoSimulationError(RuntimeError):
-    """An FMU refused a call.  ``recording`` holds the rows completed before it."""
+    """A participant refused a call, or the run was interrupted.  ``recording`` holds the rows completed before."""
 
     def __init__(self, fmu: str, time: float, message: str, recording=None, status: int | None = None):
         super().__init__(f"{fmu} at t = {time:g} s: {message}")
         self.fmu, self.time, self.message, self.recording, self.status = fmu, time, message, recording, status
 
 
+class Interrupted(CoSimulationError):
+    """The run was interrupted (Ctrl-C); ``recording`` holds the rows completed before."""
+
+
 def cache_dir() -> Path:
-    """Where extracted FMUs are kept (``$HYDROSERVO_CACHE`` or ~/.cache/hydroservo)."""
+    """Where extracted FMUs are kept (``$HYDROSERVO_CACHE`` or ~/.cache/hydroservo).
+
+    Returns
+    -------
+    pathlib.Path
+    """
     root = os.environ.get("HYDROSERVO_CACHE") or Path.home() / ".cache" / "hydroservo"
     return Path(root) / "fmus"
 
 
 def extract_cached(path: Path) -> Path:
-    """Extract ``path`` once per content into the cache and return the folder.
+    """Extract the FMU ``path`` once per content into the cache and return the folder.
 
-    Reusing one folder per FMU lets the FMUs keep files they write next to
-    their sources (numba's compiled-code cache) from run to run.
+    Returns
+    -------
+    pathlib.Path
     """
     digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
     target = cache_dir() / f"{Path(path).stem}-{digest}"
@@ -87,9 +105,9 @@ def extract_cached(path: Path) -> Path:
     return target
 
 
-@dataclass
+@dataclass(frozen=True)
 class Signal:
-    """A recorded output: FMU instance, variable name and unit."""
+    """A recorded output: participant, variable name, unit, and whether it is discrete."""
 
     fmu: str
     name: str
@@ -97,19 +115,45 @@ class Signal:
     discrete: bool
 
 
+@dataclass(frozen=True)
+class Port:
+    """An input or output of a participant, as the master sees it."""
+
+    name: str
+    value_reference: int
+    unit: str = ""
+    discrete: bool = False
+
+
 class Slave:
-    """One FMU instance, driven through the raw FMI 2.0 C functions."""
+    """One FMU instance, driven through the FMI 2.0 C functions, with FMPy's names for the life cycle.
+
+    Parameters
+    ----------
+    name : str
+        Instance name, unique in a co-simulation.
+    path : path
+        The .fmu file.
+    parameters : dict, optional
+        Values set by :meth:`start` in initialisation mode.
+    logger : callable, optional
+        ``logger(instance, status, message)`` for every message the FMU logs.
+    """
 
     def __init__(self, name: str, path: Path, parameters: dict | None = None, logger=None):
+        from fmpy import read_model_description
         self.name = name
         self.path = Path(path)
-        self.md = read_model_description(str(self.path))
+        if not self.path.is_file():
+            raise FileNotFoundError(f"{self.path} not found")
+        try:
+            self.md = read_model_description(str(self.path))
+        except Exception as err:
+            raise ValueError(f"{self.path} is not a readable FMU ({type(err).__name__}: {err})") from None
         if self.md.coSimulation is None:
             raise ValueError(f"{self.path} is not a co-simulation FMU")
         self.guid = self.md.guid
         self.variables = {v.name: v for v in self.md.modelVariables}
-        self.outputs = [v for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
-        self.inputs = [v for v in self.md.modelVariables if v.causality == "input" and v.type == "Real"]
         self.parameters = dict(parameters or {})
         for key in self.parameters:
             var = self.variables.get(key)
@@ -120,81 +164,232 @@ class Slave:
         self.fmu = None
         self.fatal = False
 
+    # -- the participant protocol ---------------------------------------------------------
+    def output_signals(self) -> list[Port]:
+        """The Real outputs, in model-description order.
+
+        Returns
+        -------
+        list of Port
+        """
+        return [Port(v.name, v.valueReference, _unit(v), v.variability == "discrete")
+                for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+
+    def input_signals(self) -> list[Port]:
+        """The Real inputs, in model-description order.
+
+        Returns
+        -------
+        list of Port
+        """
+        return [Port(v.name, v.valueReference, _unit(v)) for v in self.md.modelVariables
+                if v.causality == "input" and v.type == "Real"]
+
+    def describe(self) -> dict:
+        """What the recording's metadata says of this participant.
+
+        Returns
+        -------
+        dict
+        """
+        return {"file": str(self.path), "guid": self.guid, "parameters": self.parameters, "defaults": self.defaults()}
+
     def defaults(self) -> dict:
-        """Start values of the parameters as the model description declares them."""
+        """Start values of the parameters as the model description declares them.
+
+        Returns
+        -------
+        dict
+        """
         values = {}
         for v in self.md.modelVariables:
             if v.causality == "parameter" and v.start is not None:
-                values[v.name] = float(v.start) if v.type == "Real" else v.start
+                values[v.name] = float(v.start) if v.type == "Real" else (
+                    int(v.start) if v.type in ("Integer", "Enumeration") else v.start)
         return values
 
-    # -- life cycle ---------------------------------------------------------
-    def instantiate(self, start_time: float, stop_time: float) -> None:
+    def start(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """Instantiate, set up the experiment, set the parameters and initialise: ready to step."""
+        self.instantiate()
+        self.setup_experiment(start_time, stop_time)
+        self.enter_initialization_mode()
+        for key, value in self.parameters.items():
+            self.set(key, value, start_time)
+        self.exit_initialization_mode(start_time)
+
+    def stepper_functions(self) -> tuple[int, int, int, int]:
+        """(component, fmi2SetReal, fmi2GetReal, fmi2DoStep) addresses, for the compiled stepper.
+
+        Returns
+        -------
+        tuple of int
+        """
+        dll = self.fmu.dll
+        address = lambda f: ctypes.cast(getattr(dll, f), ctypes.c_void_p).value  # noqa: E731
+        return self.component, address("fmi2SetReal"), address("fmi2GetReal"), address("fmi2DoStep")
+
+    # -- life cycle -----------------------------------------------------------------------------
+    def instantiate(self) -> None:
+        """fmi2Instantiate (the FMU extracted once per content into :func:`cache_dir`)."""
+        from fmpy.fmi2 import FMU2Slave
         unzipdir = extract_cached(self.path)
         self.fmu = FMU2Slave(guid=self.guid, unzipDirectory=str(unzipdir),
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
         self._callbacks = _callbacks_for(self)
-        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
-        dll = self.fmu.dll
-        self._c = self.fmu.component
+        try:
+            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
+        except Exception as err:
+            raise CoSimulationError(self.name, 0.0, self.last_error(f"fmi2Instantiate failed ({err})"), status=4)
+        self.component = self.fmu.component
         p, d, n, i = ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t, ctypes.c_int
-        self._do_step = _raw(dll, "fmi2DoStep", [p, d, d, i])
-        self._get_real = _raw(dll, "fmi2GetReal", [p, p, n, p])
-        self._set_real = _raw(dll, "fmi2SetReal", [p, p, n, p])
-        self._set = {"Real": (_raw(dll, "fmi2SetReal", [p, p, n, p]), ctypes.c_double, float),
-                     "Integer": (_raw(dll, "fmi2SetInteger", [p, p, n, p]), ctypes.c_int, int),
-                     "Boolean": (_raw(dll, "fmi2SetBoolean", [p, p, n, p]), ctypes.c_int, lambda x: int(bool(x))),
-                     "String": (_raw(dll, "fmi2SetString", [p, p, n, p]), ctypes.c_char_p, lambda x: str(x).encode())}
-        self._set["Enumeration"] = self._set["Integer"]
-        self.out_vr = (ctypes.c_uint32 * len(self.outputs))(*[v.valueReference for v in self.outputs])
-        self._check(_raw(dll, "fmi2SetupExperiment", [p, i, d, d, i, d])(self._c, 0, 0.0, start_time, 1, stop_time),
-                    "fmi2SetupExperiment", start_time)
-        self._check(_raw(dll, "fmi2EnterInitializationMode", [p])(self._c), "fmi2EnterInitializationMode",
-                    start_time)
-        for key, value in self.parameters.items():
-            self.set(key, value, start_time)
+        dll = self.fmu.dll
+        self._functions = {
+            "fmi2SetupExperiment": _raw(dll, "fmi2SetupExperiment", [p, i, d, d, i, d]),
+            "fmi2EnterInitializationMode": _raw(dll, "fmi2EnterInitializationMode", [p]),
+            "fmi2ExitInitializationMode": _raw(dll, "fmi2ExitInitializationMode", [p]),
+            "fmi2DoStep": _raw(dll, "fmi2DoStep", [p, d, d, i]),
+            "fmi2Terminate": _raw(dll, "fmi2Terminate", [p]),
+            "fmi2Reset": _raw(dll, "fmi2Reset", [p]),
+            "Real": (_raw(dll, "fmi2SetReal", [p, p, n, p]), ctypes.c_double),
+            "Integer": (_raw(dll, "fmi2SetInteger", [p, p, n, p]), ctypes.c_int),
+            "Boolean": (_raw(dll, "fmi2SetBoolean", [p, p, n, p]), ctypes.c_int),
+            "String": (_raw(dll, "fmi2SetString", [p, p, n, p]), ctypes.c_char_p),
+            "fmi2GetReal": _raw(dll, "fmi2GetReal", [p, p, n, p]),
+        }
+        self._functions["Enumeration"] = self._functions["Integer"]
 
-    def set(self, name: str, value, t: float) -> None:
-        """Set one variable by name (Real, Integer, Boolean or String)."""
-        var = self.variables[name]
-        function, ctype, convert = self._set[var.type]
-        status = function(self._c, (ctypes.c_uint32 * 1)(var.valueReference), 1, (ctype * 1)(convert(value)))
-        self._check(status, f"setting {name} = {value!r}", t)
+    def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """fmi2SetupExperiment."""
+        self._call("fmi2SetupExperiment", 0, 0.0, start_time, stop_time is not None,
+                   0.0 if stop_time is None else stop_time, t=start_time)
 
-    def exit_initialization(self, t: float) -> None:
-        self._check(_raw(self.fmu.dll, "fmi2ExitInitializationMode", [ctypes.c_void_p])(self._c),
-                    "fmi2ExitInitializationMode", t)
+    def enter_initialization_mode(self, t: float = 0.0) -> None:
+        """fmi2EnterInitializationMode."""
+        self._call("fmi2EnterInitializationMode", t=t)
 
-    def free(self) -> None:
+    def exit_initialization_mode(self, t: float = 0.0) -> None:
+        """fmi2ExitInitializationMode."""
+        self._call("fmi2ExitInitializationMode", t=t)
+
+    def do_step(self, t: float, h: float) -> None:
+        """fmi2DoStep from ``t`` over ``h``."""
+        self._call("fmi2DoStep", t, h, 1, t=t)
+
+    def terminate(self, t: float = 0.0) -> None:
+        """fmi2Terminate."""
+        self._call("fmi2Terminate", t=t)
+
+    def reset(self) -> None:
+        """fmi2Reset: the instance is back at its start values, ready for :meth:`setup_experiment`."""
+        self._call("fmi2Reset", t=0.0)
+
+    def free_instance(self) -> None:
         """Terminate and free the instance; after fmi2Fatal the standard allows no further call."""
         if self.fmu is not None and not self.fatal:
             try:
-                self.fmu.fmi2Terminate(self._c)
+                self.fmu.fmi2Terminate(self.component)
                 self.fmu.freeInstance()
             except Exception:
                 pass
         self.fmu = None
 
-    # -- errors ---------------------------------------------------------------
+    # -- variables ---------------------------------------------------------------------------------
+    def set(self, name: str, value, t: float = 0.0) -> None:
+        """Set one variable by name (Real, Integer, Enumeration, Boolean or String).
+
+        An Integer or Enumeration must be given a whole number within 32 bits: the master refuses
+        anything else with an error naming the variable, before the FMU sees it.
+        """
+        var = self.variables.get(name)
+        if var is None:
+            raise ValueError(f"{self.name}: {self.path.name} has no variable {name!r}")
+        value = coerce(var.type, name, value)
+        function, ctype = self._functions[var.type]
+        raw = value.encode() if var.type == "String" else value
+        status = function(self.component, (ctypes.c_uint32 * 1)(var.valueReference), 1, (ctype * 1)(raw))
+        self._check(status, f"setting {name} = {value!r}", t)
+
+    def get_real(self, value_references) -> list[float]:
+        """fmi2GetReal of ``value_references``.
+
+        Returns
+        -------
+        list of float
+        """
+        n = len(value_references)
+        out = (ctypes.c_double * n)()
+        self._check(self._functions["fmi2GetReal"](self.component, (ctypes.c_uint32 * n)(*value_references), n, out),
+                    "fmi2GetReal", 0.0)
+        return list(out)
+
+    # -- errors -----------------------------------------------------------------------------------
     def log(self, status: int, text: str) -> None:
         self.messages.append((status, text))
         if self._logger is not None:
             self._logger(self.name, status, text)
 
-    def _check(self, status: int, what: str, t: float) -> None:
-        if status > 1:  # Discard, Error, Fatal
-            raise self.error(status, what, t)
-
     def error(self, status: int, what: str, t: float) -> CoSimulationError:
+        """The error of a call that returned ``status``, with the FMU's last message.
+
+        Returns
+        -------
+        CoSimulationError
+        """
         self.fatal = self.fatal or status >= 4
         return CoSimulationError(self.name, t, self.last_error(f"{what} returned fmi2{STATUS[status]}"),
                                  status=status)
 
-    def last_error(self, fallback: str) -> str:
+    def last_error(self, fallback: str = "") -> str:
+        """The FMU's last message of status Discard or worse, else ``fallback``.
+
+        Returns
+        -------
+        str
+        """
         for status, text in reversed(self.messages):
             if status >= 2:
                 return text
         return fallback
+
+    def _call(self, function: str, *args, t: float) -> None:
+        self._check(self._functions[function](self.component, *args), function, t)
+
+    def _check(self, status: int, what: str, t: float) -> None:
+        if status > 1:  # Discard, Error, Fatal
+            raise self.error(status, what, t)
+
+
+def coerce(kind: str, name: str, value):
+    """``value`` as the FMI type ``kind`` needs it, or ValueError naming ``name``.
+
+    Returns
+    -------
+    float, int, bool or str
+    """
+    if kind == "Real":
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} = {value!r} is not a number") from None
+    if kind in ("Integer", "Enumeration"):
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} = {value!r} is not an integer") from None
+        if not (np.isfinite(number) and number == int(number)):
+            raise ValueError(f"{name} = {value!r} is not an integer")
+        if not -2 ** 31 <= int(number) < 2 ** 31:
+            raise ValueError(f"{name} = {value!r} does not fit an FMI Integer (32 bits)")
+        return int(number)
+    if kind == "Boolean":
+        if value in (True, False, 0, 1, "true", "false", "0", "1"):
+            return value in (True, 1, "true", "1")
+        raise ValueError(f"{name} = {value!r} is not a Boolean")
+    return str(value)
+
+
+def _unit(variable) -> str:
+    return variable.unit or (variable.declaredType.unit if variable.declaredType is not None else "") or ""
 
 
 def _raw(dll, name, argtypes):
@@ -219,10 +414,12 @@ def _dispatch(env, instance, status, category, message):
         slave.log(status, message.decode("utf-8", "replace") if message else "")
 
 
-def _callbacks_for(slave) -> fmi2CallbackFunctions:
+def _callbacks_for(slave):
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
     global _TEMPLATE
     if _TEMPLATE is None:
-        from fmpy import calloc, free
         _TEMPLATE = fmi2CallbackFunctions()
         _TEMPLATE.logger = fmi2CallbackLoggerTYPE(_dispatch)
         _TEMPLATE.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -250,28 +447,52 @@ class Recording:
     metadata: dict = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
-        """The column of a signal, by ``name`` or ``"FMU.name"``."""
+        """The column of a signal, by ``name`` or ``"FMU.name"``.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
         matches = [j for j, s in enumerate(self.signals) if name in (s.name, f"{s.fmu}.{s.name}")]
         if len(matches) != 1:
             raise KeyError(f"{name!r} names {len(matches)} recorded signals")
         return self.data[:, matches[0]]
 
     def names(self) -> list[str]:
-        """Column names: the signal name, qualified by the FMU where two FMUs share it."""
-        counts = {}
-        for s in self.signals:
-            counts[s.name] = counts.get(s.name, 0) + 1
-        return [s.name if counts[s.name] == 1 else f"{s.fmu}.{s.name}" for s in self.signals]
+        """Column names: the signal name, qualified by the participant where two share it.
+
+        Returns
+        -------
+        list of str
+        """
+        return column_names(self.signals)
+
+
+def column_names(signals) -> list[str]:
+    """Column names of ``signals``: the signal name, qualified by its participant where two share it.
+
+    Returns
+    -------
+    list of str
+    """
+    counts = {}
+    for s in signals:
+        counts[s.name] = counts.get(s.name, 0) + 1
+    return [s.name if counts[s.name] == 1 else f"{s.fmu}.{s.name}" for s in signals]
 
 
 def connect_by_name(signatures):
-    """Connections between FMUs by signal name.
+    """Connections between participants by signal name.
 
-    ``signatures`` lists (instance, output names, input names).  Each input
-    connects to the one output of another instance with its name; returns
-    (connections as (source, output, target, input), unconnected inputs as
-    "instance.input").  An input that matches outputs of two instances is an
-    error.
+    Parameters
+    ----------
+    signatures : list of (instance, output names, input names)
+
+    Returns
+    -------
+    connections : list of (source, output, target, input)
+    unconnected : list of str
+        Inputs with no source, as "instance.input".
     """
     by_name = {}
     for instance, outputs, _ in signatures:
@@ -290,20 +511,56 @@ def connect_by_name(signatures):
     return connections, unconnected
 
 
+class _Participant(ctypes.Structure):
+    _fields_ = [("component", ctypes.c_void_p), ("set_real", ctypes.c_void_p), ("get_real", ctypes.c_void_p),
+                ("do_step", ctypes.c_void_p), ("n_inputs", ctypes.c_int64), ("input_vr", ctypes.c_void_p),
+                ("input_column", ctypes.c_void_p), ("n_outputs", ctypes.c_int64), ("output_vr", ctypes.c_void_p),
+                ("output_column", ctypes.c_int64), ("n_discrete", ctypes.c_int64), ("discrete_column", ctypes.c_void_p)]
+
+
+class _Failure(ctypes.Structure):
+    _fields_ = [("step", ctypes.c_int64), ("participant", ctypes.c_int64), ("call", ctypes.c_int64),
+                ("status", ctypes.c_int64)]
+
+
+def _stepper():
+    global _STEPPER
+    if _STEPPER is None:
+        here = Path(__file__).resolve().parent
+        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+            path = here / f"_stepper{suffix}"
+            if path.exists():
+                dll = ctypes.CDLL(str(path))
+                break
+        else:
+            raise FileNotFoundError(f"the compiled stepper is missing from {here} (install the package: pip install -e .)")
+        f = dll.cs_run
+        i64, p = ctypes.c_int64, ctypes.c_void_p
+        f.restype = i64
+        f.argtypes = [p, i64, i64, i64, i64, i64, i64, p, i64, p, ctypes.POINTER(_Failure), ctypes.POINTER(i64)]
+        _STEPPER = f
+    return _STEPPER
+
+
+_STEPPER = None
+#: Wall time the master aims at per chunk: short enough for progress and Ctrl-C, long enough to cost nothing.
+CHUNK_SECONDS = 0.2
+
+
 class CoSimulation:
-    """FMUs connected by signal name, stepped together at a fixed rate.
+    """Participants connected by signal name, stepped together at a fixed rate.
 
     Parameters
     ----------
-    slaves : list of Slave
-        In stepping order.
+    slaves : list
+        Participants (:class:`Slave`, or core instances), in stepping order.
     step_size : float
-        Communication step [s], > 0.
+        Communication step [s], > 0, a whole number of nanoseconds.
     scheme : {"gauss-seidel", "jacobi"}
         Coupling scheme (see the module docstring).
     """
 
-    def __init__(self, slaves: list[Slave], step_size: float, scheme: str = "gauss-seidel"):
+    def __init__(self, slaves: list, step_size: float, scheme: str = "gauss-seidel"):
         if not (step_size > 0.0 and np.isfinite(step_size)):
             raise ValueError(f"step size {step_size} s must be a positive number")
         if scheme not in SCHEMES:
@@ -313,111 +570,273 @@ class CoSimulation:
             raise ValueError(f"FMU instance names {names} are not unique")
         self.slaves, self.step_size, self.scheme = slaves, float(step_size), scheme
         self.signals: list[Signal] = []
-        self._column = {}
+        self._outputs, self._inputs, self._first_column = {}, {}, {}
+        column = {}
         for s in slaves:
-            s.col0 = len(self.signals)
-            for v in s.outputs:
-                self._column[(s.name, v.name)] = len(self.signals)
-                self.signals.append(Signal(s.name, v.name, v.unit or (v.declaredType.unit if v.declaredType else "")
-                                           or "", v.variability == "discrete"))
-        # (source FMU, output, destination FMU, input)
+            self._first_column[s.name] = len(self.signals)
+            self._outputs[s.name] = s.output_signals()
+            self._inputs[s.name] = s.input_signals()
+            for port in self._outputs[s.name]:
+                column[(s.name, port.name)] = len(self.signals)
+                self.signals.append(Signal(s.name, port.name, port.unit, port.discrete))
+        # (source, output, destination, input)
         self.connections, self.unconnected = connect_by_name(
-            [(s.name, [v.name for v in s.outputs], [v.name for v in s.inputs]) for s in slaves])
-        by_instance = {s.name: s for s in slaves}
-        for s in slaves:
-            s.in_vr, s.in_columns = [], []
+            [(s.name, [p.name for p in self._outputs[s.name]], [p.name for p in self._inputs[s.name]])
+             for s in slaves])
+        self._wiring = {s.name: ([], []) for s in slaves}  # destination -> (input vrs, source columns)
         for source, output, target, input_ in self.connections:
-            s = by_instance[target]
-            s.in_vr.append(s.variables[input_].valueReference)
-            s.in_columns.append(self._column[(source, output)])
+            vr = next(p.value_reference for p in self._inputs[target] if p.name == input_)
+            self._wiring[target][0].append(vr)
+            self._wiring[target][1].append(column[(source, output)])
 
-    def run(self, t_end: float, t_start: float = 0.0, progress=None) -> Recording:
-        """Simulate from ``t_start`` to ``t_end``; raise CoSimulationError with the partial recording."""
+    def grid(self, t_end: float, t_start: float = 0.0) -> tuple[int, int, int]:
+        """(n_steps, t_start in ns, step in ns) of a run: communication points on whole nanoseconds.
+
+        Returns
+        -------
+        tuple of int
+        """
         h = self.step_size
         n_steps = int(round((t_end - t_start) / h))
         if n_steps < 1 or abs(t_start + n_steps * h - t_end) > 1e-9 * max(1.0, abs(t_end)):
             raise ValueError(f"the run of {t_end - t_start} s is not a whole number (>= 1) of steps of {h} s")
-        # communication points on a grid of whole nanoseconds, as libcosim counts time: the same
-        # times, to the last bit, in both tools
         h_ns, t0_ns = round(h * 1e9), round(t_start * 1e9)
         if abs(h_ns - h * 1e9) > 1e-6 * h * 1e9 or h_ns < 1:
             raise ValueError(f"step size {h} s is not a whole number of nanoseconds")
-        times = (t0_ns + h_ns * np.arange(n_steps + 1, dtype=np.int64)) / 1e9
-        ncol = len(self.signals)
-        data = np.full((n_steps + 1, ncol), np.nan)
-        meta = {"step_size": h, "t_start": t_start, "t_end": t_end, "scheme": self.scheme,
+        return n_steps, t0_ns, h_ns
+
+    def run(self, t_end: float, t_start: float = 0.0, record=None, sinks=(), progress=None,
+            start: bool = True) -> Recording:
+        """Simulate from ``t_start`` to ``t_end``.
+
+        Parameters
+        ----------
+        record : list of str, optional
+            The signals (names or "FMU.name") the returned recording keeps; all by default,
+            none with ``()`` (the sinks still get every signal).
+        sinks : sequence
+            Objects with ``open(signals, metadata)``, ``write(times, rows)`` and
+            ``close(metadata, error)`` that receive the rows as the run goes.
+        progress : callable, optional
+            ``progress(steps done, steps)`` between chunks.
+        start : bool
+            Start (instantiate and initialise) the participants; False for participants that
+            were started already (reset and reused between runs).
+
+        Returns
+        -------
+        Recording
+            The signals kept, at every communication point.
+
+        Raises
+        ------
+        CoSimulationError
+            A participant refused a call; its ``recording`` holds the rows completed before.
+        Interrupted
+            Ctrl-C during the run, with the rows completed before.
+        """
+        n_steps, t0_ns, h_ns = self.grid(t_end, t_start)
+        keep = self._kept_columns(record)
+        meta = {"step_size": self.step_size, "t_start": t_start, "t_end": t_end, "scheme": self.scheme,
                 "order": [s.name for s in self.slaves], "connections": [list(c) for c in self.connections],
                 "unconnected_inputs": self.unconnected,
-                "fmus": {s.name: {"file": str(s.path), "guid": s.guid, "parameters": s.parameters,
-                                  "defaults": s.defaults()} for s in self.slaves}}
-        self._done = -1  # rows 0.._done are complete; none before initialisation
+                "fmus": {s.name: s.describe() for s in self.slaves}}
+        # only what is kept grows with the run: the sinks take every row as it comes
+        kept = _Columns(len(keep))
+        self._written = 0  # rows final and handed to the sinks
         wall0 = time.perf_counter()
+        opened = []
+        interrupt = _InterruptFlag()
+
+        def recording() -> Recording:
+            times, data = kept.arrays()
+            m = dict(meta, wall_time=time.perf_counter() - wall0, completed_steps=max(self._written - 1, 0))
+            return Recording(times, [self.signals[j] for j in keep], data, m)
+
         try:
+            for sink in sinks:
+                sink.open(self.signals, meta)
+                opened.append(sink)
+            if start:
+                for s in self.slaves:
+                    _start(s, t_start, t_end)
+            row0 = np.zeros(len(self.signals))
             for s in self.slaves:
-                s.instantiate(t_start, t_end)
-            for s in self.slaves:
-                s.exit_initialization(t_start)
-            for s in self.slaves:
-                status = s._get_real(s._c, s.out_vr, len(s.outputs), data.ctypes.data + 8 * s.col0)
-                s._check(status, "fmi2GetReal", t_start)
-            self._done = 0
-            self._loop(times, data, progress)
+                outputs = self._outputs[s.name]
+                row0[self._first_column[s.name]:self._first_column[s.name] + len(outputs)] = \
+                    _get_outputs(s, outputs, t_start)
+            with interrupt:
+                self._loop(n_steps, t0_ns, h_ns, row0, keep, kept, opened, progress, interrupt)
         except CoSimulationError as err:
-            err.recording = self._recording(times, data, meta, wall0)
+            err.recording = recording()
+            _close(opened, err.recording.metadata, str(err))
             raise
+        except KeyboardInterrupt:
+            rec = recording()
+            t = rec.time[-1] if len(rec.time) else t_start
+            err = Interrupted("master", t, "interrupted by the user", rec)
+            _close(opened, rec.metadata, str(err))
+            raise err from None
         finally:
             for s in self.slaves:
-                s.free()
-        return self._recording(times, data, meta, wall0)
+                s.free_instance()
+        result = recording()
+        _close(opened, result.metadata, None)
+        return result
 
-    def _recording(self, times, data, meta, wall0) -> Recording:
-        rows = self._done + 1
-        meta = dict(meta, wall_time=time.perf_counter() - wall0, completed_steps=max(self._done, 0))
-        return Recording(times[:rows].copy(), list(self.signals), data[:rows].copy(), meta)
+    def _kept_columns(self, record) -> list[int]:
+        if record is None:
+            return list(range(len(self.signals)))
+        out = []
+        for name in record:
+            matches = [j for j, s in enumerate(self.signals) if name in (s.name, f"{s.fmu}.{s.name}")]
+            if len(matches) != 1:
+                raise KeyError(f"{name!r} names {len(matches)} signals of the co-simulation")
+            out.append(matches[0])
+        return out
 
-    def _loop(self, times, data, progress) -> None:
-        """Step every FMU over every communication interval, counting the completed ones in ``_done``.
+    def _loop(self, n_steps, t0_ns, h_ns, row0, keep, kept, sinks, progress, interrupt) -> None:
+        """Step in chunks with the compiled stepper, handing the final rows to ``kept`` and the sinks.
 
-        Inputs are read from row k.  In Gauss-Seidel a discrete output read
-        after a step is copied from row k+1 into row k, so the FMUs later in
-        the order read the new command within the same step.
+        The row of t_k is final once step k has run (in Gauss-Seidel that step writes the commands it
+        computes into it), so after each chunk the last row waits for the next chunk; it is handed over
+        when the run ends, fails or is interrupted.
         """
+        n_columns = len(self.signals)
         gauss_seidel = self.scheme == "gauss-seidel"
-        n_steps = len(times) - 1
-        plan = []
-        for s in self.slaves:
-            n_in = len(s.in_vr)
-            buf = np.zeros(n_in)
-            discrete = [s.col0 + j for j, v in enumerate(s.outputs) if v.variability == "discrete"]
-            plan.append((s, n_in, (ctypes.c_uint32 * n_in)(*s.in_vr), buf, buf.ctypes.data,
-                         np.array(s.in_columns, dtype=np.intp), discrete if gauss_seidel else []))
-        base = data.ctypes.data
-        stride = data.strides[0]
-        next_report = time.perf_counter() + 0.5
-        for k in range(n_steps):
-            t = times[k]
-            # the step from one grid point to the next, so that an FMU's t + h is the next point exactly
-            h = times[k + 1] - t
-            now = data[k]
-            row_next = base + (k + 1) * stride
-            for s, n_in, in_vr, buf, buf_ptr, columns, discrete in plan:
-                c = s._c
-                if n_in:
-                    np.take(now, columns, out=buf)
-                    status = s._set_real(c, in_vr, n_in, buf_ptr)
-                    if status > 1:
-                        raise s.error(status, "fmi2SetReal", t)
-                status = s._do_step(c, t, h, 1)
-                if status > 1:
-                    raise s.error(status, "fmi2DoStep", t)
-                status = s._get_real(c, s.out_vr, len(s.outputs), row_next + 8 * s.col0)
-                if status > 1:
-                    raise s.error(status, "fmi2GetReal", t)
-                if discrete:
-                    data[k, discrete] = data[k + 1, discrete]
-            self._done = k + 1
-            if progress is not None and time.perf_counter() > next_report:
-                progress(k + 1, n_steps)
-                next_report = time.perf_counter() + 0.5
-        if progress is not None:
-            progress(n_steps, n_steps)
+        participants = (_Participant * len(self.slaves))()
+        arrays = []  # keep the ctypes arrays alive while the stepper reads them
+        for j, s in enumerate(self.slaves):
+            component, set_real, get_real, do_step = s.stepper_functions()
+            in_vr, in_col = self._wiring[s.name]
+            outputs = self._outputs[s.name]
+            first = self._first_column[s.name]
+            discrete = [first + k for k, p in enumerate(outputs) if p.discrete] if gauss_seidel else []
+            a = ((ctypes.c_uint * max(len(in_vr), 1))(*in_vr), (ctypes.c_int64 * max(len(in_col), 1))(*in_col),
+                 (ctypes.c_uint * max(len(outputs), 1))(*[p.value_reference for p in outputs]),
+                 (ctypes.c_int64 * max(len(discrete), 1))(*discrete))
+            arrays.append(a)
+            participants[j] = _Participant(component, set_real, get_real, do_step, len(in_vr),
+                                           ctypes.addressof(a[0]), ctypes.addressof(a[1]), len(outputs),
+                                           ctypes.addressof(a[2]), first, len(discrete), ctypes.addressof(a[3]))
+        largest = max([len(v[0]) for v in self._wiring.values()] + [1])
+        buffer = np.zeros(largest)
+        failure, completed = _Failure(), ctypes.c_int64()
+        stepper = _stepper()
+
+        def hand_over(block, k0):
+            times = (t0_ns + h_ns * np.arange(k0, k0 + len(block), dtype=np.int64)) / 1e9
+            kept.append(times, block[:, keep])
+            for sink in sinks:
+                sink.write(times, block)
+            self._written = k0 + len(block)
+
+        chunk = 64
+        k = 0
+        rows = np.zeros((chunk + 1, n_columns))
+        rows[0] = row0
+        try:
+            while k < n_steps:
+                m = min(chunk, n_steps - k)
+                if rows.shape[0] < m + 1:
+                    carry = rows[0].copy()
+                    rows = np.zeros((m + 1, n_columns))
+                    rows[0] = carry
+                wall = time.perf_counter()
+                status = stepper(ctypes.addressof(participants), len(self.slaves), int(gauss_seidel), t0_ns, h_ns,
+                                 k, k + m, rows.ctypes.data, n_columns, buffer.ctypes.data, ctypes.byref(failure),
+                                 ctypes.byref(completed))
+                wall = time.perf_counter() - wall
+                finished = completed.value
+                if finished:
+                    hand_over(rows[:finished], k)
+                    k += finished
+                    rows[0] = rows[finished]
+                if status:
+                    s = self.slaves[failure.participant]
+                    raise _error_of(s, failure.status, CALLS[failure.call], (t0_ns + h_ns * failure.step) / 1e9)
+                if progress is not None:
+                    progress(k, n_steps)
+                if interrupt.raised:
+                    raise KeyboardInterrupt
+                chunk = int(min(65536, max(16, chunk * min(4.0, CHUNK_SECONDS / max(wall, 1e-6)))))
+        finally:
+            hand_over(rows[:1], k)  # the row of the last communication point reached
+
+
+class _Columns:
+    """The kept columns of a run, chunk by chunk."""
+
+    def __init__(self, width: int):
+        self.width = width
+        self.times, self.blocks = [], []
+
+    def append(self, times, block) -> None:
+        self.times.append(times)
+        self.blocks.append(np.array(block))
+
+    def arrays(self):
+        if not self.blocks:
+            return np.zeros(0), np.zeros((0, self.width))
+        return np.concatenate(self.times), np.concatenate(self.blocks)
+
+
+class _InterruptFlag:
+    """Ctrl-C during a run sets a flag that the master reads between chunks (in the main thread only).
+
+    A KeyboardInterrupt raised inside an FMU's own Python code (pythonfmu) would end that FMU with
+    fmi2Fatal; the flag lets the run stop between chunks, with every FMU intact.
+    """
+
+    def __init__(self):
+        self.raised = False
+        self._previous = None
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            try:
+                self._previous = signal.signal(signal.SIGINT, self._handler)
+            except ValueError:
+                self._previous = None
+        return self
+
+    def _handler(self, signum, frame):
+        if self.raised:  # a second Ctrl-C: stop at once
+            raise KeyboardInterrupt
+        self.raised = True
+
+    def __exit__(self, *exc):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        return False
+
+
+def _start(participant, t_start: float, t_end: float) -> None:
+    try:
+        participant.start(t_start, t_end)
+    except CoSimulationError:
+        raise
+    except Exception as err:  # a core instance raises its own error type: the same report
+        raise CoSimulationError(participant.name, t_start, str(getattr(err, "message", err)),
+                                status=getattr(err, "status", 3)) from None
+
+
+def _get_outputs(participant, outputs, t: float) -> list[float]:
+    try:
+        return participant.get_real([p.value_reference for p in outputs])
+    except CoSimulationError:
+        raise
+    except Exception as err:
+        raise CoSimulationError(participant.name, t, str(getattr(err, "message", err))) from None
+
+
+def _error_of(participant, status: int, call: str, t: float) -> CoSimulationError:
+    if isinstance(participant, Slave):
+        return participant.error(status, call, t)
+    message = participant.last_error() or f"{call} returned fmi2{STATUS[status]}"
+    return CoSimulationError(participant.name, t, message, status=status)
+
+
+def _close(sinks, metadata, error) -> None:
+    for sink in sinks:
+        sink.close(metadata, error)

@@ -1,14 +1,16 @@
-"""Writing and reading recordings: a CSV of every signal plus a JSON sidecar.
+"""Recordings on disk: a CSV of every signal that grows as the run goes, plus a JSON sidecar.
 
 The CSV has one row per communication point; its header names each column
-``signal [unit]``.  The JSON sidecar (same name, ``.json``) records the
-scenario, the FMUs with their GUIDs and parameters, the co-simulation
-settings, the versions of the packages involved, the wall time, and, for a
-run that failed, the error.
+``signal [unit]``.  :class:`CsvSink` writes the rows chunk by chunk while the
+co-simulation runs, so memory does not grow with the run's length, and a run
+that fails or is interrupted keeps every row completed before.  The JSON
+sidecar (same name, ``.json``) records the scenario, the FMUs with their
+GUIDs and parameters, the co-simulation settings, the versions of the
+packages involved, the wall time, whether the run is complete, and if not,
+why.
 """
 from __future__ import annotations
 
-import csv
 import json
 import platform
 import sys
@@ -18,12 +20,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import Recording, Signal
+from .master import Recording, Signal, column_names
 
-PACKAGES = ("hydroservo", "fmpy", "pythonfmu", "numpy", "scipy", "numba", "matplotlib")
+PACKAGES = ("hydroservo", "fmpy", "pythonfmu", "numpy", "scipy", "matplotlib")
 
 
 def package_versions() -> dict[str, str]:
+    """Python, the platform and the versions of the packages a recording depends on.
+
+    Returns
+    -------
+    dict
+    """
     versions = {"python": sys.version.split()[0], "platform": platform.platform()}
     for name in PACKAGES:
         try:
@@ -33,18 +41,69 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
-def write(recording: Recording, csv_path: Path, scenario: dict | None = None, error: str | None = None,
-          summary: dict | None = None) -> tuple[Path, Path]:
-    """Write ``recording`` to ``csv_path`` and its sidecar; return both paths."""
-    csv_path = Path(csv_path)
-    csv_path.parent.mkdir(parents=True, exist_ok=True)
-    names = recording.names()
-    header = ["time [s]"] + [f"{n} [{s.unit}]" for n, s in zip(names, recording.signals)]
-    with open(csv_path, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(header)
-        block = np.column_stack([recording.time, recording.data])
-        writer.writerows(block.tolist())
+def check_writable(path: Path) -> None:
+    """Raise OSError naming the problem if a file cannot be written at ``path``."""
+    path = Path(path)
+    parent = path.parent
+    for ancestor in [parent, *parent.parents]:
+        if ancestor.exists():
+            if not ancestor.is_dir():
+                raise NotADirectoryError(f"cannot write {path}: {ancestor} is a file, not a folder")
+            break
+    parent.mkdir(parents=True, exist_ok=True)
+    if path.is_dir():
+        raise IsADirectoryError(f"cannot write {path}: it is a folder")
+    with open(path, "a"):
+        pass
+
+
+class CsvSink:
+    """Writes the rows of a run to ``path`` as they come, and the sidecar when it ends.
+
+    Parameters
+    ----------
+    path : path
+        The CSV; its folder is created, and an unwritable place is an error at once,
+        before the run starts.
+    scenario : dict, optional
+        What the sidecar records as the scenario.
+    """
+
+    def __init__(self, path: Path, scenario: dict | None = None):
+        self.path = Path(path)
+        self.scenario = scenario or {}
+        check_writable(self.path)
+        self._file = None
+        self.rows = 0
+
+    def open(self, signals, meta) -> None:
+        self.signals = list(signals)
+        self._file = open(self.path, "w", newline="")
+        names = column_names(self.signals)
+        self._file.write(",".join(["time [s]"] + [f"{n} [{s.unit}]" for n, s in zip(names, self.signals)]) + "\n")
+
+    def write(self, times, rows) -> None:
+        block = np.column_stack([times, rows]).tolist()
+        self._file.write("".join(",".join(map(repr, row)) + "\n" for row in block))
+        self._file.flush()
+        self.rows += len(block)
+
+    def close(self, meta, error) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+        write_sidecar(self.path, self.signals, meta, self.scenario, error)
+
+
+def write_sidecar(csv_path: Path, signals, meta: dict, scenario: dict | None = None, error: str | None = None,
+                  summary: dict | None = None) -> Path:
+    """Write the JSON sidecar of the recording ``csv_path``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    names = column_names(signals)
     sidecar = {
         "scenario": scenario or {},
         "written": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -52,21 +111,54 @@ def write(recording: Recording, csv_path: Path, scenario: dict | None = None, er
         "error": error,
         "summary": summary or {},
         "signals": [{"column": n, "fmu": s.fmu, "name": s.name, "unit": s.unit, "discrete": s.discrete}
-                    for n, s in zip(names, recording.signals)],
-        "cosimulation": recording.metadata,
+                    for n, s in zip(names, signals)],
+        "cosimulation": meta,
         "versions": package_versions(),
     }
-    json_path = csv_path.with_suffix(".json")
+    json_path = Path(csv_path).with_suffix(".json")
     json_path.write_text(json.dumps(sidecar, indent=2, default=_jsonable))
-    return csv_path, json_path
+    return json_path
+
+
+def add_summary(csv_path: Path, summary: dict) -> None:
+    """Add ``summary`` to the sidecar of ``csv_path``."""
+    json_path = Path(csv_path).with_suffix(".json")
+    sidecar = json.loads(json_path.read_text())
+    sidecar["summary"] = summary
+    json_path.write_text(json.dumps(sidecar, indent=2, default=_jsonable))
+
+
+def write(recording: Recording, csv_path: Path, scenario: dict | None = None, error: str | None = None,
+          summary: dict | None = None) -> tuple[Path, Path]:
+    """Write a recording held in memory to ``csv_path`` and its sidecar.
+
+    Returns
+    -------
+    tuple of pathlib.Path
+        The CSV and the sidecar.
+    """
+    sink = CsvSink(csv_path, scenario)
+    sink.open(recording.signals, recording.metadata)
+    sink.write(recording.time, recording.data)
+    sink._file.close()
+    sink._file = None
+    json_path = write_sidecar(csv_path, recording.signals, recording.metadata, scenario, error, summary)
+    return Path(csv_path), json_path
 
 
 def read(csv_path: Path) -> Recording:
-    """Read a recording written by :func:`write`."""
+    """Read a recording written by :class:`CsvSink` or :func:`write`.
+
+    Returns
+    -------
+    Recording
+    """
     csv_path = Path(csv_path)
     sidecar = json.loads(csv_path.with_suffix(".json").read_text())
     table = np.loadtxt(csv_path, delimiter=",", skiprows=1, ndmin=2)
     signals = [Signal(s["fmu"], s["name"], s["unit"], s["discrete"]) for s in sidecar["signals"]]
+    if table.size == 0:
+        table = np.zeros((0, len(signals) + 1))
     return Recording(table[:, 0], signals, table[:, 1:], sidecar["cosimulation"])
 
 

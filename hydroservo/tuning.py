@@ -21,7 +21,8 @@ Method (run ``python -m hydroservo.tuning``):
    2 asin(1 / (2 M_S_MAX))).
 
 The optimiser is Nelder-Mead in log(K_p), log(K_i) from a fixed start, so
-the result is deterministic.
+the result is deterministic.  The gains are committed in
+:data:`hydroservo.controllers.PI_GAINS`.
 """
 from __future__ import annotations
 
@@ -31,8 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize, signal
 
+from .core import simulate
 from .parameters import controller_model_parameters
-from .reference import DEFAULT_POINT_TO_POINT, DEFAULT_SINE, PointToPoint, Sine
 
 M_S_MAX = 1.7
 SAMPLE_PERIOD = 1e-3
@@ -40,9 +41,14 @@ T_END = 20.0
 
 
 def design_model_state_space(values: dict[str, float]):
-    """(A, B, C, D) of the linearised design model from valve current [A] to position [m].
+    """The linearised design model from valve current [A] to position [m].
 
     State: y, v, p_L, x_v, v_v.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (A, B, C, D).
     """
     m, k, d, sigma2 = values["M"], values["k"], values["d"], values["sigma_2"]
     area, beta, v_t, c_l = values["A"], values["beta"], values["V_t"], values["c_L"]
@@ -63,6 +69,8 @@ def design_model_state_space(values: dict[str, float]):
 
 @dataclass
 class TuningResult:
+    """Gains, the sensitivity peak they reach, the cost, and the margins of the linear loop."""
+
     k_p: float
     k_i: float
     max_sensitivity: float
@@ -87,11 +95,10 @@ class LinearLoop:
         z = np.exp(1j * self.omega * sample_period)
         self.g = np.polyval(self._num_g, z) / np.polyval(self._den_g, z)
         self._integrator = sample_period / (z - 1.0)
-        t = np.arange(0.0, T_END + 0.5 * sample_period, sample_period)
-        self.t = t
         self.references = []
-        for ref in (Sine(**DEFAULT_SINE), PointToPoint(**DEFAULT_POINT_TO_POINT)):
-            r = np.array([ref(ti)[0] for ti in t])
+        for shape in (0, 1):  # the default sine and point-to-point references of the Reference model
+            self.t, outputs = simulate("Reference", sample_period, int(round(T_END / sample_period)), {"shape": shape})
+            r = outputs[:, 0]
             self.references.append((r, max(np.abs(r).max(), 1e-12)))
 
     def loop_gain(self, k_p: float, k_i: float) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Shared fixtures: the FMUs are built once per session (skipped when up to date)."""
+"""Shared fixtures: both FMU sets are built once per session (skipped when up to date)."""
 import sys
 from pathlib import Path
 
@@ -10,16 +10,32 @@ if str(ROOT) not in sys.path:
 
 
 @pytest.fixture(scope="session")
-def fmu_dir() -> Path:
+def built() -> dict:
+    """The build's folders: {"python", "native", "ssp", "ssp-native"}."""
     import build_fmus
-    out = ROOT / "build" / "fmus"
-    build_fmus.build(out)
-    return out
+    return build_fmus.build(ROOT / "build", quiet=True)
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(built) -> Path:
+    """The pythonfmu FMUs."""
+    return built["python"]
+
+
+@pytest.fixture(scope="session")
+def native_dir(built) -> Path:
+    """The native FMUs."""
+    return built["native"]
+
+
+@pytest.fixture(scope="session", params=["python", "native"])
+def any_fmu_dir(request, built) -> Path:
+    """Each FMU set in turn."""
+    return built[request.param]
 
 
 @pytest.fixture(scope="session")
 def plant_values():
+    """The Plant's parameters by name (Table 1 in SI and the rest)."""
     from hydroservo import parameters as P
-    values = P.default_plant_parameters()
-    values.update({p.name: p.default for p in P.PLANT_INITIAL})
-    return values
+    return P.default_plant_parameters()

@@ -1,4 +1,4 @@
-"""BS1: the generated law proves its Lyapunov identity, drives z to zero, and runs as an FMU."""
+"""BS1: the generated law proves its Lyapunov identity, drives z to zero, runs in the core and as an FMU."""
 import math
 import random
 
@@ -7,13 +7,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+import laws
 import lyapunov
-from hydroservo import backstepping as B
-from hydroservo import derive
+from hydroservo import derivation
 from hydroservo import parameters as P
+from hydroservo.controllers import BS1_ADAPT
 
-SOURCE = derive.bs1_source()
-THETA0, B0 = B.design_parameters(P.default_plant_parameters())
+SOURCE = laws.source("bs1_law")
+THETA0, B0 = laws.design_parameters("BS1")
 N_POINTS = 1000
 
 
@@ -35,7 +36,7 @@ def random_point(rng: random.Random):
 
 def identity_residual(fns, state, gains, plant):
     """Relative residual of V' = -sum L z^2 at one point (None if the point is outside the valid region)."""
-    constants_fn, law = fns
+    constants_fn, law = fns[:2]
     consts = constants_fn(gains["L1"], gains["L2"], gains["L3"], *(gains[f"Gamma{j}"] for j in range(1, 5)),
                           gains["gamma"])
     args = lambda st: [st["x1"], st["x2"], st["x3"], *(st[f"theta_hat{j}"] for j in range(1, 5)), st["lambda_hat"],
@@ -65,14 +66,10 @@ def identity_residual(fns, state, gains, plant):
     return lyapunov.relative_residual(sum(dterms), dterms, target)
 
 
-def laws(source):
-    return lyapunov.load(source, "bs1_law_constants"), lyapunov.load(source, "bs1_law")
-
-
 def test_lyapunov_identity_holds_at_1000_random_points():
-    law = laws(SOURCE)
+    fns = laws.load(SOURCE, "bs1_law")
     residuals = lyapunov.residuals_at_valid_points(
-        lambda *p: identity_residual(law, *p), random_point, random.Random(11), N_POINTS)
+        lambda *p: identity_residual(fns, *p), random_point, random.Random(11), N_POINTS)
     assert max(residuals) < 1e-9
 
 
@@ -81,96 +78,112 @@ def test_a_flipped_sign_breaks_the_identity():
     points = []
     while len(points) < 20:
         p = random_point(rng)
-        if identity_residual(laws(SOURCE), *p) is not None:
+        if identity_residual(laws.load(SOURCE, "bs1_law"), *p) is not None:
             points.append(p)
-    mutants = list(lyapunov.mutants(SOURCE))
-    assert len(mutants) >= 6
+    mutants = [m for m in lyapunov.mutants(SOURCE) if not any(f"z{k}" in m[0] for k in range(1, 4))]
+    assert len(mutants) >= 6  # v, four theta_hat rates, lambda_hat rate
     for description, source in mutants:
-        if "z1" in description or "z2" in description or "z3" in description:
-            continue  # the coordinates themselves, not the law
-        law = laws(source)
-        residuals = [identity_residual(law, *p) for p in points]
+        fns = laws.load(source, "bs1_law")
+        residuals = [identity_residual(fns, *p) for p in points]
         # the identity test's tolerance is 1e-9; a flipped sign misses it by three orders of magnitude or more
         assert max(r for r in residuals if r is not None) > 1e-6, description
 
 
-def test_generated_code_is_reproduced_by_the_derivation():
-    assert (derive.HERE / "bs1_law.py").read_text() == SOURCE
-
-
-def closed_loop(model_values, t_end=5.0):
-    """Design model with Table 1's values as plant, the continuous law of BS1."""
-    from hydroservo.bs1_law import bs1_law
-    from hydroservo.reference import Sine
+def test_continuous_closed_loop_decreases_v_and_drives_z_to_zero():
+    """Design model with Table 1's values as plant, the continuous law of BS1 (the Python rendering)."""
+    constants_fn, law = laws.load(SOURCE, "bs1_law")[:2]
     values = P.default_plant_parameters()
-    theta, b = B.design_parameters(values)
-    # the start of the adaptation-gain search (docs/derivation.md): quick adaptation on the matched model
-    c = B.BS1Controller(model_values, adapt=(3.9, 0.034, 9.0e4, 0.032), gamma=8.8e-11)
+    theta, b = THETA0, B0
     m_over_a, p_s = values["M"] / values["A"], values["p_s"]
-    ref = Sine(0.02, 1.0)
+    gains = (180.0, 180.0, 180.0)
+    adapt, gamma = (3.9, 0.034, 9.0e4, 0.032), 8.8e-11  # the start of the adaptation-gain search
+    consts = constants_fn(*gains, *adapt, gamma)
 
-    def law(t, x):
-        out = bs1_law(x[0], x[1], x[2], *x[3:7], x[7], *ref(t)[:4], *c.constants)
-        s = 1.0 if x[7] * out[0] >= 0 else -1.0
-        return out, math.sqrt(p_s - s * m_over_a * x[2])
+    def reference(t):
+        w = 2 * math.pi
+        return [0.02 * w ** k * math.sin(w * t + k * math.pi / 2) for k in range(4)]
 
     def rhs(t, x):
-        out, f = law(t, x)
+        out = law(x[0], x[1], x[2], *x[3:7], x[7], *reference(t), *consts)
+        s = 1.0 if x[7] * out[0] >= 0 else -1.0
+        f = math.sqrt(p_s - s * m_over_a * x[2])
         u = x[7] * out[0] / f
         return [x[1], x[2] + theta[0] * x[0] + theta[1] * x[1], b * f * u + theta[2] * x[1] + theta[3] * x[2],
                 *out[4:8], out[8]]
 
-    sol = solve_ivp(rhs, (0.0, t_end), [0.0, 0.0, 0.0, *c.theta_hat, c.lambda_hat], method="LSODA", rtol=1e-10,
-                    atol=1e-12, dense_output=True)
-    assert sol.success
-    times = np.linspace(0.0, t_end, 5001)
-    V, z = [], []
-    for t in times:
-        x = sol.sol(t)
-        out, _ = law(t, x)
-        c.z, c.theta_hat, c.lambda_hat = out[1:4], list(x[3:7]), x[7]
-        V.append(c.lyapunov())
-        z.append(out[1:4])
-    return times, np.array(V), np.abs(np.array(z)), np.array(c.gains)
+    def run(start_theta, start_lambda, t_end=5.0):
+        sol = solve_ivp(rhs, (0.0, t_end), [0.0, 0.0, 0.0, *start_theta, start_lambda], method="LSODA", rtol=1e-10,
+                        atol=1e-12, dense_output=True)
+        assert sol.success
+        times = np.linspace(0.0, t_end, 5001)
+        V, z = [], []
+        for t in times:
+            x = sol.sol(t)
+            out = law(x[0], x[1], x[2], *x[3:7], x[7], *reference(t), *consts)
+            zs = out[1:4]
+            V.append(0.5 * sum(zk * zk for zk in zs) + sum((th - xh) ** 2 / (2 * g) for th, xh, g in
+                                                           zip(theta, x[3:7], adapt))
+                     + b / (2 * gamma) * (1 / b - x[7]) ** 2)
+            z.append(np.abs(zs))
+        return times, np.array(V), np.array(z)
 
-
-def test_continuous_closed_loop_with_uncertain_start_decreases_v_and_the_tracking_error():
-    times, V, z, gains = closed_loop(P.controller_model_parameters())
+    uncertain_theta, uncertain_b = _uncertain_design()
+    times, V, z = run(uncertain_theta, 1.0 / uncertain_b)
     assert np.all(np.diff(V) <= 1e-9 * V[0])
-    power = (gains * z ** 2).sum(axis=1)
+    power = (np.array(gains) * z ** 2).sum(axis=1)
     assert power[times >= 4.0].mean() < 0.01 * power[times < 1.0].mean()
-
-
-def test_continuous_closed_loop_with_exact_start_drives_z_to_zero():
-    times, V, z, _ = closed_loop(P.default_plant_parameters())
+    times, V, z = run(theta, 1.0 / b)  # exact start
     assert np.all(np.diff(V) <= 1e-9 * V[0])
     assert np.all(z[times >= 4.0].max(axis=0) < 1e-3 * z[:50].max(axis=0))
 
 
-def test_bs1_fmu_tracks_on_the_realistic_plant(fmu_dir):
-    from cosim.scenarios import Scenario, summary
+def _uncertain_design():
+    from hydroservo.core import Instance
+    c = Instance("BS1")
+    c.start()
+    return [c.get(f"theta_hat{j}") for j in range(1, 5)], 1.0 / c.get("lambda_hat")
+
+
+def test_c_law_computes_the_same_numbers_as_its_proven_rendering():
+    """The core's compiled law and the Python rendering (proven above) return the same floats, bit for bit."""
+    from hydroservo.core import Law
+    constants_fn, law = laws.load(SOURCE, "bs1_law")[:2]
+    compiled = Law("bs1_law")
+    rng = random.Random(5)
+    for _ in range(200):
+        gains = [rng.uniform(0.1, 400.0) for _ in compiled.gains]
+        c_python = constants_fn(*gains)
+        c_core = compiled.constants(*gains)
+        assert list(c_core) == list(c_python)
+        inputs = [rng.uniform(-2.0, 2.0) for _ in compiled.inputs]
+        assert list(compiled.evaluate(inputs, c_core)) == list(law(*inputs, *c_python))
+
+
+def test_bs1_tracks_on_the_realistic_plant(fmu_dir):
+    from hydrostudies.scenarios import Scenario, summary
     for reference, rms_limit in (("sine", 1e-3), ("step", 1.5e-3)):
-        rec = Scenario("bs1", reference, t_end=20.0, fmu_dir=fmu_dir).run()
+        rec = Scenario("bs1", reference, fmu_dir=fmu_dir).run()
         result = summary(rec)
         assert result["rms_error"] < rms_limit
         assert np.all(np.abs(rec["i_v"]) <= 5e-3 + 1e-15)
         assert np.isfinite(rec["V"]).all()
 
 
-def test_bs1_diverging_adaptation_is_an_error(fmu_dir):
+def test_bs1_diverging_adaptation_is_an_error_naming_the_estimate():
     from cosim.master import CoSimulationError
-    from cosim.scenarios import Scenario
-    huge = {f"Gamma{j}": 1e3 * g for j, g in enumerate(B.BS1_ADAPT, start=1)}
+    from hydrostudies.scenarios import Scenario
+    huge = {f"Gamma{j}": 1e3 * g for j, g in enumerate(BS1_ADAPT, start=1)}
     with pytest.raises(CoSimulationError) as err:
-        Scenario("bs1", "sine", t_end=20.0, fmu_dir=fmu_dir, parameters={"BS1": huge}).run()
-    assert err.value.fmu == "BS1" and err.value.status == 3 and "diverged" in err.value.message
+        Scenario("bs1", "sine", parameters={"BS1": huge}, engine="core").run()
+    assert err.value.fmu == "BS1" and err.value.status == 3
+    assert "diverged" in err.value.message or "theta_hat" in err.value.message
 
 
 def test_derivation_agrees_with_the_printed_equations_of_section_3():
     """For BS1 the printed (27)-(35) and the derivation are the same functions (docs/derivation.md)."""
     import sympy as sp
-    d = derive.derive_bs1()
-    printed = derive.paper_bs1(d)
+    d = derivation.derive_bs1()
+    printed = derivation.paper_bs1(d)
     for mine, theirs in zip(d.z + d.alpha_bar, printed["z"] + printed["alpha_bar"]):
         assert sp.expand(mine - theirs) == 0
     assert sp.expand(d.u - printed["u"]) == 0

@@ -1,37 +1,28 @@
-"""BS2: the generated law proves its Lyapunov identity (eqs. 86-87), drives z to zero, and runs as an FMU."""
+"""BS2: the generated law proves its Lyapunov identity (eqs. 86-87), drives z to zero, runs in the core and as FMU."""
+import math
 import random
 
 import mpmath as mp
 import numpy as np
 import pytest
 
+import laws
 import lyapunov
-from hydroservo import backstepping as B
-from hydroservo import derive
-from hydroservo import parameters as P
+from hydroservo.controllers import BS2_SPOOL_SCALE
 
-THETA0, B0 = B.design_parameters(P.default_plant_parameters(), valve=True)
+SOURCE = laws.source("bs2_law")
+THETA0, B0 = laws.design_parameters("BS2")   # b of the scaled spool coordinate
 N_POINTS = 1000
-
-
-@pytest.fixture(scope="module")
-def source():
-    return (derive.HERE / "bs2_law.py").read_text()
-
-
-def laws(source):
-    ns = {}
-    exec(compile(source, "<bs2>", "exec"), ns)
-    return ns["bs2_law_constants"], ns["bs2_law"], ns["bs2_law_branch"]
+VARS = ["x1", "x2", "x3", "x4", "x5"] + [f"theta_hat{j}" for j in range(1, 7)] + ["b_hat", "lambda_hat"] + \
+    [f"yr{k}" for k in range(6)]
 
 
 def random_point(rng: random.Random):
     mp.mp.dps = lyapunov.PRECISION
     u = lambda lo, hi: mp.mpf(rng.uniform(lo, hi))
     theta = [mp.mpf(t) * u(0.7, 1.3) for t in THETA0]
-    # the design's spool coordinates are scaled (BS2Controller.spool_scale), and so is its b
-    scale = mp.mpf(B.BS2_SPOOL_SCALE)
-    b = mp.mpf(B0) / scale * u(0.7, 1.3)
+    scale = mp.mpf(BS2_SPOOL_SCALE)
+    b = mp.mpf(B0) * u(0.7, 1.3)
     state = {"x1": u(-0.05, 0.05), "x2": u(-0.5, 0.5), "x3": u(-150, 150), "x4": scale * u(-4e-3, 4e-3),
              "x5": scale * u(-0.3, 0.3),
              "b_hat": b * u(0.6, 1.4), "lambda_hat": u(0.6, 1.4) / b,
@@ -42,10 +33,6 @@ def random_point(rng: random.Random):
              "gamma": mp.mpf(10) ** u(-13, -9), "gamma_b": mp.mpf(10) ** u(3, 7)}
     plant = {"theta": theta, "b": b, "p": u(6e6, 9e6), "m_over_a": u(3e4, 5e4)}
     return state, gains, plant
-
-
-VARS = ["x1", "x2", "x3", "x4", "x5"] + [f"theta_hat{j}" for j in range(1, 7)] + ["b_hat", "lambda_hat"] + \
-    [f"yr{k}" for k in range(6)]
 
 
 def identity_residual(fns, state, gains, plant):
@@ -81,103 +68,89 @@ def identity_residual(fns, state, gains, plant):
     return lyapunov.relative_residual(sum(dterms), dterms, target)
 
 
-def points(n, seed):
-    rng = random.Random(seed)
-    chosen = []
-    while len(chosen) < n:
-        chosen.append(random_point(rng))
-    return chosen
-
-
-def test_lyapunov_identity_holds_at_1000_random_points(source):
-    fns = laws(source)
+def test_lyapunov_identity_holds_at_1000_random_points():
+    fns = laws.load(SOURCE, "bs2_law")
     residuals = lyapunov.residuals_at_valid_points(
         lambda *p: identity_residual(fns, *p), random_point, random.Random(21), N_POINTS)
     assert max(residuals) < 1e-9
 
 
-def test_a_flipped_sign_breaks_the_identity(source):
+def test_a_flipped_sign_breaks_the_identity():
     chosen = []
     rng = random.Random(22)
-    fns = laws(source)
+    fns = laws.load(SOURCE, "bs2_law")
     while len(chosen) < 100:
         p = random_point(rng)
         if identity_residual(fns, *p) is not None:
             chosen.append(p)
-    mutants = [m for m in lyapunov.mutants(source) if not any(f"z{k}" in m[0] for k in range(1, 6))]
+    mutants = [m for m in lyapunov.mutants(SOURCE) if not any(f"z{k}" in m[0] for k in range(1, 6))]
     assert len(mutants) >= 9  # u, six theta_hat rates, b_hat and lambda_hat rates
     for description, mutated in mutants:
-        fns = laws(mutated)
+        fns = laws.load(mutated, "bs2_law")
         residuals = [identity_residual(fns, *p) for p in chosen]
         assert max(r for r in residuals if r is not None) > 1e-6, description
 
 
-def test_generated_code_is_reproduced_by_the_derivation(source):
-    assert derive.bs2_source() == source
-
-
-def test_compiled_laws_return_the_same_numbers():
-    """The ahead-of-time compiled laws (in the controller FMUs) equal the generated Python bit for bit."""
-    import inspect
-    import tempfile
-    import importlib.util
-    from hydroservo import bs2_law, laws_aot
-    with tempfile.TemporaryDirectory() as tmp:
-        laws_aot.compile_ahead_of_time(tmp)
-        path = next(__import__("pathlib").Path(tmp).glob("_laws_aot.*"))
-        spec = importlib.util.spec_from_file_location("_laws_aot", path)
-        compiled = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(compiled)
+def test_c_law_computes_the_same_numbers_as_its_proven_rendering():
+    """The core's compiled law and branch and their Python rendering return the same floats, bit for bit."""
+    from hydroservo.core import Law
+    constants_fn, law, branch = laws.load(SOURCE, "bs2_law")
+    compiled, compiled_branch = Law("bs2_law"), Law("bs2_law_branch")
     rng = random.Random(5)
-    n = len(inspect.signature(bs2_law.bs2_law).parameters)
-    for _ in range(50):
-        args = [rng.uniform(-2.0, 2.0) for _ in range(n)]
-        assert compiled.bs2_law(*args) == bs2_law.bs2_law(*args)
-        assert compiled.bs2_law_branch(*args) == bs2_law.bs2_law_branch(*args)
+    for _ in range(100):
+        gains = [rng.uniform(0.1, 400.0) for _ in compiled.gains]
+        c_python = constants_fn(*gains)
+        c_core = compiled.constants(*gains)
+        assert list(c_core) == list(c_python)
+        inputs = [rng.uniform(-2.0, 2.0) for _ in compiled.inputs]
+        assert list(compiled.evaluate(inputs, c_core)) == list(law(*inputs, *c_python))
+        assert list(compiled_branch.evaluate(inputs, c_core)) == list(branch(*inputs, *c_python))
 
 
-def matched_closed_loop(model_values, t_end=1.0):
-    """Design model with Table 1's values as plant and the continuous BS2 law."""
-    import math
+def matched_closed_loop(start_theta, start_b, t_end=1.0):
+    """Design model with Table 1's values as plant and the continuous BS2 law (the Python rendering)."""
     from scipy.integrate import solve_ivp
-    from hydroservo import bs2_law as L
-    from hydroservo.reference import Sine
+    from hydroservo import parameters as P
+    constants_fn, law, branch = laws.load(SOURCE, "bs2_law")
     values = P.default_plant_parameters()
-    # the start of the adaptation-gain search (docs/derivation.md)
-    c = B.BS2Controller(model_values, adapt=(1.8e-10, 2.4e-13, 1.6e-6, 1.3e-12, 2.3e-5, 2.3e-8), gamma=2.2e-5,
-                        gamma_b=4.3e-19)
-    theta, b = B.design_parameters(values, valve=True)
-    b /= c.scale
+    adapt = (1.8e-10, 2.4e-13, 1.6e-6, 1.3e-12, 2.3e-5, 2.3e-8)   # the start of the adaptation-gain search
+    gamma, gamma_b = 2.2e-5, 4.3e-19
+    theta, b = THETA0, B0
     m_over_a, p_s = values["M"] / values["A"], values["p_s"]
-    ref = Sine(0.02, 1.0)
+    consts = constants_fn(180.0, 180.0, 180.0, 350.0, 350.0, *adapt, gamma, gamma_b, m_over_a)
 
-    def law(t, x):
-        r = ref(t)
-        args = (*x[:11], x[11], x[12], *r)
-        w = L.bs2_law_branch(*args, 0.0, 0.0, *c.constants)[0]
+    def reference(t):
+        w = 2 * math.pi
+        return [0.02 * w ** k * math.sin(w * t + k * math.pi / 2) for k in range(6)]
+
+    def evaluate(t, x):
+        args = (*x[:11], x[11], x[12], *reference(t))
+        w = branch(*args, 0.0, 0.0, *consts)[0]
         s = 1.0 if x[12] * w >= 0 else -1.0
         f = math.sqrt(p_s - s * m_over_a * x[2])
-        return L.bs2_law(*args, f, s, *c.constants), f
+        return law(*args, f, s, *consts), s
 
     def rhs(t, x):
-        out, f = law(t, x)
+        out, s = evaluate(t, x)
+        f = math.sqrt(p_s - s * m_over_a * x[2])
         return [x[1], x[2] + theta[0] * x[0] + theta[1] * x[1], b * f * x[3] + theta[2] * x[1] + theta[3] * x[2],
                 x[4], out[0] + theta[4] * x[3] + theta[5] * x[4], *out[6:12], out[12], out[13]]
 
-    sol = solve_ivp(rhs, (0.0, t_end), [0.0] * 5 + [*c.theta_hat, c.b_hat, c.lambda_hat], method="LSODA",
+    sol = solve_ivp(rhs, (0.0, t_end), [0.0] * 5 + [*start_theta, start_b, 1.0 / start_b], method="LSODA",
                     rtol=1e-9, atol=1e-12, dense_output=True)
     assert sol.success
     times = np.linspace(0.0, t_end, 2001)
-    V, z, branch = [], [], []
+    V, z, branches = [], [], []
     for t in times:
         x = sol.sol(t)
-        out, _ = law(t, x)
-        c.z, c.theta_hat, c.b_hat, c.lambda_hat = out[1:6], list(x[5:11]), x[11], x[12]
-        V.append(c.lyapunov())
-        z.append(np.abs(out[1:6]))
-        w = L.bs2_law_branch(*x[:11], x[11], x[12], *ref(t), 0.0, 0.0, *c.constants)[0]
-        branch.append(x[12] * w >= 0)
-    return times, np.array(V), np.array(z), np.array(branch)
+        out, s = evaluate(t, x)
+        zs = out[1:6]
+        V.append(0.5 * sum(zk * zk for zk in zs) + sum((th - xh) ** 2 / (2 * g) for th, xh, g in
+                                                       zip(theta, x[5:11], adapt))
+                 + (b - x[11]) ** 2 / (2 * gamma_b) + b / (2 * gamma) * (1 / b - x[12]) ** 2)
+        z.append(np.abs(zs))
+        branches.append(s > 0)
+    return times, np.array(V), np.array(z), np.array(branches)
 
 
 def non_increasing_within_branches(V, branch):
@@ -187,7 +160,7 @@ def non_increasing_within_branches(V, branch):
 
 
 def test_continuous_closed_loop_on_the_matched_model_decreases_v_and_drives_z_to_zero():
-    times, V, z, branch = matched_closed_loop(P.default_plant_parameters())
+    times, V, z, branch = matched_closed_loop(THETA0, B0)
     monotone, switches = non_increasing_within_branches(V, branch)
     assert monotone and switches < 10
     assert V[-1] < 1e-4 * V[0]
@@ -195,14 +168,18 @@ def test_continuous_closed_loop_on_the_matched_model_decreases_v_and_drives_z_to
 
 
 def test_continuous_closed_loop_with_uncertain_start_does_not_increase_v():
-    times, V, z, branch = matched_closed_loop(P.controller_model_parameters(), t_end=0.5)
+    from hydroservo.core import Instance
+    c = Instance("BS2")
+    c.start()
+    theta, b = [c.get(f"theta_hat{j}") for j in range(1, 7)], c.get("b_hat")
+    times, V, z, branch = matched_closed_loop(theta, b, t_end=0.5)
     monotone, switches = non_increasing_within_branches(V, branch)
     assert monotone and switches < 10
     assert z[times >= 0.4, 0].max() < 0.2 * z[:, 0].max()
 
 
-def test_bs2_fmu_beats_bs1_on_the_sine(fmu_dir):
-    from cosim.scenarios import Scenario, summary
+def test_bs2_beats_bs1_on_the_sine(fmu_dir):
+    from hydrostudies.scenarios import Scenario, summary
     results = {c: summary(Scenario(c, "sine", fmu_dir=fmu_dir).run()) for c in ("bs1", "bs2")}
     assert results["bs2"]["rms_error"] < results["bs1"]["rms_error"]
     assert results["bs2"]["max_error"] < results["bs1"]["max_error"]

@@ -1,4 +1,5 @@
 """The command line: summary line, files, one-line errors and exit codes."""
+import json
 import subprocess
 import sys
 
@@ -7,8 +8,9 @@ import numpy as np
 from cosim import recording as rec_io
 
 
-def cosim(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "cosim", *args], capture_output=True, text=True, cwd=cwd)
+def cosim(*args, cwd, timeout=300):
+    return subprocess.run([sys.executable, "-m", "hydrostudies", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=timeout)
 
 
 def test_run_prints_one_summary_line_and_writes_recording_and_figures(fmu_dir, tmp_path):
@@ -21,6 +23,8 @@ def test_run_prints_one_summary_line_and_writes_recording_and_figures(fmu_dir, t
         assert (tmp_path / f"pi_sine{suffix}").stat().st_size > 0
     rec = rec_io.read(tmp_path / "pi_sine.csv")
     assert len(rec.time) == 1001
+    sidecar = json.loads((tmp_path / "pi_sine.json").read_text())
+    assert sidecar["complete"] and sidecar["summary"]["rms_error"] > 0
 
 
 def test_pi_holds_zero_steady_state_error_on_a_step(fmu_dir, tmp_path):
@@ -46,16 +50,27 @@ def test_bad_parameter_gives_one_line_and_exit_status_1(fmu_dir, tmp_path):
 def test_failure_during_the_run_keeps_the_rows(fmu_dir, tmp_path):
     result = cosim("run", "--controller", "pi", "--reference", "sine", "--t-end", "2", "--out", str(tmp_path),
                    "--fmu-dir", str(fmu_dir), "--set", "Plant.V_t=2e-5", cwd=tmp_path)
-    assert result.returncode == 1 and "Plant at t = " in result.stderr
+    assert result.returncode == 1 and "Plant at t = " in result.stderr and "kept" in result.stderr
     rec = rec_io.read(tmp_path / "pi_sine.csv")
     assert 10 < len(rec.time) < 2001
+    sidecar = json.loads((tmp_path / "pi_sine.json").read_text())
+    assert not sidecar["complete"] and "end of the stroke" in sidecar["error"]
 
 
 def test_zero_step_size_is_refused(fmu_dir, tmp_path):
     result = cosim("run", "--controller", "pi", "--reference", "sine", "--step-size", "0", cwd=tmp_path)
-    assert result.returncode == 2 and "step-size" in result.stderr
+    assert result.returncode == 2 and "step-size" in result.stderr and len(result.stderr.splitlines()) == 1
 
 
 def test_missing_fmus_are_reported(tmp_path):
     result = cosim("run", "--controller", "pi", "--reference", "sine", "--fmu-dir", str(tmp_path), cwd=tmp_path)
-    assert result.returncode == 1 and "build_fmus.py" in result.stderr
+    assert result.returncode == 1 and "build_fmus.py" in result.stderr and len(result.stderr.splitlines()) == 1
+
+
+def test_the_core_engine_runs_the_same_loop_as_the_fmus(fmu_dir, tmp_path):
+    for engine in ("fmu", "core"):
+        result = cosim("run", "--controller", "bs2", "--reference", "step", "--t-end", "2", "--out",
+                       str(tmp_path / engine), "--fmu-dir", str(fmu_dir), "--engine", engine, cwd=tmp_path)
+        assert result.returncode == 0, result.stderr
+    a, b = rec_io.read(tmp_path / "fmu" / "bs2_step.csv"), rec_io.read(tmp_path / "core" / "bs2_step.csv")
+    assert np.array_equal(a.data, b.data)

@@ -6,14 +6,17 @@ import sys
 
 import pytest
 
-from cosim import compare
+from hydroservo.controllers import CONTROLLERS
+from hydrostudies import compare
+from hydrostudies.criteria import CRITERIA
+from hydrostudies.scenarios import REFERENCES
 
 
 def synthetic_results(scale):
     """Results of the twelve runs with criteria scale[controller] (reduced supply: twice the error)."""
     out = []
-    for c in compare.CONTROLLERS:
-        for ref in compare.REFERENCES:
+    for c in ("pi", "bs1", "bs2"):
+        for ref in REFERENCES:
             for reduced in (False, True):
                 k = scale[c] * (2.0 if reduced else 1.0)
                 windows = {w: {"APA": 3 * k, "MPA": k, "WPA": k, "SAT": 0.1 if c == "bs1" else 0.0}
@@ -52,22 +55,22 @@ def test_a_failed_run_leaves_nan_not_a_crash():
 
 def test_cosim_compare_writes_the_report_and_its_parts(fmu_dir, tmp_path):
     out = tmp_path / "compare"
-    result = subprocess.run([sys.executable, "-m", "cosim", "compare", "--out", str(out), "--jobs", "2",
+    result = subprocess.run([sys.executable, "-m", "hydrostudies", "compare", "--out", str(out), "--jobs", "2",
                              "--fmu-dir", str(fmu_dir)], capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "report" in result.stdout and str(out / "report.md") in result.stdout
     values = json.loads((out / "metrics.json").read_text())["values"]
-    assert set(values) == {"pi", "bs1", "bs2"}
+    assert set(values) == set(CONTROLLERS)
     for c in values:
         for ref in ("sine", "step"):
             for w in ("entire", "steady"):
-                assert set(values[c][ref][w]) == set(compare.CRITERIA)
+                assert set(values[c][ref][w]) == set(CRITERIA)
                 assert all(math.isfinite(x) for x in values[c][ref][w].values())
     csv_rows = (out / "metrics.csv").read_text().splitlines()
-    assert len(csv_rows) == 1 + 3 * 2 * 2 * 6
+    assert len(csv_rows) == 1 + len(CONTROLLERS) * 2 * 2 * len(CRITERIA)
     for name in ("apa.png", "mpa.png", "wpa.png", "metrics.md", "report.md"):
         assert (out / name).stat().st_size > 0
-    for c in ("pi", "bs1", "bs2"):
+    for c in CONTROLLERS:
         for ref in ("sine", "step"):
             for kind in ("tracking", "error", "input"):
                 assert (out / "figures" / f"{c}_{ref}_{kind}.png").exists()

@@ -2,12 +2,12 @@
 import pytest
 import sympy as sp
 
-from hydroservo import derive
+from hydroservo import derivation
 
 
 @pytest.fixture(scope="module")
 def design():
-    return derive.derive_bs2()
+    return derivation.derive_bs2()
 
 
 def _d_dx3(expr, d):

@@ -1,5 +1,5 @@
-"""FMU state: fmi2Get/SetFMUstate roll an FMU back, a serialised state carries over to a fresh
-instance, and fmi2Reset starts the same run again.  Every comparison is exact: the FMUs are
+"""FMU state, in both FMU sets: fmi2Get/SetFMUstate roll an FMU back, a serialised state carries over
+to a fresh instance, and fmi2Reset starts the same run again.  Every comparison is exact: the FMUs are
 deterministic, so a restored run must repeat the original bit for bit."""
 import math
 import shutil
@@ -53,7 +53,8 @@ class Driver:
 
     def set(self, name, value):
         v = self.vr[name]
-        setter = {"Real": self.slave.setReal, "Integer": self.slave.setInteger, "String": self.slave.setString}
+        setter = {"Real": self.slave.setReal, "Integer": self.slave.setInteger, "Enumeration": self.slave.setInteger,
+                  "String": self.slave.setString}
         setter[v.type]([v.valueReference], [value])
 
     def start(self, parameters):
@@ -80,7 +81,8 @@ class Driver:
 
 
 @pytest.mark.parametrize("name", CASES)
-def test_set_state_rolls_back_and_serialised_state_continues_in_a_fresh_instance(fmu_dir, tmp_path, name):
+def test_set_state_rolls_back_and_serialised_state_continues_in_a_fresh_instance(any_fmu_dir, tmp_path, name):
+    fmu_dir = any_fmu_dir
     first = Driver(fmu_dir, tmp_path, name, "first")
     first.start(CASES[name][1])
     first.run(0, N_SPLIT)
@@ -105,7 +107,8 @@ def test_set_state_rolls_back_and_serialised_state_continues_in_a_fresh_instance
 
 
 @pytest.mark.parametrize("name", CASES)
-def test_reset_repeats_the_run(fmu_dir, tmp_path, name):
+def test_reset_repeats_the_run(any_fmu_dir, tmp_path, name):
+    fmu_dir = any_fmu_dir
     d = Driver(fmu_dir, tmp_path, name, "reset")
     d.start(CASES[name][1])
     once = d.run(0, N_END)

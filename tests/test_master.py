@@ -6,32 +6,38 @@ import pytest
 
 from cosim import recording as rec_io
 from cosim.master import CoSimulation, CoSimulationError, Slave
-from hydroservo import parameters as P
-from hydroservo import pi as pi_law
-from hydroservo import plant
+from hydroservo.core import Instance
 
 
-def pi_loop(fmu_dir, scheme, t_end=0.3, plant_parameters=None):
+def pi_loop(fmu_dir, scheme, t_end=0.3, plant_parameters=None, **run):
     slaves = [Slave("Reference", fmu_dir / "Reference.fmu"), Slave("PI", fmu_dir / "PI.fmu"),
               Slave("Plant", fmu_dir / "Plant.fmu", plant_parameters)]
-    return CoSimulation(slaves, 1e-3, scheme).run(t_end)
+    return CoSimulation(slaves, 1e-3, scheme).run(t_end, **run)
 
 
-def replay_plant(recording, values, drive_rows):
-    """Run the layer-1 plant on the recorded currents; ``drive_rows[k]`` drives step k."""
-    p = plant.Plant(dict(values), **P.REALISTIC)
-    ys = [p.out[0]]
+def replay_plant(recording, drive_rows):
+    """Run a core Plant on the recorded currents; ``drive_rows[k]`` drives step k."""
+    p = Instance("Plant")
+    p.start()
+    ys = [p.get("y")]
     i_v = recording["i_v"]
-    steps = np.diff(recording.time)  # the master steps from grid point to grid point
     for k in range(len(recording.time) - 1):
-        p.step(steps[k], i_v[drive_rows[k]])
-        ys.append(p.out[0])
+        p.set("i_v", i_v[drive_rows[k]])
+        p.do_step(recording.time[k], recording.time[k + 1] - recording.time[k])
+        ys.append(p.get("y"))
     return np.array(ys)
 
 
 def replay_pi(recording):
-    law = pi_law.PIController(pi_law.K_P, pi_law.K_I, 1e-3, 5e-3)
-    return np.array([law.sample(r, y) for r, y in zip(recording["y_r"], recording["y"])])
+    c = Instance("PI")
+    c.start()
+    out = []
+    for k, (r, y) in enumerate(zip(recording["y_r"], recording["y"])):
+        c.set("y_r", r)
+        c.set("y", y)
+        c.do_step(recording.time[k], 1e-3)
+        out.append(c.get("i_v"))
+    return np.array(out)
 
 
 def test_connections_are_made_by_name(fmu_dir):
@@ -43,23 +49,23 @@ def test_connections_are_made_by_name(fmu_dir):
     assert sim.unconnected == ["Plant.F_ext"]
 
 
-def test_gauss_seidel_is_the_sampled_loop_without_delay(fmu_dir, plant_values):
+def test_gauss_seidel_is_the_sampled_loop_without_delay(fmu_dir):
     """Row k: the command computed from y(t_k), y_r(t_k) drives the plant over [t_k, t_k+1]."""
     rec = pi_loop(fmu_dir, "gauss-seidel")
     commands = replay_pi(rec)
     assert np.array_equal(rec["i_v"][:-1], commands[:-1])
     rows = np.arange(len(rec.time) - 1)
-    assert np.array_equal(replay_plant(rec, plant_values, rows), rec["y"])
+    assert np.array_equal(replay_plant(rec, rows), rec["y"])
     assert rec["y_r"][1] == pytest.approx(0.05 * np.sin(2 * np.pi * 0.5 * 1e-3))  # reference at t_k in row k
 
 
-def test_jacobi_delays_the_command_by_one_step(fmu_dir, plant_values):
+def test_jacobi_delays_the_command_by_one_step(fmu_dir):
     rec = pi_loop(fmu_dir, "jacobi")
     commands = replay_pi(rec)
     assert rec["i_v"][0] == 0.0
     assert np.array_equal(rec["i_v"][1:], commands[:-1])  # computed at t_k, in effect from t_k+1
     rows = np.arange(len(rec.time) - 1)
-    assert np.array_equal(replay_plant(rec, plant_values, rows), rec["y"])
+    assert np.array_equal(replay_plant(rec, rows), rec["y"])
 
 
 def test_schemes_differ_by_the_one_sample_delay_only(fmu_dir):
@@ -68,28 +74,41 @@ def test_schemes_differ_by_the_one_sample_delay_only(fmu_dir):
     assert 0.0 < difference < 1e-3
 
 
-def test_a_failing_run_keeps_what_it_recorded(fmu_dir):
+def test_the_kept_columns_are_those_of_the_whole_recording(fmu_dir):
+    whole = pi_loop(fmu_dir, "gauss-seidel")
+    some = pi_loop(fmu_dir, "gauss-seidel", record=("y", "PI.i_v"))
+    assert [s.name for s in some.signals] == ["y", "i_v"]
+    assert np.array_equal(some.data, np.column_stack([whole["y"], whole["i_v"]]))
+    assert np.array_equal(some.time, whole.time)
+
+
+def test_a_failing_run_keeps_what_it_recorded(fmu_dir, tmp_path):
+    sink = rec_io.CsvSink(tmp_path / "failed.csv", {"what": "a plant reaching the end of its stroke"})
     with pytest.raises(CoSimulationError) as err:
-        pi_loop(fmu_dir, "gauss-seidel", t_end=2.0, plant_parameters={"V_t": 2e-5})
+        pi_loop(fmu_dir, "gauss-seidel", t_end=2.0, plant_parameters={"V_t": 2e-5}, sinks=[sink])
     e = err.value
     assert e.fmu == "Plant" and "end of the stroke" in e.message
     rec = e.recording
     assert 10 < len(rec.time) < 2001
     assert rec.time[-1] == pytest.approx(e.time)
     assert np.all(np.isfinite(rec.data))
+    on_disk = rec_io.read(tmp_path / "failed.csv")
+    assert np.array_equal(on_disk.data, rec.data) and np.array_equal(on_disk.time, rec.time)
+    sidecar = json.loads((tmp_path / "failed.json").read_text())
+    assert not sidecar["complete"] and "end of the stroke" in sidecar["error"]
 
 
 def test_recording_files_name_signals_units_and_provenance(fmu_dir, tmp_path):
-    rec = pi_loop(fmu_dir, "gauss-seidel", t_end=0.05)
-    csv_path, json_path = rec_io.write(rec, tmp_path / "run.csv", {"controller": "pi"})
-    header = csv_path.read_text().splitlines()[0].split(",")
+    sink = rec_io.CsvSink(tmp_path / "run.csv", {"controller": "pi"})
+    rec = pi_loop(fmu_dir, "gauss-seidel", t_end=0.05, sinks=[sink])
+    header = (tmp_path / "run.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "time [s]" and "y [m]" in header and "i_v [A]" in header and "p_L [Pa]" in header
-    meta = json.loads(json_path.read_text())
+    meta = json.loads((tmp_path / "run.json").read_text())
     assert meta["complete"] and meta["scenario"]["controller"] == "pi"
     assert set(meta["cosimulation"]["fmus"]) == {"Reference", "PI", "Plant"}
     assert all(f["guid"] for f in meta["cosimulation"]["fmus"].values())
     assert meta["versions"]["fmpy"] != "not installed" and meta["cosimulation"]["wall_time"] > 0
-    back = rec_io.read(csv_path)
+    back = rec_io.read(tmp_path / "run.csv")
     assert np.array_equal(back.data, rec.data) and np.array_equal(back.time, rec.time)
 
 
@@ -103,3 +122,11 @@ def test_bad_settings_are_refused(fmu_dir):
         Slave("Plant", fmu_dir / "Plant.fmu", {"y": 1.0})
     with pytest.raises(ValueError, match="whole number"):
         CoSimulation(slaves, 1e-3).run(0.0105)
+
+
+@pytest.mark.parametrize("value, message", [(0.5, "is not an integer"), (2 ** 40, "32 bits"), ("abc", "not an integer")])
+def test_integers_that_are_not_integers_are_refused_before_the_fmu(fmu_dir, value, message):
+    s = Slave("Plant", fmu_dir / "Plant.fmu", {"friction": value})
+    with pytest.raises(ValueError, match=message):
+        s.start(0.0, 1.0)
+    s.free_instance()

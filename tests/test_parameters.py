@@ -4,8 +4,12 @@ import math
 import numpy as np
 import pytest
 
+from hydroservo import layout
 from hydroservo import parameters as P
-from hydroservo import plant, plant_kernels as K
+from hydroservo.core import CoreError, Instance
+from hydroservo.models import DESIGN, PLANT
+from hydroservo.plant import Equations
+from hydroservo.units import BAR, MM
 
 
 def test_table_1_conversion_to_si():
@@ -19,6 +23,9 @@ def test_table_1_conversion_to_si():
     assert si["c_L"] == pytest.approx(1e-11, rel=1e-15)  # 1 cm3/(s bar)
     assert si["sigma_0"] == pytest.approx(5.88e6, rel=1e-15)  # 5880 N/mm
     assert P.default_plant_parameters()["M"] == 41.0
+    # the Plant's defaults are Table 1, converted
+    for name, value in si.items():
+        assert PLANT.variable(name).start == value
 
 
 def _paper_rhs(y, v, p_l_bar, x_v_mm, v_v_mm, u, t1):
@@ -36,7 +43,7 @@ def _paper_rhs(y, v, p_l_bar, x_v_mm, v_v_mm, u, t1):
 
 
 def test_si_load_pressure_model_reproduces_paper_equations(plant_values):
-    """At random states the SI design model equals eqs. (2)-(4) converted from hydraulic units.
+    """At random states the core's SI design model equals eqs. (2)-(4) converted from hydraulic units.
 
     Eq. (4) as printed has static gain K_v / omega_v^2; the plant's valve has
     the static gain K_v of Table 1, i.e. the paper's u is omega_v^2 times the
@@ -44,41 +51,47 @@ def test_si_load_pressure_model_reproduces_paper_equations(plant_values):
     regularisation (dp_lam = 0), and eq. (3) with the sign(x_v) of eq. (12).
     """
     values = dict(plant_values, dp_lam=0.0)
-    pv = plant.parameter_vector(values)
-    modes = (P.DESIGN["friction"], P.DESIGN["hydraulics"], P.DESIGN["valve"])
+    eq = Equations(values, DESIGN["friction"], DESIGN["hydraulics"], DESIGN["valve"])
     rng = np.random.default_rng(2)
-    out = np.empty(plant.N_STATES)
     for _ in range(500):
         y, v = rng.uniform(-0.1, 0.1), rng.uniform(-1, 1)
         p_l = rng.uniform(-0.95, 0.95) * values["p_s"]
         x_v = rng.uniform(-4.9e-3, 4.9e-3)
         v_v = rng.uniform(-0.5, 0.5)
         i_v = rng.uniform(-5e-3, 5e-3)
-        s = np.array([y, v, p_l, 0.0, x_v, v_v, 0.0])
-        K.rhs(s, i_v, 0.0, pv, *modes, out)
-        acc, dp_bar, acc_v_mm = _paper_rhs(y, v, p_l / P.BAR, x_v / P.MM, v_v / P.MM,
-                                           values["omega_v"] ** 2 * i_v / P.MM, P.TABLE_1_HYDRAULIC)
-        assert out[plant.V] == pytest.approx(acc, rel=1e-12, abs=1e-12)
-        assert out[plant.PA] / P.BAR == pytest.approx(dp_bar, rel=1e-12, abs=1e-9)
-        assert out[plant.VV] / P.MM == pytest.approx(acc_v_mm, rel=1e-12, abs=1e-9)
+        out = eq.rhs([y, v, p_l, 0.0, x_v, v_v, 0.0], i_v)
+        acc, dp_bar, acc_v_mm = _paper_rhs(y, v, p_l / BAR, x_v / MM, v_v / MM, values["omega_v"] ** 2 * i_v / MM,
+                                           P.TABLE_1_HYDRAULIC)
+        assert out[layout.INDEX["v"]] == pytest.approx(acc, rel=1e-12, abs=1e-12)
+        assert out[layout.INDEX["p_A"]] / BAR == pytest.approx(dp_bar, rel=1e-12, abs=1e-9)
+        assert out[layout.INDEX["v_v"]] / MM == pytest.approx(acc_v_mm, rel=1e-12, abs=1e-9)
 
 
-@pytest.mark.parametrize("name, value", [("M", 0.0), ("M", -41.0), ("beta", 0.0), ("beta", -1e9),
-                                         ("V_t", 0.0), ("rho", -900.0), ("x_v_max", -5e-3), ("M", math.nan),
-                                         ("k", -1.0), ("F_c", 0.0), ("v_s", math.inf)])
-def test_non_physical_parameter_is_named(plant_values, name, value):
-    with pytest.raises(P.ParameterError) as err:
-        P.validate_plant(dict(plant_values, **{name: value}))
-    assert err.value.name == name
-    assert name in str(err.value)
+def _refused(parameters, when="set"):
+    plant = Instance("Plant")
+    plant.instantiate()
+    plant.setup_experiment(0.0)
+    plant.enter_initialization_mode()
+    with pytest.raises(CoreError) as err:
+        for name, value in parameters.items():
+            plant.set(name, value)
+        plant.exit_initialization_mode()
+    return str(err.value)
+
+
+@pytest.mark.parametrize("name, value", [("M", 0.0), ("M", -41.0), ("beta", 0.0), ("beta", -1e9), ("beta", 1e30),
+                                         ("p_s", 1e30), ("V_t", 0.0), ("rho", -900.0), ("x_v_max", -5e-3),
+                                         ("M", math.nan), ("k", -1.0), ("F_c", 0.0), ("F_c", 1e30),
+                                         ("v_s", math.inf)])
+def test_non_physical_parameter_is_named(name, value):
+    message = _refused({name: value})
+    assert f"parameter {name} = " in message and ("range" in message or "finite" in message)
 
 
 @pytest.mark.parametrize("changes, culprit", [({"p_L0": 9e6}, "p_L0"), ({"p_T": 9e6}, "p_T"),
                                               ({"y0": 0.5}, "y0")])
-def test_inconsistent_parameters_are_named(plant_values, changes, culprit):
-    with pytest.raises(P.ParameterError) as err:
-        P.validate_plant(dict(plant_values, **changes))
-    assert err.value.name == culprit
+def test_inconsistent_parameters_are_named(changes, culprit):
+    assert f"parameter {culprit} = " in _refused(changes)
 
 
 def test_uncertain_controller_model():

@@ -2,6 +2,7 @@
 
 libcosim and fmpy.ssp both couple the FMUs the Jacobi way (every FMU steps on the values of
 the previous communication point), so they are compared with our master's ``"jacobi"`` scheme.
+Both FMU sets run in both tools.
 """
 import zipfile
 from xml.etree import ElementTree as ET
@@ -13,16 +14,20 @@ from fmpy.ssp.ssd import read_ssd
 
 from cosim.master import connect_by_name
 from cosim.peers import run_fmpy_ssp, run_libcosim
-from cosim.scenarios import CONTROLLERS, Scenario
+from hydroservo.controllers import CONTROLLERS
+from hydrostudies.scenarios import Scenario
 
 T_END = 5.0
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
-LOOPS = [(c, r) for c in CONTROLLERS for r in ("sine", "step")]
+#: libcosim cannot set Enumeration parameters (it ignores the variables: libcosim issue #246), so of the
+#: Reference's shapes it runs the default, the sine; FMPy's runner runs both (below)
+LIBCOSIM_LOOPS = [(c, "sine") for c in CONTROLLERS]
+SETS = {"python": "ssp", "native": "ssp-native"}
 
 
 def _signals(controller):
-    return ["Plant.y", "Plant.p_L", f"{CONTROLLERS[controller]}.i_v"]
+    return ["Plant.y", "Plant.p_L", f"{CONTROLLERS[controller].fmu}.i_v"]
 
 
 def _relative(a, b):
@@ -30,16 +35,18 @@ def _relative(a, b):
     return float(np.max(np.abs(a - b)) / np.max(np.abs(a)))
 
 
-@pytest.mark.parametrize("stem", ["PI", "BS1", "BS2"])
-def test_ssp_package_holds_the_loop_wired_by_name(fmu_dir, stem):
-    path = fmu_dir.parent / "ssp" / f"HydraulicServo_{stem}.ssp"
+@pytest.mark.parametrize("kind", SETS)
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_ssp_package_holds_the_loop_wired_by_name(built, kind, controller):
+    stem = CONTROLLERS[controller].fmu
+    path = built[SETS[kind]] / f"HydraulicServo_{stem}.ssp"
     ssd = read_ssd(str(path), validate=True)
     components = {c.name: c for c in ssd.system.elements}
     assert set(components) == {"Reference", stem, "Plant"}
     wired = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
     signatures = []
     for name in ("Reference", stem, "Plant"):
-        md = read_model_description(str(fmu_dir / f"{name}.fmu"))
+        md = read_model_description(str(built[kind] / f"{name}.fmu"))
         signatures.append((name, [v.name for v in md.modelVariables if v.causality == "output"],
                            [v.name for v in md.modelVariables if v.causality == "input"]))
     expected, _ = connect_by_name(signatures)
@@ -61,31 +68,44 @@ def ssp_dir(tmp_path_factory):
     return tmp_path_factory.mktemp("ssp")
 
 
-@pytest.mark.parametrize("controller,reference", LOOPS)
-def test_libcosim_reproduces_the_jacobi_master(fmu_dir, ssp_dir, controller, reference, record_property):
-    scenario = Scenario(controller, reference, t_end=T_END, scheme="jacobi", fmu_dir=fmu_dir)
-    ssp = scenario.write_ssp(ssp_dir / f"{controller}_{reference}.ssp")
+@pytest.mark.parametrize("kind", SETS)
+@pytest.mark.parametrize("controller,reference", LIBCOSIM_LOOPS)
+def test_libcosim_reproduces_the_jacobi_master(built, ssp_dir, kind, controller, reference, record_property):
+    scenario = Scenario(controller, reference, t_end=T_END, scheme="jacobi", fmu_dir=built[kind])
+    ssp = scenario.write_ssp(ssp_dir / f"{kind}_{controller}_{reference}.ssp")
     ours = scenario.run()
     peer = run_libcosim(ssp, T_END, scenario.step_size, _signals(controller))
     np.testing.assert_array_equal(peer["time"], ours.time[:len(peer["time"])])
     assert len(peer["time"]) >= len(ours.time) - 1
     for signal in _signals(controller):
         n = len(peer[signal])
-        assert _relative(ours[signal][:n], peer[signal]) <= 1e-9, signal
+        np.testing.assert_array_equal(ours[signal][:n], peer[signal], err_msg=signal)
     # the scheme matters: Gauss-Seidel has no one-sample delay in the loop
-    gauss_seidel = Scenario(controller, reference, t_end=T_END, fmu_dir=fmu_dir).run()
+    gauss_seidel = Scenario(controller, reference, t_end=T_END, fmu_dir=built[kind]).run()
     differences = {s: _relative(gauss_seidel[s], ours[s]) for s in _signals(controller)}
     record_property("gauss_seidel_vs_jacobi", differences)
     assert differences["Plant.y"] > 1e-5
 
 
+def test_libcosim_ignores_enumeration_parameters(built):
+    """The limitation behind LIBCOSIM_LOOPS: when libcosim learns enumerations, run the step there too."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_ssp_file(str(built["ssp-native"] / "HydraulicServo_PI.ssp"), step_size=10 ** 6)
+    reference = next(s.index for s in execution.slave_infos() if s.name == b"Reference")
+    names = {v.name.decode() for v in execution.slave_variables(reference)}
+    assert "amplitude" in names and "shape" not in names
+
+
+@pytest.mark.parametrize("kind", SETS)
 @pytest.mark.parametrize("controller", CONTROLLERS)
-def test_fmpy_ssp_reproduces_the_master_exactly_on_a_binary_step(fmu_dir, ssp_dir, controller):
+def test_fmpy_ssp_reproduces_the_master_exactly_on_a_binary_step(built, ssp_dir, kind, controller):
     # With h = 2^-9 s fmpy's running sum t += h is exact, and the step scenario starts with every
     # connected signal at 0, which is where fmpy starts its connectors: the runs must agree to the bit.
     h = 2.0 ** -9
-    scenario = Scenario(controller, "step", t_end=T_END, step_size=h, scheme="jacobi", fmu_dir=fmu_dir)
-    ssp = scenario.write_ssp(ssp_dir / f"{controller}_binary.ssp")
+    scenario = Scenario(controller, "step", t_end=T_END, step_size=h, scheme="jacobi", fmu_dir=built[kind])
+    ssp = scenario.write_ssp(ssp_dir / f"{kind}_{controller}_binary.ssp")
     ours = scenario.run()
     peer = run_fmpy_ssp(ssp, T_END, h, _signals(controller))
     np.testing.assert_array_equal(peer["time"], ours.time)

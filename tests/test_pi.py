@@ -1,30 +1,41 @@
-"""The sampled PI law and its anti-windup."""
+"""The sampled PI law and its anti-windup, in the core."""
 import pytest
 
-from hydroservo.parameters import ParameterError
-from hydroservo.pi import PIController
+from hydroservo.core import CoreError, Instance
+
+
+def pi(**parameters):
+    c = Instance("PI", parameters=parameters)
+    c.start()
+    return c
+
+
+def sample(c, y_r, y, k):
+    c.set("y_r", y_r)
+    c.set("y", y)
+    c.do_step(k * c.get("T_s"), c.get("T_s"))
+    return c.get("i_v"), c.get("e_int")
 
 
 def test_pi_law_and_integration():
-    pi = PIController(2.0, 10.0, 1e-3, 1.0)
-    assert pi.sample(0.1, 0.0) == pytest.approx(0.2)  # integral starts at zero
-    assert pi.integral == pytest.approx(1e-4)
-    assert pi.sample(0.1, 0.0) == pytest.approx(0.2 + 10.0 * 1e-4)
+    c = pi(K_p=2.0, K_i=10.0, T_s=1e-3, i_max=1.0)
+    u, integral = sample(c, 0.1, 0.0, 0)
+    assert u == pytest.approx(0.2)  # integral starts at zero
+    assert integral == pytest.approx(1e-4)
+    assert sample(c, 0.1, 0.0, 1)[0] == pytest.approx(0.2 + 10.0 * 1e-4)
 
 
 def test_anti_windup_freezes_the_integral_while_saturated():
-    pi = PIController(1.0, 100.0, 1e-3, 0.01)
-    for _ in range(100):
-        assert pi.sample(1.0, 0.0) == 0.01
-    assert pi.integral == 0.0  # saturated from the first sample on: nothing wound up
-    u = pi.sample(0.0, 0.001)  # an error back out of saturation is integrated at once
+    c = pi(K_p=1.0, K_i=100.0, T_s=1e-3, i_max=0.01)
+    for k in range(100):
+        assert sample(c, 1.0, 0.0, k) == (0.01, 0.0)  # saturated from the first sample on: nothing wound up
+    u, integral = sample(c, 0.0, 0.001, 100)  # an error back out of saturation is integrated at once
     assert u == pytest.approx(-0.001)
-    assert pi.integral == pytest.approx(-1e-6)
+    assert integral == pytest.approx(-1e-6)
 
 
-@pytest.mark.parametrize("args, culprit", [((-1, 0, 1e-3, 1), "K_p"), ((1, float("nan"), 1e-3, 1), "K_i"),
-                                           ((1, 1, 0.0, 1), "T_s"), ((1, 1, 1e-3, -1), "i_max")])
-def test_bad_gains_are_named(args, culprit):
-    with pytest.raises(ParameterError) as err:
-        PIController(*args)
-    assert err.value.name == culprit
+@pytest.mark.parametrize("parameters, culprit", [({"K_p": -1.0}, "K_p"), ({"K_i": float("nan")}, "K_i"),
+                                                  ({"T_s": 0.0}, "T_s"), ({"i_max": -1.0}, "i_max")])
+def test_bad_gains_are_named(parameters, culprit):
+    with pytest.raises(CoreError, match=f"parameter {culprit} ="):
+        pi(**parameters)

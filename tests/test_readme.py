@@ -15,10 +15,11 @@ def test_ci_runs_the_readme_test_command():
     assert test_command in ci.splitlines()
 
 
-def test_readme_variable_tables_match_the_fmus(fmu_dir):
+def test_readme_variable_tables_match_the_fmus(fmu_dir, native_dir):
     section = README.split("<!-- fmu-tables:start -->\n")[1].split("<!-- fmu-tables:end -->")[0]
-    expected = tables([fmu_dir / f"{n}.fmu" for n in ("Reference", "PI", "BS1", "BS2", "Plant")])
-    assert section == expected
+    names = ("Reference", "PI", "BS1", "BS2", "Plant")
+    assert section == tables([fmu_dir / f"{n}.fmu" for n in names])
+    assert section == tables([native_dir / f"{n}.fmu" for n in names])
 
 
 def test_readme_fmpy_command_simulates_the_plant_alone(fmu_dir, tmp_path):

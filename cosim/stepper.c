@@ -1,0 +1,95 @@
+/*
+ * The co-simulation master's stepping loop, compiled.
+ *
+ * It knows FMI 2.0 co-simulation functions and columns of a table, nothing of what the
+ * participants model: each participant is a component pointer with its fmi2SetReal,
+ * fmi2DoStep and fmi2GetReal (an FMU's, or anything with their shapes), the columns its
+ * inputs read and the column where its outputs start.  cosim/master.py plans the columns
+ * and calls this function chunk by chunk.
+ *
+ * Row j of the table holds every output at the communication point t_(k0+j); the points
+ * lie on a grid of whole nanoseconds, t_k = (t0_ns + k h_ns) / 1e9 (the times of libcosim,
+ * to the last bit), and each step goes from one point to the next exactly.
+ *
+ * Schemes: Jacobi steps every participant on row k.  Gauss-Seidel steps them in order on
+ * row k too, except that a participant's discrete outputs (a sampled controller's held
+ * command) are copied back into row k as soon as it has stepped, so the participants after
+ * it read the command of this step: the sampled-data loop without computation delay.
+ */
+#include <stddef.h>
+#include <stdint.h>
+
+#if defined(_WIN32)
+#define CS_EXPORT __declspec(dllexport)
+#else
+#define CS_EXPORT __attribute__((visibility("default")))
+#endif
+
+typedef int (*cs_set_real)(void *c, const unsigned int *vr, size_t n, const double *value);
+typedef int (*cs_get_real)(void *c, const unsigned int *vr, size_t n, double *value);
+typedef int (*cs_do_step)(void *c, double t, double h, int no_set_state_prior);
+
+typedef struct {
+    void *component;
+    cs_set_real set_real;
+    cs_get_real get_real;
+    cs_do_step do_step;
+    int64_t n_inputs;
+    const unsigned int *input_vr;
+    const int64_t *input_column;
+    int64_t n_outputs;
+    const unsigned int *output_vr;
+    int64_t output_column;        /* the outputs fill columns output_column ... + n_outputs - 1 */
+    int64_t n_discrete;
+    const int64_t *discrete_column;
+} cs_participant;
+
+/* where a run stopped: the step, the participant, the call (0 fmi2SetReal, 1 fmi2DoStep, 2 fmi2GetReal) */
+typedef struct {
+    int64_t step;
+    int64_t participant;
+    int64_t call;
+    int64_t status;
+} cs_failure;
+
+/* Step k0 ... k1 - 1.  rows holds k1 - k0 + 1 rows of n_columns; row 0 (the point k0) must be filled.
+   buffer has room for the largest participant's inputs.  Returns 0, or the status (> fmi2Warning) of
+   the call that failed, described in failure; *done counts the completed steps. */
+CS_EXPORT int64_t cs_run(const cs_participant *p, int64_t n_participants, int64_t gauss_seidel, int64_t t0_ns,
+                         int64_t h_ns, int64_t k0, int64_t k1, double *rows, int64_t n_columns, double *buffer,
+                         cs_failure *failure, int64_t *done)
+{
+    *done = 0;
+    for (int64_t k = k0; k < k1; k++) {
+        const double t = (double)(t0_ns + k * h_ns) / 1e9;
+        const double h = (double)(t0_ns + (k + 1) * h_ns) / 1e9 - t;
+        double *now = rows + (k - k0) * n_columns;
+        double *next = now + n_columns;
+        for (int64_t i = 0; i < n_participants; i++) {
+            const cs_participant *q = &p[i];
+            int status;
+            if (q->n_inputs > 0) {
+                for (int64_t j = 0; j < q->n_inputs; j++) buffer[j] = now[q->input_column[j]];
+                status = q->set_real(q->component, q->input_vr, (size_t)q->n_inputs, buffer);
+                if (status > 1) {
+                    failure->step = k, failure->participant = i, failure->call = 0, failure->status = status;
+                    return status;
+                }
+            }
+            status = q->do_step(q->component, t, h, 1);
+            if (status > 1) {
+                failure->step = k, failure->participant = i, failure->call = 1, failure->status = status;
+                return status;
+            }
+            status = q->get_real(q->component, q->output_vr, (size_t)q->n_outputs, next + q->output_column);
+            if (status > 1) {
+                failure->step = k, failure->participant = i, failure->call = 2, failure->status = status;
+                return status;
+            }
+            if (gauss_seidel)
+                for (int64_t j = 0; j < q->n_discrete; j++) now[q->discrete_column[j]] = next[q->discrete_column[j]];
+        }
+        *done += 1;
+    }
+    return 0;
+}

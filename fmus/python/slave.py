@@ -1,0 +1,153 @@
+"""pythonfmu glue shared by every pythonfmu FMU of the project (bundled into each FMU, renamed per build).
+
+A pythonfmu FMU's class is ``class Plant(CoreSlave): model = "Plant"``: this
+module turns pythonfmu's calls into calls of the compiled core bundled
+beside it (``core.py`` is hydroservo's ctypes binding, ``linux64/`` and
+``win64/`` the core built for the FMU's one model).  The core does
+everything an FMU must: the life cycle, the checks of every value against
+its physical range, the errors naming the culprit, the FMU state.  Its
+messages go to pythonfmu's log queue with their status; the FMU's binary
+(the status shim) then returns fmi2Error from a call during which an error
+was logged, which pythonfmu alone cannot.
+
+The modelDescription is the one the builder wrote for the model
+(``modelDescription.xml`` beside this file), the same as the native FMU's but
+for the GUID and the generation tool.
+"""
+from __future__ import annotations
+
+import ctypes
+import sys
+from pathlib import Path
+from xml.etree.ElementTree import parse
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Status
+
+from .core import Instance, Library
+
+HERE = Path(__file__).resolve().parent
+_LIBRARY = None
+
+
+def _library() -> Library:
+    global _LIBRARY
+    if _LIBRARY is None:
+        folder, name = ("win64", "hscore.dll") if sys.platform == "win32" else ("linux64", "libhscore.so")
+        _LIBRARY = Library(HERE / folder / name)
+    return _LIBRARY
+
+
+class CoreSlave(Fmi2Slave):
+    """A pythonfmu slave over one instance of the core model :attr:`model`."""
+
+    model: str = ""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.modelName = self.model
+        self._core = Instance(self.model, name=self.instance_name, logger=self._forward, lib=_library())
+        self._core.instantiate()
+        self._handle = self._core.handle
+        self._dll = self._core.lib.dll
+        n = len(self._core.info.variables)
+        self._vr = (ctypes.c_uint * n)()
+        self._reals = (ctypes.c_double * n)()
+        self._integers = (ctypes.c_int * n)()
+        self._strings = (ctypes.c_char_p * n)()
+
+    # -- what pythonfmu's export library calls ------------------------------------------------
+    def to_xml(self, model_options=None):
+        return parse(HERE / "modelDescription.xml").getroot()
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._dll.hs_setup_experiment(self._handle, 0, 0.0, start_time, 0, 0.0)
+
+    def enter_initialization_mode(self):
+        self._dll.hs_enter_initialization_mode(self._handle)
+
+    def exit_initialization_mode(self):
+        self._dll.hs_exit_initialization_mode(self._handle)
+
+    def do_step(self, current_time, step_size):
+        return self._dll.hs_do_step(self._handle, current_time, step_size, 1) <= 1
+
+    def terminate(self):
+        self._dll.hs_terminate(self._handle)
+
+    def get_real(self, vrs):
+        n = self._fill(vrs)
+        self._dll.hs_get_real(self._handle, self._vr, n, self._reals)
+        return self._reals[:n]
+
+    def set_real(self, vrs, values):
+        n = self._fill(vrs)
+        self._reals[:n] = values
+        self._dll.hs_set_real(self._handle, self._vr, n, self._reals)
+
+    def get_integer(self, vrs):
+        n = self._fill(vrs)
+        self._dll.hs_get_integer(self._handle, self._vr, n, self._integers)
+        return self._integers[:n]
+
+    def set_integer(self, vrs, values):
+        n = self._fill(vrs)
+        self._integers[:n] = values
+        self._dll.hs_set_integer(self._handle, self._vr, n, self._integers)
+
+    def get_boolean(self, vrs):
+        n = self._fill(vrs)
+        self._dll.hs_get_boolean(self._handle, self._vr, n, self._integers)
+        return [False] * n
+
+    def set_boolean(self, vrs, values):
+        n = self._fill(vrs)
+        self._dll.hs_set_boolean(self._handle, self._vr, n, self._integers)
+
+    def get_string(self, vrs):
+        n = self._fill(vrs)
+        self._dll.hs_get_string(self._handle, self._vr, n, self._strings)
+        return [(s or b"").decode() for s in self._strings[:n]]
+
+    def set_string(self, vrs, values):
+        n = self._fill(vrs)
+        self._strings[:n] = [str(v).encode() for v in values]
+        self._dll.hs_set_string(self._handle, self._vr, n, self._strings)
+
+    # FMU states are the core's serialised states, so serialising them is the identity and a garbled
+    # state is found (and refused with fmi2Error) when it is set
+    def _get_fmu_state(self):
+        return self._core.get_state()
+
+    def _set_fmu_state(self, state):
+        try:
+            self._core.set_state(bytes(state))
+        except Exception:
+            pass  # the core has logged why: fmi2Error through the status shim
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return bytes(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state):
+        return bytes(state)
+
+    def __del__(self):
+        core = getattr(self, "_core", None)
+        if core is not None:
+            core.free_instance()
+
+    # -- internals ---------------------------------------------------------------------------------
+    def _fill(self, vrs) -> int:
+        n = len(vrs)
+        if n > len(self._vr):
+            self._vr = (ctypes.c_uint * n)()
+            self._reals = (ctypes.c_double * n)()
+            self._integers = (ctypes.c_int * n)()
+            self._strings = (ctypes.c_char_p * n)()
+        self._vr[:n] = vrs
+        return n
+
+    def _forward(self, instance, status, message):
+        self.log(message.replace("%", " percent"), Fmi2Status(status))

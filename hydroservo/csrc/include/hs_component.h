@@ -1,0 +1,137 @@
+/*
+ * The component layer of the hydroservo core: one model instance with the life cycle,
+ * variable access, validation, errors and state of an FMI 2.0 co-simulation slave.
+ *
+ * Every function has the shape of its fmi2 namesake and returns an fmi2Status code, so
+ * the native FMU glue (fmus/native/fmi2.c) is a mapping of names, the pythonfmu glue is
+ * a ctypes call, and a co-simulation stepper can drive a core instance and an FMU alike.
+ *
+ * A model is a hs_model: its variable table (generated from its spec in Python, with the
+ * physical range of every variable) and its functions.  The instance keeps every value in
+ * one contiguous block (reals, integers, strings, the model's own state), so FMU states
+ * are copies of that block.
+ *
+ * Errors: an illegal call (wrong mode, wrong type, an output set, an unknown value
+ * reference, a garbled serialised state, a communication point that does not follow the
+ * previous step) returns HS_ERROR with a message and leaves the instance as it was.  A
+ * bad value (outside its physical range, not finite) and a failure of the model put the
+ * instance into the error mode, from which only reset, a restored state and free lead out.
+ */
+#ifndef HS_COMPONENT_H
+#define HS_COMPONENT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#if defined(_WIN32)
+#define HS_EXPORT __declspec(dllexport)
+#else
+#define HS_EXPORT __attribute__((visibility("default")))
+#endif
+
+/* status codes: those of fmi2Status */
+enum { HS_OK = 0, HS_WARNING = 1, HS_DISCARD = 2, HS_ERROR = 3, HS_FATAL = 4 };
+enum { HS_REAL = 0, HS_INTEGER = 1, HS_ENUMERATION = 2, HS_STRING = 3 };
+enum { HS_PARAMETER = 0, HS_INPUT = 1, HS_OUTPUT = 2 };
+/* life cycle of an instance */
+enum { HS_MODE_INSTANTIATED = 0, HS_MODE_INITIALIZATION = 1, HS_MODE_STEP = 2, HS_MODE_TERMINATED = 3,
+       HS_MODE_ERROR = 4 };
+
+/* longest String value a variable takes (with its terminating zero) */
+#define HS_STRING_CAPACITY 4096
+
+typedef struct {
+    const char *name;
+    int type;          /* HS_REAL, HS_INTEGER, HS_ENUMERATION, HS_STRING */
+    int causality;     /* HS_PARAMETER (fixed), HS_INPUT, HS_OUTPUT */
+    int discrete;      /* an output that changes at sample instants only */
+    int index;         /* position in the instance's array of its type */
+    double start, min, max;
+    const char *start_string;
+    const char *unit, *description;
+    const char *choices;   /* enumerations: "0 = linear, 1 = lugre", for messages */
+} hs_variable;
+
+typedef struct hs_instance hs_instance;
+
+typedef struct hs_model {
+    const char *name;
+    int n_variables;
+    const hs_variable *variables;   /* value reference = position */
+    int n_real, n_integer, n_string;
+    size_t state_size;              /* bytes of the model's own state */
+    /* at exit of initialisation: check the relations between parameters, build the state,
+       write the initial outputs */
+    int (*initialize)(hs_instance *c);
+    /* advance from t by h with the inputs held, write the outputs */
+    int (*step)(hs_instance *c, double t, double h);
+    /* sampled models (step = hs_sampled_step): one sample, inputs -> outputs, state over T_s */
+    int (*sample)(hs_instance *c);
+} hs_model;
+
+typedef void (*hs_logger)(void *env, const char *instance, int status, const char *category,
+                          const char *message);
+
+/* -- life cycle (the fmi2 functions' shapes) -------------------------------------------- */
+HS_EXPORT const hs_model *hs_find_model(const char *name);
+HS_EXPORT hs_instance *hs_instantiate(const char *model, const char *instance_name, hs_logger logger,
+                                      void *logger_env, int debug_logging);
+HS_EXPORT hs_instance *hs_instantiate_model(const hs_model *model, const char *instance_name, hs_logger logger,
+                                            void *logger_env, int debug_logging);
+HS_EXPORT void hs_free_instance(hs_instance *c);
+HS_EXPORT int hs_set_debug_logging(hs_instance *c, int on);
+HS_EXPORT int hs_setup_experiment(hs_instance *c, int tolerance_defined, double tolerance, double start_time,
+                                  int stop_time_defined, double stop_time);
+HS_EXPORT int hs_enter_initialization_mode(hs_instance *c);
+HS_EXPORT int hs_exit_initialization_mode(hs_instance *c);
+HS_EXPORT int hs_terminate(hs_instance *c);
+HS_EXPORT int hs_reset(hs_instance *c);
+HS_EXPORT int hs_do_step(hs_instance *c, double current_time, double step_size, int no_set_state_prior);
+
+/* -- variables ---------------------------------------------------------------------------- */
+HS_EXPORT int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value);
+HS_EXPORT int hs_set_real(hs_instance *c, const unsigned int *vr, size_t n, const double *value);
+HS_EXPORT int hs_get_integer(hs_instance *c, const unsigned int *vr, size_t n, int *value);
+HS_EXPORT int hs_set_integer(hs_instance *c, const unsigned int *vr, size_t n, const int *value);
+HS_EXPORT int hs_get_boolean(hs_instance *c, const unsigned int *vr, size_t n, int *value);
+HS_EXPORT int hs_set_boolean(hs_instance *c, const unsigned int *vr, size_t n, const int *value);
+HS_EXPORT int hs_get_string(hs_instance *c, const unsigned int *vr, size_t n, const char **value);
+HS_EXPORT int hs_set_string(hs_instance *c, const unsigned int *vr, size_t n, const char *const *value);
+
+/* -- state: a copy of the instance's values, and its serialised form ------------------- */
+HS_EXPORT size_t hs_state_size(const hs_instance *c);
+HS_EXPORT int hs_get_state(hs_instance *c, void *state);
+HS_EXPORT int hs_set_state(hs_instance *c, const void *state);
+HS_EXPORT size_t hs_serialized_size(const hs_instance *c);
+HS_EXPORT int hs_serialize(hs_instance *c, const void *state, char *bytes, size_t size);
+HS_EXPORT int hs_deserialize(hs_instance *c, const char *bytes, size_t size, void *state);
+
+/* -- introspection, for hosts that are not FMI tools (the Python binding) ----------------- */
+HS_EXPORT const hs_model *hs_model_of(const hs_instance *c);
+HS_EXPORT int hs_mode(const hs_instance *c);
+HS_EXPORT const char *hs_last_message(const hs_instance *c);
+HS_EXPORT const hs_model *hs_model_at(int k);   /* NULL past the last */
+
+/* -- for the models' own C files ----------------------------------------------------------- */
+double *hs_real(hs_instance *c);
+int32_t *hs_integer(hs_instance *c);
+const char *hs_string(hs_instance *c, int index);
+void *hs_model_state(hs_instance *c);
+double hs_start_time(const hs_instance *c);
+/* log with the instance's name; returns status (HS_ERROR for hs_error) */
+int hs_log(hs_instance *c, int status, const char *category, const char *format, ...);
+int hs_error(hs_instance *c, const char *format, ...);
+/* the one validator: value against the physical range of variable v; logs and returns HS_ERROR if outside */
+int hs_check_real(hs_instance *c, const hs_variable *v, double value);
+/* the sample clock of every sampled controller (model.step of a model with a sample function) */
+int hs_sampled_step(hs_instance *c, double t, double h);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

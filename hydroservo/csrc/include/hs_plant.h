@@ -1,0 +1,46 @@
+/*
+ * The non-smooth primitives of the plant's equations (hydroservo/plant_model.py names
+ * them; the generated plant_equations.c calls them) and the plant model's state.
+ */
+#ifndef HS_PLANT_H
+#define HS_PLANT_H
+
+#include <math.h>
+
+/* sign(dp) sqrt(|dp|), laminar (a C1 cubic in dp) for |dp| < dp_lam */
+static inline double hs_ssqrt(double dp, double dp_lam)
+{
+    if (dp_lam > 0.0 && fabs(dp) < dp_lam) {
+        const double s = dp / dp_lam;
+        return sqrt(dp_lam) * (5.0 * s - s * s * s) * 0.25;
+    }
+    return copysign(sqrt(fabs(dp)), dp);
+}
+
+/* d hs_ssqrt / d dp; infinite at dp = 0 only without the laminar region */
+static inline double hs_ssqrt_slope(double dp, double dp_lam)
+{
+    if (dp_lam > 0.0 && fabs(dp) < dp_lam) {
+        const double s = dp / dp_lam;
+        return (5.0 - 3.0 * s * s) * 0.25 / sqrt(dp_lam);
+    }
+    return dp != 0.0 ? 0.5 / sqrt(fabs(dp)) : HUGE_VAL;
+}
+
+static inline double hs_clip(double x, double limit)
+{
+    return fmin(fmax(x, -limit), limit);
+}
+
+/* d hs_clip / dx: 1 strictly inside the limits */
+static inline double hs_clip_slope(double x, double limit)
+{
+    return fabs(x) < limit ? 1.0 : 0.0;
+}
+
+static inline double hs_sign(double x)
+{
+    return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0);
+}
+
+#endif

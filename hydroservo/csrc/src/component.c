@@ -1,0 +1,555 @@
+/*
+ * The component layer (see hs_component.h): life cycle, variable access, the one
+ * validator, errors, and the instance's state as one copyable block.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hs_component.h"
+#include "hs_law.h"
+
+/* the models and laws of this library (generated: csrc/generated/models.c, or one model per FMU) */
+extern const hs_model *const hs_models[];
+extern const hs_law *const hs_laws[];
+
+/* What evolves besides the variables; the first part of the instance's data block. */
+typedef struct {
+    uint64_t model_id;
+    int32_t mode;
+    int32_t tolerance_defined;
+    int32_t stop_defined;
+    int32_t started;          /* a doStep has completed: t_next is where the next one starts */
+    double tolerance;
+    double t_start, t_stop;
+    double t_next;
+    int64_t samples;          /* sampled models: samples taken */
+    int64_t steps;            /* completed doSteps */
+} hs_common;
+
+struct hs_instance {
+    const hs_model *model;
+    char name[128];
+    hs_logger logger;
+    void *logger_env;
+    int debug_logging;
+    size_t data_size;
+    unsigned char *data;      /* hs_common, reals, integers, strings, model state */
+    hs_common *common;
+    double *real;
+    int32_t *integer;
+    char *string;
+    void *state;
+    char message[1024];
+};
+
+#define SERIAL_MAGIC 0x31765348u  /* "HSv1" */
+typedef struct {
+    uint32_t magic;
+    uint32_t reserved;
+    uint64_t model_id;
+    uint64_t data_size;
+    uint64_t checksum;
+} serial_header;
+
+static size_t align16(size_t n) { return (n + 15u) & ~(size_t)15u; }
+
+static uint64_t fnv1a(const void *bytes, size_t n, uint64_t h)
+{
+    const unsigned char *p = (const unsigned char *)bytes;
+    for (size_t i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= 1099511628211ull;
+    }
+    return h;
+}
+
+/* The model's identity in a serialised state: its name and its variables' names and types. */
+static uint64_t model_identity(const hs_model *m)
+{
+    uint64_t h = fnv1a(m->name, strlen(m->name), 1469598103934665603ull);
+    for (int i = 0; i < m->n_variables; i++) {
+        h = fnv1a(m->variables[i].name, strlen(m->variables[i].name), h);
+        h = fnv1a(&m->variables[i].type, sizeof(int), h);
+    }
+    return fnv1a(&m->state_size, sizeof(size_t), h);
+}
+
+const hs_model *hs_find_model(const char *name)
+{
+    for (int k = 0; hs_models[k] != NULL; k++)
+        if (strcmp(hs_models[k]->name, name) == 0) return hs_models[k];
+    return NULL;
+}
+
+const hs_model *hs_model_at(int k)
+{
+    for (int i = 0; hs_models[i] != NULL; i++)
+        if (i == k) return hs_models[i];
+    return NULL;
+}
+
+const hs_law *hs_law_at(int k)
+{
+    for (int i = 0; hs_laws[i] != NULL; i++)
+        if (i == k) return hs_laws[i];
+    return NULL;
+}
+
+/* -- logging and errors ------------------------------------------------------------------ */
+
+static int vlog(hs_instance *c, int status, const char *category, const char *format, va_list args)
+{
+    vsnprintf(c->message, sizeof c->message, format, args);
+    if (c->logger != NULL && (status >= HS_WARNING || c->debug_logging))
+        c->logger(c->logger_env, c->name, status, category, c->message);
+    return status;
+}
+
+int hs_log(hs_instance *c, int status, const char *category, const char *format, ...)
+{
+    va_list args;
+    va_start(args, format);
+    vlog(c, status, category, format, args);
+    va_end(args);
+    return status;
+}
+
+int hs_error(hs_instance *c, const char *format, ...)
+{
+    va_list args;
+    va_start(args, format);
+    vlog(c, HS_ERROR, "logStatusError", format, args);
+    va_end(args);
+    return HS_ERROR;
+}
+
+/* A model or data error: the instance cannot go on (FMI 2.0: the error state). */
+static int fail(hs_instance *c, int status)
+{
+    if (status >= HS_ERROR) c->common->mode = HS_MODE_ERROR;
+    return status;
+}
+
+static const char *mode_name(int mode)
+{
+    switch (mode) {
+    case HS_MODE_INSTANTIATED: return "instantiated (before fmi2EnterInitializationMode)";
+    case HS_MODE_INITIALIZATION: return "initialisation mode";
+    case HS_MODE_STEP: return "step mode (after fmi2ExitInitializationMode)";
+    case HS_MODE_TERMINATED: return "terminated";
+    default: return "error (after an earlier error; only fmi2Reset, fmi2SetFMUstate or fmi2FreeInstance help)";
+    }
+}
+
+/* An illegal call: refused with a message, the instance unchanged. */
+static int refuse(hs_instance *c, const char *function, const char *why)
+{
+    return hs_error(c, "%s refused: %s (the instance is %s)", function, why, mode_name(c->common->mode));
+}
+
+/* -- the one validator ------------------------------------------------------------------------ */
+
+int hs_check_real(hs_instance *c, const hs_variable *v, double value)
+{
+    const char *kind = v->causality == HS_PARAMETER ? "parameter" : (v->causality == HS_INPUT ? "input" : "output");
+    if (!isfinite(value))
+        return hs_error(c, "%s %s = %g is not a finite number (%s)", kind, v->name, value, v->description);
+    if (value < v->min || value > v->max)
+        return hs_error(c, "%s %s = %.10g %s is not physical: its range is [%g, %g] %s (%s)", kind, v->name, value,
+                        v->unit, v->min, v->max, v->unit, v->description);
+    return HS_OK;
+}
+
+static int check_integer(hs_instance *c, const hs_variable *v, int value)
+{
+    if (value < v->min || value > v->max) {
+        if (v->choices != NULL)
+            return hs_error(c, "parameter %s = %d is not one of %s (%s)", v->name, value, v->choices, v->description);
+        return hs_error(c, "parameter %s = %d lies outside [%g, %g] (%s)", v->name, value, v->min, v->max,
+                        v->description);
+    }
+    return HS_OK;
+}
+
+/* -- instances ------------------------------------------------------------------------------ */
+
+static void set_start_values(hs_instance *c)
+{
+    const hs_model *m = c->model;
+    memset(c->data, 0, c->data_size);
+    c->common->model_id = model_identity(m);
+    c->common->mode = HS_MODE_INSTANTIATED;
+    for (int i = 0; i < m->n_variables; i++) {
+        const hs_variable *v = &m->variables[i];
+        switch (v->type) {
+        case HS_REAL: c->real[v->index] = v->start; break;
+        case HS_INTEGER:
+        case HS_ENUMERATION: c->integer[v->index] = (int32_t)v->start; break;
+        default: strncpy(c->string + (size_t)v->index * HS_STRING_CAPACITY, v->start_string, HS_STRING_CAPACITY - 1);
+        }
+    }
+}
+
+hs_instance *hs_instantiate_model(const hs_model *m, const char *instance_name, hs_logger logger, void *logger_env,
+                                  int debug_logging)
+{
+    if (m == NULL) return NULL;
+    hs_instance *c = (hs_instance *)calloc(1, sizeof(hs_instance));
+    if (c == NULL) return NULL;
+    c->model = m;
+    snprintf(c->name, sizeof c->name, "%s", instance_name ? instance_name : m->name);
+    c->logger = logger;
+    c->logger_env = logger_env;
+    c->debug_logging = debug_logging;
+    size_t offset = align16(sizeof(hs_common));
+    const size_t real_at = offset;
+    offset = align16(offset + sizeof(double) * (size_t)m->n_real);
+    const size_t integer_at = offset;
+    offset = align16(offset + sizeof(int32_t) * (size_t)m->n_integer);
+    const size_t string_at = offset;
+    offset = align16(offset + (size_t)HS_STRING_CAPACITY * (size_t)m->n_string);
+    const size_t state_at = offset;
+    c->data_size = align16(offset + m->state_size);
+    c->data = (unsigned char *)calloc(1, c->data_size);
+    if (c->data == NULL) {
+        free(c);
+        return NULL;
+    }
+    c->common = (hs_common *)c->data;
+    c->real = (double *)(c->data + real_at);
+    c->integer = (int32_t *)(c->data + integer_at);
+    c->string = (char *)(c->data + string_at);
+    c->state = c->data + state_at;
+    set_start_values(c);
+    return c;
+}
+
+hs_instance *hs_instantiate(const char *model, const char *instance_name, hs_logger logger, void *logger_env,
+                            int debug_logging)
+{
+    return hs_instantiate_model(hs_find_model(model), instance_name, logger, logger_env, debug_logging);
+}
+
+void hs_free_instance(hs_instance *c)
+{
+    if (c == NULL) return;
+    free(c->data);
+    free(c);
+}
+
+int hs_set_debug_logging(hs_instance *c, int on)
+{
+    c->debug_logging = on;
+    return HS_OK;
+}
+
+int hs_setup_experiment(hs_instance *c, int tolerance_defined, double tolerance, double start_time,
+                        int stop_time_defined, double stop_time)
+{
+    if (c->common->mode != HS_MODE_INSTANTIATED)
+        return refuse(c, "fmi2SetupExperiment", "it must come before fmi2EnterInitializationMode");
+    if (!isfinite(start_time)) return refuse(c, "fmi2SetupExperiment", "the start time is not a finite number");
+    if (stop_time_defined && !(isfinite(stop_time) && stop_time >= start_time))
+        return refuse(c, "fmi2SetupExperiment", "the stop time is not a finite number at or after the start time");
+    c->common->tolerance_defined = tolerance_defined;
+    c->common->tolerance = tolerance;
+    c->common->t_start = start_time;
+    c->common->stop_defined = stop_time_defined;
+    c->common->t_stop = stop_time;
+    return HS_OK;
+}
+
+int hs_enter_initialization_mode(hs_instance *c)
+{
+    if (c->common->mode != HS_MODE_INSTANTIATED)
+        return refuse(c, "fmi2EnterInitializationMode", "initialisation can be entered once, after instantiation");
+    c->common->mode = HS_MODE_INITIALIZATION;
+    return HS_OK;
+}
+
+/* Every output finite and inside its physical range, else an error naming it. */
+static int check_outputs(hs_instance *c, const char *when)
+{
+    const hs_model *m = c->model;
+    for (int i = 0; i < m->n_variables; i++) {
+        const hs_variable *v = &m->variables[i];
+        if (v->causality != HS_OUTPUT || v->type != HS_REAL) continue;
+        const double value = c->real[v->index];
+        if (!isfinite(value) || value < v->min || value > v->max)
+            return hs_error(c, "output %s = %.10g %s %s %s: its range is [%g, %g] %s (%s)", v->name, value, v->unit,
+                            isfinite(value) ? "left its physical range" : "is not a finite number", when, v->min,
+                            v->max, v->unit, v->description);
+    }
+    return HS_OK;
+}
+
+int hs_exit_initialization_mode(hs_instance *c)
+{
+    if (c->common->mode != HS_MODE_INITIALIZATION)
+        return refuse(c, "fmi2ExitInitializationMode", "it must follow fmi2EnterInitializationMode, once");
+    int status = c->model->initialize(c);
+    if (status >= HS_ERROR) return fail(c, status);
+    status = check_outputs(c, "at initialisation");
+    if (status >= HS_ERROR) return fail(c, status);
+    c->common->mode = HS_MODE_STEP;
+    c->common->t_next = c->common->t_start;
+    c->common->started = 0;
+    return HS_OK;
+}
+
+int hs_terminate(hs_instance *c)
+{
+    if (c->common->mode != HS_MODE_STEP && c->common->mode != HS_MODE_ERROR)
+        return refuse(c, "fmi2Terminate", "only an initialised instance can be terminated");
+    if (c->common->mode == HS_MODE_STEP) c->common->mode = HS_MODE_TERMINATED;
+    return HS_OK;
+}
+
+int hs_reset(hs_instance *c)
+{
+    set_start_values(c);
+    return HS_OK;
+}
+
+double hs_start_time(const hs_instance *c) { return c->common->t_start; }
+
+int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
+{
+    (void)no_set_state_prior;
+    hs_common *k = c->common;
+    if (k->mode != HS_MODE_STEP)
+        return refuse(c, "fmi2DoStep", "stepping needs an initialised instance that is not terminated");
+    if (!(isfinite(h) && h > 0.0)) {
+        char why[160];
+        snprintf(why, sizeof why, "the communication step size %g s must be a positive number", h);
+        return refuse(c, "fmi2DoStep", why);
+    }
+    /* a communication point must follow the previous step (or be the start time); a millionth of a step
+       of slack absorbs the rounding of hosts that add up their steps */
+    const double slack = 1e-6 * h + 1e-12 * fabs(t);
+    if (!isfinite(t) || fabs(t - k->t_next) > slack) {
+        char why[240];
+        snprintf(why, sizeof why, "the communication point t = %.17g s does not follow the previous step, which "
+                 "ended at t = %.17g s", t, k->t_next);
+        return refuse(c, "fmi2DoStep", why);
+    }
+    int status = c->model->step(c, t, h);
+    if (status >= HS_ERROR) return fail(c, status);
+    char when[96];
+    snprintf(when, sizeof when, "at t = %.9g s", t + h);
+    status = check_outputs(c, when);
+    if (status >= HS_ERROR) return fail(c, status);
+    k->t_next = t + h;
+    k->started = 1;
+    k->steps += 1;
+    return HS_OK;
+}
+
+/* -- variables --------------------------------------------------------------------------------- */
+
+static const hs_variable *variable(hs_instance *c, const char *function, unsigned int vr, int type)
+{
+    const hs_model *m = c->model;
+    if (vr >= (unsigned int)m->n_variables) {
+        hs_error(c, "%s refused: value reference %u is not a variable of %s (it has %d)", function, vr, m->name,
+                 m->n_variables);
+        return NULL;
+    }
+    const hs_variable *v = &m->variables[vr];
+    const int kind = v->type == HS_ENUMERATION ? HS_INTEGER : v->type;
+    if (kind != type) {
+        static const char *names[] = {"a Real", "an Integer", "an Enumeration", "a String"};
+        hs_error(c, "%s refused: %s is %s variable", function, v->name, names[v->type]);
+        return NULL;
+    }
+    return v;
+}
+
+/* May v be set now?  Parameters are fixed: only before initialisation ends. */
+static int settable(hs_instance *c, const char *function, const hs_variable *v)
+{
+    const int mode = c->common->mode;
+    if (v->causality == HS_OUTPUT) return hs_error(c, "%s refused: %s is an output", function, v->name);
+    if (mode == HS_MODE_TERMINATED || mode == HS_MODE_ERROR)
+        return refuse(c, function, "no variable can be set now");
+    if (v->causality == HS_PARAMETER && mode == HS_MODE_STEP)
+        return hs_error(c, "%s refused: parameter %s has variability fixed, so it can be set only before "
+                           "fmi2ExitInitializationMode (%s)", function, v->name, v->description);
+    return HS_OK;
+}
+
+int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
+{
+    for (size_t i = 0; i < n; i++) {
+        const hs_variable *v = variable(c, "fmi2GetReal", vr[i], HS_REAL);
+        if (v == NULL) return HS_ERROR;
+        value[i] = c->real[v->index];
+    }
+    return HS_OK;
+}
+
+int hs_set_real(hs_instance *c, const unsigned int *vr, size_t n, const double *value)
+{
+    for (size_t i = 0; i < n; i++) {
+        const hs_variable *v = variable(c, "fmi2SetReal", vr[i], HS_REAL);
+        if (v == NULL) return HS_ERROR;
+        if (settable(c, "fmi2SetReal", v) != HS_OK) return HS_ERROR;
+        if (hs_check_real(c, v, value[i]) != HS_OK) return fail(c, HS_ERROR);
+        c->real[v->index] = value[i];
+    }
+    return HS_OK;
+}
+
+int hs_get_integer(hs_instance *c, const unsigned int *vr, size_t n, int *value)
+{
+    for (size_t i = 0; i < n; i++) {
+        const hs_variable *v = variable(c, "fmi2GetInteger", vr[i], HS_INTEGER);
+        if (v == NULL) return HS_ERROR;
+        value[i] = c->integer[v->index];
+    }
+    return HS_OK;
+}
+
+int hs_set_integer(hs_instance *c, const unsigned int *vr, size_t n, const int *value)
+{
+    for (size_t i = 0; i < n; i++) {
+        const hs_variable *v = variable(c, "fmi2SetInteger", vr[i], HS_INTEGER);
+        if (v == NULL) return HS_ERROR;
+        if (settable(c, "fmi2SetInteger", v) != HS_OK) return HS_ERROR;
+        if (check_integer(c, v, value[i]) != HS_OK) return fail(c, HS_ERROR);
+        c->integer[v->index] = value[i];
+    }
+    return HS_OK;
+}
+
+int hs_get_boolean(hs_instance *c, const unsigned int *vr, size_t n, int *value)
+{
+    (void)value;
+    if (n == 0) return HS_OK;
+    return hs_error(c, "fmi2GetBoolean refused: %s has no Boolean variables (value reference %u)", c->model->name,
+                    vr[0]);
+}
+
+int hs_set_boolean(hs_instance *c, const unsigned int *vr, size_t n, const int *value)
+{
+    (void)value;
+    if (n == 0) return HS_OK;
+    return hs_error(c, "fmi2SetBoolean refused: %s has no Boolean variables (value reference %u)", c->model->name,
+                    vr[0]);
+}
+
+int hs_get_string(hs_instance *c, const unsigned int *vr, size_t n, const char **value)
+{
+    for (size_t i = 0; i < n; i++) {
+        const hs_variable *v = variable(c, "fmi2GetString", vr[i], HS_STRING);
+        if (v == NULL) return HS_ERROR;
+        value[i] = c->string + (size_t)v->index * HS_STRING_CAPACITY;
+    }
+    return HS_OK;
+}
+
+int hs_set_string(hs_instance *c, const unsigned int *vr, size_t n, const char *const *value)
+{
+    for (size_t i = 0; i < n; i++) {
+        const hs_variable *v = variable(c, "fmi2SetString", vr[i], HS_STRING);
+        if (v == NULL) return HS_ERROR;
+        if (settable(c, "fmi2SetString", v) != HS_OK) return HS_ERROR;
+        if (value[i] == NULL) return fail(c, hs_error(c, "parameter %s: the string is a null pointer", v->name));
+        if (strlen(value[i]) >= HS_STRING_CAPACITY)
+            return fail(c, hs_error(c, "parameter %s: the string is longer than %d characters (%s)", v->name,
+                                    HS_STRING_CAPACITY - 1, v->description));
+        strcpy(c->string + (size_t)v->index * HS_STRING_CAPACITY, value[i]);
+    }
+    return HS_OK;
+}
+
+/* -- state ----------------------------------------------------------------------------------------- */
+
+size_t hs_state_size(const hs_instance *c) { return c->data_size; }
+
+int hs_get_state(hs_instance *c, void *state)
+{
+    memcpy(state, c->data, c->data_size);
+    return HS_OK;
+}
+
+int hs_set_state(hs_instance *c, const void *state)
+{
+    const hs_common *k = (const hs_common *)state;
+    if (k->model_id != c->common->model_id)
+        return hs_error(c, "fmi2SetFMUstate refused: the state belongs to another model");
+    memcpy(c->data, state, c->data_size);
+    return HS_OK;
+}
+
+size_t hs_serialized_size(const hs_instance *c) { return sizeof(serial_header) + c->data_size; }
+
+int hs_serialize(hs_instance *c, const void *state, char *bytes, size_t size)
+{
+    if (size < hs_serialized_size(c))
+        return hs_error(c, "fmi2SerializeFMUstate refused: %zu bytes are too few (the state needs %zu)", size,
+                        hs_serialized_size(c));
+    serial_header header = {SERIAL_MAGIC, 0, ((const hs_common *)state)->model_id, c->data_size, 0};
+    header.checksum = fnv1a(state, c->data_size, 1469598103934665603ull);
+    memcpy(bytes, &header, sizeof header);
+    memcpy(bytes + sizeof header, state, c->data_size);
+    return HS_OK;
+}
+
+int hs_deserialize(hs_instance *c, const char *bytes, size_t size, void *state)
+{
+    serial_header header;
+    if (bytes == NULL || size < sizeof header)
+        return hs_error(c, "fmi2DeSerializeFMUstate refused: %zu bytes are not a serialised state of %s", size,
+                        c->model->name);
+    memcpy(&header, bytes, sizeof header);
+    if (header.magic != SERIAL_MAGIC || header.model_id != c->common->model_id || header.data_size != c->data_size ||
+        size != sizeof header + c->data_size)
+        return hs_error(c, "fmi2DeSerializeFMUstate refused: the bytes are not a serialised state of this %s model "
+                           "(another model, another build, or not a state at all)", c->model->name);
+    if (fnv1a(bytes + sizeof header, c->data_size, 1469598103934665603ull) != header.checksum)
+        return hs_error(c, "fmi2DeSerializeFMUstate refused: the serialised state is corrupted (checksum mismatch)");
+    const hs_common *k = (const hs_common *)(bytes + sizeof header);
+    if (k->mode < HS_MODE_INSTANTIATED || k->mode > HS_MODE_ERROR)
+        return hs_error(c, "fmi2DeSerializeFMUstate refused: the serialised state is corrupted (mode %d)", k->mode);
+    memcpy(state, bytes + sizeof header, c->data_size);
+    return HS_OK;
+}
+
+/* -- for the models' C files and the bindings ------------------------------------------------------ */
+
+const hs_model *hs_model_of(const hs_instance *c) { return c->model; }
+int hs_mode(const hs_instance *c) { return c->common->mode; }
+const char *hs_last_message(const hs_instance *c) { return c->message; }
+double *hs_real(hs_instance *c) { return c->real; }
+int32_t *hs_integer(hs_instance *c) { return c->integer; }
+const char *hs_string(hs_instance *c, int index) { return c->string + (size_t)index * HS_STRING_CAPACITY; }
+void *hs_model_state(hs_instance *c) { return c->state; }
+
+/* -- the sample clock of the sampled controllers ------------------------------------------------- */
+
+/* A sampled model samples at its own clock, t_start + k T_s: every sample instant in [t, t + h) is
+   taken, each on the inputs held over the step; the outputs are those of the last sample.  A step
+   shorter than T_s that holds no instant leaves the outputs held.  T_s is the model's first Real. */
+int hs_sampled_step(hs_instance *c, double t, double h)
+{
+    hs_common *k = c->common;
+    const double period = c->real[0];
+    const double end = t + h - 1e-9 * period;  /* an instant within rounding of t + h belongs to the next step */
+    for (;;) {
+        const double instant = k->t_start + (double)k->samples * period;
+        if (!(instant < end)) break;
+        if (instant < t - 1e-9 * period) {
+            /* instants missed (the host skipped time): the clock resumes at the first one in this step */
+            k->samples = (int64_t)ceil((t - k->t_start) / period - 1e-9);
+            continue;
+        }
+        const int status = c->model->sample(c);
+        if (status >= HS_ERROR) return status;
+        k->samples += 1;
+    }
+    return HS_OK;
+}

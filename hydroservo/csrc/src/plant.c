@@ -1,0 +1,137 @@
+/*
+ * The Plant model: the hydraulic-mechanical system of the paper.  Its equations are
+ * generated (plant_equations.c, from hydroservo/plant_model.py); this file checks the
+ * relations between its parameters, sets up the state, and integrates it over each
+ * communication step with RODAS.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "hs_component.h"
+#include "hs_plant.h"
+#include "hs_rodas.h"
+#include "plant_equations.h"
+#include "plant_vars.h"
+
+/* The integrator's work budget per communication step: integration steps (accepted and
+   rejected), a fixed part plus a part per second of the step.  A normal 1 ms step takes 1 to
+   50; a run that needs more is stiff beyond the model's range and ends with an error instead
+   of hanging the host. */
+#define WORK_BUDGET_FIXED 20000
+#define WORK_BUDGET_PER_SECOND 2e6
+
+typedef struct {
+    double s[HS_N_STATES];
+    double atol[HS_N_STATES];
+    double stroke;            /* |y| at which a chamber keeps 1 % of its mid-stroke volume */
+    int32_t variant;
+    int32_t pad;
+    hs_rodas rodas;
+} plant_state;
+
+static const char *const state_names[HS_N_STATES] = {"y", "v", "p_A", "p_B", "x_v", "v_v", "z"};
+
+static int beyond_stroke(const double *s, const void *context)
+{
+    return fabs(s[HS_S_Y]) >= ((const plant_state *)context)->stroke;
+}
+
+static int plant_initialize(hs_instance *c)
+{
+    double *r = hs_real(c);
+    const int32_t *k = hs_integer(c);
+    plant_state *p = (plant_state *)hs_model_state(c);
+    const double supply = r[HS_PLANT_p_s] - r[HS_PLANT_p_T];
+    if (!(r[HS_PLANT_p_T] < r[HS_PLANT_p_s]))
+        return hs_error(c, "parameter p_T = %g Pa: the tank pressure must be below the supply pressure "
+                           "p_s = %g Pa", r[HS_PLANT_p_T], r[HS_PLANT_p_s]);
+    if (fabs(r[HS_PLANT_p_L0]) > supply)
+        return hs_error(c, "parameter p_L0 = %g Pa: the initial load pressure is beyond supply (|p_L0| must not "
+                           "exceed p_s - p_T = %g Pa)", r[HS_PLANT_p_L0], supply);
+    const double half_stroke = r[HS_PLANT_V_t] / (2.0 * r[HS_PLANT_A]);
+    if (fabs(r[HS_PLANT_y0]) >= half_stroke)
+        return hs_error(c, "parameter y0 = %g m: the initial position leaves a chamber without volume (|y0| must be "
+                           "below V_t/(2A) = %.4g m)", r[HS_PLANT_y0], half_stroke);
+    memset(p, 0, sizeof *p);
+    p->variant = HS_PLANT_VARIANT(k[HS_PLANT_friction], k[HS_PLANT_hydraulics], k[HS_PLANT_valve]);
+    p->stroke = 0.99 * half_stroke;
+    p->s[HS_S_Y] = r[HS_PLANT_y0];
+    p->s[HS_S_V] = r[HS_PLANT_v0];
+    if (k[HS_PLANT_hydraulics] == HS_HYDRAULICSMODEL_TWO_CHAMBER) {
+        const double mean = 0.5 * (r[HS_PLANT_p_s] + r[HS_PLANT_p_T]);
+        p->s[HS_S_P_A] = mean + 0.5 * r[HS_PLANT_p_L0];
+        p->s[HS_S_P_B] = mean - 0.5 * r[HS_PLANT_p_L0];
+    } else {
+        p->s[HS_S_P_A] = r[HS_PLANT_p_L0];
+    }
+    for (int i = 0; i < HS_N_STATES; i++) p->atol[i] = hs_state_scale[i] * r[HS_PLANT_rtol];
+    p->rodas.n = HS_N_STATES;
+    p->rodas.h = 1e-4;
+    hs_plant_variants[p->variant].outputs(p->s, r);
+    return HS_OK;
+}
+
+static int plant_step(hs_instance *c, double t, double h)
+{
+    double *r = hs_real(c);
+    plant_state *p = (plant_state *)hs_model_state(c);
+    const hs_plant_equations *eq = &hs_plant_variants[p->variant];
+    const int64_t budget = WORK_BUDGET_FIXED + (int64_t)(WORK_BUDGET_PER_SECOND * h);
+    const int status = hs_rodas_advance(&p->rodas, p->s, h, r, eq->rhs, eq->jacobian, r[HS_PLANT_rtol], p->atol,
+                                        budget, beyond_stroke, p);
+    eq->outputs(p->s, r);
+    switch (status) {
+    case HS_RODAS_OK: return HS_OK;
+    case HS_RODAS_STOPPED:
+        return hs_error(c, "the piston reached the end of the stroke at y = %.6g m, t = %.9g s (a chamber kept less "
+                           "than 1 percent of its volume V_t/2 -+ A y)", p->s[HS_S_Y], t + h);
+    case HS_RODAS_STEP_UNDERFLOW:
+        return hs_error(c, "the integrator's step size fell below 1e-14 s in the step from t = %.9g s (error "
+                           "control failed on state %s)", t, state_names[p->rodas.worst]);
+    default:
+        return hs_error(c, "the integrator exceeded its work budget of %lld steps in the step from t = %.9g s of "
+                           "%g s: the plant is too stiff to integrate (state %s; check beta, p_s, sigma_0 and "
+                           "rtol)", (long long)budget, t, h, state_names[p->rodas.worst]);
+    }
+}
+
+const hs_model hs_model_plant = {
+    "Plant", HS_PLANT_N_VARIABLES, hs_plant_variables, HS_PLANT_N_REAL, HS_PLANT_N_INTEGER, HS_PLANT_N_STRING,
+    sizeof(plant_state), plant_initialize, plant_step, NULL,
+};
+
+/* -- direct access for the tests and the Python binding: the equations of a variant -------------------- */
+
+HS_EXPORT int hs_plant_n_states(void) { return HS_N_STATES; }
+
+HS_EXPORT int hs_plant_n_variants(void) { return HS_PLANT_N_VARIANTS; }
+
+HS_EXPORT const char *hs_plant_variant_name(int variant) { return hs_plant_variants[variant].name; }
+
+HS_EXPORT void hs_plant_rhs(int variant, const double *s, const double *r, double *ds)
+{
+    hs_plant_variants[variant].rhs(s, r, ds);
+}
+
+HS_EXPORT void hs_plant_jacobian(int variant, const double *s, const double *r, double *jac)
+{
+    hs_plant_variants[variant].jacobian(s, r, jac);
+}
+
+HS_EXPORT void hs_plant_outputs(int variant, const double *s, double *r)
+{
+    hs_plant_variants[variant].outputs(s, r);
+}
+
+/* the state of an instance (for tests that check the integrator against a reference solver) */
+HS_EXPORT int hs_plant_state(hs_instance *c, double *s, int64_t *counters)
+{
+    const plant_state *p = (const plant_state *)hs_model_state(c);
+    memcpy(s, p->s, sizeof p->s);
+    counters[0] = p->rodas.accepted;
+    counters[1] = p->rodas.rejected;
+    return HS_OK;
+}
+
+/* the orifice's signed square root (for the tests of its shape) */
+HS_EXPORT double hs_plant_signed_sqrt(double dp, double dp_lam) { return hs_ssqrt(dp, dp_lam); }

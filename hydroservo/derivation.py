@@ -1,0 +1,279 @@
+"""Symbolic derivation of the adaptive backstepping controllers.
+
+The designs are derived from the design model, not transcribed from the
+paper.  At step i the error coordinate z_i is differentiated along the
+model's vector field (sympy does every partial derivative); the next state
+is written as x_{i+1} = z_{i+1} + (reference term) + alpha_i, the unknown
+parameters as estimate + error, the estimate's derivative as the tuning
+function; and alpha_i is *solved for* so that the known part of z_i' equals
+the target error dynamics.  The update laws are what makes the parameter
+errors drop out of the Lyapunov function's derivative.  docs/derivation.md
+compares the result with the paper's printed equations; ``python -m
+hydroservo.codegen`` turns the laws into the core's C code.
+
+Model (SI; x3 = A p_L / M, the piston's hydraulic acceleration):
+
+    x1' = x2
+    x2' = x3 + phi2' theta,          phi2 = [x1, x2, 0, 0]
+    x3' = b f(x3) u + phi3' theta,   phi3 = [0, 0, x2, x3]
+
+theta = [-k/M, -(d + sigma_2)/M, -4 beta A^2/(M V_t), -4 beta c_L/V_t],
+b = 4 beta A C_d w K_v / (M V_t sqrt(rho)) and f = sqrt(p_s - sign(u) p_L):
+BS1's input u is the valve current.
+
+The function f enters the designs as a symbol whose time derivative is
+f' = -s (M/A) x3' / (2 f), with s = +-1 the branch (sign of the valve
+opening); the generated code takes f and s as inputs, so the branch and the
+guard against f -> 0 are the run-time code's business (``csrc/src/backstepping.c``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+
+@dataclass
+class Design:
+    """A derived design: symbols, error coordinates, laws, and the model it was derived for."""
+
+    name: str
+    x: list                      # states
+    theta: list                  # true parameters (model)
+    theta_hat: list              # estimates
+    refs: list                   # y_r, y_r', ...
+    gains: list                  # L_1 ... L_n
+    adapt: list                  # diagonal of Gamma
+    gamma: sp.Symbol
+    b: sp.Symbol                 # true input coefficient (model)
+    f: sp.Symbol                 # sqrt(p - s (M/A) x3)
+    s: sp.Symbol                 # branch of f, +-1
+    m_over_a: sp.Symbol          # M/A of the model, in f's derivative
+    estimates: dict              # other estimates: name -> (symbol, true value expression)
+    z: list = field(default_factory=list)
+    alpha_bar: list = field(default_factory=list)
+    omega: list = field(default_factory=list)
+    u: sp.Expr = None            # control law
+    theta_hat_dot: list = None   # update laws
+    estimate_dots: dict = None   # name -> update law
+    xdot: dict = None            # model vector field with the control law inserted
+    outputs: dict = None         # what the generated code returns
+    gamma_b: sp.Symbol = None    # BS2: adaptation gain of b_hat
+    pi: list = None              # BS2: tuning functions of b_hat (pi3, pi4, pi5)
+    sigma: dict = None           # BS2: the cross terms sigma_jk of the error system
+
+    def lyapunov(self):
+        """V = z'z/2 + theta~' Gamma^-1 theta~/2 + the estimate terms (see each design)."""
+        v = sum(zi ** 2 for zi in self.z) / 2
+        v += sum((t - th) ** 2 / (2 * g) for t, th, g in zip(self.theta, self.theta_hat, self.adapt))
+        for name, (symbol, true, weight) in self.estimates.items():
+            v += weight * (true - symbol) ** 2 / 2
+        return v
+
+
+def _derivative(expr, d: Design, xdot: dict, estimate_dot: dict):
+    """Time derivative of ``expr`` along the model (``xdot``) and the update laws."""
+    out = sum(sp.diff(expr, xi) * xdot[xi] for xi in d.x)
+    out += sum(sp.diff(expr, r) * d.refs[k + 1] for k, r in enumerate(d.refs[:-1]))
+    for symbol, rate in estimate_dot.items():
+        out += sp.diff(expr, symbol) * rate
+    if expr.has(d.f):
+        out += sp.diff(expr, d.f) * (-d.s * d.m_over_a * xdot[d.x[2]] / (2 * d.f))
+    return out
+
+
+def _solve_linear(lhs, unknown, rhs):
+    """The ``unknown`` that makes ``lhs = rhs`` (lhs affine in it), keeping the expression's structure."""
+    coefficient = sp.diff(lhs, unknown)
+    assert not coefficient.has(unknown)
+    return (rhs - lhs.xreplace({unknown: 0})) / coefficient
+
+
+def _split_theta(expr, d: Design):
+    """(expr with theta -> theta_hat, regressor omega = d expr / d theta)."""
+    omega = [sp.diff(expr, t) for t in d.theta]
+    known = expr.xreplace(dict(zip(d.theta, d.theta_hat)))
+    return known, omega
+
+
+def _dot(row, column):
+    return sum(r * c for r, c in zip(row, column))
+
+
+def _first_three_steps(d: Design, model: dict, drive, lam_hat, rate_placeholders: dict):
+    """Steps 1 to 3, common to BS1 and BS2.
+
+    ``drive`` is what multiplies b f in x3' (u for BS1, x4 for BS2); it is
+    written as z4 + lambda_hat v / f (z4 = 0 for BS1).  Returns
+    (z1, z2, z3, alpha1, alpha2, v, omega2, omega3, tau3, z4 symbol).
+    """
+    x1, x2, x3 = d.x[:3]
+    refs, gains, adapt = d.refs, d.gains, d.adapt
+    nothing = {}
+    # step 1: z1' = x2 - yr1 with x2 = z2 + yr1 + alpha1; target -L1 z1 + z2
+    z1 = x1 - refs[0]
+    z2s, a1s = sp.symbols("z2 alpha1")
+    z1dot = _derivative(z1, d, model, nothing).xreplace({x2: z2s + refs[1] + a1s})
+    alpha1 = _solve_linear(z1dot, a1s, -gains[0] * z1 + z2s)
+    # step 2: z2 = x2 - yr1 - alpha1, x3 = z3 + yr2 + alpha2; target -z1 - L2 z2 + z3
+    z2 = x2 - refs[1] - alpha1
+    z3s, a2s = sp.symbols("z3 alpha2")
+    z2dot = _derivative(z2, d, model, nothing).xreplace({x3: z3s + refs[2] + a2s})
+    known2, omega2 = _split_theta(z2dot, d)
+    alpha2 = _solve_linear(known2, a2s, -z1 - gains[1] * z2s + z3s).xreplace({z2s: z2})
+    tau2 = [w * z2 for w in omega2]
+    # step 3: z3 = x3 - yr2 - alpha2; drive = z4 + lambda_hat v / f makes
+    # b f drive = b f z4 + v - b lambda~ v, v = alpha3_bar + yr3; target -z2 - L3 z3 (+ the z4 terms)
+    z3 = x3 - refs[2] - alpha2
+    vs, lam_tilde, z4s = sp.symbols("v lambda_tilde z4")
+    z3dot = _derivative(z3, d, model, rate_placeholders)
+    z3dot = z3dot.xreplace({drive: z4s + lam_hat * vs / d.f}).xreplace({lam_hat: 1 / d.b - lam_tilde})
+    assert sp.expand(sp.diff(z3dot, lam_tilde) + d.b * vs) == 0  # lambda~ enters as -b v lambda~
+    known3, omega3 = _split_theta(z3dot.xreplace({lam_tilde: 0, z4s: 0}), d)
+    tau3 = [t + w * z3 for t, w in zip(tau2, omega3)]
+    th_dot = [rate_placeholders[t] for t in d.theta_hat]
+    known3 = known3.xreplace(dict(zip(th_dot, [g * t for g, t in zip(adapt, tau3)])))
+    v = _solve_linear(known3, vs, -z2 - gains[2] * z3)
+    return z1, z2, z3, alpha1, alpha2, v, omega2, omega3, tau3, z4s
+
+
+def derive_bs1() -> Design:
+    """Tuning-function design of section 3 (eqs. 13-35) from the model (15)-(17)."""
+    x = list(sp.symbols("x1:4", real=True))
+    theta = list(sp.symbols("theta1:5", real=True))
+    theta_hat = list(sp.symbols("theta_hat1:5", real=True))
+    refs = list(sp.symbols("yr0:4", real=True))
+    gains = list(sp.symbols("L1:4", positive=True))
+    adapt = list(sp.symbols("Gamma1:5", positive=True))
+    gamma, b, f, m_over_a = sp.symbols("gamma b f M_over_A", positive=True)
+    s = sp.Symbol("s", real=True)
+    lam_hat, u = sp.symbols("lambda_hat u", real=True)
+    d = Design("BS1", x, theta, theta_hat, refs, gains, adapt, gamma, b, f, s, m_over_a,
+               estimates={"lambda_hat": (lam_hat, 1 / b, b / gamma)})
+    x1, x2, x3 = x
+    phi2, phi3 = [x1, x2, 0, 0], [0, 0, x2, x3]
+    model = {x1: x2, x2: x3 + _dot(phi2, theta), x3: b * f * u + _dot(phi3, theta)}
+    rates = dict(zip(theta_hat, sp.symbols("theta_hat_dot1:5", real=True)))
+    z1, z2, z3, alpha1, alpha2, v, omega2, omega3, tau3, _ = _first_three_steps(d, model, u, lam_hat, rates)
+
+    # update laws: the theta~ and lambda~ terms of V' vanish
+    d.z = [z1, z2, z3]
+    d.alpha_bar = [alpha1, alpha2, v - refs[3]]
+    d.omega = [[0] * 4, omega2, omega3]
+    d.theta_hat_dot = [g * t for g, t in zip(adapt, tau3)]
+    # V' has lambda~ (-b v z3 + (b/gamma) lambda~'), lambda~' = -lambda_hat'; sign(b) = +1
+    d.estimate_dots = {"lambda_hat": -gamma * v * z3}
+    d.u = lam_hat * v / f
+    d.xdot = {xi: e.subs(u, d.u) for xi, e in model.items()}
+    d.outputs = {"v": v, "z1": z1, "z2": z2, "z3": z3,
+                 **{f"theta_hat_dot{j + 1}": e for j, e in enumerate(d.theta_hat_dot)},
+                 "lambda_hat_dot": d.estimate_dots["lambda_hat"]}
+    return d
+
+
+def derive_bs2() -> Design:
+    """Extended tuning-function design of section 4 (eqs. 46-77) from the model (41)-(45).
+
+    Beyond BS1: b f(x3) multiplies the state x4, so its estimate b^ enters
+    (tuning functions pi, update law for b^), and the virtual controls
+    alpha3, alpha4 depend on f(x3), whose derivative the CAS takes.  The
+    adaptation gain of b^ is gamma_b; the paper uses one gamma for b^ and
+    lambda^, which is gamma_b = gamma.
+    """
+    x = list(sp.symbols("x1:6", real=True))
+    theta = list(sp.symbols("theta1:7", real=True))
+    theta_hat = list(sp.symbols("theta_hat1:7", real=True))
+    refs = list(sp.symbols("yr0:6", real=True))
+    gains = list(sp.symbols("L1:6", positive=True))
+    adapt = list(sp.symbols("Gamma1:7", positive=True))
+    gamma, gamma_b, b, f, m_over_a = sp.symbols("gamma gamma_b b f M_over_A", positive=True)
+    s = sp.Symbol("s", real=True)
+    lam_hat, b_hat, u = sp.symbols("lambda_hat b_hat u", real=True)
+    d = Design("BS2", x, theta, theta_hat, refs, gains, adapt, gamma, b, f, s, m_over_a,
+               estimates={"b_hat": (b_hat, b, 1 / gamma_b), "lambda_hat": (lam_hat, 1 / b, b / gamma)},
+               gamma_b=gamma_b)
+    x1, x2, x3, x4, x5 = x
+    phi2, phi3, phi5 = [x1, x2, 0, 0, 0, 0], [0, 0, x2, x3, 0, 0], [0, 0, 0, 0, x4, x5]
+    model = {x1: x2, x2: x3 + _dot(phi2, theta), x3: b * f * x4 + _dot(phi3, theta), x4: x5,
+             x5: u + _dot(phi5, theta)}
+    th_rates = sp.symbols("theta_hat_dot1:7", real=True)
+    b_rate, lam_rate = sp.symbols("b_hat_dot lambda_hat_dot", real=True)
+    rates = {**dict(zip(theta_hat, th_rates)), b_hat: b_rate, lam_hat: lam_rate}
+    z1, z2, z3, alpha1, alpha2, v3, omega2, omega3, tau3, _ = _first_three_steps(d, model, x4, lam_hat, rates)
+    lam_law = -gamma * v3 * z3                      # as BS1: lambda~ appears in z3' only
+    alpha3 = lam_hat * v3 / f                       # the whole virtual control of x4
+    z4 = x4 - alpha3
+    pi3 = f * z3 * z4                               # z3' holds b~ f z4
+    grad2 = [sp.diff(alpha2, t) * g for t, g in zip(theta_hat, adapt)]   # d alpha2/d theta^ Gamma
+
+    def split(expr):
+        """(known part, omega, coefficient of b~) of an expression affine in theta and b."""
+        omega = [sp.diff(expr, t) for t in theta]
+        pb = sp.diff(expr, b)
+        return expr.xreplace({**dict(zip(theta, theta_hat)), b: b_hat}), omega, pb
+
+    # step 4: z4' = x5 - alpha3', x5 = z5 + alpha4; theta^' -> Gamma tau4 (the rest is sigma45 z5 in z4')
+    z5s, a4s = sp.symbols("z5 alpha4")
+    e4 = _derivative(z4, d, model, rates)
+    known4, omega4, p4 = split(e4)
+    tau4 = [t + w * z4 for t, w in zip(tau3, omega4)]
+    pi4 = pi3 + p4 * z4
+    sigma34 = -_dot(grad2, omega4)
+    known4 = known4.xreplace({**dict(zip(th_rates, [g * t for g, t in zip(adapt, tau4)])), lam_rate: lam_law})
+    known4 = known4.xreplace({x5: z5s + a4s})
+    alpha4 = _solve_linear(known4, a4s, -b_hat * f * z3 - gains[3] * z4 - sigma34 * z3 + z5s)
+    z5 = x5 - alpha4
+
+    # step 5: z5' = u + phi5' theta - alpha4', all estimate rates exact now
+    e5 = _derivative(z5, d, model, rates)
+    known5, omega5, p5 = split(e5)
+    tau5 = [t + w * z5 for t, w in zip(tau4, omega5)]
+    pi5 = pi4 + p5 * z5
+    grad3 = [sp.diff(alpha3, t) * g for t, g in zip(theta_hat, adapt)]
+    sigma35 = -_dot(grad2, omega5)
+    sigma45 = -_dot(grad3, omega5)
+    theta_law = [g * t for g, t in zip(adapt, tau5)]
+    b_law = gamma_b * pi5
+    known5 = known5.xreplace({**dict(zip(th_rates, theta_law)), b_rate: b_law, lam_rate: lam_law})
+    u_law = _solve_linear(known5, u, -z4 - gains[4] * z5 - sigma35 * z3 - sigma45 * z4)
+
+    d.z = [z1, z2, z3, z4, z5]
+    d.alpha_bar = [alpha1, alpha2, v3 - refs[3], alpha4, u_law]
+    d.omega = [[0] * 6, omega2, omega3, omega4, omega5]
+    d.pi = [pi3, pi4, pi5]
+    d.sigma = {"34": sigma34, "35": sigma35, "45": sigma45}
+    d.theta_hat_dot = theta_law
+    d.estimate_dots = {"b_hat": b_law, "lambda_hat": lam_law}
+    d.u = u_law
+    d.xdot = {xi: e.subs(u, u_law) for xi, e in model.items()}
+    d.outputs = {"u": u_law, "z1": z1, "z2": z2, "z3": z3, "z4": z4, "z5": z5,
+                 **{f"theta_hat_dot{j + 1}": e for j, e in enumerate(theta_law)},
+                 "b_hat_dot": b_law, "lambda_hat_dot": lam_law}
+    return d
+
+
+def paper_bs1(d: Design) -> dict:
+    """Section 3's printed stabilising functions and laws (27)-(35), transcribed, in the symbols of ``d``.
+
+    Used only to compare with the derivation (docs/derivation.md).
+    """
+    x1, x2, x3 = d.x
+    yr = d.refs
+    th = d.theta_hat
+    lam_hat = d.estimates["lambda_hat"][0]
+    phi2, phi3 = [x1, x2, 0, 0], [0, 0, x2, x3]
+    z1 = x1 - yr[0]
+    a1 = -d.gains[0] * z1                                                                         # (27), (30)
+    z2 = x2 - yr[1] - a1                                                                          # (19)
+    w2 = phi2                                                                                     # (22)
+    a2 = (-z1 - d.gains[1] * z2 - sum(w * t for w, t in zip(w2, th)) + sp.diff(a1, x1) * x2
+          + sp.diff(a1, yr[0]) * yr[1])                                                           # (28), (31)
+    z3 = x3 - yr[2] - a2                                                                          # (20)
+    w3 = [p3 - sp.diff(a2, x2) * p2 for p2, p3 in zip(phi2, phi3)]                                # (23)
+    tau3 = [w * z2 + w_ * z3 for w, w_ in zip(w2, w3)]                                            # (25), (26)
+    a3bar = (-z2 - d.gains[2] * z3 - sum(w * t for w, t in zip(w3, th))
+             + sum(sp.diff(a2, t) * g * tt for t, g, tt in zip(th, d.adapt, tau3))
+             + sum(sp.diff(a2, d.x[k]) * d.x[k + 1] + sp.diff(a2, yr[k]) * yr[k + 1] for k in range(2)))  # (32)
+    return {"z": [z1, z2, z3], "alpha_bar": [a1, a2, a3bar], "u": lam_hat / d.f * (a3bar + yr[3]),  # (29), (33)
+            "theta_hat_dot": [g * t for g, t in zip(d.adapt, tau3)],                               # (34)
+            "lambda_hat_dot": -d.gamma * (yr[3] + a3bar) * z3}                                     # (35), sign(b) = 1

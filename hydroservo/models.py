@@ -1,0 +1,135 @@
+"""The plant and the reference generator: their variables (the controllers are in :mod:`.controllers`).
+
+Ranges are physical: what a hydraulic servo of this kind can have, wide
+enough for any study of the system, narrow enough that nothing outside them
+reaches the integrator.  docs/plant.md gives the reasons where they are not
+obvious.
+"""
+from __future__ import annotations
+
+from .parameters import table_1_si
+from .spec import Enumeration, ModelSpec, enumeration, real, string
+
+_T1 = table_1_si()
+
+FRICTION = Enumeration("FrictionModel", "friction model of the cylinder",
+                       (("linear", "viscous friction sigma_2 v (eq. 1)"),
+                        ("lugre", "LuGre: bristles with Stribeck and Coulomb effects, plus sigma_2 v")))
+HYDRAULICS = Enumeration("HydraulicsModel", "hydraulics of the cylinder",
+                         (("load_pressure", "one load pressure p_L (eq. 3)"),
+                          ("two_chamber", "two compressible chambers with internal leakage")))
+VALVE = Enumeration("ValveModel", "servo-valve spool dynamics",
+                    (("proportional", "x_v = K_v i_v"),
+                     ("second_order", "second order (eq. 4 with static gain K_v)")))
+SHAPE = Enumeration("ReferenceShape", "shape of the position reference",
+                    (("sine", "offset + amplitude sin(2 pi frequency t + phase)"),
+                     ("point_to_point", "levels joined by smooth transitions")))
+
+#: Physical parameters of the plant (and of the controllers' design models): name -> (default,
+#: unit, range, description).  One range per physical quantity, used wherever it is a parameter.
+PHYSICAL = {
+    "M": (_T1["M"], "kg", (0.1, 1e4), "moving mass (piston, rod and load)"),
+    "k": (_T1["k"], "N/m", (0.0, 1e8), "stiffness of the load spring"),
+    "d": (_T1["d"], "N.s/m", (0.0, 1e6), "viscous damping of the load"),
+    "A": (_T1["A"], "m2", (1e-6, 0.1), "piston area (both sides)"),
+    "beta": (_T1["beta"], "Pa", (1e7, 1e10), "effective bulk modulus of the oil"),
+    "rho": (_T1["rho"], "kg/m3", (500.0, 2000.0), "oil density"),
+    "V_t": (_T1["V_t"], "m3", (1e-6, 1.0), "total volume of both cylinder chambers and lines"),
+    "C_d": (_T1["C_d"], "1", (0.1, 1.0), "discharge coefficient of the valve orifices"),
+    "w": (_T1["w"], "m", (1e-4, 0.1), "area gradient (port width) of the valve"),
+    "p_s": (_T1["p_s"], "Pa", (1e5, 1e8), "supply pressure"),
+    "p_T": (0.0, "Pa", (0.0, 1e7), "tank pressure"),
+    "c_L": (_T1["c_L"], "m3/(s.Pa)", (0.0, 1e-8), "internal leakage coefficient across the piston"),
+    "K_v": (_T1["K_v"], "m/A", (1e-3, 1e3), "static gain from valve current to spool position"),
+    "omega_v": (_T1["omega_v"], "rad/s", (1.0, 1e5), "natural frequency of the valve spool"),
+    "D": (_T1["D"], "1", (0.01, 10.0), "damping ratio of the valve spool"),
+    "x_v_max": (_T1["x_v_max"], "m", (1e-5, 0.1), "spool position limit (valve saturation)"),
+    "sigma_0": (_T1["sigma_0"], "N/m", (1e2, 1e10), "LuGre bristle stiffness"),
+    "sigma_1": (_T1["sigma_1"], "N.s/m", (0.0, 1e6), "LuGre bristle damping"),
+    "sigma_2": (_T1["sigma_2"], "N.s/m", (0.0, 1e6), "viscous friction coefficient"),
+    "F_c": (_T1["F_c"], "N", (1e-3, 1e6), "Coulomb friction force"),
+    "F_s": (_T1["F_s"], "N", (1e-3, 1e6), "static (stiction) friction force"),
+    "v_s": (_T1["v_s"], "m/s", (1e-6, 10.0), "Stribeck velocity"),
+}
+
+
+def physical(name: str, description: str | None = None, start: float | None = None):
+    """The parameter ``name`` of :data:`PHYSICAL` as a variable (another description or start if given).
+
+    Returns
+    -------
+    hydroservo.spec.Variable
+    """
+    default, unit, (lo, hi), text = PHYSICAL[name]
+    return real(name, "parameter", unit, description or text, default if start is None else start, lo, hi)
+
+
+PLANT = ModelSpec(
+    name="Plant",
+    description=("Hydraulic-mechanical system of the adaptive backstepping paper: servo valve, cylinder, "
+                 "spring-loaded mass; SI units"),
+    variables=(
+        *(physical(name) for name in PHYSICAL),
+        real("dp_lam", "parameter", "Pa",
+             "pressure drop below which the orifice flow turns laminar (regularises the square root)",
+             1e4, 0.0, 1e6),
+        real("y0", "parameter", "m", "initial piston position", 0.0, -1.0, 1.0),
+        real("v0", "parameter", "m/s", "initial piston velocity", 0.0, -10.0, 10.0),
+        real("p_L0", "parameter", "Pa",
+             "initial load pressure (chambers symmetric about the mean of supply and tank)", 0.0, -1e8, 1e8),
+        real("rtol", "parameter", "1", "relative tolerance of the integrator (absolute tolerances scale with it)",
+             1e-6, 1e-12, 1e-2),
+        enumeration("friction", "friction model", FRICTION, "lugre"),
+        enumeration("hydraulics", "hydraulics model", HYDRAULICS, "two_chamber"),
+        enumeration("valve", "valve model", VALVE, "second_order"),
+        real("i_v", "input", "A", "valve current", 0.0, -1.0, 1.0),
+        real("F_ext", "input", "N", "external force on the load", 0.0, -1e7, 1e7),
+        real("y", "output", "m", "piston (load) position", None, -10.0, 10.0),
+        real("v", "output", "m/s", "piston velocity", None, -1e3, 1e3),
+        real("p_L", "output", "Pa", "load pressure p_A - p_B", None, -1e9, 1e9),
+        real("x_v", "output", "m", "valve spool opening (limited to +-x_v_max)", None, -0.1, 0.1),
+        real("v_v", "output", "m/s", "valve spool velocity (0 for the proportional valve)", None, -1e3, 1e3),
+        real("p_A", "output", "Pa",
+             "pressure in chamber A (load-pressure model: mean of supply and tank plus p_L/2)", None, -1e9, 1e9),
+        real("p_B", "output", "Pa",
+             "pressure in chamber B (load-pressure model: mean of supply and tank minus p_L/2)", None, -1e9, 1e9),
+        real("F_fric", "output", "N", "friction force on the piston", None, -1e8, 1e8),
+        real("Q_A", "output", "m3/s", "valve flow into chamber A (load-pressure model: load flow Q_L)", None,
+             -10.0, 10.0),
+        real("Q_B", "output", "m3/s", "valve flow out of chamber B (load-pressure model: load flow Q_L)", None,
+             -10.0, 10.0),
+    ),
+    sources=("src/plant.c", "src/rodas.c", "generated/plant_equations.c"),
+    stop_time=5.0,
+)
+
+#: The realistic plant of section 5.1 is the default; the design model is that of eqs. (2)-(4).
+REALISTIC = {"friction": FRICTION.value("lugre"), "hydraulics": HYDRAULICS.value("two_chamber"),
+             "valve": VALVE.value("second_order")}
+DESIGN = {"friction": FRICTION.value("linear"), "hydraulics": HYDRAULICS.value("load_pressure"),
+          "valve": VALVE.value("second_order")}
+
+#: Longest list of point-to-point levels the Reference takes (the core keeps them in a fixed array).
+MAX_LEVELS = 256
+
+REFERENCE = ModelSpec(
+    name="Reference",
+    description="Position reference y_r with derivatives y_r_d1 ... y_r_d5 (sine or smooth point-to-point)",
+    variables=(
+        enumeration("shape", "reference shape", SHAPE, "sine"),
+        real("amplitude", "parameter", "m", "sine amplitude", 0.05, -1.0, 1.0),
+        real("frequency", "parameter", "Hz", "sine frequency", 0.5, 1e-3, 1e3),
+        real("offset", "parameter", "m", "sine offset (mean position)", 0.0, -1.0, 1.0),
+        real("phase", "parameter", "rad", "sine phase at t = 0", 0.0, -1e3, 1e3),
+        string("levels", f"point-to-point position levels [m], separated by spaces or commas, each within "
+                         f"[-1, 1] m, at most {MAX_LEVELS}", "0 0.05 0 -0.05 0 0.05 0 -0.05 0 0.05 0"),
+        string("times", "point-to-point switching times [s], increasing, one fewer than the levels",
+               "1 3 5 7 9 11 13 15 17 19"),
+        real("transition", "parameter", "s", "duration of each point-to-point transition", 0.5, 1e-3, 1e3),
+        real("y_r", "output", "m", "reference position", None, -2.0, 2.0),
+        *(real(f"y_r_d{k}", "output", unit, f"time derivative {k} of the reference", None, -1e30, 1e30)
+          for k, unit in zip(range(1, 6), ("m/s", "m/s2", "m/s3", "m/s4", "m/s5"))),
+    ),
+    sources=("src/reference.c",),
+    stop_time=20.0,
+)

@@ -1,0 +1,214 @@
+"""Command line of the studies of the hydraulic servo.
+
+    cosim run --controller NAME --reference sine|step [--t-end S] [--step-size S] [--out DIR] [--plot]
+              [--scheme gauss-seidel|jacobi] [--fmu-dir DIR] [--engine fmu|core] [--set FMU.parameter=value ...]
+    cosim compare [--out DIR] [--jobs N] [--fmu-dir DIR] [--engine fmu|core]
+    cosim describe FMU...
+
+``run`` prints one summary line and writes ``<out>/<controller>_<reference>.csv``
+(growing as the run goes) with its JSON sidecar (and PNG figures with ``--plot``).
+Everything that can be checked is checked before the simulation starts (the
+output folder, the FMUs, every ``--set``).  Every failure is one line on
+stderr and a non-zero exit status: 2 for a bad command line, 1 for a run that
+failed (its CSV keeps every row done, the sidecar says why it is incomplete),
+130 for Ctrl-C (likewise).  Never a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from cosim import recording as rec_io
+from cosim.master import CoSimulationError, Interrupted, coerce
+from hydroservo.controllers import CONTROLLERS
+
+from .scenarios import DEFAULT_FMU_DIR, ENGINES, REFERENCES, STEP_SIZE, SUMMARY_SIGNALS, T_END, Scenario, summary
+
+#: The longest run the command line starts: beyond it the CSV alone would fill a disk.
+MAX_STEPS = 10 ** 8
+
+
+class UsageError(Exception):
+    """A bad command line (exit status 2)."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors."""
+
+    def error(self, message):
+        raise UsageError(message)
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"{text} must be a positive number")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be at least 1")
+    return value
+
+
+def _assignment(text: str) -> tuple[str, str, str]:
+    target, sep, value = text.partition("=")
+    fmu, dot, name = target.partition(".")
+    if not (sep and dot and fmu and name):
+        raise argparse.ArgumentTypeError(f"{text!r} is not of the form FMU.parameter=value")
+    return fmu, name, value
+
+
+def parser() -> Parser:
+    p = Parser(prog="cosim", description="Co-simulation studies of the hydraulic servo FMUs.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
+    run = sub.add_parser("run", help="run one closed loop and record every signal")
+    run.add_argument("--controller", choices=sorted(CONTROLLERS), required=True)
+    run.add_argument("--reference", choices=sorted(REFERENCES), required=True)
+    run.add_argument("--t-end", type=_positive_float, default=T_END, help=f"duration [s] (default {T_END})")
+    run.add_argument("--step-size", type=_positive_float, default=STEP_SIZE,
+                     help=f"communication step = controller sample period [s] (default {STEP_SIZE})")
+    run.add_argument("--scheme", choices=["gauss-seidel", "jacobi"], default="gauss-seidel")
+    run.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
+    run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
+    run.add_argument("--engine", choices=ENGINES, default="fmu",
+                     help="fmu: the FMUs of --fmu-dir; core: the same compiled core in this process")
+    run.add_argument("--plot", action="store_true", help="write PNG figures of tracking, error and valve input")
+    run.add_argument("--set", type=_assignment, action="append", default=[], metavar="FMU.NAME=VALUE",
+                     help="set a parameter, e.g. --set Plant.p_s=4e6 (repeatable)")
+    comp = sub.add_parser("compare", help="run every controller on both references and compare them (section 5.2)")
+    comp.add_argument("--out", type=Path, default=Path("out") / "compare", help="output folder (default out/compare)")
+    comp.add_argument("--jobs", type=_positive_int, default=None, help="parallel processes (default: one per CPU)")
+    comp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
+    comp.add_argument("--engine", choices=ENGINES, default="fmu")
+    describe = sub.add_parser("describe", help="print markdown tables of the variables of FMUs")
+    describe.add_argument("fmus", nargs="+", type=Path)
+    return p
+
+
+def progress_bar(stream=sys.stderr):
+    """A progress callback for CoSimulation.run when ``stream`` is a terminal, else None."""
+    if not stream.isatty():
+        return None
+
+    def show(done: int, total: int) -> None:
+        width = 30
+        filled = int(width * done / total)
+        stream.write(f"\r[{'#' * filled}{' ' * (width - filled)}] {100 * done / total:5.1f} %")
+        if done == total:
+            stream.write("\r" + " " * (width + 10) + "\r")
+        stream.flush()
+    return show
+
+
+def parameters_of(assignments, scenario: Scenario) -> dict:
+    """``--set`` values, each checked against its FMU's declared type before anything runs.
+
+    Returns
+    -------
+    dict
+        ``{FMU: {name: value}}``, each value of the variable's type.
+    """
+    slaves = {s.name: s for s in scenario.slaves()}
+    out: dict = {}
+    for fmu, name, text in assignments:
+        slave = slaves.get(fmu)
+        if slave is None:
+            raise UsageError(f"--set {fmu}.{name}: no FMU named {fmu!r} in the loop ({', '.join(slaves)})")
+        variables = slave.variables if hasattr(slave, "variables") else slave.info.by_name
+        var = variables.get(name)
+        if var is None or var.causality != "parameter":
+            known = ", ".join(sorted(n for n, v in variables.items() if v.causality == "parameter"))
+            raise UsageError(f"--set {fmu}.{name}: {fmu} has no parameter {name!r} (its parameters: {known})")
+        try:
+            value = coerce(var.type, f"{fmu}.{name}", text)
+        except ValueError as err:
+            raise UsageError(f"--set {fmu}.{name}={text}: {err} ({var.type} parameter of {fmu})") from None
+        out.setdefault(fmu, {})[name] = value
+    return out
+
+
+def run(args) -> int:
+    base = Scenario(args.controller, args.reference, args.t_end, args.step_size, args.scheme, args.fmu_dir,
+                    engine=args.engine)
+    scenario = Scenario(args.controller, args.reference, args.t_end, args.step_size, args.scheme, args.fmu_dir,
+                        parameters_of(args.set, base), args.engine)
+    simulation = scenario.simulation()
+    n_steps = simulation.grid(scenario.t_end)[0]
+    if n_steps > MAX_STEPS:
+        raise UsageError(f"--t-end {args.t_end:g} s at --step-size {args.step_size:g} s is {n_steps:.3g} steps; a run "
+                         f"can have at most {MAX_STEPS:.0e} (its CSV alone would fill a disk)")
+    csv_path = args.out / f"{scenario.label}.csv"
+    sink = rec_io.CsvSink(csv_path, scenario.describe())
+    try:
+        recording = simulation.run(scenario.t_end, record=SUMMARY_SIGNALS, sinks=[sink],
+                                   progress=progress_bar() if n_steps > 2000 else None)
+    except Interrupted as err:
+        print(f"error: {err}; kept {len(err.recording.time)} rows in {csv_path} (its sidecar says it is incomplete)",
+              file=sys.stderr)
+        return 130
+    except CoSimulationError as err:
+        kept = f"; kept {sink.rows} rows in {csv_path}" if sink.rows else ""
+        print(f"error: {err}{kept}", file=sys.stderr)
+        return 1
+    result = summary(recording)
+    rec_io.add_summary(csv_path, result)
+    if args.plot:
+        from .plots import plot_run
+        plot_run(rec_io.read(csv_path), args.out, scenario.label)
+    print(f"{scenario.label}: RMS error {result['rms_error']:.3e} m, max error {result['max_error']:.3e} m, "
+          f"max |x_v| {1e3 * result['max_spool_opening']:.3f} mm"
+          f"{' (saturated)' if result['spool_saturated'] else ''}, wall {result['wall_time']:.2f} s, "
+          f"real-time factor {result['real_time_factor']:.1f} -> {csv_path}")
+    return 0
+
+
+def compare(args) -> int:
+    from .compare import claims, compare as run_comparison
+    table, results = run_comparison(args.out, args.jobs, args.fmu_dir, progress=progress_bar(), engine=args.engine)
+    failed = [r for r in results if r["error"]]
+    verdicts = claims(table)
+    print(f"compared {', '.join(CONTROLLERS[c].label for c in table)} in {len(results)} runs; "
+          f"{sum(v['reproduced'] for v in verdicts)} of {len(verdicts)} claims of the paper reproduced; "
+          f"report: {args.out / 'report.md'}")
+    for r in failed:
+        print(f"error: {r['job']}: {r['error']}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def main(argv=None) -> int:
+    try:
+        args = parser().parse_args(argv)
+        if args.command == "run":
+            return run(args)
+        if args.command == "compare":
+            return compare(args)
+        from cosim.describe import tables
+        print(tables(args.fmus), end="")
+        return 0
+    except UsageError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted by the user", file=sys.stderr)
+        return 130
+    except (CoSimulationError, OSError, ValueError, KeyError, RuntimeError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    except Exception as err:  # never a traceback: one line naming what went wrong
+        print(f"error: {type(err).__name__}: {err}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

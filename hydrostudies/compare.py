@@ -1,0 +1,330 @@
+"""The controller comparison of section 5.2: runs, criteria, tables, figures and a report.
+
+``cosim compare`` runs every registered controller against the realistic
+plant for the sinusoidal and the point-to-point reference, each also with the
+supply pressure halved (for RI), in parallel processes; computes every
+criterion of :data:`hydrostudies.criteria.CRITERIA` over the entire run
+(t_s = 0) and the steady state (t_s = 10 s); and writes metrics.json / .csv /
+.md, bar charts like figures 11-13, tracking/error/input figures like figures
+5-10, and report.md, which ends with the paper's claims, each marked
+reproduced or not.
+
+A job is plain data (the participants' files and parameters), so a worker
+process needs nothing registered: a controller added in the calling process
+runs as well as the built-in ones.
+"""
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from hydroservo.controllers import CONTROLLERS
+
+from . import criteria
+from .scenarios import DEFAULT_FMU_DIR, REFERENCE_LABELS, REFERENCES, Scenario, spool_limit
+
+WINDOWS = {"entire": 0.0, "steady": 10.0}
+#: Bonchis et al. halve the supply pressure for RI.
+REDUCED_SUPPLY = 0.5
+#: Two criterion values are "alike" when their ratio lies within [1/ALIKE, ALIKE].
+ALIKE = 1.5
+#: The reference controller of the composite index.
+BASELINE = "pi"
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of the comparison, as plain data."""
+
+    controller: str
+    label: str               # the controller's label in tables
+    reference: str
+    reduced: bool
+    out_dir: str
+    scenario: dict           # Scenario(**scenario)
+    figures: bool
+
+    @property
+    def name(self) -> str:
+        return f"{self.controller}_{self.reference}" + ("_reduced_supply" if self.reduced else "")
+
+
+def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu") -> list[Job]:
+    """The comparison's runs: every controller on every reference, nominal and with half the supply pressure.
+
+    Returns
+    -------
+    list of Job
+    """
+    from hydroservo.models import PLANT
+    supply = PLANT.variable("p_s").start
+    work = []
+    for name in controllers or list(CONTROLLERS):
+        c = CONTROLLERS[name]
+        for reference in REFERENCES:
+            for reduced in (False, True):
+                parameters = {"Plant": {"p_s": REDUCED_SUPPLY * supply}} if reduced else {}
+                scenario = {"controller": name, "controller_fmu": c.fmu, "reference": reference,
+                            "fmu_dir": str(fmu_dir), "parameters": parameters, "engine": engine}
+                work.append(Job(name, c.label, reference, reduced, str(out), scenario, not reduced))
+    return work
+
+
+def run_job(job: Job) -> dict:
+    """Run one closed loop, write its recording (and figures), return its criteria per window.
+
+    Returns
+    -------
+    dict
+    """
+    from cosim import recording as rec_io
+    from cosim.master import CoSimulationError
+    result = {"job": job.name, "controller": job.controller, "label": job.label, "reference": job.reference,
+              "reduced": job.reduced, "error": None}
+    runs = Path(job.out_dir) / "runs"
+    scenario = Scenario(**job.scenario)
+    sink = rec_io.CsvSink(runs / f"{job.name}.csv", scenario.describe())
+    try:
+        recording = scenario.run(sinks=[sink])
+    except CoSimulationError as err:
+        result["error"] = str(err)
+        return result
+    if job.figures:
+        from .plots import plot_run
+        plot_run(recording, Path(job.out_dir) / "figures", f"{job.controller}_{job.reference}")
+    run = criteria.Run(recording.time, recording["y_r"] - recording["y"], recording["x_v"], spool_limit(recording))
+    result["windows"] = {name: criteria.run_criteria(run, t_s) for name, t_s in WINDOWS.items()}
+    result["wall_time"] = recording.metadata["wall_time"]
+    return result
+
+
+def table(results: list[dict]) -> dict:
+    """controller -> reference -> window -> criterion -> value (NaN where a run failed).
+
+    Returns
+    -------
+    dict
+    """
+    by = {(r["controller"], r["reference"], r["reduced"]): r for r in results}
+    controllers = list(dict.fromkeys(r["controller"] for r in results))
+    run_names = [c.name for c in criteria.of_kind("run")]
+    out = {}
+    for c in controllers:
+        for ref in REFERENCES:
+            nominal, reduced = by.get((c, ref, False)), by.get((c, ref, True))
+            for w in WINDOWS:
+                values = dict(nominal["windows"][w]) if nominal and not nominal["error"] else \
+                    {k: math.nan for k in run_names}
+                half = reduced["windows"][w] if reduced and not reduced["error"] and values["MPA"] > 0 else None
+                out.setdefault(c, {}).setdefault(ref, {})[w] = criteria.with_robustness(values, half)
+    for ref in REFERENCES:
+        for w in WINDOWS:
+            baseline = out.get(BASELINE, {}).get(ref, {}).get(w)
+            for c in controllers:
+                out[c][ref][w] = criteria.with_composite(out[c][ref][w], baseline)
+    return out
+
+
+def claims(t: dict) -> list[dict]:
+    """The paper's claims (section 5.2) about PI, BS1 and BS2, each with its verdict and the numbers behind it.
+
+    Returns
+    -------
+    list of dict
+    """
+    if not {"pi", "bs1", "bs2"} <= set(t):
+        return []
+    cases = [(ref, w) for ref in REFERENCES for w in WINDOWS]
+
+    def values(c, k):
+        return [t[c][ref][w][k] for ref, w in cases]
+
+    def fmt(xs, unit="mm", scale=1e3):
+        return ", ".join(f"{scale * x:.3g}" for x in xs) + f" {unit}"
+    out = []
+    for k in ("APA", "MPA", "WPA"):
+        bs2, bs1, pi = values("bs2", k), values("bs1", k), values("pi", k)
+        wins = [a < b and a < c for a, b, c in zip(bs2, bs1, pi)]
+        out.append({"claim": f"BS2 is better than BS1 and PI on {k}",
+                    "reproduced": all(wins),
+                    "evidence": f"{sum(wins)} of 4 cases; BS2 {fmt(bs2)}; BS1 {fmt(bs1)}; PI {fmt(pi)}"})
+    for k in ("MPA", "WPA"):
+        ratios = [a / b for a, b in zip(values("bs1", k), values("pi", k))]
+        alike = [1 / ALIKE <= r <= ALIKE for r in ratios]
+        out.append({"claim": f"BS1 and PI are alike on {k} (ratio within 1/{ALIKE:g} and {ALIKE:g})",
+                    "reproduced": all(alike),
+                    "evidence": "BS1/PI = " + ", ".join(f"{r:.2f}" for r in ratios)})
+    bs1, pi = values("bs1", "APA"), values("pi", "APA")
+    better = [a < b for a, b in zip(bs1, pi)]
+    out.append({"claim": "BS1 is better than PI on APA", "reproduced": all(better),
+                "evidence": f"{sum(better)} of 4 cases; BS1 {fmt(bs1)}; PI {fmt(pi)}"})
+    sat1 = [t["bs1"][ref]["entire"]["SAT"] for ref in REFERENCES]
+    sat2 = [t["bs2"][ref]["entire"]["SAT"] for ref in REFERENCES]
+    out.append({"claim": "BS1 reaches the 5 mm spool limit and BS2 does not",
+                "reproduced": max(sat1) > 0 and max(sat2) == 0,
+                "evidence": "fraction of the run at the limit: BS1 " + ", ".join(f"{x:.3g}" for x in sat1)
+                            + "; BS2 " + ", ".join(f"{x:.3g}" for x in sat2) + " (sinusoidal, point-to-point)"})
+    return out
+
+
+def _label(c: str) -> str:
+    return CONTROLLERS[c].label if c in CONTROLLERS else c
+
+
+def write_tables(t: dict, out: Path) -> None:
+    """metrics.json, metrics.csv and metrics.md."""
+    units = {c.name: c.unit for c in criteria.CRITERIA.values()}
+    (out / "metrics.json").write_text(json.dumps({"units": units, "windows": WINDOWS, "values": t}, indent=2,
+                                                 allow_nan=True))
+    rows = ["controller,reference,window,criterion,value,unit"]
+    for c, refs in t.items():
+        for ref, ws in refs.items():
+            for w, vs in ws.items():
+                for k, criterion in criteria.CRITERIA.items():
+                    rows.append(f"{c},{ref},{w},{k},{vs[k]:.10g},{criterion.unit}")
+    (out / "metrics.csv").write_text("\n".join(rows) + "\n")
+    (out / "metrics.md").write_text(markdown_table(t))
+
+
+def markdown_table(t: dict) -> str:
+    """The criteria as a markdown table (lengths in mm).
+
+    Returns
+    -------
+    str
+    """
+    columns = list(criteria.CRITERIA.values())
+    lines = ["| controller | reference | window | " + " | ".join(c.heading for c in columns) + " |",
+             "|---|---|---|" + "---|" * len(columns)]
+    for c in t:
+        for ref in REFERENCES:
+            for w in WINDOWS:
+                v = t[c][ref][w]
+                lines.append(f"| {_label(c)} | {REFERENCE_LABELS[ref]} | {w} | "
+                             + " | ".join(k.show(v[k.name]) if k.shown[0] else f"{v[k.name]:.3g}" for k in columns)
+                             + " |")
+    return "\n".join(lines) + "\n"
+
+
+def bar_charts(t: dict, out: Path) -> list[Path]:
+    """Figures 11-13: per criterion, four bars per controller.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    paths = []
+    controllers = list(t)
+    cases = [(ref, w) for ref in REFERENCES for w in WINDOWS]
+    for criterion in (c for c in criteria.CRITERIA.values() if c.figure):
+        k = criterion.name
+        fig, ax = plt.subplots(figsize=(7, 3.4))
+        width = 0.8 / len(cases)
+        for i, (ref, w) in enumerate(cases):
+            heights = [criterion.shown[1] * t[c][ref][w][k] for c in controllers]
+            ax.bar(np.arange(len(controllers)) + (i - (len(cases) - 1) / 2) * width, heights, width,
+                   label=f"{REFERENCE_LABELS[ref]}, {'entire' if w == 'entire' else 'steady state'}")
+        ax.set_xticks(range(len(controllers)), [_label(c) for c in controllers])
+        ax.set(ylabel=criterion.heading, title=f"{k}: {criterion.title}")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out / f"{k.lower()}.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def report(t: dict, results: list[dict], out: Path, wall: float) -> Path:
+    """report.md: the criteria, the figures, the paper's claims.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    failed = [r for r in results if r["error"]]
+    described = "; ".join(f"{_label(c)}: {CONTROLLERS[c].description}" for c in t if c in CONTROLLERS)
+    lines = ["# Controller comparison", "",
+             f"Controllers ({described}) on the realistic plant (LuGre friction, two compressible chambers with "
+             "leakage, second-order valve with the 5 mm spool limit), 20 s per run at a 1 ms sample period.  "
+             "References: a sine of 50 mm at 0.5 Hz and a point-to-point move between 0 and +-50 mm.  Windows: "
+             "the entire run (t_s = 0) and the steady state (t_s = 10 s).", "",
+             "The comparison is only as fair as the tuning: the PI gains come from the documented tuning on the "
+             "design model with the uncertain parameters (docs/pi_tuning.md); BS1 and BS2 use the paper's gains "
+             "L and the adaptation gains of docs/derivation.md, on the same uncertain model.", "",
+             "## Criteria", "", "| criterion | definition | unit |", "|---|---|---|"]
+    lines += [f"| {c.name}, {c.title} | {c.definition} | {c.unit} |" for c in criteria.CRITERIA.values()]
+    lines += ["", "RI halves the plant's supply pressure without telling the controllers.  CI is relative to the "
+              f"{_label(BASELINE)}; below 1 is better.  docs/criteria.md has the details.", "",
+              markdown_table(t), "## Figures 11 to 13", ""]
+    lines += [f"![{c.name}]({c.name.lower()}.png)" for c in criteria.CRITERIA.values() if c.figure]
+    lines += ["", "## Figures 5 to 10: tracking, tracking error and valve input", ""]
+    for c in t:
+        for ref in REFERENCES:
+            label = f"{c}_{ref}"
+            lines.append(f"### {_label(c)}, {REFERENCE_LABELS[ref]} reference")
+            lines += [f"![{label} {kind}](figures/{label}_{kind}.png)" for kind in ("tracking", "error", "input")]
+            lines.append("")
+    verdicts = claims(t)
+    if verdicts:
+        lines += ["## The paper's claims", ""]
+        for item in verdicts:
+            lines.append(f"* **{'reproduced' if item['reproduced'] else 'not reproduced'}**: {item['claim']}. "
+                         f"{item['evidence']}.")
+        lines.append("")
+        if not all(item["reproduced"] for item in verdicts):
+            lines += ["What was tried for the claims not reproduced, and why they may differ: the section "
+                      "\"The paper's claims\" of docs/criteria.md (`python benchmarks/claims.py` reruns it).", ""]
+    if failed:
+        lines += ["## Runs that failed", ""] + [f"* {r['job']}: {r['error']}" for r in failed] + [""]
+    lines.append(f"{len(results)} runs, {wall:.1f} s wall time in all; recordings in runs/.")
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, progress=None,
+            controllers=None, engine: str = "fmu") -> tuple[dict, list]:
+    """Run every job (in ``jobs_count`` processes), write everything; return (table, results).
+
+    Returns
+    -------
+    tuple
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    work = make_jobs(out, fmu_dir, controllers, engine)
+    if engine == "fmu":
+        for job in work:
+            Scenario(**job.scenario).slaves()  # every FMU present and readable, before anything runs
+    wall0 = time.perf_counter()
+    jobs_count = jobs_count or multiprocessing.cpu_count()
+    results = []
+    if jobs_count == 1:
+        for i, job in enumerate(work, 1):
+            results.append(run_job(job))
+            if progress:
+                progress(i, len(work))
+    else:
+        with ProcessPoolExecutor(max_workers=jobs_count, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = [pool.submit(run_job, job) for job in work]
+            for i, future in enumerate(as_completed(futures), 1):
+                results.append(future.result())
+                if progress:
+                    progress(i, len(work))
+    order = {job.name: i for i, job in enumerate(work)}
+    results.sort(key=lambda r: order[r["job"]])
+    t = table(results)
+    write_tables(t, out)
+    bar_charts(t, out)
+    report(t, results, out, time.perf_counter() - wall0)
+    return t, results

@@ -1,0 +1,47 @@
+"""Figures of a run: tracking, tracking error and valve input (like the paper's figures 5 to 10)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from cosim.master import Recording  # noqa: E402
+
+
+def plot_run(recording: Recording, out_dir: Path, label: str) -> list[Path]:
+    """Write ``<label>_tracking.png``, ``<label>_error.png`` and ``<label>_input.png``; return the paths."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t = recording.time
+    y_r, y = recording["y_r"], recording["y"]
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.plot(t, 1e3 * y_r, "k--", lw=1.0, label="reference $y_r$")
+    ax.plot(t, 1e3 * y, "b-", lw=1.0, label="position $y$")
+    ax.set(xlabel="time [s]", ylabel="position [mm]", title=f"{label}: position tracking")
+    ax.legend(loc="upper right")
+    paths.append(_save(fig, out_dir / f"{label}_tracking.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.plot(t, 1e3 * (y_r - y), "r-", lw=1.0)
+    ax.set(xlabel="time [s]", ylabel="$y_r - y$ [mm]", title=f"{label}: tracking error")
+    paths.append(_save(fig, out_dir / f"{label}_error.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.plot(t, 1e3 * recording["x_v"], "g-", lw=1.0, label="spool opening $x_v$ [mm]")
+    ax.plot(t, 1e3 * recording["i_v"], "m:", lw=1.0, label="valve current $i_v$ [mA]")
+    ax.set(xlabel="time [s]", ylabel="[mm], [mA]", title=f"{label}: valve input")
+    ax.legend(loc="upper right")
+    paths.append(_save(fig, out_dir / f"{label}_input.png"))
+    return paths
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

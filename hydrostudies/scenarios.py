@@ -1,0 +1,193 @@
+"""The closed loops of this system: Reference -> controller -> Plant, connected by signal name.
+
+A :class:`Scenario` names a registered controller, a reference and the
+parameters to change; it builds the three participants either from FMU files
+(``engine="fmu"``: the pythonfmu set by default, or any folder of FMUs such as
+the native set) or as instances of the compiled core in this process
+(``engine="core"``: the same code as the FMUs, without the FMU files).  The
+generic master (:mod:`cosim.master`) runs them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cosim.master import CoSimulation, Recording, Slave
+from hydroservo.controllers import CONTROLLERS, controller as registered
+
+#: Reference name on the command line -> parameters of the Reference.
+REFERENCES = {"sine": {"shape": 0}, "step": {"shape": 1}}
+REFERENCE_LABELS = {"sine": "sinusoidal", "step": "point-to-point"}
+DEFAULT_FMU_DIR = Path("build") / "fmus"
+NATIVE_FMU_DIR = Path("build") / "fmus-native"
+ENGINES = ("fmu", "core")
+T_END = 20.0
+STEP_SIZE = 1e-3
+
+
+@dataclass
+class Scenario:
+    """One closed-loop run.
+
+    Parameters
+    ----------
+    controller : str
+        A registered controller (``pi``, ``bs1``, ``bs2``, ...).
+    reference : {"sine", "step"}
+    t_end, step_size : float
+        Duration and communication step [s]; the controller samples at its ``T_s``, which is
+        the step size unless ``parameters`` set it.
+    scheme : {"gauss-seidel", "jacobi"}
+    fmu_dir : path
+        Folder of the FMUs (engine "fmu").
+    parameters : dict
+        ``{"Plant": {"p_s": 4e6}, "BS2": {...}, ...}``.
+    engine : {"fmu", "core"}
+    controller_fmu : str, optional
+        The controller's FMU (model) name; looked up in the registry if not given, so a scenario
+        built from plain data runs in a process where the controller is not registered.
+    """
+
+    controller: str
+    reference: str
+    t_end: float = T_END
+    step_size: float = STEP_SIZE
+    scheme: str = "gauss-seidel"
+    fmu_dir: Path = DEFAULT_FMU_DIR
+    parameters: dict = field(default_factory=dict)
+    engine: str = "fmu"
+    controller_fmu: str | None = None
+
+    def __post_init__(self):
+        if self.controller_fmu is None:
+            if self.controller not in CONTROLLERS:
+                raise ValueError(f"controller {self.controller!r} is not one of {sorted(CONTROLLERS)}")
+            self.controller_fmu = registered(self.controller).fmu
+        if self.reference not in REFERENCES:
+            raise ValueError(f"reference {self.reference!r} is not one of {sorted(REFERENCES)}")
+        if self.engine not in ENGINES:
+            raise ValueError(f"engine {self.engine!r} is not one of {ENGINES}")
+
+    @property
+    def label(self) -> str:
+        return f"{self.controller}_{self.reference}"
+
+    @property
+    def names(self) -> tuple[str, str, str]:
+        """The participants' names, in stepping order.
+
+        Returns
+        -------
+        tuple of str
+        """
+        return ("Reference", self.controller_fmu, "Plant")
+
+    def parameter_sets(self) -> dict:
+        """Every participant's parameters for this run.
+
+        Returns
+        -------
+        dict
+        """
+        names = self.names
+        sets = {"Reference": dict(REFERENCES[self.reference]), names[1]: {"T_s": self.step_size}, "Plant": {}}
+        for fmu, values in self.parameters.items():
+            if fmu not in sets:
+                raise ValueError(f"no FMU named {fmu!r} in the loop ({', '.join(names)})")
+            sets[fmu].update(values)
+        return sets
+
+    def fmu_path(self, stem: str) -> Path:
+        path = Path(self.fmu_dir) / f"{stem}.fmu"
+        if not path.is_file():
+            raise FileNotFoundError(f"{path} not found (build the FMUs with: python build_fmus.py)")
+        return path
+
+    def slaves(self) -> list:
+        """The participants, in stepping order.
+
+        Returns
+        -------
+        list
+            :class:`cosim.master.Slave` (engine "fmu") or :class:`hydroservo.core.Instance` (engine "core").
+        """
+        sets = self.parameter_sets()
+        if self.engine == "core":
+            from hydroservo.core import Instance
+            return [Instance(name, parameters=sets[name]) for name in self.names]
+        slaves = [Slave(name, self.fmu_path(name), sets[name]) for name in self.names]
+        for s in slaves:
+            if s.md.modelName != s.name:
+                raise ValueError(f"{s.path} holds the model {s.md.modelName}, not {s.name}")
+        return slaves
+
+    def write_ssp(self, path: Path) -> Path:
+        """This loop as an SSP 1.0 package (the FMUs, connections by name, parameters, step size).
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        from cosim.ssp import write_ssp
+        sets = self.parameter_sets()
+        return write_ssp(path, f"HydraulicServo_{self.controller}", {n: self.fmu_path(n) for n in self.names},
+                         sets, self.step_size, self.t_end)
+
+    def describe(self) -> dict:
+        return {"controller": self.controller, "reference": self.reference, "t_end": self.t_end,
+                "step_size": self.step_size, "scheme": self.scheme, "parameters": self.parameters,
+                "engine": self.engine}
+
+    def simulation(self) -> CoSimulation:
+        return CoSimulation(self.slaves(), self.step_size, self.scheme)
+
+    def run(self, progress=None, record=None, sinks=()) -> Recording:
+        """Run the loop.
+
+        Returns
+        -------
+        Recording
+        """
+        return self.simulation().run(self.t_end, progress=progress, record=record, sinks=sinks)
+
+
+def spool_limit(recording: Recording) -> float:
+    """The Plant's spool limit x_v_max as the run used it [m].
+
+    Returns
+    -------
+    float
+    """
+    plant = recording.metadata["fmus"]["Plant"]
+    if "x_v_max" in plant["parameters"]:
+        return float(plant["parameters"]["x_v_max"])
+    return float(plant["defaults"]["x_v_max"])
+
+
+#: The signals the summary of a run reads.
+SUMMARY_SIGNALS = ("y_r", "y", "x_v")
+
+
+def summary(recording: Recording) -> dict:
+    """RMS and maximum tracking error, spool saturation, wall time and real-time factor.
+
+    Returns
+    -------
+    dict
+    """
+    e = recording["y_r"] - recording["y"]
+    x_v = np.abs(recording["x_v"])
+    limit = spool_limit(recording)
+    duration = recording.time[-1] - recording.time[0]
+    wall = recording.metadata.get("wall_time", float("nan"))
+    return {
+        "rms_error": float(np.sqrt(np.mean(e ** 2))),
+        "max_error": float(np.max(np.abs(e))),
+        "max_spool_opening": float(x_v.max()),
+        "spool_saturated": bool(x_v.max() >= limit * (1.0 - 1e-6)),
+        "saturated_fraction": float(np.mean(x_v >= limit * (1.0 - 1e-6))),
+        "wall_time": wall,
+        "real_time_factor": float(duration / wall) if wall > 0 else float("nan"),
+    }

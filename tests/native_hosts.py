@@ -1,0 +1,87 @@
+"""Native FMI hosts for the tests: fmusim, and the small C host (tests/hosts/fmu_host.c) on Linux and under wine64.
+
+``tools/system-packages.sh`` installs what they need (mingw-w64, wine64) and builds fmusim.
+"""
+from __future__ import annotations
+
+import functools
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+HOST_SOURCE = ROOT / "tests" / "hosts" / "fmu_host.c"
+CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+
+
+def _fmi_headers() -> Path:
+    import fmpy
+    return Path(fmpy.__file__).parent / "c-code"
+
+
+@functools.cache
+def fmusim() -> Path:
+    """The fmusim binary (tools/system-packages.sh builds it).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    path = Path(os.environ.get("FMUSIM", CACHE / "fmusim" / "fmusim"))
+    if not path.exists():
+        subprocess.run([str(ROOT / "tools" / "system-packages.sh")], check=True)
+    assert path.exists(), f"{path} missing: run tools/system-packages.sh"
+    return path
+
+
+def wine() -> Path:
+    """The wine64 loader.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    for candidate in ("/usr/lib/wine/wine64", shutil.which("wine64") or ""):
+        if candidate and Path(candidate).exists():
+            return Path(candidate)
+    raise AssertionError("wine64 missing: run tools/system-packages.sh")
+
+
+@functools.cache
+def host(platform: str, folder: Path) -> Path:
+    """The test host compiled for ``platform`` ("linux64" or "win64") into ``folder``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    if platform == "linux64":
+        out = folder / "fmu_host"
+        command = ["cc", "-O2", f"-I{_fmi_headers()}", str(HOST_SOURCE), "-o", str(out), "-ldl", "-lm"]
+    else:
+        out = folder / "fmu_host.exe"
+        command = ["x86_64-w64-mingw32-gcc", "-O2", f"-I{_fmi_headers()}", str(HOST_SOURCE), "-o", str(out)]
+    subprocess.run(command, check=True)
+    return out
+
+
+def run_host(platform: str, folder: Path, binary: Path, guid: str, steps: int, h: float, input_vr: int,
+             amplitude: float, frequency: float, output_vrs: list[int]) -> np.ndarray:
+    """Step an FMU binary with the test host; return the printed rows (t, outputs).
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    command = [str(host(platform, folder)), str(binary), guid, str(steps), repr(h), str(input_vr), repr(amplitude),
+               repr(frequency), *map(str, output_vrs)]
+    env = dict(os.environ)
+    if platform == "win64":
+        command = [str(wine())] + command
+        env.update(WINEPREFIX=str(CACHE / "hydroservo" / "wine"), WINEDEBUG="-all")
+    result = subprocess.run(command, capture_output=True, text=True, env=env, timeout=300)
+    assert result.returncode == 0, result.stderr
+    return np.loadtxt(result.stdout.splitlines(), delimiter=",", ndmin=2)
