@@ -1,32 +1,32 @@
-"""Benchmarks: figures to compare against the project's speed targets (not tests).
+"""Benchmarks: speed figures beside their targets and beside the peer (not tests).
 
     python benchmarks/bench.py
 
-* PI closed loop, sine reference, 20 s at 1 kHz: wall time (with and without
-  loading the FMUs), real-time factor;
-* plant cost per communication step: the layer-1 integrator alone, and the
-  Plant FMU's setReal + doStep + getReal, both replaying the currents of
-  that run;
-* the FMI floor: the same loop with FMUs of the same interface and FMI glue
-  but no computation, and the ratio of the real loop to it;
-* BS1 and BS2: cost of one control-law evaluation (the generated law in
-  CPython and compiled ahead of time, and a whole sample with branch, guard
-  and adaptation), and the closed loop's wall time and real-time factor for
-  the same 20 s sine;
-* the BS2 sine loop in our master and in libcosim, as a ratio.
+One run prints, on this machine:
 
-Wall times are the best of REPEAT runs.
+* the closed loops (sine reference, 20 s at 1 kHz, Gauss-Seidel) in our master with the
+  native FMUs, with the pythonfmu FMUs, and on the in-process core: wall time (loading
+  included) and real-time factor, best of REPEAT;
+* the native Plant FMU's cost per 1 ms step through our master, its FMI calls included:
+  the PI loop minus the same loop with a Plant that computes nothing, plus that null
+  Plant's own calls;
+* the FMI floor: a loop of FMUs with the same interfaces and glue that compute nothing
+  (native and pythonfmu), per step and per FMI call of the master;
+* fmusim running the native Plant for 20 s (a sine current from an input file);
+* the BS2 loop in our master beside libcosim (Jacobi, the native SSP package), as a ratio.
 
-Targets: PI loop at most 1.5 s wall (real-time factor >= 13), plant at most
-50 us per 1 ms step, BS2 law at most 100 us in CPython, BS2 loop real-time
-factor >= 10.
+Targets: native BS2 loop <= 0.25 s (real-time factor >= 80); native Plant <= 3 us per 1 ms step.
+Baseline of 2026-12-14 (the pythonfmu set before the compiled core): BS2 loop 1.41 s, PI loop
+0.62 s, pythonfmu FMI floor 20 us per step, Plant FMU 7.4 us per step.
 """
 from __future__ import annotations
 
-import ctypes
+import math
+import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -36,167 +36,144 @@ sys.path.insert(0, str(ROOT))
 
 import build_fmus  # noqa: E402
 from cosim.master import CoSimulation, Slave  # noqa: E402
+from hydroservo.controllers import CONTROLLERS  # noqa: E402
+from hydroservo.models import PLANT, REFERENCE  # noqa: E402
+from hydrostudies.scenarios import Scenario  # noqa: E402
 
 T_END, H = 20.0, 1e-3
+STEPS = int(round(T_END / H))
 #: wall times are the best of this many runs (as timeit reports), against a busy machine's noise
-REPEAT = 3
+REPEAT = 5
+
+NULL_MODEL = '''/* {name}: the interface of {model} and the FMI glue, computing nothing (the benchmark's FMI floor). */
+#include "hs_component.h"
+#include "{stem}.h"
+static int initialize(hs_instance *c) {{ (void)c; return HS_OK; }}
+static int step(hs_instance *c, double t, double h) {{ (void)c; (void)t; (void)h; return HS_OK; }}
+const hs_model hs_model_{lower} = {{"{name}", HS_{upper}_N_VARIABLES, hs_{lower}_variables, HS_{upper}_N_REAL,
+    HS_{upper}_N_INTEGER, HS_{upper}_N_STRING, 0, initialize, step, NULL}};
+'''
 
 
-def law_cost(controller: str, repeat: int = 20000) -> tuple[float, float, float]:
-    """Seconds per evaluation of the generated law in CPython, compiled ahead of time, and per whole sample."""
-    import importlib.util
-    from hydroservo import backstepping as B
-    from hydroservo import laws_aot
-    from hydroservo import parameters as P
-    with tempfile.TemporaryDirectory() as tmp:
-        laws_aot.compile_ahead_of_time(tmp)
-        path = next(Path(tmp).glob("_laws_aot.*"))
-        spec = importlib.util.spec_from_file_location("_laws_aot", path)
-        compiled = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(compiled)
-    if controller == "bs1":
-        c = B.BS1Controller(P.controller_model_parameters())
-        refs = (0.01, 0.1, -1.0, -10.0)
-        args = (0.012, 0.09, 50.0, *c.theta_hat, c.lambda_hat, *refs, *c.constants)
-        python, native = B._bs1.bs1_law, compiled.bs1_law
-        c._law = native
-        sample = lambda: c.sample(0.012, 0.09, 2e6, refs)
-    else:
-        c = B.BS2Controller(P.controller_model_parameters())
-        refs = (0.01, 0.1, -1.0, -10.0, 100.0, 1000.0)
-        args = (0.012, 0.09, 50.0, 30.0, 300.0, *c.theta_hat, c.b_hat, c.lambda_hat, *refs, 2500.0, 1.0,
-                *c.constants)
-        python, native = B._bs2.bs2_law, compiled.bs2_law
-        c._law, c._branch = native, compiled.bs2_law_branch
-        sample = lambda: c.sample(0.012, 0.09, 2e6, 1e-4, 1e-3, refs)
-    times = []
-    for fn in (python, native):
+def null_specs(folder: Path) -> dict:
+    """Null models with the interfaces of the Reference, the PI and the Plant.
+
+    Returns
+    -------
+    dict
+        Real model name -> null ModelSpec.
+    """
+    out = {}
+    for spec in (REFERENCE, CONTROLLERS["pi"].spec, PLANT):
+        name = f"Null{spec.name}"
+        null = replace(spec, name=name, description=f"{spec.name} computing nothing", sources=())
+        source = folder / f"{name.lower()}.c"
+        source.write_text(NULL_MODEL.format(name=name, model=spec.name, stem=null.stem, lower=name.lower(),
+                                            upper=name.upper()))
+        out[spec.name] = replace(null, sources=(str(source),))
+    return out
+
+
+def loop_wall(participants) -> float:
+    """Best wall time of REPEAT 20 s runs (participants made anew each time, loading included).
+
+    Returns
+    -------
+    float
+    """
+    best = math.inf
+    for _ in range(REPEAT):
         t0 = time.perf_counter()
-        for _ in range(repeat):
-            fn(*args)
-        times.append((time.perf_counter() - t0) / repeat)
-    theta0, lambda0, b0 = list(c.theta_hat), c.lambda_hat, getattr(c, "b_hat", None)
-    t0 = time.perf_counter()
-    for _ in range(repeat):
-        # the same sample over and over would wind the estimates up: restore them each time
-        c.theta_hat[:] = theta0
-        c.lambda_hat = lambda0
-        if b0 is not None:
-            c.b_hat = b0
-        sample()
-    return times[0], times[1], (time.perf_counter() - t0) / repeat
+        CoSimulation(participants(), H).run(T_END, record=())
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
-def pi_loop(fmu_dir: Path, names=("Reference", "PI", "Plant"), stems=None):
-    """(recording, best wall time, best loop time) of REPEAT runs of the 20 s sine loop."""
-    runs = [_timed_loop(fmu_dir, names, stems) for _ in range(REPEAT)]
-    return runs[0][0], min(r[1] for r in runs), min(r[2] for r in runs)
-
-
-def _timed_loop(fmu_dir: Path, names, stems):
+def fmu_loop(folder: Path, names, stems=None):
     stems = stems or names
-    slaves = [Slave(n, fmu_dir / f"{s}.fmu") for n, s in zip(names, stems)]
-    sim = CoSimulation(slaves, H)
-    loop_time = {}
-    original = sim._loop
-
-    def timed(*args):
-        t0 = time.perf_counter()
-        original(*args)
-        loop_time["loop"] = time.perf_counter() - t0
-    sim._loop = timed
-    t0 = time.perf_counter()
-    rec = sim.run(T_END)
-    return rec, time.perf_counter() - t0, loop_time["loop"]
-
-
-def plant_fmu_cost(fmu_dir: Path, currents: np.ndarray) -> float:
-    """Mean seconds per setReal + doStep + getReal of Plant.fmu, replaying ``currents``."""
-    s = Slave("Plant", fmu_dir / "Plant.fmu")
-    s.instantiate(0.0, T_END)
-    s.exit_initialization(0.0)
-    vr = (ctypes.c_uint32 * 1)(s.variables["i_v"].valueReference)
-    value = (ctypes.c_double * 1)()
-    out = np.zeros(len(s.outputs))
-    ptr = out.ctypes.data
-    t0 = time.perf_counter()
-    for k, i_v in enumerate(currents):
-        value[0] = i_v
-        s._set_real(s._c, vr, 1, value)
-        s._do_step(s._c, k * H, H, 1)
-        s._get_real(s._c, s.out_vr, len(s.outputs), ptr)
-    elapsed = time.perf_counter() - t0
-    s.free()
-    return elapsed / len(currents)
-
-
-def plant_layer1_cost(currents: np.ndarray) -> tuple[float, float]:
-    """Mean seconds per step of the layer-1 plant, and mean integrator steps per communication step."""
-    from hydroservo import parameters as P
-    from hydroservo import plant
-    values = P.default_plant_parameters()
-    values.update({p.name: p.default for p in P.PLANT_INITIAL})
-    p = plant.Plant(values, **P.REALISTIC)
-    p.step(H, 0.0)
-    p = plant.Plant(values, **P.REALISTIC)
-    t0 = time.perf_counter()
-    for i_v in currents:
-        p.step(H, i_v)
-    return (time.perf_counter() - t0) / len(currents), p.steps / len(currents)
-
-
-def build_null_fmus(out: Path) -> None:
-    from pythonfmu.builder import FmuBuilder
-    sys.path.insert(0, str(build_fmus.FMU_SOURCES))
-    for sub, name in (("plant", "Plant"), ("reference", "Reference"), ("controller", "PI")):
-        sys.path.insert(0, str(build_fmus.FMU_SOURCES / sub))
-    with tempfile.TemporaryDirectory() as tmp:
-        shim = build_fmus.compile_shim(Path(tmp))
-        for name, real in (("NullReference", "reference/Reference.py"), ("NullPI", "controller/PI.py"),
-                           ("NullPlant", "plant/Plant.py")):
-            fmu = out / f"{name}.fmu"
-            FmuBuilder.build_FMU(ROOT / "benchmarks" / "null_fmus" / f"{name}.py", dest=fmu,
-                                 project_files=[build_fmus.PACKAGE, build_fmus.FMU_SOURCES / "fmu_base.py",
-                                                build_fmus.FMU_SOURCES / real])
-            build_fmus.patch(fmu, name, shim, {})
+    return lambda: [Slave(n, folder / f"{s}.fmu") for n, s in zip(names, stems)]
 
 
 def main() -> None:
-    fmu_dir = ROOT / "build" / "fmus"
-    build_fmus.build(fmu_dir)
-    _timed_loop(fmu_dir, ("Reference", "PI", "Plant"), None)  # warm the extraction cache
-    rec, wall, loop = pi_loop(fmu_dir)
-    print(f"PI loop, sine, {T_END:g} s at {1 / H:g} Hz: wall {wall:.3f} s (loop alone {loop:.3f} s), "
-          f"real-time factor {T_END / wall:.1f} (target: wall <= 1.5 s, factor >= 13)")
-    currents = rec["i_v"][:-1].copy()
-    layer1, steps = plant_layer1_cost(currents)
-    print(f"plant, layer 1 (integrator): {1e6 * layer1:.1f} us per 1 ms step, {steps:.2f} integrator steps each")
-    fmu_cost = plant_fmu_cost(fmu_dir, currents)
-    print(f"plant, Plant.fmu setReal + doStep + getReal: {1e6 * fmu_cost:.1f} us per 1 ms step (target <= 50 us)")
+    folders = build_fmus.build(ROOT / "build", quiet=True)
+    native, python = folders["native"], folders["python"]
+    print(f"closed loops, sine, {T_END:g} s at {1 / H:g} Hz, Gauss-Seidel: wall time (best of {REPEAT}, loading "
+          "included) and real-time factor")
+    print(f"{'loop':8} {'native FMUs':>22} {'pythonfmu FMUs':>22} {'in-process core':>22}")
+    walls = {}
+    for controller in CONTROLLERS.values():
+        names = ("Reference", controller.fmu, "Plant")
+        core = lambda c=controller: Scenario(c.name, "sine", engine="core").slaves()
+        row = {kind: loop_wall(make) for kind, make in (("native", fmu_loop(native, names)),
+                                                        ("python", fmu_loop(python, names)), ("core", core))}
+        walls[controller.name] = row
+        print(f"{controller.label:8} " + " ".join(f"{row[k]:8.3f} s (RTF {T_END / row[k]:5.0f})"
+                                                  for k in ("native", "python", "core")))
+    print(f"  targets: native BS2 loop <= 0.25 s (RTF >= 80): {walls['bs2']['native']:.3f} s; "
+          f"baseline 2026-12-14 (pythonfmu, before the core): BS2 1.41 s, PI 0.62 s")
+
     with tempfile.TemporaryDirectory() as tmp:
-        null_dir = Path(tmp)
-        build_null_fmus(null_dir)
-        _, null_wall, null_loop = pi_loop(null_dir, stems=("NullReference", "NullPI", "NullPlant"))
-    print(f"FMI floor (same interfaces and glue, no computation): loop {null_loop:.3f} s, "
-          f"{1e6 * null_loop / (T_END / H):.1f} us per step; loop / floor = {loop / null_loop:.2f}")
-    for controller, name in (("bs1", "BS1"), ("bs2", "BS2")):
-        python, native, whole = law_cost(controller)
-        print(f"{name} law: {1e6 * python:.1f} us per evaluation in CPython, {1e6 * native:.2f} us compiled ahead "
-              f"of time (as in {name}.fmu), {1e6 * whole:.1f} us per whole sample as the FMU runs it (compiled law, "
-              "branch, guard, adaptation)"
-              + (" (target <= 100 us in CPython)" if controller == "bs2" else ""))
-        _, wall, loop = pi_loop(fmu_dir, names=("Reference", name, "Plant"))
-        print(f"{name} loop, sine, {T_END:g} s at {1 / H:g} Hz: wall {wall:.3f} s (loop alone {loop:.3f} s), "
-              f"real-time factor {T_END / wall:.1f}" + (" (target >= 10)" if controller == "bs2" else ""))
-    master, peer = beside_libcosim(fmu_dir)
-    print(f"BS2 loop, sine, {T_END:g} s, Jacobi, beside libcosim (loading included in both): our master "
-          f"{master:.3f} s, libcosim {peer:.3f} s; libcosim / ours = {peer / master:.2f}")
+        tmp = Path(tmp)
+        nulls = null_specs(tmp)
+        null_native, null_python = tmp / "native", tmp / "python"
+        for folder in (null_native, null_python):
+            folder.mkdir()
+        for spec in nulls.values():
+            build_fmus.build_native(spec, null_native, tmp / "work")
+            build_fmus.build_python(spec, null_python, tmp / "work")
+        names = ("Reference", "PI", "Plant")
+        stems = [nulls[n].name for n in names]
+        floor = {"native": loop_wall(fmu_loop(null_native, names, stems)),
+                 "python": loop_wall(fmu_loop(null_python, names, stems))}
+        print(f"FMI floor (the same interfaces and glue, no computation; 3 FMUs, 9 FMI calls per step):")
+        for kind, wall in floor.items():
+            print(f"  {kind:7} FMUs: {1e6 * wall / STEPS:6.2f} us per step, {1e6 * wall / STEPS / 9:6.3f} us per FMI "
+                  f"call of the master (fmi2SetReal, fmi2DoStep, fmi2GetReal)"
+                  + ("; baseline 2026-12-14: 20 us per step" if kind == "python" else ""))
+        # the Plant through our master: the PI loop minus the same loop with a null Plant, plus its calls
+        for folder in (null_native,):
+            for stem in ("Reference", "PI"):
+                (folder / f"{stem}.fmu").write_bytes((native / f"{stem}.fmu").read_bytes())
+        with_null_plant = loop_wall(lambda: [Slave("Reference", native / "Reference.fmu"),
+                                             Slave("PI", native / "PI.fmu"),
+                                             Slave("Plant", null_native / "NullPlant.fmu")])
+        plant = (walls["pi"]["native"] - with_null_plant) / STEPS + floor["native"] / STEPS / 3
+        print(f"native Plant FMU through our master: {1e6 * plant:.2f} us per 1 ms step, its 3 FMI calls included "
+              f"(target <= 3 us; baseline 2026-12-14, pythonfmu: 7.4 us)")
+
+    fmusim = Path.home() / ".cache" / "fmusim" / "fmusim"
+    if fmusim.exists():
+        with tempfile.TemporaryDirectory() as tmp:
+            t = np.arange(0.0, T_END + H / 2, 0.01)
+            inputs = Path(tmp) / "in.csv"
+            np.savetxt(inputs, np.column_stack([t, 1e-3 * np.sin(2 * np.pi * 0.5 * t)]), delimiter=",",
+                       header="time,i_v", comments="")
+            command = [str(fmusim), "--interface-type", "cs", "--output-interval", repr(H), "--stop-time", repr(T_END),
+                       "--input-file", str(inputs), "--output-file", str(Path(tmp) / "out.csv"),
+                       str(native / "Plant.fmu")]
+            best = math.inf
+            for _ in range(REPEAT):
+                t0 = time.perf_counter()
+                subprocess.run(command, check=True, capture_output=True)
+                best = min(best, time.perf_counter() - t0)
+        print(f"fmusim, native Plant, {T_END:g} s at 1 kHz with an input file and a CSV of every output: "
+              f"{best:.3f} s wall (real-time factor {T_END / best:.0f})")
+    else:
+        print("fmusim: not built (tools/system-packages.sh builds it)")
+
+    master, peer = beside_libcosim(folders["native"])
+    print(f"BS2 loop, sine, {T_END:g} s, Jacobi, native FMUs, beside libcosim (loading included in both): our "
+          f"master {master:.3f} s, libcosim {peer:.3f} s; libcosim / ours = {peer / master:.1f}")
 
 
 def beside_libcosim(fmu_dir: Path) -> tuple[float, float]:
-    """Wall seconds of the BS2 sine loop in our master and in libcosim (the same SSP, both Jacobi)."""
+    """Wall seconds of the BS2 sine loop in our master and in libcosim (the same SSP, both Jacobi).
+
+    Returns
+    -------
+    tuple of float
+    """
     from cosim.peers import run_libcosim
-    from cosim.scenarios import Scenario
     scenario = Scenario("bs2", "sine", t_end=T_END, step_size=H, scheme="jacobi", fmu_dir=fmu_dir)
     with tempfile.TemporaryDirectory() as tmp:
         ssp = scenario.write_ssp(Path(tmp) / "bs2.ssp")
@@ -207,7 +184,7 @@ def beside_libcosim(fmu_dir: Path) -> tuple[float, float]:
         # alternate, so that a slow phase of a shared machine hits both
         for _ in range(REPEAT):
             t0 = time.perf_counter()
-            scenario.run()
+            scenario.run(record=signals)
             master.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             run_libcosim(ssp, T_END, H, signals)

@@ -19,8 +19,8 @@ sys.path.insert(0, str(ROOT))
 
 import build_fmus  # noqa: E402
 from cosim.master import CoSimulationError  # noqa: E402
-from cosim.metrics import mpa, sat  # noqa: E402
-from cosim.scenarios import Scenario, spool_limit  # noqa: E402
+from hydrostudies.criteria import mpa, sat  # noqa: E402
+from hydrostudies.scenarios import Scenario, spool_limit  # noqa: E402
 
 NO_ADAPTATION = {f"Gamma{j}": 0.0 for j in range(1, 5)} | {"gamma": 0.0}
 VARIANTS = [
@@ -34,8 +34,7 @@ VARIANTS = [
 
 
 def main() -> None:
-    fmu_dir = ROOT / "build" / "fmus"
-    build_fmus.build(fmu_dir)
+    fmu_dir = build_fmus.build(ROOT / "build", quiet=True)["native"]
     print("| variant | reference | MPA [mm] | max spool opening [mm] | SAT |")
     print("|---|---|---|---|---|")
     for label, controller, parameters in VARIANTS:

@@ -18,7 +18,7 @@ sys.path.insert(0, str(ROOT))
 
 import build_fmus  # noqa: E402
 from cosim.master import CoSimulationError  # noqa: E402
-from cosim.scenarios import Scenario, summary  # noqa: E402
+from hydrostudies.scenarios import Scenario, summary  # noqa: E402
 
 
 def main(argv=None) -> None:
@@ -26,8 +26,7 @@ def main(argv=None) -> None:
     parser.add_argument("--controllers", default="bs1,bs2")
     parser.add_argument("--periods", default="1e-4,5e-4,1e-3,2e-3")
     args = parser.parse_args(argv)
-    fmu_dir = ROOT / "build" / "fmus"
-    build_fmus.build(fmu_dir)
+    fmu_dir = build_fmus.build(ROOT / "build", quiet=True)["native"]
     print(f"{'controller':10} {'T_s [ms]':>8} | {'sine RMS [mm]':>13} {'sine max [mm]':>13} | "
           f"{'step RMS [mm]':>13} {'step max [mm]':>13}")
     for controller in args.controllers.split(","):
