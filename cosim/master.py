@@ -324,6 +324,7 @@ class Slave:
 
     # -- errors -----------------------------------------------------------------------------------
     def log(self, status: int, text: str) -> None:
+        """Keep a message the FMU logged (and pass it to the logger given at construction)."""
         self.messages.append((status, text))
         if self._logger is not None:
             self._logger(self.name, status, text)

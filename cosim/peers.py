@@ -22,7 +22,13 @@ import numpy as np
 
 
 def run_libcosim(ssp: Path, t_end: float, step_size: float, signals: list[str]) -> dict:
-    """Simulate ``ssp`` with libcosim and record ``signals`` ("FMU.variable")."""
+    """Simulate ``ssp`` with libcosim and record ``signals`` ("FMU.variable").
+
+    Returns
+    -------
+    dict
+        ``{"time": array, "FMU.variable": array, ...}``.
+    """
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -53,7 +59,13 @@ def run_libcosim(ssp: Path, t_end: float, step_size: float, signals: list[str]) 
 
 
 def run_fmpy_ssp(ssp: Path, t_end: float, step_size: float, signals: list[str]) -> dict:
-    """Simulate ``ssp`` with FMPy's SSP runner and record ``signals`` ("FMU.variable")."""
+    """Simulate ``ssp`` with FMPy's SSP runner and record ``signals`` ("FMU.variable").
+
+    Returns
+    -------
+    dict
+        ``{"time": array, "FMU.variable": array, ...}``.
+    """
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
 

@@ -77,18 +77,21 @@ class CsvSink:
         self.rows = 0
 
     def open(self, signals, meta) -> None:
+        """Start the CSV with its header."""
         self.signals = list(signals)
         self._file = open(self.path, "w", newline="")
         names = column_names(self.signals)
         self._file.write(",".join(["time [s]"] + [f"{n} [{s.unit}]" for n, s in zip(names, self.signals)]) + "\n")
 
     def write(self, times, rows) -> None:
+        """Append rows (and flush, so that a crash keeps them)."""
         block = np.column_stack([times, rows]).tolist()
         self._file.write("".join(",".join(map(repr, row)) + "\n" for row in block))
         self._file.flush()
         self.rows += len(block)
 
     def close(self, meta, error) -> None:
+        """Close the CSV and write the sidecar (complete, or the error that ended the run)."""
         if self._file is not None:
             self._file.close()
             self._file = None

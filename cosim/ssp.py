@@ -32,7 +32,12 @@ def _q(ns, tag):
 
 
 def system_structure(name: str, components: dict, parameters: dict, step_size: float, stop_time: float) -> bytes:
-    """The SystemStructure.ssd of FMUs ``components`` (instance -> .fmu path) with ``parameters``."""
+    """The SystemStructure.ssd of FMUs ``components`` (instance -> .fmu path) with ``parameters``.
+
+    Returns
+    -------
+    bytes
+    """
     descriptions = {instance: read_model_description(str(path)) for instance, path in components.items()}
     # SSP units need base-unit exponents: those of the FMUs' UnitDefinitions (a unit declared by name
     # only, with a fractional exponent, is left off its connectors)
@@ -111,7 +116,12 @@ def system_structure(name: str, components: dict, parameters: dict, step_size: f
 
 def write_ssp(path: Path, name: str, components: dict, parameters: dict, step_size: float,
               stop_time: float) -> Path:
-    """Write the .ssp archive ``path``: SystemStructure.ssd plus the FMUs in resources/."""
+    """Write the .ssp archive ``path``: SystemStructure.ssd plus the FMUs in resources/.
+
+    Returns
+    -------
+    pathlib.Path
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     ssd = system_structure(name, components, parameters, step_size, stop_time)

@@ -323,6 +323,12 @@ class Law:
 
 @functools.cache
 def bs1_law() -> Law:
+    """BS1's law to generate, from the derivation.
+
+    Returns
+    -------
+    Law
+    """
     d = derivation.derive_bs1()
     return Law("bs1_law", "BS1 control law: adaptive backstepping without valve dynamics (paper section 3)",
                d.x + d.theta_hat + [d.estimates["lambda_hat"][0]] + d.refs, d.gains + d.adapt + [d.gamma],
@@ -331,6 +337,12 @@ def bs1_law() -> Law:
 
 @functools.cache
 def bs2_law() -> Law:
+    """BS2's law to generate, with the branch function that picks the branch of f before f is known.
+
+    Returns
+    -------
+    Law
+    """
     d = derivation.derive_bs2()
     # the branch s of f is the sign of the spool opening alpha3 asks for, i.e. of v = alpha3_bar + yr3
     # (lambda_hat > 0); bs2_law_branch computes v before f is known
@@ -594,6 +606,13 @@ def generate(only: list[str] | None = None) -> dict:
 
 
 def main(argv=None) -> int:
+    """Write (or with ``--check`` compare) every generated file.
+
+    Returns
+    -------
+    int
+        The exit status: 1 if a file differs from its regeneration.
+    """
     parser = argparse.ArgumentParser(description="Generate the core's C files from the specs and derivations.")
     parser.add_argument("--check", action="store_true", help="compare with the committed files instead of writing")
     args = parser.parse_args(argv)

@@ -137,7 +137,7 @@ def cost_table(d: derivation.Design | None = None) -> dict:
 
 
 def print_cost_table(rows: dict) -> None:
-    """Print :func:`cost_table` beside the paper's Table 3."""
+    """Print :func:`cost_table` beside the paper's Table 3 (returns nothing)."""
     print("Cost of the BS2 stabilising functions: multiplications x, additions +, assignments =")
     print("(a division counts as a multiplication, a subtraction or a negation as an addition; integer powers")
     print("are written as products and f = sqrt(p_s - s p_L) is computed once outside, so no calls remain)")

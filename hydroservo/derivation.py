@@ -63,7 +63,12 @@ class Design:
     sigma: dict = None           # BS2: the cross terms sigma_jk of the error system
 
     def lyapunov(self):
-        """V = z'z/2 + theta~' Gamma^-1 theta~/2 + the estimate terms (see each design)."""
+        """V = z'z/2 + theta~' Gamma^-1 theta~/2 + the estimate terms (see each design).
+
+        Returns
+        -------
+        sympy.Expr
+        """
         v = sum(zi ** 2 for zi in self.z) / 2
         v += sum((t - th) ** 2 / (2 * g) for t, th, g in zip(self.theta, self.theta_hat, self.adapt))
         for name, (symbol, true, weight) in self.estimates.items():
@@ -138,7 +143,12 @@ def _first_three_steps(d: Design, model: dict, drive, lam_hat, rate_placeholders
 
 
 def derive_bs1() -> Design:
-    """Tuning-function design of section 3 (eqs. 13-35) from the model (15)-(17)."""
+    """Tuning-function design of section 3 (eqs. 13-35) from the model (15)-(17).
+
+    Returns
+    -------
+    Design
+    """
     x = list(sp.symbols("x1:4", real=True))
     theta = list(sp.symbols("theta1:5", real=True))
     theta_hat = list(sp.symbols("theta_hat1:5", real=True))
@@ -179,6 +189,10 @@ def derive_bs2() -> Design:
     alpha3, alpha4 depend on f(x3), whose derivative the CAS takes.  The
     adaptation gain of b^ is gamma_b; the paper uses one gamma for b^ and
     lambda^, which is gamma_b = gamma.
+
+    Returns
+    -------
+    Design
     """
     x = list(sp.symbols("x1:6", real=True))
     theta = list(sp.symbols("theta1:7", real=True))
@@ -256,6 +270,11 @@ def paper_bs1(d: Design) -> dict:
     """Section 3's printed stabilising functions and laws (27)-(35), transcribed, in the symbols of ``d``.
 
     Used only to compare with the derivation (docs/derivation.md).
+
+    Returns
+    -------
+    dict
+        z, alpha_bar, u, theta_hat_dot, lambda_hat_dot as the paper prints them.
     """
     x1, x2, x3 = d.x
     yr = d.refs

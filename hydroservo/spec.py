@@ -100,7 +100,12 @@ class Variable:
 
     @property
     def display_unit(self) -> str | None:
-        """The unit users read (mm, bar, mA, ...), or None where the SI unit is shown as it is."""
+        """The unit users read (mm, bar, mA, ...), or None where the SI unit is shown as it is.
+
+        Returns
+        -------
+        str or None
+        """
         shown = units.DISPLAY_UNITS.get(self.unit)
         return shown[0] if shown else None
 
@@ -149,12 +154,22 @@ class ModelSpec:
 
     @property
     def symbol(self) -> str:
-        """The C name of the model's descriptor in the core (``hs_model_plant``)."""
+        """The C name of the model's descriptor in the core (``hs_model_plant``).
+
+        Returns
+        -------
+        str
+        """
         return f"hs_model_{self.name.lower()}"
 
     @property
     def stem(self) -> str:
-        """The file stem of the model's generated variable table (``plant_vars``)."""
+        """The file stem of the model's generated variable table (``plant_vars``).
+
+        Returns
+        -------
+        str
+        """
         return f"{self.name.lower()}_vars"
 
     def variable(self, name: str) -> Variable:

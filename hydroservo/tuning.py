@@ -102,13 +102,30 @@ class LinearLoop:
             self.references.append((r, max(np.abs(r).max(), 1e-12)))
 
     def loop_gain(self, k_p: float, k_i: float) -> np.ndarray:
+        """L(e^{j omega T_s}) of the PI and the plant on the frequency grid.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
         return (k_p + k_i * self._integrator) * self.g
 
     def max_sensitivity(self, k_p: float, k_i: float) -> float:
+        """max |1 / (1 + L)| on the frequency grid.
+
+        Returns
+        -------
+        float
+        """
         return float(np.max(np.abs(1.0 / (1.0 + self.loop_gain(k_p, k_i)))))
 
     def error_response(self, k_p: float, k_i: float, r: np.ndarray) -> np.ndarray:
-        """Tracking error e = S r of the closed loop (e_k is the error sampled at t_k)."""
+        """Tracking error e = S r of the closed loop (e_k is the error sampled at t_k).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
         # C(z) = (K_p (z - 1) + K_i T_s) / (z - 1);  S = den_c den_g / (den_c den_g + num_c num_g)
         num_c = np.array([k_p, k_i * self.sample_period - k_p])
         den_c = np.array([1.0, -1.0])
@@ -117,7 +134,12 @@ class LinearLoop:
         return signal.lfilter(num, den, r)
 
     def cost(self, k_p: float, k_i: float) -> float:
-        """Sum over the references of the mean absolute error relative to the amplitude."""
+        """Sum over the references of the mean absolute error relative to the amplitude.
+
+        Returns
+        -------
+        float
+        """
         total = 0.0
         for r, scale in self.references:
             e = self.error_response(k_p, k_i, r)
@@ -127,7 +149,13 @@ class LinearLoop:
         return total
 
     def margins(self, k_p: float, k_i: float) -> tuple[float, float]:
-        """(gain margin, phase margin in degrees) from the frequency grid."""
+        """Gain margin and phase margin from the frequency grid.
+
+        Returns
+        -------
+        tuple of float
+            (gain margin, phase margin in degrees).
+        """
         loop = self.loop_gain(k_p, k_i)
         phase = np.unwrap(np.angle(loop))
         mag = np.abs(loop)
@@ -143,7 +171,12 @@ class LinearLoop:
 
 
 def tune(values: dict[str, float] | None = None, m_s_max: float = M_S_MAX) -> TuningResult:
-    """Minimise :meth:`LinearLoop.cost` subject to M_s <= ``m_s_max``."""
+    """Minimise :meth:`LinearLoop.cost` subject to M_s <= ``m_s_max``.
+
+    Returns
+    -------
+    TuningResult
+    """
     loop = LinearLoop(values)
 
     def objective(x):
@@ -161,6 +194,7 @@ def tune(values: dict[str, float] | None = None, m_s_max: float = M_S_MAX) -> Tu
 
 
 def main() -> None:
+    """Print the tuned gains and their margins."""
     result = tune()
     print(f"K_P = {result.k_p:.6g}  # A/m")
     print(f"K_I = {result.k_i:.6g}  # A/(m.s)")

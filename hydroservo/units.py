@@ -49,5 +49,10 @@ DISPLAY_UNITS = {
 
 
 def is_known(unit: str) -> bool:
-    """Whether ``unit`` has a definition (base exponents or a name)."""
+    """Whether ``unit`` has a definition (base exponents or a name).
+
+    Returns
+    -------
+    bool
+    """
     return unit in BASE_UNITS or unit in NAMED_ONLY

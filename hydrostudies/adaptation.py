@@ -135,6 +135,12 @@ def tune(kind: str, max_moves: int = 40, log=print) -> list[float]:
 
 
 def main(argv=None) -> int:
+    """Print the gains the search finds.
+
+    Returns
+    -------
+    int
+    """
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1 or argv[0] not in GAIN_NAMES:
         print("usage: python -m hydrostudies.adaptation bs1|bs2", file=sys.stderr)

@@ -64,6 +64,12 @@ def agreement(fmu_dir: Path, t_end: float = 5.0) -> list[dict]:
 
 
 def main(argv=None) -> int:
+    """Print the agreement table.
+
+    Returns
+    -------
+    int
+    """
     parser = argparse.ArgumentParser(prog="python -m hydrostudies.agreement",
                                      description=agreement.__doc__.splitlines()[0])
     parser.add_argument("--t-end", type=float, default=5.0)

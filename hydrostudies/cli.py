@@ -70,6 +70,12 @@ def _assignment(text: str) -> tuple[str, str, str]:
 
 
 def parser() -> Parser:
+    """The command line's parser.
+
+    Returns
+    -------
+    Parser
+    """
     p = Parser(prog="cosim", description="Co-simulation studies of the hydraulic servo FMUs.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     run = sub.add_parser("run", help="run one closed loop and record every signal")
@@ -97,7 +103,12 @@ def parser() -> Parser:
 
 
 def progress_bar(stream=sys.stderr):
-    """A progress callback for CoSimulation.run when ``stream`` is a terminal, else None."""
+    """A progress callback for CoSimulation.run when ``stream`` is a terminal.
+
+    Returns
+    -------
+    callable or None
+    """
     if not stream.isatty():
         return None
 
@@ -139,6 +150,13 @@ def parameters_of(assignments, scenario: Scenario) -> dict:
 
 
 def run(args) -> int:
+    """``cosim run``.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     base = Scenario(args.controller, args.reference, args.t_end, args.step_size, args.scheme, args.fmu_dir,
                     engine=args.engine)
     scenario = Scenario(args.controller, args.reference, args.t_end, args.step_size, args.scheme, args.fmu_dir,
@@ -174,6 +192,13 @@ def run(args) -> int:
 
 
 def compare(args) -> int:
+    """``cosim compare``.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     from .compare import claims, compare as run_comparison
     table, results = run_comparison(args.out, args.jobs, args.fmu_dir, progress=progress_bar(), engine=args.engine)
     failed = [r for r in results if r["error"]]
@@ -187,6 +212,13 @@ def compare(args) -> int:
 
 
 def main(argv=None) -> int:
+    """The command line: one line on stderr and a non-zero status for every failure, never a traceback.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     try:
         args = parser().parse_args(argv)
         if args.command == "run":

@@ -51,6 +51,12 @@ class Job:
 
     @property
     def name(self) -> str:
+        """The run's file stem.
+
+        Returns
+        -------
+        str
+        """
         return f"{self.controller}_{self.reference}" + ("_reduced_supply" if self.reduced else "")
 
 

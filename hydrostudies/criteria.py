@@ -170,6 +170,12 @@ class Criterion:
 
     @property
     def heading(self) -> str:
+        """The column heading with the unit of the tables.
+
+        Returns
+        -------
+        str
+        """
         return f"{self.name} [{self.shown[0]}]" if self.shown[0] else self.name
 
 

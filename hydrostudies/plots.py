@@ -12,7 +12,12 @@ from cosim.master import Recording  # noqa: E402
 
 
 def plot_run(recording: Recording, out_dir: Path, label: str) -> list[Path]:
-    """Write ``<label>_tracking.png``, ``<label>_error.png`` and ``<label>_input.png``; return the paths."""
+    """Write ``<label>_tracking.png``, ``<label>_error.png`` and ``<label>_input.png``.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t = recording.time

@@ -72,6 +72,12 @@ class Scenario:
 
     @property
     def label(self) -> str:
+        """``<controller>_<reference>``, the file stem of the run's recording.
+
+        Returns
+        -------
+        str
+        """
         return f"{self.controller}_{self.reference}"
 
     @property
@@ -100,6 +106,12 @@ class Scenario:
         return sets
 
     def fmu_path(self, stem: str) -> Path:
+        """The FMU file of ``stem`` in :attr:`fmu_dir`, which must exist.
+
+        Returns
+        -------
+        pathlib.Path
+        """
         path = Path(self.fmu_dir) / f"{stem}.fmu"
         if not path.is_file():
             raise FileNotFoundError(f"{path} not found (build the FMUs with: python build_fmus.py)")
@@ -136,11 +148,23 @@ class Scenario:
                          sets, self.step_size, self.t_end)
 
     def describe(self) -> dict:
+        """The scenario as the recording's sidecar records it.
+
+        Returns
+        -------
+        dict
+        """
         return {"controller": self.controller, "reference": self.reference, "t_end": self.t_end,
                 "step_size": self.step_size, "scheme": self.scheme, "parameters": self.parameters,
                 "engine": self.engine}
 
     def simulation(self) -> CoSimulation:
+        """The co-simulation of this loop, ready to run.
+
+        Returns
+        -------
+        CoSimulation
+        """
         return CoSimulation(self.slaves(), self.step_size, self.scheme)
 
     def run(self, progress=None, record=None, sinks=()) -> Recording:

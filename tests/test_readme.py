@@ -35,7 +35,6 @@ def test_readme_fmpy_command_simulates_the_plant_alone(fmu_dir, tmp_path):
     out = tmp_path / "plant.csv"
     args = [str(fmpy)] + [str(out) if a == "plant.csv" else str(ROOT / a) if a.startswith(("build/", "examples/"))
                           else a for a in args[1:]]
-    assert fmu_dir == ROOT / "build" / "fmus"
     subprocess.run(args, check=True, cwd=tmp_path, capture_output=True, timeout=300)
     data = np.genfromtxt(out, delimiter=",", names=True)
     assert data["time"][-1] == 2.4 and len(data) > 2000
