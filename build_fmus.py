@@ -19,7 +19,12 @@ registry, :mod:`hydroservo.controllers`) it writes
 * ``DIR/ssp/`` and ``DIR/ssp-native/``: one SSP 1.0 package per controller
   (``HydraulicServo_<controller>.ssp``: the three FMUs of the loop, their
   connections by name, the default scenario's parameters and the sample
-  period as step size), validated against the SSP schema FMPy ships.
+  period as step size), validated against the SSP schema FMPy ships;
+* ``DIR/cross-check/``: the native FMUs with reference results in the layout of
+  the FMI cross-check (``fmus/2.0/cs/linux64/hydroservo/<version>/<Model>/``:
+  the FMU, ``<Model>_in.csv`` where it has inputs, ``<Model>_ref.csv`` as FMPy
+  simulates it from them, ``<Model>_ref.opt``, a ReadMe), which
+  ``python -m fmpy.cross_check.validate_vendor_repo DIR/cross-check`` accepts.
 
 Both sets have the same variables (one generator, ``fmus/model_description.py``).
 Every FMU must pass ``fmpy.validation.validate_fmu`` with zero problems, or the
@@ -246,7 +251,7 @@ def build(out: Path = DEFAULT_OUT, force: bool = False, models=None, quiet: bool
     out = Path(out)
     models = models or specs()
     folders = {"python": out / "fmus", "native": out / "fmus-native", "ssp": out / "ssp",
-               "ssp-native": out / "ssp-native"}
+               "ssp-native": out / "ssp-native", "cross-check": out / "cross-check"}
     stamp = out / ".source-digest"
     digest = source_digest(models)
     expected = [folders[kind] / f"{s.name}.fmu" for s in models for kind in ("python", "native")]
@@ -266,14 +271,16 @@ def build(out: Path = DEFAULT_OUT, force: bool = False, models=None, quiet: bool
             validate(fmu)
             if not quiet:
                 print(f"built {fmu.relative_to(ROOT) if fmu.is_relative_to(ROOT) else fmu}: valid")
-    write_ssps(folders["ssp"], folders["python"], quiet)
-    write_ssps(folders["ssp-native"], folders["native"], quiet)
+    write_ssps(folders["ssp"], folders["python"], models, quiet)
+    write_ssps(folders["ssp-native"], folders["native"], models, quiet)
+    write_cross_check(folders["cross-check"], folders["native"], models, quiet)
     stamp.write_text(digest)
     return folders
 
 
-def write_ssps(ssp_dir: Path, fmu_dir: Path, quiet: bool = False) -> list[Path]:
-    """One SSP package per registered controller: the default (sine) scenario at the default sample period.
+def write_ssps(ssp_dir: Path, fmu_dir: Path, models, quiet: bool = False) -> list[Path]:
+    """One SSP package per controller built with the Reference and the Plant: the default (sine) scenario at the
+    default sample period.
 
     Returns
     -------
@@ -283,13 +290,93 @@ def write_ssps(ssp_dir: Path, fmu_dir: Path, quiet: bool = False) -> list[Path]:
     from hydrostudies.scenarios import Scenario
     from hydroservo.controllers import CONTROLLERS
     written = []
+    built = {spec.name for spec in models}
     for controller in CONTROLLERS.values():
+        if not {controller.fmu, "Reference", "Plant"} <= built:
+            continue
         path = Scenario(controller.name, "sine", fmu_dir=fmu_dir).write_ssp(ssp_dir / f"HydraulicServo_{controller.fmu}.ssp")
         read_ssd(str(path), validate=True)  # against the SSP schema fmpy ships
         if not quiet:
             print(f"built {path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}: valid")
         written.append(path)
     return written
+
+
+#: The cross-check's reference runs: stop time and output interval; the Reference's 20 s at 10 ms keep
+#: its CSV under the cross-check's 1 MB.
+CROSS_CHECK_RUNS = {"Plant": (2.4, 1e-3), "Reference": (20.0, 1e-2)}
+CONTROLLER_RUN = (2.0, 1e-3)
+
+
+def cross_check_folder(root: Path, model: str) -> Path:
+    """Where the cross-check tree under ``root`` keeps ``model``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return root / "fmus" / "2.0" / "cs" / "linux64" / "hydroservo" / version() / model
+
+
+def cross_check_inputs(model: str):
+    """The inputs of a model's reference run: the README's staircase of valve currents for the Plant; a
+    controller's measurements and references from its own closed loop (the step scenario, in the core).
+
+    Returns
+    -------
+    numpy.ndarray or None
+        Rows of time and inputs, with named columns; None for a model without inputs.
+    """
+    import numpy as np
+    from hydroservo.controllers import CONTROLLERS
+    from hydrostudies.scenarios import Scenario
+    if model == "Plant":
+        return np.genfromtxt(ROOT / "examples" / "plant_input.csv", delimiter=",", names=True)
+    controller = next((c for c in CONTROLLERS.values() if c.fmu == model), None)
+    if controller is None:
+        return None
+    inputs = [v.name for v in controller.spec.of("input")]
+    loop = Scenario(controller.name, "step", t_end=CONTROLLER_RUN[0], engine="core").run(record=inputs)
+    table = np.zeros(len(loop.time), dtype=[("time", float)] + [(n, float) for n in inputs])
+    table["time"] = loop.time
+    for j, n in enumerate(inputs):
+        table[n] = loop.data[:, j]
+    return table
+
+
+def write_cross_check(root: Path, fmu_dir: Path, models, quiet: bool = False) -> None:
+    """The cross-check tree of the native FMUs, validated with FMPy's vendor-repository check."""
+    import numpy as np
+    from fmpy import simulate_fmu
+    from fmpy.cross_check.validate_vendor_repo import validate_repo
+    from fmpy.util import write_csv
+    shutil.rmtree(root, ignore_errors=True)
+    for spec in models:
+        folder = cross_check_folder(root, spec.name)
+        folder.mkdir(parents=True)
+        fmu = folder / f"{spec.name}.fmu"
+        shutil.copyfile(fmu_dir / f"{spec.name}.fmu", fmu)
+        stop, interval = CROSS_CHECK_RUNS.get(spec.name, CONTROLLER_RUN)
+        inputs = cross_check_inputs(spec.name)
+        if inputs is not None:
+            write_csv(str(folder / f"{spec.name}_in.csv"), inputs)
+        (folder / f"{spec.name}_ref.opt").write_text(
+            f"StartTime, 0.0\nStopTime, {stop!r}\nStepSize, {interval!r}\nRelTol, 1e-06\n")
+        outputs = [v.name for v in spec.of("output")]
+        result = simulate_fmu(str(fmu), stop_time=stop, step_size=interval, output_interval=interval,
+                              input=inputs, output=outputs)
+        write_csv(str(folder / f"{spec.name}_ref.csv"), result)
+        (folder / "ReadMe.md").write_text(
+            f"# {spec.name}\n\n{spec.description}.\n\nNative FMI 2.0 co-simulation FMU of hydroservo {version()} "
+            f"(C, linux64 and win64 binaries, sources). `{spec.name}_ref.csv` is FMPy's simulation of the FMU "
+            f"from {'`' + spec.name + '_in.csv`' if inputs is not None else 'its defaults'} with the options of "
+            f"`{spec.name}_ref.opt` (communication step = output interval = StepSize); every output is "
+            "recorded.\n")
+    fmus, _, problems = validate_repo(str(root))
+    if problems or fmus != len(models):
+        raise SystemExit(f"{root} fails FMPy's cross-check validation:\n  " + "\n  ".join(problems))
+    if not quiet:
+        print(f"built {root.relative_to(ROOT) if root.is_relative_to(ROOT) else root}: {fmus} FMUs, valid")
 
 
 def main(argv=None) -> int:

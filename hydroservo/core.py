@@ -150,6 +150,8 @@ class Library:
             "hs_set_real": (i, [p, u, n, ctypes.POINTER(d)]),
             "hs_get_integer": (i, [p, u, n, ctypes.POINTER(i)]),
             "hs_set_integer": (i, [p, u, n, ctypes.POINTER(i)]),
+            "hs_get_boolean": (i, [p, u, n, ctypes.POINTER(i)]),
+            "hs_set_boolean": (i, [p, u, n, ctypes.POINTER(i)]),
             "hs_get_string": (i, [p, u, n, ctypes.POINTER(ctypes.c_char_p)]),
             "hs_set_string": (i, [p, u, n, ctypes.POINTER(ctypes.c_char_p)]),
             "hs_state_size": (n, [p]),

@@ -1,6 +1,6 @@
 """Native FMI hosts for the tests: fmusim, and the small C host (tests/hosts/fmu_host.c) on Linux and under wine64.
 
-``tools/system-packages.sh`` installs what they need (mingw-w64, wine64) and builds fmusim.
+``tools/system-packages.sh`` installs mingw-w64; ``tools/test-hosts.sh`` installs wine64 and builds fmusim.
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def _fmi_headers() -> Path:
 
 @functools.cache
 def fmusim() -> Path:
-    """The fmusim binary (tools/system-packages.sh builds it).
+    """The fmusim binary (tools/test-hosts.sh builds it).
 
     Returns
     -------
@@ -32,8 +32,8 @@ def fmusim() -> Path:
     """
     path = Path(os.environ.get("FMUSIM", CACHE / "fmusim" / "fmusim"))
     if not path.exists():
-        subprocess.run([str(ROOT / "tools" / "system-packages.sh")], check=True)
-    assert path.exists(), f"{path} missing: run tools/system-packages.sh"
+        subprocess.run([str(ROOT / "tools" / "test-hosts.sh")], check=True)
+    assert path.exists(), f"{path} missing: run tools/test-hosts.sh"
     return path
 
 
@@ -47,7 +47,7 @@ def wine() -> Path:
     for candidate in ("/usr/lib/wine/wine64", shutil.which("wine64") or ""):
         if candidate and Path(candidate).exists():
             return Path(candidate)
-    raise AssertionError("wine64 missing: run tools/system-packages.sh")
+    raise AssertionError("wine64 missing: run tools/test-hosts.sh")
 
 
 @functools.cache

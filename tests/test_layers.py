@@ -40,3 +40,14 @@ def test_a_pythonfmu_fmu_bundles_only_what_it_runs(fmu_dir):
     assert names == {"resources/Plant_<build>.py", "resources/slavemodule.txt", bundle + "__init__.py",
                      bundle + "slave.py", bundle + "core.py", bundle + "modelDescription.xml",
                      bundle + "linux64/libhscore.so", bundle + "win64/hscore.dll"}
+
+
+def test_every_core_function_called_through_ctypes_is_declared():
+    """An undeclared ctypes function takes its arguments as C ints, which truncates pointers."""
+    core = (ROOT / "hydroservo" / "core.py").read_text()
+    declared = set(re.findall(r'"(hs_\w+)": \(', core)) | set(re.findall(r'for name in \(([^)]*)\)', core)[0]
+                                                             .replace('"', "").replace(" ", "").split(","))
+    declared |= set(re.findall(r"self\.dll\.(hs_\w+)\.(?:restype|argtypes)", core))
+    for path in (ROOT / "hydroservo" / "core.py", ROOT / "fmus" / "python" / "slave.py"):
+        called = set(re.findall(r"dll\.(hs_\w+)\(", path.read_text()))
+        assert called <= declared, f"{path.name} calls undeclared {sorted(called - declared)}"
