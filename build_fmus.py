@@ -318,9 +318,10 @@ def cross_check_folder(root: Path, model: str) -> Path:
     return root / "fmus" / "2.0" / "cs" / "linux64" / "hydroservo" / version() / model
 
 
-def cross_check_inputs(model: str):
+def cross_check_inputs(model: str, fmu_dir: Path):
     """The inputs of a model's reference run: the README's staircase of valve currents for the Plant; a
-    controller's measurements and references from its own closed loop (the step scenario, in the core).
+    controller's measurements and references from its own closed loop (the step scenario, with the FMUs of
+    ``fmu_dir``).
 
     Returns
     -------
@@ -336,7 +337,7 @@ def cross_check_inputs(model: str):
     if controller is None:
         return None
     inputs = [v.name for v in controller.spec.of("input")]
-    loop = Scenario(controller.name, "step", t_end=CONTROLLER_RUN[0], engine="core").run(record=inputs)
+    loop = Scenario(controller.name, "step", t_end=CONTROLLER_RUN[0], fmu_dir=fmu_dir).run(record=inputs)
     table = np.zeros(len(loop.time), dtype=[("time", float)] + [(n, float) for n in inputs])
     table["time"] = loop.time
     for j, n in enumerate(inputs):
@@ -357,7 +358,7 @@ def write_cross_check(root: Path, fmu_dir: Path, models, quiet: bool = False) ->
         fmu = folder / f"{spec.name}.fmu"
         shutil.copyfile(fmu_dir / f"{spec.name}.fmu", fmu)
         stop, interval = CROSS_CHECK_RUNS.get(spec.name, CONTROLLER_RUN)
-        inputs = cross_check_inputs(spec.name)
+        inputs = cross_check_inputs(spec.name, fmu_dir)
         if inputs is not None:
             write_csv(str(folder / f"{spec.name}_in.csv"), inputs)
         (folder / f"{spec.name}_ref.opt").write_text(

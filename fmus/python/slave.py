@@ -11,7 +11,7 @@ messages go to pythonfmu's log queue with their status; the FMU's binary
 was logged, which pythonfmu alone cannot.
 
 The modelDescription is the one the builder wrote for the model
-(``modelDescription.xml`` beside this file), the same as the native FMU's but
+(``modelDescription.xml`` in the bundle), the same as the native FMU's but
 for the GUID and the generation tool.
 """
 from __future__ import annotations
@@ -26,15 +26,22 @@ from pythonfmu.enums import Fmi2Status
 
 from .core import Instance, Library
 
-HERE = Path(__file__).resolve().parent
+#: This bundle's name: unique to the model and the build, so a module of this name anywhere in the process is
+#: this very code (imported perhaps from another FMU of the same build, whose folder a host may have deleted since).
+BUNDLE = __name__.split(".")[0]
 _LIBRARY = None
 
 
-def _library() -> Library:
+def _bundle(resources) -> Path:
+    """This FMU's own copy of the bundle: files are read from there, never from where the module came from."""
+    return Path(resources) / BUNDLE
+
+
+def _library(resources) -> Library:
     global _LIBRARY
     if _LIBRARY is None:
         folder, name = ("win64", "hscore.dll") if sys.platform == "win32" else ("linux64", "libhscore.so")
-        _LIBRARY = Library(HERE / folder / name)
+        _LIBRARY = Library(_bundle(resources) / folder / name)
     return _LIBRARY
 
 
@@ -46,7 +53,7 @@ class CoreSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.modelName = self.model
-        self._core = Instance(self.model, name=self.instance_name, logger=self._forward, lib=_library())
+        self._core = Instance(self.model, name=self.instance_name, logger=self._forward, lib=_library(self.resources))
         self._core.instantiate()
         self._handle = self._core.handle
         self._dll = self._core.lib.dll
@@ -58,7 +65,7 @@ class CoreSlave(Fmi2Slave):
 
     # -- what pythonfmu's export library calls ------------------------------------------------
     def to_xml(self, model_options=None):
-        return parse(HERE / "modelDescription.xml").getroot()
+        return parse(_bundle(self.resources) / "modelDescription.xml").getroot()
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._dll.hs_setup_experiment(self._handle, 0, 0.0, start_time, 0, 0.0)
