@@ -36,7 +36,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import shutil
-import subprocess
 import sys
 import tempfile
 import zipfile
@@ -347,7 +346,6 @@ def cross_check_inputs(model: str, fmu_dir: Path):
 
 def write_cross_check(root: Path, fmu_dir: Path, models, quiet: bool = False) -> None:
     """The cross-check tree of the native FMUs, validated with FMPy's vendor-repository check."""
-    import numpy as np
     from fmpy import simulate_fmu
     from fmpy.cross_check.validate_vendor_repo import validate_repo
     from fmpy.util import write_csv

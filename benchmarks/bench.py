@@ -125,7 +125,7 @@ def main() -> None:
         stems = [nulls[n].name for n in names]
         floor = {"native": loop_wall(fmu_loop(null_native, names, stems)),
                  "python": loop_wall(fmu_loop(null_python, names, stems))}
-        print(f"FMI floor (the same interfaces and glue, no computation; 3 FMUs, 9 FMI calls per step):")
+        print("FMI floor (the same interfaces and glue, no computation; 3 FMUs, 9 FMI calls per step):")
         for kind, wall in floor.items():
             print(f"  {kind:7} FMUs: {1e6 * wall / STEPS:6.2f} us per step, {1e6 * wall / STEPS / 9:6.3f} us per FMI "
                   f"call of the master (fmi2SetReal, fmi2DoStep, fmi2GetReal)"

@@ -546,6 +546,9 @@ def _stepper():
 _STEPPER = None
 #: Wall time the master aims at per chunk: short enough for progress and Ctrl-C, long enough to cost nothing.
 CHUNK_SECONDS = 0.2
+#: Most communication steps per chunk: the chunk's rows are all the master holds of a run (a few MB),
+#: whatever the run's length.
+MAX_CHUNK = 8192
 
 
 class CoSimulation:
@@ -614,7 +617,8 @@ class CoSimulation:
         ----------
         record : list of str, optional
             The signals (names or "FMU.name") the returned recording keeps; all by default,
-            none with ``()`` (the sinks still get every signal).
+            none with ``()``: then it keeps no rows at all, only the metadata (the sinks still
+            get every row of every signal).
         sinks : sequence
             Objects with ``open(signals, metadata)``, ``write(times, rows)`` and
             ``close(metadata, error)`` that receive the rows as the run goes.
@@ -760,7 +764,7 @@ class CoSimulation:
                     progress(k, n_steps)
                 if interrupt.raised:
                     raise KeyboardInterrupt
-                chunk = int(min(65536, max(16, chunk * min(4.0, CHUNK_SECONDS / max(wall, 1e-6)))))
+                chunk = int(min(MAX_CHUNK, max(16, chunk * min(4.0, CHUNK_SECONDS / max(wall, 1e-6)))))
         finally:
             hand_over(rows[:1], k)  # the row of the last communication point reached
 
@@ -773,6 +777,8 @@ class _Columns:
         self.times, self.blocks = [], []
 
     def append(self, times, block) -> None:
+        if self.width == 0:  # nothing kept, not even the times: memory flat in the run's length
+            return
         self.times.append(times)
         self.blocks.append(np.array(block))
 

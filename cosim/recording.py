@@ -50,11 +50,17 @@ def check_writable(path: Path) -> None:
             if not ancestor.is_dir():
                 raise NotADirectoryError(f"cannot write {path}: {ancestor} is a file, not a folder")
             break
-    parent.mkdir(parents=True, exist_ok=True)
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OSError(f"cannot create the folder {parent} for {path.name}: {err.strerror or err}") from None
     if path.is_dir():
         raise IsADirectoryError(f"cannot write {path}: it is a folder")
-    with open(path, "a"):
-        pass
+    try:
+        with open(path, "a"):
+            pass
+    except OSError as err:
+        raise OSError(f"cannot write {path}: {err.strerror or err}") from None
 
 
 class CsvSink:
@@ -85,10 +91,11 @@ class CsvSink:
 
     def write(self, times, rows) -> None:
         """Append rows (and flush, so that a crash keeps them)."""
-        block = np.column_stack([times, rows]).tolist()
-        self._file.write("".join(",".join(map(repr, row)) + "\n" for row in block))
+        for first in range(0, len(times), 1024):  # the text of 1024 rows at a time: memory stays small
+            block = np.column_stack([times[first:first + 1024], rows[first:first + 1024]]).tolist()
+            self._file.write("".join(",".join(map(repr, row)) + "\n" for row in block))
+            self.rows += len(block)
         self._file.flush()
-        self.rows += len(block)
 
     def close(self, meta, error) -> None:
         """Close the CSV and write the sidecar (complete, or the error that ended the run)."""

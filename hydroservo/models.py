@@ -17,7 +17,10 @@ FRICTION = Enumeration("FrictionModel", "friction model of the cylinder",
                         ("lugre", "LuGre: bristles with Stribeck and Coulomb effects, plus sigma_2 v")))
 HYDRAULICS = Enumeration("HydraulicsModel", "hydraulics of the cylinder",
                          (("load_pressure", "one load pressure p_L (eq. 3)"),
-                          ("two_chamber", "two compressible chambers with internal leakage")))
+                          ("two_chamber", "two compressible chambers with internal leakage, constant bulk modulus"),
+                          ("two_chamber_aerated",
+                           "two chambers of oil with entrained air that dissolves with pressure (mixture bulk "
+                           "modulus of the Simscape isothermal liquid); cavitates, never below the vapour pressure")))
 VALVE = Enumeration("ValveModel", "servo-valve spool dynamics",
                     (("proportional", "x_v = K_v i_v"),
                      ("second_order", "second order (eq. 4 with static gain K_v)")))
@@ -37,8 +40,8 @@ PHYSICAL = {
     "V_t": (_T1["V_t"], "m3", (1e-6, 1.0), "total volume of both cylinder chambers and lines"),
     "C_d": (_T1["C_d"], "1", (0.1, 1.0), "discharge coefficient of the valve orifices"),
     "w": (_T1["w"], "m", (1e-4, 0.1), "area gradient (port width) of the valve"),
-    "p_s": (_T1["p_s"], "Pa", (1e5, 1e8), "supply pressure"),
-    "p_T": (0.0, "Pa", (0.0, 1e7), "tank pressure"),
+    "p_s": (_T1["p_s"], "Pa", (1e5, 1e8), "supply pressure (gauge)"),
+    "p_T": (0.0, "Pa", (0.0, 1e7), "tank pressure (gauge; 0 is a reservoir vented to the atmosphere)"),
     "c_L": (_T1["c_L"], "m3/(s.Pa)", (0.0, 1e-8), "internal leakage coefficient across the piston"),
     "K_v": (_T1["K_v"], "m/A", (1e-3, 1e3), "static gain from valve current to spool position"),
     "omega_v": (_T1["omega_v"], "rad/s", (1.0, 1e5), "natural frequency of the valve spool"),
@@ -77,10 +80,26 @@ PLANT = ModelSpec(
         real("v0", "parameter", "m/s", "initial piston velocity", 0.0, -10.0, 10.0),
         real("p_L0", "parameter", "Pa",
              "initial load pressure (chambers symmetric about the mean of supply and tank)", 0.0, -1e8, 1e8),
+        real("p_atm", "parameter", "Pa",
+             "atmospheric pressure, absolute: every other pressure of the Plant is a gauge pressure above it",
+             101325.0, 1e4, 2e5),
+        real("air_fraction", "parameter", "1",
+             "volume fraction of entrained (undissolved) air in the oil at atmospheric pressure "
+             "(two_chamber_aerated; at least 1e-6: oil always holds the nuclei that it cavitates from)",
+             1e-3, 1e-6, 0.5),
+        real("polytropic_index", "parameter", "1",
+             "polytropic index of the entrained air: 1 isothermal, 1.4 adiabatic (two_chamber_aerated)",
+             1.4, 1.0, 1.4),
+        real("p_crit", "parameter", "Pa",
+             "absolute pressure at and above which all entrained air is dissolved (two_chamber_aerated)",
+             3e6, 1.1e5, 1e8),
+        real("p_vap", "parameter", "Pa",
+             "vapour pressure of the oil, absolute: the floor of the chamber pressures (two_chamber_aerated)",
+             1e3, 1.0, 5e4),
         real("rtol", "parameter", "1", "relative tolerance of the integrator (absolute tolerances scale with it)",
              1e-6, 1e-12, 1e-2),
         enumeration("friction", "friction model", FRICTION, "lugre"),
-        enumeration("hydraulics", "hydraulics model", HYDRAULICS, "two_chamber"),
+        enumeration("hydraulics", "hydraulics model", HYDRAULICS, "two_chamber_aerated"),
         enumeration("valve", "valve model", VALVE, "second_order"),
         real("i_v", "input", "A", "valve current", 0.0, -1.0, 1.0),
         real("F_ext", "input", "N", "external force on the load", 0.0, -1e7, 1e7),
@@ -90,9 +109,13 @@ PLANT = ModelSpec(
         real("x_v", "output", "m", "valve spool opening (limited to +-x_v_max)", None, -0.1, 0.1),
         real("v_v", "output", "m/s", "valve spool velocity (0 for the proportional valve)", None, -1e3, 1e3),
         real("p_A", "output", "Pa",
-             "pressure in chamber A (load-pressure model: mean of supply and tank plus p_L/2)", None, -1e9, 1e9),
+             "gauge pressure in chamber A (load-pressure model: mean of supply and tank plus p_L/2)", None, -1e9, 1e9),
         real("p_B", "output", "Pa",
-             "pressure in chamber B (load-pressure model: mean of supply and tank minus p_L/2)", None, -1e9, 1e9),
+             "gauge pressure in chamber B (load-pressure model: mean of supply and tank minus p_L/2)", None, -1e9, 1e9),
+        real("beta_A", "output", "Pa", "effective bulk modulus of the oil in chamber A (beta without entrained air)",
+             None, 0.0, 1e10),
+        real("beta_B", "output", "Pa", "effective bulk modulus of the oil in chamber B (beta without entrained air)",
+             None, 0.0, 1e10),
         real("F_fric", "output", "N", "friction force on the piston", None, -1e8, 1e8),
         real("Q_A", "output", "m3/s", "valve flow into chamber A (load-pressure model: load flow Q_L)", None,
              -10.0, 10.0),
@@ -104,7 +127,7 @@ PLANT = ModelSpec(
 )
 
 #: The realistic plant of section 5.1 is the default; the design model is that of eqs. (2)-(4).
-REALISTIC = {"friction": FRICTION.value("lugre"), "hydraulics": HYDRAULICS.value("two_chamber"),
+REALISTIC = {"friction": FRICTION.value("lugre"), "hydraulics": HYDRAULICS.value("two_chamber_aerated"),
              "valve": VALVE.value("second_order")}
 DESIGN = {"friction": FRICTION.value("linear"), "hydraulics": HYDRAULICS.value("load_pressure"),
           "valve": VALVE.value("second_order")}

@@ -24,7 +24,7 @@ from cosim import recording as rec_io
 from cosim.master import CoSimulationError, Interrupted, coerce
 from hydroservo.controllers import CONTROLLERS
 
-from .scenarios import DEFAULT_FMU_DIR, ENGINES, REFERENCES, STEP_SIZE, SUMMARY_SIGNALS, T_END, Scenario, summary
+from .scenarios import DEFAULT_FMU_DIR, ENGINES, REFERENCES, STEP_SIZE, T_END, Scenario, SummarySink
 
 #: The longest run the command line starts: beyond it the CSV alone would fill a disk.
 MAX_STEPS = 10 ** 8
@@ -167,19 +167,20 @@ def run(args) -> int:
         raise UsageError(f"--t-end {args.t_end:g} s at --step-size {args.step_size:g} s is {n_steps:.3g} steps; a run "
                          f"can have at most {MAX_STEPS:.0e} (its CSV alone would fill a disk)")
     csv_path = args.out / f"{scenario.label}.csv"
-    sink = rec_io.CsvSink(csv_path, scenario.describe())
+    sink, summary = rec_io.CsvSink(csv_path, scenario.describe()), SummarySink()
     try:
-        recording = simulation.run(scenario.t_end, record=SUMMARY_SIGNALS, sinks=[sink],
-                                   progress=progress_bar() if n_steps > 2000 else None)
+        # the rows go to disk and into the summary as they come: nothing of the run is held
+        simulation.run(scenario.t_end, record=(), sinks=[sink, summary],
+                       progress=progress_bar() if n_steps > 2000 else None)
     except Interrupted as err:
-        print(f"error: {err}; kept {len(err.recording.time)} rows in {csv_path} (its sidecar says it is incomplete)",
+        print(f"error: {err}; kept {sink.rows} rows in {csv_path} (its sidecar says it is incomplete)",
               file=sys.stderr)
         return 130
     except CoSimulationError as err:
         kept = f"; kept {sink.rows} rows in {csv_path}" if sink.rows else ""
         print(f"error: {err}{kept}", file=sys.stderr)
         return 1
-    result = summary(recording)
+    result = summary.result()
     rec_io.add_summary(csv_path, result)
     if args.plot:
         from .plots import plot_run

@@ -184,34 +184,84 @@ def spool_limit(recording: Recording) -> float:
     -------
     float
     """
-    plant = recording.metadata["fmus"]["Plant"]
-    if "x_v_max" in plant["parameters"]:
-        return float(plant["parameters"]["x_v_max"])
-    return float(plant["defaults"]["x_v_max"])
+    return _spool_limit(recording.metadata)
+
+
+def _spool_limit(meta: dict) -> float:
+    plant = meta["fmus"]["Plant"]
+    return float(plant["parameters"].get("x_v_max", plant["defaults"]["x_v_max"]))
 
 
 #: The signals the summary of a run reads.
 SUMMARY_SIGNALS = ("y_r", "y", "x_v")
 
 
+class SummarySink:
+    """The summary of a run, taken from its rows as they come: its memory does not grow with the run.
+
+    A sink of :meth:`cosim.master.CoSimulation.run`; :meth:`result` gives the RMS and maximum
+    tracking error, the spool's largest opening and how long it sat at its limit, and the wall time.
+    """
+
+    def open(self, signals, meta) -> None:
+        """Find the columns of y_r, y and x_v and the spool limit the run uses."""
+        names = [s.name for s in signals]
+        self._columns = [names.index(n) for n in SUMMARY_SIGNALS]
+        self._limit = _spool_limit(meta)
+        self._rows, self._square, self._max_error, self._max_opening, self._saturated = 0, 0.0, 0.0, 0.0, 0
+        self._first = self._last = None
+        self._wall = float("nan")
+
+    def write(self, times, rows) -> None:
+        """Take a block of rows into the running sums and maxima."""
+        if len(times) == 0:
+            return
+        y_r, y, x_v = (np.asarray(rows)[:, j] for j in self._columns)
+        e, opening = y_r - y, np.abs(x_v)
+        self._rows += len(e)
+        self._square += float(np.dot(e, e))
+        self._max_error = max(self._max_error, float(np.max(np.abs(e))))
+        self._max_opening = max(self._max_opening, float(np.max(opening)))
+        self._saturated += int(np.count_nonzero(opening >= self._limit * (1.0 - 1e-6)))
+        self._first = float(times[0]) if self._first is None else self._first
+        self._last = float(times[-1])
+
+    def close(self, meta, error) -> None:
+        """Note the run's wall time."""
+        self._wall = meta.get("wall_time", float("nan"))
+
+    def result(self) -> dict:
+        """The summary.
+
+        Returns
+        -------
+        dict
+            ``rms_error``, ``max_error`` [m], ``max_spool_opening`` [m], ``spool_saturated``,
+            ``saturated_fraction``, ``wall_time`` [s] and ``real_time_factor``.
+        """
+        n = max(self._rows, 1)
+        duration = (self._last - self._first) if self._rows else 0.0
+        wall = self._wall
+        return {
+            "rms_error": float(np.sqrt(self._square / n)),
+            "max_error": self._max_error,
+            "max_spool_opening": self._max_opening,
+            "spool_saturated": bool(self._max_opening >= self._limit * (1.0 - 1e-6)),
+            "saturated_fraction": self._saturated / n,
+            "wall_time": wall,
+            "real_time_factor": float(duration / wall) if wall > 0 else float("nan"),
+        }
+
+
 def summary(recording: Recording) -> dict:
-    """RMS and maximum tracking error, spool saturation, wall time and real-time factor.
+    """The summary of a run held in memory (:class:`SummarySink` over all its rows).
 
     Returns
     -------
     dict
     """
-    e = recording["y_r"] - recording["y"]
-    x_v = np.abs(recording["x_v"])
-    limit = spool_limit(recording)
-    duration = recording.time[-1] - recording.time[0]
-    wall = recording.metadata.get("wall_time", float("nan"))
-    return {
-        "rms_error": float(np.sqrt(np.mean(e ** 2))),
-        "max_error": float(np.max(np.abs(e))),
-        "max_spool_opening": float(x_v.max()),
-        "spool_saturated": bool(x_v.max() >= limit * (1.0 - 1e-6)),
-        "saturated_fraction": float(np.mean(x_v >= limit * (1.0 - 1e-6))),
-        "wall_time": wall,
-        "real_time_factor": float(duration / wall) if wall > 0 else float("nan"),
-    }
+    sink = SummarySink()
+    sink.open(recording.signals, recording.metadata)
+    sink.write(recording.time, recording.data)
+    sink.close(recording.metadata, None)
+    return sink.result()

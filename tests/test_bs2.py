@@ -4,7 +4,6 @@ import random
 
 import mpmath as mp
 import numpy as np
-import pytest
 
 import laws
 import lyapunov

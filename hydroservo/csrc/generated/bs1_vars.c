@@ -24,7 +24,7 @@ const hs_variable hs_bs1_variables[HS_BS1_N_VARIABLES] = {
     {"w", HS_REAL, HS_PARAMETER, 0, 18, 0.007700000000000001, 0.0001, 0.1, NULL, "m", "controller model: area gradient (port width) of the valve (1.1 x Table 1, section 5.1)", NULL},
     {"K_v", HS_REAL, HS_PARAMETER, 0, 19, 1.0, 0.001, 1000.0, NULL, "m/A", "controller model: static gain from valve current to spool position (Table 1)", NULL},
     {"rho", HS_REAL, HS_PARAMETER, 0, 20, 810.0, 500.0, 2000.0, NULL, "kg/m3", "controller model: oil density (0.9 x Table 1, section 5.1)", NULL},
-    {"p_s", HS_REAL, HS_PARAMETER, 0, 21, 7200000.0, 100000.0, 100000000.0, NULL, "Pa", "controller model: supply pressure (0.9 x Table 1, section 5.1)", NULL},
+    {"p_s", HS_REAL, HS_PARAMETER, 0, 21, 7200000.0, 100000.0, 100000000.0, NULL, "Pa", "controller model: supply pressure (gauge) (0.9 x Table 1, section 5.1)", NULL},
     {"i_max", HS_REAL, HS_PARAMETER, 0, 22, 0.005, 1e-06, 1.0, NULL, "A", "output limit: the current of the 5 mm spool limit", NULL},
     {"f_guard", HS_REAL, HS_PARAMETER, 0, 23, 0.01, 1e-06, 0.99, NULL, "1", "the argument of f = sqrt(p_s - s p_L) is kept >= f_guard p_s", NULL},
     {"y", HS_REAL, HS_INPUT, 0, 24, 0.0, -10.0, 10.0, NULL, "m", "measured piston position", NULL},

@@ -28,7 +28,7 @@ const hs_variable hs_bs2_variables[HS_BS2_N_VARIABLES] = {
     {"w", HS_REAL, HS_PARAMETER, 0, 22, 0.007700000000000001, 0.0001, 0.1, NULL, "m", "controller model: area gradient (port width) of the valve (1.1 x Table 1, section 5.1)", NULL},
     {"K_v", HS_REAL, HS_PARAMETER, 0, 23, 1.0, 0.001, 1000.0, NULL, "m/A", "controller model: static gain from valve current to spool position (Table 1)", NULL},
     {"rho", HS_REAL, HS_PARAMETER, 0, 24, 810.0, 500.0, 2000.0, NULL, "kg/m3", "controller model: oil density (0.9 x Table 1, section 5.1)", NULL},
-    {"p_s", HS_REAL, HS_PARAMETER, 0, 25, 7200000.0, 100000.0, 100000000.0, NULL, "Pa", "controller model: supply pressure (0.9 x Table 1, section 5.1)", NULL},
+    {"p_s", HS_REAL, HS_PARAMETER, 0, 25, 7200000.0, 100000.0, 100000000.0, NULL, "Pa", "controller model: supply pressure (gauge) (0.9 x Table 1, section 5.1)", NULL},
     {"omega_v", HS_REAL, HS_PARAMETER, 0, 26, 100.0, 1.0, 100000.0, NULL, "rad/s", "controller model: natural frequency of the valve spool (Table 1)", NULL},
     {"D", HS_REAL, HS_PARAMETER, 0, 27, 1.0, 0.01, 10.0, NULL, "1", "controller model: damping ratio of the valve spool (Table 1)", NULL},
     {"i_max", HS_REAL, HS_PARAMETER, 0, 28, 0.005, 1e-06, 1.0, NULL, "A", "output limit: the current of the 5 mm spool limit", NULL},

@@ -4,10 +4,10 @@
 #define HS_PLANT_EQUATIONS_H
 
 enum { HS_S_Y = 0, HS_S_V = 1, HS_S_P_A = 2, HS_S_P_B = 3, HS_S_X_V = 4, HS_S_V_V = 5, HS_S_Z = 6, HS_N_STATES = 7 };
-enum { HS_PLANT_N_VARIANTS = 8 };
+enum { HS_PLANT_N_VARIANTS = 12 };
 /* the variant of (friction, hydraulics, valve) codes */
 #define HS_PLANT_VARIANT(friction, hydraulics, valve) \
-    (((friction) * 2 + (hydraulics)) * 2 + (valve))
+    (((friction) * 3 + (hydraulics)) * 2 + (valve))
 static const double hs_state_scale[HS_N_STATES] = {0.01, 0.1, 1000000.0, 1000000.0, 0.001, 0.1, 1e-05};
 
 typedef struct {

@@ -5,7 +5,7 @@
 
 #include "hs_component.h"
 
-enum { HS_PLANT_N_VARIABLES = 42, HS_PLANT_N_REAL = 39, HS_PLANT_N_INTEGER = 3, HS_PLANT_N_STRING = 1 };
+enum { HS_PLANT_N_VARIABLES = 49, HS_PLANT_N_REAL = 46, HS_PLANT_N_INTEGER = 3, HS_PLANT_N_STRING = 1 };
 /* position of each variable in the instance's array of its type */
 #define HS_PLANT_M 0
 #define HS_PLANT_k 1
@@ -33,24 +33,31 @@ enum { HS_PLANT_N_VARIABLES = 42, HS_PLANT_N_REAL = 39, HS_PLANT_N_INTEGER = 3, 
 #define HS_PLANT_y0 23
 #define HS_PLANT_v0 24
 #define HS_PLANT_p_L0 25
-#define HS_PLANT_rtol 26
+#define HS_PLANT_p_atm 26
+#define HS_PLANT_air_fraction 27
+#define HS_PLANT_polytropic_index 28
+#define HS_PLANT_p_crit 29
+#define HS_PLANT_p_vap 30
+#define HS_PLANT_rtol 31
 #define HS_PLANT_friction 0
 #define HS_PLANT_hydraulics 1
 #define HS_PLANT_valve 2
-#define HS_PLANT_i_v 27
-#define HS_PLANT_F_ext 28
-#define HS_PLANT_y 29
-#define HS_PLANT_v 30
-#define HS_PLANT_p_L 31
-#define HS_PLANT_x_v 32
-#define HS_PLANT_v_v 33
-#define HS_PLANT_p_A 34
-#define HS_PLANT_p_B 35
-#define HS_PLANT_F_fric 36
-#define HS_PLANT_Q_A 37
-#define HS_PLANT_Q_B 38
+#define HS_PLANT_i_v 32
+#define HS_PLANT_F_ext 33
+#define HS_PLANT_y 34
+#define HS_PLANT_v 35
+#define HS_PLANT_p_L 36
+#define HS_PLANT_x_v 37
+#define HS_PLANT_v_v 38
+#define HS_PLANT_p_A 39
+#define HS_PLANT_p_B 40
+#define HS_PLANT_beta_A 41
+#define HS_PLANT_beta_B 42
+#define HS_PLANT_F_fric 43
+#define HS_PLANT_Q_A 44
+#define HS_PLANT_Q_B 45
 enum { HS_FRICTIONMODEL_LINEAR = 0, HS_FRICTIONMODEL_LUGRE = 1 };
-enum { HS_HYDRAULICSMODEL_LOAD_PRESSURE = 0, HS_HYDRAULICSMODEL_TWO_CHAMBER = 1 };
+enum { HS_HYDRAULICSMODEL_LOAD_PRESSURE = 0, HS_HYDRAULICSMODEL_TWO_CHAMBER = 1, HS_HYDRAULICSMODEL_TWO_CHAMBER_AERATED = 2 };
 enum { HS_VALVEMODEL_PROPORTIONAL = 0, HS_VALVEMODEL_SECOND_ORDER = 1 };
 
 extern const hs_variable hs_plant_variables[HS_PLANT_N_VARIABLES];

@@ -157,9 +157,13 @@ int hs_check_real(hs_instance *c, const hs_variable *v, double value)
     const char *kind = v->causality == HS_PARAMETER ? "parameter" : (v->causality == HS_INPUT ? "input" : "output");
     if (!isfinite(value))
         return hs_error(c, "%s %s = %g is not a finite number (%s)", kind, v->name, value, v->description);
-    if (value < v->min || value > v->max)
-        return hs_error(c, "%s %s = %.10g %s is not physical: its range is [%g, %g] %s (%s)", kind, v->name, value,
-                        v->unit, v->min, v->max, v->unit, v->description);
+    if (value < v->min || value > v->max) {
+        /* a dimensionless value is printed without its unit "1" */
+        const char *sep = strcmp(v->unit, "1") == 0 ? "" : " ";
+        const char *unit = strcmp(v->unit, "1") == 0 ? "" : v->unit;
+        return hs_error(c, "%s %s = %.10g%s%s is not physical: its range is [%g, %g]%s%s (%s)", kind, v->name, value,
+                        sep, unit, v->min, v->max, sep, unit, v->description);
+    }
     return HS_OK;
 }
 

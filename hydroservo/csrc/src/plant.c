@@ -24,8 +24,9 @@ typedef struct {
     double s[HS_N_STATES];
     double atol[HS_N_STATES];
     double stroke;            /* |y| at which a chamber keeps 1 % of its mid-stroke volume */
+    double floor;             /* gauge pressure at the vapour pressure (aerated chambers) */
     int32_t variant;
-    int32_t pad;
+    int32_t aerated;
     hs_rodas rodas;
 } plant_state;
 
@@ -34,6 +35,16 @@ static const char *const state_names[HS_N_STATES] = {"y", "v", "p_A", "p_B", "x_
 static int beyond_stroke(const double *s, const void *context)
 {
     return fabs(s[HS_S_Y]) >= ((const plant_state *)context)->stroke;
+}
+
+/* the aerated chambers' equations hold above the vapour pressure only */
+static int outside_domain(const double *s, const void *context)
+{
+    const plant_state *p = (const plant_state *)context;
+    if (!p->aerated) return 0;
+    if (!(s[HS_S_P_A] > p->floor)) return 1 + HS_S_P_A;
+    if (!(s[HS_S_P_B] > p->floor)) return 1 + HS_S_P_B;
+    return 0;
 }
 
 static int plant_initialize(hs_instance *c)
@@ -48,6 +59,14 @@ static int plant_initialize(hs_instance *c)
     if (fabs(r[HS_PLANT_p_L0]) > supply)
         return hs_error(c, "parameter p_L0 = %g Pa: the initial load pressure is beyond supply (|p_L0| must not "
                            "exceed p_s - p_T = %g Pa)", r[HS_PLANT_p_L0], supply);
+    if (k[HS_PLANT_hydraulics] == HS_HYDRAULICSMODEL_TWO_CHAMBER_AERATED) {
+        if (!(r[HS_PLANT_p_vap] < r[HS_PLANT_p_atm]))
+            return hs_error(c, "parameter p_vap = %g Pa: the vapour pressure must be below the atmospheric pressure "
+                               "p_atm = %g Pa", r[HS_PLANT_p_vap], r[HS_PLANT_p_atm]);
+        if (!(r[HS_PLANT_p_crit] > r[HS_PLANT_p_atm]))
+            return hs_error(c, "parameter p_crit = %g Pa: the pressure at which the air is dissolved must be above "
+                               "the atmospheric pressure p_atm = %g Pa", r[HS_PLANT_p_crit], r[HS_PLANT_p_atm]);
+    }
     const double half_stroke = r[HS_PLANT_V_t] / (2.0 * r[HS_PLANT_A]);
     if (fabs(r[HS_PLANT_y0]) >= half_stroke)
         return hs_error(c, "parameter y0 = %g m: the initial position leaves a chamber without volume (|y0| must be "
@@ -55,9 +74,11 @@ static int plant_initialize(hs_instance *c)
     memset(p, 0, sizeof *p);
     p->variant = HS_PLANT_VARIANT(k[HS_PLANT_friction], k[HS_PLANT_hydraulics], k[HS_PLANT_valve]);
     p->stroke = 0.99 * half_stroke;
+    p->aerated = k[HS_PLANT_hydraulics] == HS_HYDRAULICSMODEL_TWO_CHAMBER_AERATED;
+    p->floor = r[HS_PLANT_p_vap] - r[HS_PLANT_p_atm];
     p->s[HS_S_Y] = r[HS_PLANT_y0];
     p->s[HS_S_V] = r[HS_PLANT_v0];
-    if (k[HS_PLANT_hydraulics] == HS_HYDRAULICSMODEL_TWO_CHAMBER) {
+    if (k[HS_PLANT_hydraulics] != HS_HYDRAULICSMODEL_LOAD_PRESSURE) {
         const double mean = 0.5 * (r[HS_PLANT_p_s] + r[HS_PLANT_p_T]);
         p->s[HS_S_P_A] = mean + 0.5 * r[HS_PLANT_p_L0];
         p->s[HS_S_P_B] = mean - 0.5 * r[HS_PLANT_p_L0];
@@ -78,7 +99,7 @@ static int plant_step(hs_instance *c, double t, double h)
     const hs_plant_equations *eq = &hs_plant_variants[p->variant];
     const int64_t budget = WORK_BUDGET_FIXED + (int64_t)(WORK_BUDGET_PER_SECOND * h);
     const int status = hs_rodas_advance(&p->rodas, p->s, h, r, eq->rhs, eq->jacobian, r[HS_PLANT_rtol], p->atol,
-                                        budget, beyond_stroke, p);
+                                        budget, outside_domain, beyond_stroke, p);
     eq->outputs(p->s, r);
     switch (status) {
     case HS_RODAS_OK: return HS_OK;

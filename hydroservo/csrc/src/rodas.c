@@ -93,7 +93,7 @@ static double error_norm(const double *e, const double *s_old, const double *s_n
 
 int hs_rodas_advance(hs_rodas *w, double *s, double duration, const double *r, hs_rhs_fn rhs,
                      hs_jacobian_fn jacobian, double rtol, const double *atol, int64_t budget,
-                     hs_accept_fn accept, const void *context)
+                     hs_domain_fn domain, hs_accept_fn accept, const void *context)
 {
     const int n = w->n;
     double t = 0.0;
@@ -141,11 +141,21 @@ int hs_rodas_advance(hs_rodas *w, double *s, double duration, const double *r, h
             lu_solve(w->mat, w->piv, w->k[st], n);
         }
         int finite = 1;
+        int32_t worst = 0;
         for (int i = 0; i < n; i++) {
             w->y1[i] = w->arg[i] + w->k[5][i];
-            if (!isfinite(w->y1[i])) finite = 0;
+            if (finite && !isfinite(w->y1[i])) {
+                finite = 0;
+                worst = i;
+            }
         }
-        int32_t worst = 0;
+        if (finite && domain != NULL) {
+            const int outside = domain(w->y1, context);
+            if (outside) {
+                finite = 0;
+                worst = outside - 1;
+            }
+        }
         const double enorm = finite ? error_norm(w->k[5], s, w->y1, rtol, atol, n, &worst) : HUGE_VAL;
         if (enorm <= 1.0) {
             t += hs;
