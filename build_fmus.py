@@ -28,13 +28,15 @@ registry, :mod:`hydroservo.controllers`) it writes
 
 Both sets have the same variables (one generator, ``fmus/model_description.py``).
 Every FMU must pass ``fmpy.validation.validate_fmu`` with zero problems, or the
-build fails.  The build is skipped when a digest of everything it is made
-from matches the one stored with the last build.
+build fails.  Each model's FMUs are rebuilt only when the digest of what they are
+made from differs from the one stored with the last build (``DIR/.source-digest``),
+so a controller added to the registry builds its own FMUs and nothing else.
 """
 from __future__ import annotations
 
 import argparse
 import hashlib
+import json
 import shutil
 import sys
 import tempfile
@@ -82,7 +84,7 @@ def specs():
 
 
 def source_digest(models) -> str:
-    """Digest of everything the FMUs are built from.
+    """Digest of everything the FMUs of ``models`` are built from.
 
     Returns
     -------
@@ -251,10 +253,16 @@ def build(out: Path = DEFAULT_OUT, force: bool = False, models=None, quiet: bool
     models = models or specs()
     folders = {"python": out / "fmus", "native": out / "fmus-native", "ssp": out / "ssp",
                "ssp-native": out / "ssp-native", "cross-check": out / "cross-check"}
+    # one digest per model: a model whose sources did not change keeps its FMUs
     stamp = out / ".source-digest"
-    digest = source_digest(models)
-    expected = [folders[kind] / f"{s.name}.fmu" for s in models for kind in ("python", "native")]
-    if not force and stamp.exists() and stamp.read_text() == digest and all(p.exists() for p in expected):
+    try:
+        built = json.loads(stamp.read_text()) if stamp.exists() and not force else {}
+    except ValueError:
+        built = {}
+    digests = {s.name: source_digest([s]) for s in models}
+    stale = [s for s in models if built.get(s.name) != digests[s.name] or not all(
+        (folders[kind] / f"{s.name}.fmu").exists() for kind in ("python", "native"))]
+    if not stale and built.get("*") == sorted(digests.items()):
         if not quiet:
             print(f"FMUs in {out} are up to date")
         return folders
@@ -264,8 +272,8 @@ def build(out: Path = DEFAULT_OUT, force: bool = False, models=None, quiet: bool
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         with ThreadPoolExecutor(max_workers=4) as pool:
-            native_fmus = list(pool.map(lambda s: build_native(s, folders["native"], work), models))
-        python_fmus = [build_python(s, folders["python"], work) for s in models]  # pythonfmu's builder imports
+            native_fmus = list(pool.map(lambda s: build_native(s, folders["native"], work), stale))
+        python_fmus = [build_python(s, folders["python"], work) for s in stale]  # pythonfmu's builder imports
         for fmu in native_fmus + python_fmus:
             validate(fmu)
             if not quiet:
@@ -273,7 +281,8 @@ def build(out: Path = DEFAULT_OUT, force: bool = False, models=None, quiet: bool
     write_ssps(folders["ssp"], folders["python"], models, quiet)
     write_ssps(folders["ssp-native"], folders["native"], models, quiet)
     write_cross_check(folders["cross-check"], folders["native"], models, quiet)
-    stamp.write_text(digest)
+    stamp.write_text(json.dumps({**{k: v for k, v in built.items() if k != "*"}, **digests,
+                                 "*": sorted(digests.items())}, indent=1))
     return folders
 
 

@@ -211,6 +211,19 @@ class Slave:
     def start(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
         """Instantiate, set up the experiment, set the parameters and initialise: ready to step."""
         self.instantiate()
+        self._initialise(start_time, stop_time)
+
+    def restart(self, parameters: dict, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """fmi2Reset the instance (instantiated once) and initialise it anew with ``parameters``."""
+        for key in parameters:
+            var = self.variables.get(key)
+            if var is None or var.causality != "parameter":
+                raise ValueError(f"{self.name}: {key} is not a parameter of {self.path.name}")
+        self.reset()
+        self.parameters = dict(parameters)
+        self._initialise(start_time, stop_time)
+
+    def _initialise(self, start_time: float, stop_time: float | None) -> None:
         self.setup_experiment(start_time, stop_time)
         self.enter_initialization_mode()
         for key, value in self.parameters.items():
@@ -610,7 +623,7 @@ class CoSimulation:
         return n_steps, t0_ns, h_ns
 
     def run(self, t_end: float, t_start: float = 0.0, record=None, sinks=(), progress=None,
-            start: bool = True) -> Recording:
+            start: bool = True, free: bool = True) -> Recording:
         """Simulate from ``t_start`` to ``t_end``.
 
         Parameters
@@ -627,6 +640,8 @@ class CoSimulation:
         start : bool
             Start (instantiate and initialise) the participants; False for participants that
             were started already (reset and reused between runs).
+        free : bool
+            Free the participants when the run ends; False keeps them for another run.
 
         Returns
         -------
@@ -683,8 +698,9 @@ class CoSimulation:
             _close(opened, rec.metadata, str(err))
             raise err from None
         finally:
-            for s in self.slaves:
-                s.free_instance()
+            if free:
+                for s in self.slaves:
+                    s.free_instance()
         result = recording()
         _close(opened, result.metadata, None)
         return result

@@ -352,7 +352,23 @@ def bs2_law() -> Law:
                {"branch": {"v": d.alpha_bar[2] + d.refs[3]}})
 
 
-LAWS = {"bs1_law": bs1_law, "bs2_law": bs2_law}
+def bs2of_law() -> Law:
+    """BS2OF's law: BS2's design with the observer's disturbance estimate delta and a smooth branch S of f.
+
+    Returns
+    -------
+    Law
+    """
+    d = derivation.derive_bs2of()
+    # bs2of_law_branch computes v = alpha3_bar + yr3 first: S = tanh(lambda_hat v / width) and f follow from it
+    return Law("bs2of_law", "BS2OF control law: BS2's design on the observer's estimates, with a smooth branch of f",
+               d.x + d.theta_hat + [d.estimates["b_hat"][0], d.estimates["lambda_hat"][0]] + d.refs
+               + [d.delta, d.f, d.smooth],
+               d.gains + d.adapt + [d.gamma, d.gamma_b, d.m_over_a, d.width], d.outputs,
+               {"branch": {"v": d.alpha_bar[2] + d.refs[3]}})
+
+
+LAWS = {"bs1_law": bs1_law, "bs2_law": bs2_law, "bs2of_law": bs2of_law}
 
 
 def python_source(law: Law) -> str:
@@ -469,8 +485,8 @@ def _plant_c() -> tuple[str, str]:
                  "(const double *s, const double *r, double *ds)"),
                 ("jacobian", [f"jac[{i * n + j}]" for i in range(n) for j in range(n)],
                  [e for row in jac for e in row], "(const double *s, const double *r, double *jac)"),
-                ("outputs", [f"r[HS_PLANT_{o.name}]" for o in PLANT.of("output")],
-                 [outputs[o.name] for o in PLANT.of("output")], "(const double *s, double *r)")):
+                ("outputs", [f"r[HS_PLANT_{o.name}]" for o in PLANT.of("output") if o.name in outputs],
+                 [outputs[o.name] for o in PLANT.of("output") if o.name in outputs], "(const double *s, double *r)")):
             replacements, reduced = cse(exprs)
             used = set().union(*(e.free_symbols for _, e in replacements), *(e.free_symbols for e in reduced))
             c.append(f"static void {function}_{name}{signature}")

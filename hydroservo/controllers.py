@@ -38,6 +38,14 @@ BS2_GAMMA_B = 4.3e-19
 BS2_SPOOL_SCALE = 3e5
 #: BS2 keeps its branch of f while |alpha3_bar + yr3| is below this [m/s3] (docs/derivation.md).
 BRANCH_BAND = 1e-6
+#: BS2OF (docs/derivation.md, "BS2OF"): BS2's gains, its observer's bandwidth, the width of its smooth branch of f
+#: as a spool opening, the dead zone and the projection of its adaptation.
+BS2OF_GAINS = BS2_GAINS
+BS2OF_ADAPT = BS2_ADAPT
+BS2OF_OBSERVER_BANDWIDTH = 1000.0
+BS2OF_BRANCH_WIDTH = 1e-5
+BS2OF_DEAD_ZONE = 5e-5
+BS2OF_PROJECTION = 0.5
 
 THETA = (("1/s2", "-k/M"), ("1/s", "-(d + sigma_2)/M"), ("1/s2", "-4 beta A^2/(M V_t)"), ("1/s", "-4 beta c_L/V_t"),
          ("1/s2", "-omega_v^2"), ("1/s", "-2 D omega_v"))
@@ -64,7 +72,7 @@ class Controller:
     description : str
         What it is, one sentence for the reports.
     measurements : tuple of str
-        The plant outputs it reads (inputs of the same names).
+        The measured signals it reads: inputs ``<name>_m``, connected to the Plant's sensor outputs.
     references : int
         How many of y_r, y_r_d1, ... it reads.
     """
@@ -136,7 +144,7 @@ def sample_period() -> Variable:
 
 
 def measurement_inputs(names) -> list[Variable]:
-    """Inputs for plant outputs ``names``, with the plant's units and ranges.
+    """Inputs ``<name>_m`` for the measured signals ``names`` (the Plant's sensor outputs of those names).
 
     Returns
     -------
@@ -144,8 +152,8 @@ def measurement_inputs(names) -> list[Variable]:
     """
     out = []
     for name in names:
-        source = models.PLANT.variable(name)
-        out.append(real(name, "input", source.unit, MEASURED[name], 0.0, source.min, source.max))
+        source = models.PLANT.variable(f"{name}_m")
+        out.append(real(f"{name}_m", "input", source.unit, MEASURED[name], 0.0, source.min, source.max))
     return out
 
 
@@ -308,5 +316,46 @@ BS2 = register(Controller(
     label="BS2",
     description="adaptive backstepping with valve dynamics (section 4 of the paper)",
     measurements=("y", "v", "p_L", "x_v", "v_v"),
+    references=6,
+))
+
+BS2OF = register(Controller(
+    name="bs2of",
+    spec=ModelSpec(
+        name="BS2OF",
+        description=("Output-feedback adaptive backstepping position controller with valve dynamics: BS2's design "
+                     "on an observer's estimates of the piston velocity and the spool, measuring only the position "
+                     "and the load pressure; sampled; output the valve current"),
+        variables=_backstepping_variables(
+            5, BS2OF_GAINS, BS2OF_ADAPT, BS2_GAMMA, BS2_MODEL, ("y", "p_L"), 6,
+            ("m", "m/s", "m/s2", "1", "1/s"), "s3.Pa^0.5/m",
+            extra_parameters=(
+                real("gamma_b", "parameter", "1", "adaptation gain of b_hat (SI values)", BS2_GAMMA_B, 0.0, 1e20),
+                real("spool_scale", "parameter", "1/m", "the design's spool coordinates are spool_scale times the "
+                     "spool position and velocity", BS2_SPOOL_SCALE, 1.0, 1e9),
+                real("omega_o", "parameter", "rad/s", "bandwidth of the observer of position, velocity and "
+                     "disturbance (its three poles at exp(-omega_o T_s))", BS2OF_OBSERVER_BANDWIDTH, 1.0, 1e5),
+                real("x_w", "parameter", "m", "width of the smooth branch of f, as a spool opening: "
+                     "S = tanh(w / (spool_scale x_w sqrt(p_s)))", BS2OF_BRANCH_WIDTH, 1e-9, 0.1),
+                real("e_0", "parameter", "m", "dead zone of the adaptation: the estimates rest while |z1| <= e_0",
+                     BS2OF_DEAD_ZONE, 0.0, 1.0),
+                real("projection", "parameter", "1", "each estimate is kept within this fraction of its initial "
+                     "value (0: no adaptation)", BS2OF_PROJECTION, 0.0, 0.99),
+            ),
+            extra_outputs=(
+                diagnostic("b_hat", "m/(s3.Pa^0.5)", "estimate of b (for the design's scaled spool coordinate)"),
+                diagnostic("v_hat", "m/s", "observer's estimate of the piston velocity", -1e3, 1e3),
+                diagnostic("x_v_hat", "m", "estimate of the spool position (the valve model driven by the command)",
+                           -0.1, 0.1),
+                diagnostic("v_v_hat", "m/s", "estimate of the spool velocity", -1e3, 1e3),
+                diagnostic("delta_hat", "m/s2", "observer's estimate of the acceleration the model does not explain "
+                           "(friction above all)", -1e6, 1e6),
+            )),
+        sources=("src/bs2of.c", "src/backstepping.c", "generated/bs2of_law.c"),
+    ),
+    label="BS2OF",
+    description=("output-feedback BS2: position and load pressure measured, velocity and spool observed; smooth "
+                 "branch of f, adaptation with dead zone and projection (beyond the paper)"),
+    measurements=("y", "p_L"),
     references=6,
 ))

@@ -61,6 +61,10 @@ class Design:
     gamma_b: sp.Symbol = None    # BS2: adaptation gain of b_hat
     pi: list = None              # BS2: tuning functions of b_hat (pi3, pi4, pi5)
     sigma: dict = None           # BS2: the cross terms sigma_jk of the error system
+    smooth: sp.Symbol = None     # BS2OF: the smooth branch S = tanh(w / width) of f, w = lambda_hat v3
+    w: sp.Expr = None            # BS2OF: the argument of S
+    width: sp.Symbol = None      # BS2OF: the width of S
+    delta: sp.Symbol = None      # BS2OF: the estimated disturbance acceleration in x2' (constant in the design)
 
     def lyapunov(self):
         """V = z'z/2 + theta~' Gamma^-1 theta~/2 + the estimate terms (see each design).
@@ -78,12 +82,38 @@ class Design:
 
 def _derivative(expr, d: Design, xdot: dict, estimate_dot: dict):
     """Time derivative of ``expr`` along the model (``xdot``) and the update laws."""
+    if d.smooth is not None:
+        return _smooth_derivative(expr, d, xdot, estimate_dot)
     out = sum(sp.diff(expr, xi) * xdot[xi] for xi in d.x)
     out += sum(sp.diff(expr, r) * d.refs[k + 1] for k, r in enumerate(d.refs[:-1]))
     for symbol, rate in estimate_dot.items():
         out += sp.diff(expr, symbol) * rate
     if expr.has(d.f):
         out += sp.diff(expr, d.f) * (-d.s * d.m_over_a * xdot[d.x[2]] / (2 * d.f))
+    return out
+
+
+def _total(expr, q, d: Design):
+    """d expr / d q with f and S held as symbols (BS2OF): f = sqrt(p - S (M/A) x3), S = tanh(w / width).
+
+    The chain rule through S and f is written out, so that the expressions keep f and S (the
+    run-time code computes them) and every partial derivative, with respect to a state, a
+    reference or an estimate, includes what f and S contribute.
+    """
+    out = sp.diff(expr, q)
+    if not (expr.has(d.f) or expr.has(d.smooth)):
+        return out
+    ds = (1 - d.smooth ** 2) / d.width * sp.diff(d.w, q)
+    df = -d.m_over_a / (2 * d.f) * ((d.smooth if q == d.x[2] else 0) + d.x[2] * ds)
+    return out + sp.diff(expr, d.f) * df + sp.diff(expr, d.smooth) * ds
+
+
+def _smooth_derivative(expr, d: Design, xdot: dict, estimate_dot: dict):
+    """:func:`_derivative` of BS2OF: every state, reference and estimate through :func:`_total`."""
+    out = sum(_total(expr, xi, d) * xdot[xi] for xi in d.x)
+    out += sum(_total(expr, r, d) * d.refs[k + 1] for k, r in enumerate(d.refs[:-1]))
+    for symbol, rate in estimate_dot.items():
+        out += _total(expr, symbol, d) * rate
     return out
 
 
@@ -244,6 +274,94 @@ def derive_bs2() -> Design:
     tau5 = [t + w * z5 for t, w in zip(tau4, omega5)]
     pi5 = pi4 + p5 * z5
     grad3 = [sp.diff(alpha3, t) * g for t, g in zip(theta_hat, adapt)]
+    sigma35 = -_dot(grad2, omega5)
+    sigma45 = -_dot(grad3, omega5)
+    theta_law = [g * t for g, t in zip(adapt, tau5)]
+    b_law = gamma_b * pi5
+    known5 = known5.xreplace({**dict(zip(th_rates, theta_law)), b_rate: b_law, lam_rate: lam_law})
+    u_law = _solve_linear(known5, u, -z4 - gains[4] * z5 - sigma35 * z3 - sigma45 * z4)
+
+    d.z = [z1, z2, z3, z4, z5]
+    d.alpha_bar = [alpha1, alpha2, v3 - refs[3], alpha4, u_law]
+    d.omega = [[0] * 6, omega2, omega3, omega4, omega5]
+    d.pi = [pi3, pi4, pi5]
+    d.sigma = {"34": sigma34, "35": sigma35, "45": sigma45}
+    d.theta_hat_dot = theta_law
+    d.estimate_dots = {"b_hat": b_law, "lambda_hat": lam_law}
+    d.u = u_law
+    d.xdot = {xi: e.subs(u, u_law) for xi, e in model.items()}
+    d.outputs = {"u": u_law, "z1": z1, "z2": z2, "z3": z3, "z4": z4, "z5": z5,
+                 **{f"theta_hat_dot{j + 1}": e for j, e in enumerate(theta_law)},
+                 "b_hat_dot": b_law, "lambda_hat_dot": lam_law}
+    return d
+
+
+def derive_bs2of() -> Design:
+    """BS2's extended tuning-function design, for the output-feedback controller BS2OF (docs/derivation.md).
+
+    The same five steps as :func:`derive_bs2`, on the same model, with two changes:
+
+    * the model's x2' has a known term delta, the observer's estimate of the acceleration the
+      model does not explain (friction above all), held constant by the design;
+    * the branch of f is smooth: f = sqrt(p - S (M/A) x3) with S = tanh(w / width), w = lambda_hat v3
+      (w is f times the spool coordinate alpha3 asks for), so that alpha3, alpha4 and u are smooth
+      where the demanded flow changes sign.  f and S stay symbols; every derivative takes them
+      through the chain rule (:func:`_total`).
+
+    The states x2, x4, x5 are the observer's estimates at run time (certainty equivalence).
+
+    Returns
+    -------
+    Design
+    """
+    x = list(sp.symbols("x1:6", real=True))
+    theta = list(sp.symbols("theta1:7", real=True))
+    theta_hat = list(sp.symbols("theta_hat1:7", real=True))
+    refs = list(sp.symbols("yr0:6", real=True))
+    gains = list(sp.symbols("L1:6", positive=True))
+    adapt = list(sp.symbols("Gamma1:7", positive=True))
+    gamma, gamma_b, b, f, m_over_a, width = sp.symbols("gamma gamma_b b f M_over_A width", positive=True)
+    smooth, delta = sp.symbols("S delta", real=True)
+    lam_hat, b_hat, u = sp.symbols("lambda_hat b_hat u", real=True)
+    d = Design("BS2OF", x, theta, theta_hat, refs, gains, adapt, gamma, b, f, sp.Integer(1), m_over_a,
+               estimates={"b_hat": (b_hat, b, 1 / gamma_b), "lambda_hat": (lam_hat, 1 / b, b / gamma)},
+               gamma_b=gamma_b, smooth=smooth, width=width, delta=delta)
+    x1, x2, x3, x4, x5 = x
+    phi2, phi3, phi5 = [x1, x2, 0, 0, 0, 0], [0, 0, x2, x3, 0, 0], [0, 0, 0, 0, x4, x5]
+    model = {x1: x2, x2: x3 + _dot(phi2, theta) + delta, x3: b * f * x4 + _dot(phi3, theta), x4: x5,
+             x5: u + _dot(phi5, theta)}
+    th_rates = sp.symbols("theta_hat_dot1:7", real=True)
+    b_rate, lam_rate = sp.symbols("b_hat_dot lambda_hat_dot", real=True)
+    rates = {**dict(zip(theta_hat, th_rates)), b_hat: b_rate, lam_hat: lam_rate}
+    z1, z2, z3, alpha1, alpha2, v3, omega2, omega3, tau3, _ = _first_three_steps(d, model, x4, lam_hat, rates)
+    d.w = lam_hat * v3                              # S's argument: known before f (the branch function)
+    lam_law = -gamma * v3 * z3
+    alpha3 = lam_hat * v3 / f
+    z4 = x4 - alpha3
+    pi3 = f * z3 * z4
+    grad2 = [sp.diff(alpha2, t) * g for t, g in zip(theta_hat, adapt)]   # alpha2 holds neither f nor S
+
+    def split(expr):
+        omega = [sp.diff(expr, t) for t in theta]
+        pb = sp.diff(expr, b)
+        return expr.xreplace({**dict(zip(theta, theta_hat)), b: b_hat}), omega, pb
+
+    z5s, a4s = sp.symbols("z5 alpha4")
+    e4 = _derivative(z4, d, model, rates)
+    known4, omega4, p4 = split(e4)
+    tau4 = [t + w * z4 for t, w in zip(tau3, omega4)]
+    pi4 = pi3 + p4 * z4
+    sigma34 = -_dot(grad2, omega4)
+    known4 = known4.xreplace({**dict(zip(th_rates, [g * t for g, t in zip(adapt, tau4)])), lam_rate: lam_law})
+    known4 = known4.xreplace({x5: z5s + a4s})
+    alpha4 = _solve_linear(known4, a4s, -b_hat * f * z3 - gains[3] * z4 - sigma34 * z3 + z5s)
+    z5 = x5 - alpha4
+
+    e5 = _derivative(z5, d, model, rates)
+    known5, omega5, p5 = split(e5)
+    tau5 = [t + w * z5 for t, w in zip(tau4, omega5)]
+    pi5 = pi4 + p5 * z5
+    grad3 = [_total(alpha3, t, d) * g for t, g in zip(theta_hat, adapt)]  # through f and S as well
     sigma35 = -_dot(grad2, omega5)
     sigma45 = -_dot(grad3, omega5)
     theta_law = [g * t for g, t in zip(adapt, tau5)]

@@ -8,7 +8,7 @@ obvious.
 from __future__ import annotations
 
 from .parameters import table_1_si
-from .spec import Enumeration, ModelSpec, enumeration, real, string
+from .spec import Enumeration, ModelSpec, enumeration, integer, real, string
 
 _T1 = table_1_si()
 
@@ -24,6 +24,11 @@ HYDRAULICS = Enumeration("HydraulicsModel", "hydraulics of the cylinder",
 VALVE = Enumeration("ValveModel", "servo-valve spool dynamics",
                     (("proportional", "x_v = K_v i_v"),
                      ("second_order", "second order (eq. 4 with static gain K_v)")))
+SENSORS = Enumeration("SensorModel", "what the Plant's measurement outputs (*_m) are",
+                      (("ideal", "the physical values"),
+                       ("modelled", "a first-order lag, position quantisation and seeded pressure noise")))
+#: The Plant's measured signals: each is output as <name>_m, what a sensor reports (the controllers' inputs).
+MEASURED_SIGNALS = ("y", "v", "p_L", "p_A", "p_B", "x_v", "v_v")
 SHAPE = Enumeration("ReferenceShape", "shape of the position reference",
                     (("sine", "offset + amplitude sin(2 pi frequency t + phase)"),
                      ("point_to_point", "levels joined by smooth transitions")))
@@ -96,6 +101,15 @@ PLANT = ModelSpec(
         real("p_vap", "parameter", "Pa",
              "vapour pressure of the oil, absolute: the floor of the chamber pressures (two_chamber_aerated)",
              1e3, 1.0, 5e4),
+        enumeration("sensors", "sensor models of the measurement outputs *_m", SENSORS, "ideal"),
+        real("y_resolution", "parameter", "m", "quantisation step of the position sensor (sensors = modelled)",
+             1e-6, 0.0, 1e-2),
+        real("p_noise", "parameter", "Pa", "RMS of the pressure sensors' white noise, each of p_A and p_B "
+             "(sensors = modelled)", 5e3, 0.0, 1e6),
+        real("tau_sensor", "parameter", "s", "time constant of every sensor's first-order lag (sensors = modelled)",
+             2e-4, 0.0, 1.0),
+        integer("noise_seed", "seed of the pressure noise (sensors = modelled): the same seed, the same noise",
+                1, 0, 2147483647),
         real("rtol", "parameter", "1", "relative tolerance of the integrator (absolute tolerances scale with it)",
              1e-6, 1e-12, 1e-2),
         enumeration("friction", "friction model", FRICTION, "lugre"),
@@ -117,6 +131,14 @@ PLANT = ModelSpec(
         real("beta_B", "output", "Pa", "effective bulk modulus of the oil in chamber B (beta without entrained air)",
              None, 0.0, 1e10),
         real("F_fric", "output", "N", "friction force on the piston", None, -1e8, 1e8),
+        *(real(f"{name}_m", "output", unit, f"{text} as its sensor measures it (the physical value when sensors = "
+               "ideal)", None, lo, hi)
+          for name, unit, text, lo, hi in (
+              ("y", "m", "piston position", -10.0, 10.0), ("v", "m/s", "piston velocity", -1e3, 1e3),
+              ("p_L", "Pa", "load pressure p_A_m - p_B_m", -1e9, 1e9),
+              ("p_A", "Pa", "gauge pressure in chamber A", -1e9, 1e9),
+              ("p_B", "Pa", "gauge pressure in chamber B", -1e9, 1e9),
+              ("x_v", "m", "spool opening", -0.1, 0.1), ("v_v", "m/s", "spool velocity", -1e3, 1e3))),
         real("Q_A", "output", "m3/s", "valve flow into chamber A (load-pressure model: load flow Q_L)", None,
              -10.0, 10.0),
         real("Q_B", "output", "m3/s", "valve flow out of chamber B (load-pressure model: load flow Q_L)", None,

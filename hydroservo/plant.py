@@ -119,4 +119,5 @@ class Equations:
         dict
         """
         r = core.plant_outputs(self.variant, s, self._with(i_v, f_ext))
-        return {v.name: r[v.index] for v in core.library().model("Plant").variables if v.causality == "output"}
+        return {v.name: r[v.index] for v in core.library().model("Plant").variables
+                if v.causality == "output" and not v.name.endswith("_m")}  # the sensors are the instance's

@@ -213,7 +213,8 @@ def equations(friction: int, hydraulics: int, valve: int) -> tuple[dict, dict]:
     rhs["v"] = (r["A"] * p_l - r["k"] * y - r["d"] * v - f_fric + r["F_ext"]) / r["M"]
     outputs = {"y": y, "v": v, "p_L": p_l, "x_v": x, "v_v": spool_velocity, "p_A": chamber_a, "p_B": chamber_b,
                "beta_A": beta_a, "beta_B": beta_b, "F_fric": f_fric, "Q_A": q_a, "Q_B": q_b}
-    assert set(outputs) == {o.name for o in PLANT.of("output")}
+    # the measurement outputs (<name>_m) are the sensors' business, in csrc/src/plant.c
+    assert set(outputs) == {o.name for o in PLANT.of("output") if not o.name.endswith("_m")}
     return rhs, outputs
 
 

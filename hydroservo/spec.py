@@ -244,3 +244,13 @@ def string(name, description, start: str) -> Variable:
     Variable
     """
     return Variable(name, "parameter", "", description, start, type="String")
+
+
+def integer(name, description, start: int, lo: int, hi: int) -> Variable:
+    """An Integer parameter with its range [lo, hi].
+
+    Returns
+    -------
+    Variable
+    """
+    return Variable(name, "parameter", "", description, start, lo, hi, type="Integer")

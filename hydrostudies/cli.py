@@ -97,13 +97,33 @@ def parser() -> Parser:
     comp.add_argument("--jobs", type=_positive_int, default=None, help="parallel processes (default: one per CPU)")
     comp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
     comp.add_argument("--engine", choices=ENGINES, default="fmu")
+    rob = sub.add_parser("robustness", help="every controller on many plants drawn around Table 1 (Monte Carlo)")
+    rob.add_argument("--samples", type=_positive_int, required=True,
+                     help="plants, sample 0 the nominal one; the others a Latin hypercube")
+    rob.add_argument("--seed", type=int, default=0, help="seed of the Latin hypercube (default 0)")
+    rob.add_argument("--out", type=Path, default=Path("out") / "robustness",
+                     help="output folder (default out/robustness)")
+    rob.add_argument("--spec", type=Path, default=None,
+                     help="TOML or JSON file of the varied Plant parameters and their distributions (default: "
+                          "section 5.1's ten at +-20 %%, friction and leakage at +-50 %%)")
+    rob.add_argument("--engine", choices=ENGINES, default="core",
+                     help="core (default): the compiled core in each worker; fmu: the FMUs of --fmu-dir")
+    rob.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
+    rob.add_argument("--scheduler", default=None,
+                     help="a Dask scheduler's address (tcp://HOST:PORT); 'none' runs in this process; "
+                          "default: a local Dask cluster")
+    rob.add_argument("--workers", type=_positive_int, default=None,
+                     help="processes of the local Dask cluster (default: one per CPU)")
+    rob.add_argument("--resume", action="store_true", help="continue the study in --out where it stopped")
+    rob.add_argument("--t-end", type=_positive_float, default=T_END, help=f"duration of each run [s] (default {T_END})")
+    rob.add_argument("--batch", type=_positive_int, default=None, help="plants per Dask task (default 8)")
     describe = sub.add_parser("describe", help="print markdown tables of the variables of FMUs")
     describe.add_argument("fmus", nargs="+", type=Path)
     return p
 
 
-def progress_bar(stream=sys.stderr):
-    """A progress callback for CoSimulation.run when ``stream`` is a terminal.
+def progress_bar(stream=sys.stderr, unit: str = ""):
+    """A progress callback ``show(done, total)`` when ``stream`` is a terminal: the bar, the rate, the time left.
 
     Returns
     -------
@@ -111,13 +131,27 @@ def progress_bar(stream=sys.stderr):
     """
     if not stream.isatty():
         return None
+    import time
+    first = {}
 
     def show(done: int, total: int) -> None:
+        now = time.perf_counter()
+        first.setdefault("t", now)
+        first.setdefault("done", done)
         width = 30
         filled = int(width * done / total)
-        stream.write(f"\r[{'#' * filled}{' ' * (width - filled)}] {100 * done / total:5.1f} %")
+        text = f"\r[{'#' * filled}{' ' * (width - filled)}] {100 * done / total:5.1f} %"
+        elapsed, progressed = now - first["t"], done - first["done"]
+        if unit:
+            text += f" {done}/{total} {unit}"
+        if elapsed > 0.5 and progressed > 0:
+            rate = progressed / elapsed
+            left = (total - done) / rate
+            text += (f", {rate:.3g} {unit or 'steps'}/s, " +
+                     (f"{left / 60:.1f} min left" if left >= 60 else f"{left:.0f} s left"))
+        stream.write(text.ljust(90))
         if done == total:
-            stream.write("\r" + " " * (width + 10) + "\r")
+            stream.write("\r" + " " * 90 + "\r")
         stream.flush()
     return show
 
@@ -192,6 +226,34 @@ def run(args) -> int:
     return 0
 
 
+def robustness(args) -> int:
+    """``cosim robustness``.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    from .robustness import BATCH, Spec, StudyError, study
+    try:
+        spec = Spec.read(args.spec)
+        summary = study(spec, args.out, args.samples, args.seed, args.engine, args.fmu_dir, args.scheduler,
+                        args.workers, args.resume, args.t_end, args.batch or BATCH,
+                        progress=progress_bar(unit="samples"))
+    except StudyError as err:
+        raise UsageError(str(err)) from None
+    except KeyboardInterrupt:
+        print(f"error: interrupted by the user; the finished samples are in {args.out / 'samples.csv'} "
+              f"(continue with --resume)", file=sys.stderr)
+        return 130
+    failures = {c: sum(summary["controllers"][c][r]["failures"] for r in summary["controllers"][c])
+                for c in summary["controllers"]}
+    print(f"robustness: {summary['samples']} plants, {summary['runs']} runs in {summary['wall_time']:.1f} s; "
+          f"failed runs: " + ", ".join(f"{CONTROLLERS[c].label} {n}" for c, n in failures.items()) +
+          f"; report: {args.out / 'report.md'}")
+    return 0
+
+
 def compare(args) -> int:
     """``cosim compare``.
 
@@ -226,6 +288,8 @@ def main(argv=None) -> int:
             return run(args)
         if args.command == "compare":
             return compare(args)
+        if args.command == "robustness":
+            return robustness(args)
         from cosim.describe import tables
         print(tables(args.fmus), end="")
         return 0

@@ -108,7 +108,7 @@ def fmu_cases(path: Path, set_name: str) -> list[Case]:
         elif kind == "parameter" and v.type in ("Integer", "Enumeration"):
             lo, hi = int(v.min if v.min is not None else v.declaredType.items[0].value), \
                 int(v.max if v.max is not None else v.declaredType.items[-1].value)
-            for x in sorted({lo - 1, hi + 1, *INT32} - set(range(lo, hi + 1))):
+            for x in sorted(x for x in {lo - 1, hi + 1, *INT32} if not lo <= x <= hi):
                 add(f"parameter {v.name} = {x}", [("set", v.name, x), *init, *steps], v.name)
             add(f"parameter {v.name} set after initialisation", [*init, ("set", v.name, _start_value(v))], v.name)
         elif kind == "parameter" and v.type == "String":

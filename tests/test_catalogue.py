@@ -15,7 +15,7 @@ import catalogue
 from fmpy import read_model_description
 from hydroservo.controllers import CONTROLLERS
 
-MODELS = ("Plant", "Reference", "PI", "BS1", "BS2")
+MODELS = ("Plant", "Reference", *(c.fmu for c in CONTROLLERS.values()))
 TIMEOUT = 30.0
 
 

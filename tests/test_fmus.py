@@ -63,7 +63,7 @@ def test_signal_names_match_across_connections(fmu_dir):
     outputs = lambda n: {v.name: v.unit for v in md[n].modelVariables if v.causality == "output"}
     inputs = lambda n: {v.name: v.unit for v in md[n].modelVariables if v.causality == "input"}
     assert inputs("Plant")["i_v"] == outputs("PI")["i_v"] == "A"
-    assert inputs("PI")["y"] == outputs("Plant")["y"] == "m"
+    assert inputs("PI")["y_m"] == outputs("Plant")["y_m"] == outputs("Plant")["y"] == "m"
     assert inputs("PI")["y_r"] == outputs("Reference")["y_r"] == "m"
     assert {"y", "v", "p_L", "x_v", "v_v", "p_A", "p_B", "F_fric"} <= set(outputs("Plant"))
     assert set(outputs("Reference")) == {"y_r"} | {f"y_r_d{k}" for k in range(1, 6)}
@@ -138,7 +138,7 @@ def test_pressure_beyond_supply_gives_fmi2error(any_fmu_dir):
     assert err.status == FMI2_ERROR and "p_L0" in err.message and "beyond supply" in err.message
 
 
-@pytest.mark.parametrize("fmu, signal", [("Plant", "i_v"), ("Plant", "F_ext"), ("PI", "y"), ("PI", "y_r")])
+@pytest.mark.parametrize("fmu, signal", [("Plant", "i_v"), ("Plant", "F_ext"), ("PI", "y_m"), ("PI", "y_r")])
 def test_nan_input_gives_fmi2error_naming_the_signal(any_fmu_dir, fmu, signal):
     s = _start(any_fmu_dir, fmu, "nan")
     err = _error_of(lambda: s.set(signal, math.nan, 0.0))

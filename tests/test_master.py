@@ -34,7 +34,7 @@ def replay_pi(recording):
     out = []
     for k, (r, y) in enumerate(zip(recording["y_r"], recording["y"])):
         c.set("y_r", r)
-        c.set("y", y)
+        c.set("y_m", y)
         c.do_step(recording.time[k], 1e-3)
         out.append(c.get("i_v"))
     return np.array(out)
@@ -44,7 +44,7 @@ def test_connections_are_made_by_name(fmu_dir):
     slaves = [Slave("Reference", fmu_dir / "Reference.fmu"), Slave("PI", fmu_dir / "PI.fmu"),
               Slave("Plant", fmu_dir / "Plant.fmu")]
     sim = CoSimulation(slaves, 1e-3)
-    assert set(map(tuple, sim.connections)) == {("Reference", "y_r", "PI", "y_r"), ("Plant", "y", "PI", "y"),
+    assert set(map(tuple, sim.connections)) == {("Reference", "y_r", "PI", "y_r"), ("Plant", "y_m", "PI", "y_m"),
                                                 ("PI", "i_v", "Plant", "i_v")}
     assert sim.unconnected == ["Plant.F_ext"]
 

@@ -12,7 +12,7 @@ def pi(**parameters):
 
 def sample(c, y_r, y, k):
     c.set("y_r", y_r)
-    c.set("y", y)
+    c.set("y_m", y)
     c.do_step(k * c.get("T_s"), c.get("T_s"))
     return c.get("i_v"), c.get("e_int")
 

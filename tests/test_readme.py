@@ -3,6 +3,7 @@ import re
 from pathlib import Path
 
 from cosim.describe import tables
+from hydroservo.controllers import CONTROLLERS
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
@@ -17,7 +18,7 @@ def test_ci_runs_the_readme_test_command():
 
 def test_readme_variable_tables_match_the_fmus(fmu_dir, native_dir):
     section = README.split("<!-- fmu-tables:start -->\n")[1].split("<!-- fmu-tables:end -->")[0]
-    names = ("Reference", "PI", "BS1", "BS2", "Plant")
+    names = ("Reference", *(c.fmu for c in CONTROLLERS.values()), "Plant")
     assert section == tables([fmu_dir / f"{n}.fmu" for n in names])
     assert section == tables([native_dir / f"{n}.fmu" for n in names])
 

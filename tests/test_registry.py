@@ -23,7 +23,7 @@ static int initialize(hs_instance *c)
 static int sample(hs_instance *c)
 {
     double *r = hs_real(c);
-    const double u = r[HS_P_K_p] * (r[HS_P_y_r] - r[HS_P_y]);
+    const double u = r[HS_P_K_p] * (r[HS_P_y_r] - r[HS_P_y_m]);
     r[HS_P_i_v] = u > r[HS_P_i_max] ? r[HS_P_i_max] : (u < -r[HS_P_i_max] ? -r[HS_P_i_max] : u);
     return HS_OK;
 }
@@ -49,8 +49,15 @@ def p_controller(tmp_path):
     controllers.unregister("p")
 
 
-def test_a_registered_controller_builds_runs_and_compares(p_controller, tmp_path):
+def test_a_registered_controller_builds_runs_and_compares(p_controller, built, tmp_path):
+    # the session's build, copied: the registry's new entry builds its own FMUs, and only those
+    import shutil
+    shutil.copytree(built["python"].parent, tmp_path / "build")
+    stamp = json.loads((tmp_path / "build" / ".source-digest").read_text())
+    mtimes = {f.name: f.stat().st_mtime_ns for f in (tmp_path / "build" / "fmus-native").glob("*.fmu")}
     folders = build_fmus.build(tmp_path / "build", quiet=True)
+    assert {f.name: f.stat().st_mtime_ns for f in folders["native"].glob("*.fmu") if f.name != "P.fmu"} == mtimes
+    assert set(json.loads((tmp_path / "build" / ".source-digest").read_text())) == set(stamp) | {"P"}
     for kind in ("python", "native"):
         assert (folders[kind] / "P.fmu").exists()
     assert (folders["ssp-native"] / "HydraulicServo_P.ssp").exists()
@@ -64,7 +71,8 @@ def test_a_registered_controller_builds_runs_and_compares(p_controller, tmp_path
     assert cli.main(["compare", "--out", str(tmp_path / "compare"), "--jobs", "2", "--fmu-dir",
                      str(folders["native"])]) == 0
     values = json.loads((tmp_path / "compare" / "metrics.json").read_text())["values"]
-    assert set(values) == {"pi", "bs1", "bs2", "p"}
+    assert set(values) == set(controllers.CONTROLLERS)  # the built-in ones and "p"
+    assert "p" in values
     assert 0 < values["p"]["step"]["entire"]["MPA"] < values["pi"]["step"]["entire"]["MPA"] * 20
     report = (tmp_path / "compare" / "report.md").read_text()
     assert "a proportional controller, for the registry's test" in report and "### P, point-to-point" in report

@@ -31,9 +31,9 @@ enum { HS_BS1_N_VARIABLES = 41, HS_BS1_N_REAL = 41, HS_BS1_N_INTEGER = 1, HS_BS1
 #define HS_BS1_p_s 21
 #define HS_BS1_i_max 22
 #define HS_BS1_f_guard 23
-#define HS_BS1_y 24
-#define HS_BS1_v 25
-#define HS_BS1_p_L 26
+#define HS_BS1_y_m 24
+#define HS_BS1_v_m 25
+#define HS_BS1_p_L_m 26
 #define HS_BS1_y_r 27
 #define HS_BS1_y_r_d1 28
 #define HS_BS1_y_r_d2 29

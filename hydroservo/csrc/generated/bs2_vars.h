@@ -39,11 +39,11 @@ enum { HS_BS2_N_VARIABLES = 58, HS_BS2_N_REAL = 58, HS_BS2_N_INTEGER = 1, HS_BS2
 #define HS_BS2_f_guard 29
 #define HS_BS2_gamma_b 30
 #define HS_BS2_spool_scale 31
-#define HS_BS2_y 32
-#define HS_BS2_v 33
-#define HS_BS2_p_L 34
-#define HS_BS2_x_v 35
-#define HS_BS2_v_v 36
+#define HS_BS2_y_m 32
+#define HS_BS2_v_m 33
+#define HS_BS2_p_L_m 34
+#define HS_BS2_x_v_m 35
+#define HS_BS2_v_v_m 36
 #define HS_BS2_y_r 37
 #define HS_BS2_y_r_d1 38
 #define HS_BS2_y_r_d2 39

@@ -7,7 +7,7 @@ const hs_variable hs_pi_variables[HS_PI_N_VARIABLES] = {
     {"K_p", HS_REAL, HS_PARAMETER, 0, 1, 0.095849, 0.0, 1000.0, NULL, "A/m", "proportional gain", NULL},
     {"K_i", HS_REAL, HS_PARAMETER, 0, 2, 0.0453148, 0.0, 10000.0, NULL, "A/(m.s)", "integral gain", NULL},
     {"i_max", HS_REAL, HS_PARAMETER, 0, 3, 0.005, 1e-06, 1.0, NULL, "A", "current limit (anti-windup): the current of the 5 mm spool limit", NULL},
-    {"y", HS_REAL, HS_INPUT, 0, 4, 0.0, -10.0, 10.0, NULL, "m", "measured piston position", NULL},
+    {"y_m", HS_REAL, HS_INPUT, 0, 4, 0.0, -10.0, 10.0, NULL, "m", "measured piston position", NULL},
     {"y_r", HS_REAL, HS_INPUT, 0, 5, 0.0, -2.0, 2.0, NULL, "m", "reference position", NULL},
     {"i_v", HS_REAL, HS_OUTPUT, 1, 6, 0.0, -1.0, 1.0, NULL, "A", "valve current (held between samples, limited to +-i_max)", NULL},
     {"e", HS_REAL, HS_OUTPUT, 1, 7, 0.0, -20.0, 20.0, NULL, "m", "tracking error y_r - y at the last sample", NULL},

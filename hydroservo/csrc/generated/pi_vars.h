@@ -11,7 +11,7 @@ enum { HS_PI_N_VARIABLES = 9, HS_PI_N_REAL = 9, HS_PI_N_INTEGER = 1, HS_PI_N_STR
 #define HS_PI_K_p 1
 #define HS_PI_K_i 2
 #define HS_PI_i_max 3
-#define HS_PI_y 4
+#define HS_PI_y_m 4
 #define HS_PI_y_r 5
 #define HS_PI_i_v 6
 #define HS_PI_e 7

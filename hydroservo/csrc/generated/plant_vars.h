@@ -5,7 +5,7 @@
 
 #include "hs_component.h"
 
-enum { HS_PLANT_N_VARIABLES = 49, HS_PLANT_N_REAL = 46, HS_PLANT_N_INTEGER = 3, HS_PLANT_N_STRING = 1 };
+enum { HS_PLANT_N_VARIABLES = 61, HS_PLANT_N_REAL = 56, HS_PLANT_N_INTEGER = 5, HS_PLANT_N_STRING = 1 };
 /* position of each variable in the instance's array of its type */
 #define HS_PLANT_M 0
 #define HS_PLANT_k 1
@@ -38,24 +38,37 @@ enum { HS_PLANT_N_VARIABLES = 49, HS_PLANT_N_REAL = 46, HS_PLANT_N_INTEGER = 3, 
 #define HS_PLANT_polytropic_index 28
 #define HS_PLANT_p_crit 29
 #define HS_PLANT_p_vap 30
-#define HS_PLANT_rtol 31
-#define HS_PLANT_friction 0
-#define HS_PLANT_hydraulics 1
-#define HS_PLANT_valve 2
-#define HS_PLANT_i_v 32
-#define HS_PLANT_F_ext 33
-#define HS_PLANT_y 34
-#define HS_PLANT_v 35
-#define HS_PLANT_p_L 36
-#define HS_PLANT_x_v 37
-#define HS_PLANT_v_v 38
-#define HS_PLANT_p_A 39
-#define HS_PLANT_p_B 40
-#define HS_PLANT_beta_A 41
-#define HS_PLANT_beta_B 42
-#define HS_PLANT_F_fric 43
-#define HS_PLANT_Q_A 44
-#define HS_PLANT_Q_B 45
+#define HS_PLANT_sensors 0
+#define HS_PLANT_y_resolution 31
+#define HS_PLANT_p_noise 32
+#define HS_PLANT_tau_sensor 33
+#define HS_PLANT_noise_seed 1
+#define HS_PLANT_rtol 34
+#define HS_PLANT_friction 2
+#define HS_PLANT_hydraulics 3
+#define HS_PLANT_valve 4
+#define HS_PLANT_i_v 35
+#define HS_PLANT_F_ext 36
+#define HS_PLANT_y 37
+#define HS_PLANT_v 38
+#define HS_PLANT_p_L 39
+#define HS_PLANT_x_v 40
+#define HS_PLANT_v_v 41
+#define HS_PLANT_p_A 42
+#define HS_PLANT_p_B 43
+#define HS_PLANT_beta_A 44
+#define HS_PLANT_beta_B 45
+#define HS_PLANT_F_fric 46
+#define HS_PLANT_y_m 47
+#define HS_PLANT_v_m 48
+#define HS_PLANT_p_L_m 49
+#define HS_PLANT_p_A_m 50
+#define HS_PLANT_p_B_m 51
+#define HS_PLANT_x_v_m 52
+#define HS_PLANT_v_v_m 53
+#define HS_PLANT_Q_A 54
+#define HS_PLANT_Q_B 55
+enum { HS_SENSORMODEL_IDEAL = 0, HS_SENSORMODEL_MODELLED = 1 };
 enum { HS_FRICTIONMODEL_LINEAR = 0, HS_FRICTIONMODEL_LUGRE = 1 };
 enum { HS_HYDRAULICSMODEL_LOAD_PRESSURE = 0, HS_HYDRAULICSMODEL_TWO_CHAMBER = 1, HS_HYDRAULICSMODEL_TWO_CHAMBER_AERATED = 2 };
 enum { HS_VALVEMODEL_PROPORTIONAL = 0, HS_VALVEMODEL_SECOND_ORDER = 1 };

@@ -68,9 +68,9 @@ static int bs1_sample(hs_instance *c)
     double *r = hs_real(c);
     hs_bs_state *p = (hs_bs_state *)hs_model_state(c);
     double in[HS_BS1_LAW_N_INPUTS], out[HS_BS1_LAW_N_OUTPUTS], g[HS_BS1_LAW_N_GAINS], adapt[4];
-    const double p_l = r[HS_BS1_p_L];
-    in[HS_BS1_LAW_IN_x1] = r[HS_BS1_y];
-    in[HS_BS1_LAW_IN_x2] = r[HS_BS1_v];
+    const double p_l = r[HS_BS1_p_L_m];
+    in[HS_BS1_LAW_IN_x1] = r[HS_BS1_y_m];
+    in[HS_BS1_LAW_IN_x2] = r[HS_BS1_v_m];
     in[HS_BS1_LAW_IN_x3] = p_l / p->m_over_a;
     in[HS_BS1_LAW_IN_theta_hat1] = p->theta_hat[0];
     in[HS_BS1_LAW_IN_theta_hat2] = p->theta_hat[1];

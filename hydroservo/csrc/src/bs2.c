@@ -103,12 +103,12 @@ static int bs2_sample(hs_instance *c)
     hs_bs_state *p = &q->bs;
     double in[HS_BS2_LAW_N_INPUTS], out[HS_BS2_LAW_N_OUTPUTS], branch[HS_BS2_LAW_BRANCH_N_OUTPUTS];
     double g[HS_BS2_LAW_N_GAINS], adapt[6];
-    const double p_l = r[HS_BS2_p_L];
-    in[HS_BS2_LAW_IN_x1] = r[HS_BS2_y];
-    in[HS_BS2_LAW_IN_x2] = r[HS_BS2_v];
+    const double p_l = r[HS_BS2_p_L_m];
+    in[HS_BS2_LAW_IN_x1] = r[HS_BS2_y_m];
+    in[HS_BS2_LAW_IN_x2] = r[HS_BS2_v_m];
     in[HS_BS2_LAW_IN_x3] = p_l / p->m_over_a;
-    in[HS_BS2_LAW_IN_x4] = q->scale * r[HS_BS2_x_v];
-    in[HS_BS2_LAW_IN_x5] = q->scale * r[HS_BS2_v_v];
+    in[HS_BS2_LAW_IN_x4] = q->scale * r[HS_BS2_x_v_m];
+    in[HS_BS2_LAW_IN_x5] = q->scale * r[HS_BS2_v_v_m];
     for (int j = 0; j < 6; j++) in[HS_BS2_LAW_IN_theta_hat1 + j] = p->theta_hat[j];
     in[HS_BS2_LAW_IN_b_hat] = p->b_hat;
     in[HS_BS2_LAW_IN_lambda_hat] = p->lambda_hat;

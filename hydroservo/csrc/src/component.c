@@ -159,8 +159,7 @@ int hs_check_real(hs_instance *c, const hs_variable *v, double value)
         return hs_error(c, "%s %s = %g is not a finite number (%s)", kind, v->name, value, v->description);
     if (value < v->min || value > v->max) {
         /* a dimensionless value is printed without its unit "1" */
-        const char *sep = strcmp(v->unit, "1") == 0 ? "" : " ";
-        const char *unit = strcmp(v->unit, "1") == 0 ? "" : v->unit;
+        const char *unit = strcmp(v->unit, "1") == 0 ? "" : v->unit, *sep = *unit ? " " : "";
         return hs_error(c, "%s %s = %.10g%s%s is not physical: its range is [%g, %g]%s%s (%s)", kind, v->name, value,
                         sep, unit, v->min, v->max, sep, unit, v->description);
     }
@@ -282,10 +281,12 @@ static int check_outputs(hs_instance *c, const char *when)
         const hs_variable *v = &m->variables[i];
         if (v->causality != HS_OUTPUT || v->type != HS_REAL) continue;
         const double value = c->real[v->index];
-        if (!isfinite(value) || value < v->min || value > v->max)
-            return hs_error(c, "output %s = %.10g %s %s %s: its range is [%g, %g] %s (%s)", v->name, value, v->unit,
+        if (!isfinite(value) || value < v->min || value > v->max) {
+            const char *unit = strcmp(v->unit, "1") == 0 ? "" : v->unit, *sep = *unit ? " " : "";
+            return hs_error(c, "output %s = %.10g%s%s %s %s: its range is [%g, %g]%s%s (%s)", v->name, value, sep, unit,
                             isfinite(value) ? "left its physical range" : "is not a finite number", when, v->min,
-                            v->max, v->unit, v->description);
+                            v->max, sep, unit, v->description);
+        }
     }
     return HS_OK;
 }

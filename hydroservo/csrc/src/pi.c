@@ -26,7 +26,7 @@ static int pi_sample(hs_instance *c)
 {
     double *r = hs_real(c);
     pi_state *p = (pi_state *)hs_model_state(c);
-    const double e = r[HS_PI_y_r] - r[HS_PI_y];
+    const double e = r[HS_PI_y_r] - r[HS_PI_y_m];
     const double i_max = r[HS_PI_i_max], period = r[HS_PI_T_s];
     double u = r[HS_PI_K_p] * e + r[HS_PI_K_i] * p->integral;
     if (u > i_max) {

@@ -20,7 +20,23 @@
 #define WORK_BUDGET_FIXED 20000
 #define WORK_BUDGET_PER_SECOND 2e6
 
+/* The measurement outputs <name>_m, in the order of their sources */
+#define N_SENSED 7
+static const int sensed[N_SENSED] = {HS_PLANT_y, HS_PLANT_v, HS_PLANT_p_L, HS_PLANT_p_A, HS_PLANT_p_B,
+                                     HS_PLANT_x_v, HS_PLANT_v_v};
+static const int measured[N_SENSED] = {HS_PLANT_y_m, HS_PLANT_v_m, HS_PLANT_p_L_m, HS_PLANT_p_A_m, HS_PLANT_p_B_m,
+                                       HS_PLANT_x_v_m, HS_PLANT_v_v_m};
+
 typedef struct {
+    double lagged[N_SENSED];  /* each sensor's first-order lag */
+    double before[N_SENSED];  /* the physical values at the last communication point */
+    uint64_t rng;             /* splitmix64 state of the pressure noise */
+    int32_t modelled;
+    int32_t pad;
+} sensor_state;
+
+typedef struct {
+    sensor_state sensor;
     double s[HS_N_STATES];
     double atol[HS_N_STATES];
     double stroke;            /* |y| at which a chamber keeps 1 % of its mid-stroke volume */
@@ -45,6 +61,57 @@ static int outside_domain(const double *s, const void *context)
     if (!(s[HS_S_P_A] > p->floor)) return 1 + HS_S_P_A;
     if (!(s[HS_S_P_B] > p->floor)) return 1 + HS_S_P_B;
     return 0;
+}
+
+/* -- the sensors ------------------------------------------------------------------------------- */
+
+static uint64_t splitmix64(uint64_t *x)
+{
+    uint64_t z = (*x += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+}
+
+/* a standard normal number (Box-Muller on two uniform numbers in (0, 1)) */
+static double gaussian(uint64_t *x)
+{
+    const double u1 = ((double)(splitmix64(x) >> 11) + 0.5) * 0x1.0p-53;
+    const double u2 = ((double)(splitmix64(x) >> 11) + 0.5) * 0x1.0p-53;
+    return sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2);
+}
+
+/* The measurement outputs from the physical ones.  Ideal: the same.  Modelled: each value through a
+   first-order lag of time constant tau_sensor, exact for a signal linear in time over the step; then
+   the position quantised to y_resolution, and white noise of RMS p_noise on p_A and p_B (one new value
+   per communication point; p_L_m is p_A_m - p_B_m, as from two transducers). */
+static void sense(double *r, sensor_state *m, double h, int first)
+{
+    if (!m->modelled) {
+        for (int j = 0; j < N_SENSED; j++) r[measured[j]] = r[sensed[j]];
+        return;
+    }
+    const double tau = r[HS_PLANT_tau_sensor];
+    for (int j = 0; j < N_SENSED; j++) {
+        const double now = r[sensed[j]];
+        if (first || tau <= 0.0) {
+            m->lagged[j] = now;
+        } else {
+            const double a = h / tau, decay = exp(-a);
+            const double ramp = a > 1e-8 ? 1.0 - (1.0 - decay) / a : 0.5 * a;
+            m->lagged[j] = decay * m->lagged[j] + (1.0 - decay) * m->before[j] + ramp * (now - m->before[j]);
+        }
+        m->before[j] = now;
+        r[measured[j]] = m->lagged[j];
+    }
+    const double q = r[HS_PLANT_y_resolution];
+    if (q > 0.0) r[HS_PLANT_y_m] = q * nearbyint(r[HS_PLANT_y_m] / q);
+    const double noise = r[HS_PLANT_p_noise];
+    if (noise > 0.0) {
+        r[HS_PLANT_p_A_m] += noise * gaussian(&m->rng);
+        r[HS_PLANT_p_B_m] += noise * gaussian(&m->rng);
+    }
+    r[HS_PLANT_p_L_m] = r[HS_PLANT_p_A_m] - r[HS_PLANT_p_B_m];
 }
 
 static int plant_initialize(hs_instance *c)
@@ -89,6 +156,9 @@ static int plant_initialize(hs_instance *c)
     p->rodas.n = HS_N_STATES;
     p->rodas.h = 1e-4;
     hs_plant_variants[p->variant].outputs(p->s, r);
+    p->sensor.modelled = k[HS_PLANT_sensors] == HS_SENSORMODEL_MODELLED;
+    p->sensor.rng = (uint64_t)k[HS_PLANT_noise_seed] * 0x2545F4914F6CDD1DULL + 1u;
+    sense(r, &p->sensor, 0.0, 1);
     return HS_OK;
 }
 
@@ -101,6 +171,7 @@ static int plant_step(hs_instance *c, double t, double h)
     const int status = hs_rodas_advance(&p->rodas, p->s, h, r, eq->rhs, eq->jacobian, r[HS_PLANT_rtol], p->atol,
                                         budget, outside_domain, beyond_stroke, p);
     eq->outputs(p->s, r);
+    sense(r, &p->sensor, h, 0);
     switch (status) {
     case HS_RODAS_OK: return HS_OK;
     case HS_RODAS_STOPPED:
