@@ -352,6 +352,7 @@ def bs2_law() -> Law:
                {"branch": {"v": d.alpha_bar[2] + d.refs[3]}})
 
 
+@functools.cache
 def bs2of_law() -> Law:
     """BS2OF's law: BS2's design with the observer's disturbance estimate delta and a smooth branch S of f.
 

@@ -2,7 +2,8 @@
 
 ``cosim compare`` runs every registered controller against the realistic
 plant for the sinusoidal and the point-to-point reference, each also with the
-supply pressure halved (for RI), in parallel processes; computes every
+supply pressure halved (for RI) and with the Plant's sensor models on, in
+parallel processes; computes every
 criterion of :data:`hydrostudies.criteria.CRITERIA` over the entire run
 (t_s = 0) and the steady state (t_s = 10 s); and writes metrics.json / .csv /
 .md, bar charts like figures 11-13, tracking/error/input figures like figures
@@ -48,6 +49,7 @@ class Job:
     out_dir: str
     scenario: dict           # Scenario(**scenario)
     figures: bool
+    sensors: bool = False    # the Plant's sensor models on
 
     @property
     def name(self) -> str:
@@ -57,27 +59,32 @@ class Job:
         -------
         str
         """
-        return f"{self.controller}_{self.reference}" + ("_reduced_supply" if self.reduced else "")
+        return (f"{self.controller}_{self.reference}" + ("_reduced_supply" if self.reduced else "")
+                + ("_sensors" if self.sensors else ""))
 
 
 def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu") -> list[Job]:
-    """The comparison's runs: every controller on every reference, nominal and with half the supply pressure.
+    """The comparison's runs: every controller on every reference, nominal, with half the supply pressure, and
+    with the sensor models.
 
     Returns
     -------
     list of Job
     """
-    from hydroservo.models import PLANT
+    from hydroservo.models import PLANT, SENSORS
     supply = PLANT.variable("p_s").start
     work = []
     for name in controllers or list(CONTROLLERS):
         c = CONTROLLERS[name]
         for reference in REFERENCES:
-            for reduced in (False, True):
+            for reduced, sensors in ((False, False), (True, False), (False, True)):
                 parameters = {"Plant": {"p_s": REDUCED_SUPPLY * supply}} if reduced else {}
+                if sensors:
+                    parameters = {"Plant": {"sensors": SENSORS.value("modelled")}}
                 scenario = {"controller": name, "controller_fmu": c.fmu, "reference": reference,
                             "fmu_dir": str(fmu_dir), "parameters": parameters, "engine": engine}
-                work.append(Job(name, c.label, reference, reduced, str(out), scenario, not reduced))
+                work.append(Job(name, c.label, reference, reduced, str(out), scenario, not (reduced or sensors),
+                                sensors))
     return work
 
 
@@ -91,7 +98,7 @@ def run_job(job: Job) -> dict:
     from cosim import recording as rec_io
     from cosim.master import CoSimulationError
     result = {"job": job.name, "controller": job.controller, "label": job.label, "reference": job.reference,
-              "reduced": job.reduced, "error": None}
+              "reduced": job.reduced, "sensors": job.sensors, "error": None}
     runs = Path(job.out_dir) / "runs"
     scenario = Scenario(**job.scenario)
     sink = rec_io.CsvSink(runs / f"{job.name}.csv", scenario.describe())
@@ -116,7 +123,7 @@ def table(results: list[dict]) -> dict:
     -------
     dict
     """
-    by = {(r["controller"], r["reference"], r["reduced"]): r for r in results}
+    by = {(r["controller"], r["reference"], r["reduced"]): r for r in results if not r.get("sensors")}
     controllers = list(dict.fromkeys(r["controller"] for r in results))
     run_names = [c.name for c in criteria.of_kind("run")]
     out = {}
@@ -133,6 +140,49 @@ def table(results: list[dict]) -> dict:
             baseline = out.get(BASELINE, {}).get(ref, {}).get(w)
             for c in controllers:
                 out[c][ref][w] = criteria.with_composite(out[c][ref][w], baseline)
+    return out
+
+
+def sensor_table(results: list[dict]) -> dict:
+    """controller -> reference -> window -> run criterion -> value, with the sensor models on (NaN if it failed).
+
+    Returns
+    -------
+    dict
+    """
+    names = [c.name for c in criteria.of_kind("run")]
+    out = {}
+    for r in results:
+        if r.get("sensors"):
+            for w in WINDOWS:
+                values = r["windows"][w] if not r["error"] else dict.fromkeys(names, math.nan)
+                out.setdefault(r["controller"], {}).setdefault(r["reference"], {})[w] = dict(values)
+    return out
+
+
+def beyond_the_paper(t: dict, sensed: dict) -> list[dict]:
+    """BS2OF's targets (docs/bs2of.md) that the comparison measures, each met or not.
+
+    Returns
+    -------
+    list of dict
+    """
+    if not {"bs1", "bs2", "bs2of"} <= set(t):
+        return []
+    out = []
+    mpa = {c: [t[c][ref]["entire"]["MPA"] for ref in REFERENCES] for c in ("bs1", "bs2", "bs2of")}
+    met = [a <= 1.5 * b and a < c for a, b, c in zip(mpa["bs2of"], mpa["bs2"], mpa["bs1"])]
+    out.append({"claim": "BS2OF's MPA is at most 1.5 times BS2's and below BS1's (entire run)",
+                "reproduced": all(met),
+                "evidence": "BS2OF " + ", ".join(f"{1e3 * x:.3g}" for x in mpa["bs2of"]) + " mm; BS2 "
+                            + ", ".join(f"{1e3 * x:.3g}" for x in mpa["bs2"]) + " mm; BS1 "
+                            + ", ".join(f"{1e3 * x:.3g}" for x in mpa["bs1"]) + " mm (sinusoidal, point-to-point)"})
+    if {"bs2", "bs2of"} <= set(sensed):
+        with_ = {c: [sensed[c][ref]["entire"]["MPA"] for ref in REFERENCES] for c in ("bs2", "bs2of")}
+        out.append({"claim": "with the sensor models, BS2OF's MPA is below BS2's (entire run)",
+                    "reproduced": all(a < b for a, b in zip(with_["bs2of"], with_["bs2"])),
+                    "evidence": "BS2OF " + ", ".join(f"{1e3 * x:.3g}" for x in with_["bs2of"]) + " mm; BS2 "
+                                + ", ".join(f"{1e3 * x:.3g}" for x in with_["bs2"]) + " mm"})
     return out
 
 
@@ -182,17 +232,22 @@ def _label(c: str) -> str:
     return CONTROLLERS[c].label if c in CONTROLLERS else c
 
 
-def write_tables(t: dict, out: Path) -> None:
-    """metrics.json, metrics.csv and metrics.md."""
+def write_tables(t: dict, out: Path, sensed: dict | None = None) -> None:
+    """metrics.json, metrics.csv and metrics.md (the runs with the sensor models as windows ``<window>_sensors``)."""
     units = {c.name: c.unit for c in criteria.CRITERIA.values()}
-    (out / "metrics.json").write_text(json.dumps({"units": units, "windows": WINDOWS, "values": t}, indent=2,
-                                                 allow_nan=True))
+    (out / "metrics.json").write_text(json.dumps({"units": units, "windows": WINDOWS, "values": t,
+                                                  "with_sensors": sensed or {}}, indent=2, allow_nan=True))
     rows = ["controller,reference,window,criterion,value,unit"]
     for c, refs in t.items():
         for ref, ws in refs.items():
             for w, vs in ws.items():
                 for k, criterion in criteria.CRITERIA.items():
                     rows.append(f"{c},{ref},{w},{k},{vs[k]:.10g},{criterion.unit}")
+    for c, refs in (sensed or {}).items():
+        for ref, ws in refs.items():
+            for w, vs in ws.items():
+                for k, value in vs.items():
+                    rows.append(f"{c},{ref},{w}_sensors,{k},{value:.10g},{criteria.CRITERIA[k].unit}")
     (out / "metrics.csv").write_text("\n".join(rows) + "\n")
     (out / "metrics.md").write_text(markdown_table(t))
 
@@ -250,7 +305,26 @@ def bar_charts(t: dict, out: Path) -> list[Path]:
     return paths
 
 
-def report(t: dict, results: list[dict], out: Path, wall: float) -> Path:
+def sensor_markdown(t: dict, sensed: dict) -> str:
+    """The run criteria over the entire run without and with the sensor models (lengths in mm).
+
+    Returns
+    -------
+    str
+    """
+    shown = criteria.of_kind("run")
+    lines = ["| controller | reference | " + " | ".join(f"{c.heading}, ideal | with sensors" for c in shown) + " |",
+             "|---|---|" + "---|---|" * len(shown)]
+    for c in sensed:
+        for ref in REFERENCES:
+            a, b = t[c][ref]["entire"], sensed[c][ref]["entire"]
+            show = lambda k, x: k.show(x) if k.shown[0] else f"{x:.3g}"  # noqa: E731
+            lines.append(f"| {_label(c)} | {REFERENCE_LABELS[ref]} | " + " | ".join(
+                f"{show(k, a[k.name])} | {show(k, b[k.name])}" for k in shown) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | None = None) -> Path:
     """report.md: the criteria, the figures, the paper's claims.
 
     Returns
@@ -271,7 +345,16 @@ def report(t: dict, results: list[dict], out: Path, wall: float) -> Path:
     lines += [f"| {c.name}, {c.title} | {c.definition} | {c.unit} |" for c in criteria.CRITERIA.values()]
     lines += ["", "RI halves the plant's supply pressure without telling the controllers.  CI is relative to the "
               f"{_label(BASELINE)}; below 1 is better.  docs/criteria.md has the details.", "",
-              markdown_table(t), "## Figures 11 to 13", ""]
+              markdown_table(t)]
+    if sensed:
+        from hydroservo.models import PLANT
+        q, n, tau = (PLANT.variable(k).start for k in ("y_resolution", "p_noise", "tau_sensor"))
+        lines += ["## With the sensor models", "",
+                  f"The same runs with the Plant's sensor models on (`Plant.sensors = modelled`): the position "
+                  f"quantised to {1e6 * q:g} µm, white noise of {n / 1e5:g} bar RMS on each chamber pressure "
+                  f"(seeded), a first-order lag of {1e3 * tau:g} ms on every measurement.  The criteria are of the "
+                  "true position.", "", sensor_markdown(t, sensed)]
+    lines += ["## Figures 11 to 13", ""]
     lines += [f"![{c.name}]({c.name.lower()}.png)" for c in criteria.CRITERIA.values() if c.figure]
     lines += ["", "## Figures 5 to 10: tracking, tracking error and valve input", ""]
     for c in t:
@@ -290,6 +373,12 @@ def report(t: dict, results: list[dict], out: Path, wall: float) -> Path:
         if not all(item["reproduced"] for item in verdicts):
             lines += ["What was tried for the claims not reproduced, and why they may differ: the section "
                       "\"The paper's claims\" of docs/criteria.md (`python benchmarks/claims.py` reruns it).", ""]
+    beyond = beyond_the_paper(t, sensed or {})
+    if beyond:
+        lines += ["## Beyond the paper: BS2OF's targets", ""]
+        lines += [f"* **{'met' if item['reproduced'] else 'not met'}**: {item['claim']}. {item['evidence']}."
+                  for item in beyond]
+        lines += ["", "Its other targets (still holds, no chatter, failures) are measured in docs/bs2of.md.", ""]
     if failed:
         lines += ["## Runs that failed", ""] + [f"* {r['job']}: {r['error']}" for r in failed] + [""]
     lines.append(f"{len(results)} runs, {wall:.1f} s wall time in all; recordings in runs/.")
@@ -330,7 +419,8 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     order = {job.name: i for i, job in enumerate(work)}
     results.sort(key=lambda r: order[r["job"]])
     t = table(results)
-    write_tables(t, out)
+    sensed = sensor_table(results)
+    write_tables(t, out, sensed)
     bar_charts(t, out)
-    report(t, results, out, time.perf_counter() - wall0)
+    report(t, results, out, time.perf_counter() - wall0, sensed)
     return t, results

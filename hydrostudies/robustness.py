@@ -525,6 +525,7 @@ class Cluster:
                                          dashboard_address=None, silence_logs=logging.ERROR)
             self.client = Client(self._cluster)
         else:
+            _reachable(self.scheduler)
             try:
                 self.client = Client(self.scheduler, timeout="5s")
             except (OSError, TimeoutError, ValueError) as err:
@@ -559,6 +560,19 @@ class Cluster:
         finally:
             for future in futures:
                 future.cancel()
+
+
+def _reachable(address: str) -> None:
+    """Refuse at once a tcp:// scheduler that nothing listens at (Dask would retry until its timeout)."""
+    import socket
+    from urllib.parse import urlsplit
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme != "tcp" or not parts.hostname or parts.port is None:
+        return  # another protocol or no port: Dask's own connection decides
+    try:
+        socket.create_connection((parts.hostname, parts.port), timeout=5).close()
+    except OSError as err:
+        raise StudyError(f"--scheduler {address}: cannot reach the Dask scheduler ({err.strerror or err})") from None
 
 
 def _key(task: dict) -> str:

@@ -49,7 +49,9 @@ def _command_line_cases(native):
             if v.causality != "parameter":
                 continue
             key = f"{model}.{v.name}"
-            values = {"String": ["1 x"]}.get(v.type, ["abc", "nan", "1e400"])
+            # not a number, and beyond the range, for every parameter; NaN and overflow for the Plant's
+            # (the same check answers them in every model, and the FMI catalogue tries them all)
+            values = {"String": ["1 x"]}.get(v.type, ["abc", "nan", "1e400"] if model == "Plant" else ["abc"])
             if v.type == "Real":
                 values.append(repr(float(v.max) * 10 + 1))
             if v.type in ("Integer", "Enumeration"):

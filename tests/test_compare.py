@@ -67,7 +67,10 @@ def test_cosim_compare_writes_the_report_and_its_parts(fmu_dir, tmp_path):
                 assert set(values[c][ref][w]) == set(CRITERIA)
                 assert all(math.isfinite(x) for x in values[c][ref][w].values())
     csv_rows = (out / "metrics.csv").read_text().splitlines()
-    assert len(csv_rows) == 1 + len(CONTROLLERS) * 2 * 2 * len(CRITERIA)
+    runs = [c for c in CRITERIA.values() if c.kind == "run"]
+    # every criterion per controller, reference and window; the run criteria again with the sensor models
+    assert len(csv_rows) == 1 + len(CONTROLLERS) * 2 * 2 * (len(CRITERIA) + len(runs))
+    assert any(",entire_sensors,MPA," in row for row in csv_rows)
     for name in ("apa.png", "mpa.png", "wpa.png", "metrics.md", "report.md"):
         assert (out / name).stat().st_size > 0
     for c in CONTROLLERS:
