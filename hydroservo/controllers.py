@@ -278,6 +278,18 @@ def _backstepping_variables(n_steps, gains, adapt, gamma, model_names, measureme
     )
 
 
+def _valve_design_parameters() -> tuple:
+    """The parameters of the designs with valve dynamics (BS2, BS2OF) beyond BS1's."""
+    return (real("gamma_b", "parameter", "1", "adaptation gain of b_hat (SI values; the paper's single gamma is "
+                 "gamma_b = gamma)", BS2_GAMMA_B, 0.0, 1e20),
+            real("spool_scale", "parameter", "1/m", "the design's spool coordinates are spool_scale times the spool "
+                 "position and velocity (1e3 is the paper's mm)", BS2_SPOOL_SCALE, 1.0, 1e9))
+
+
+def _b_hat() -> Variable:
+    return diagnostic("b_hat", "m/(s3.Pa^0.5)", "estimate of b (for the design's scaled spool coordinate)")
+
+
 BS1 = register(Controller(
     name="bs1",
     spec=ModelSpec(
@@ -303,14 +315,8 @@ BS2 = register(Controller(
         variables=_backstepping_variables(
             5, BS2_GAINS, BS2_ADAPT, BS2_GAMMA, BS2_MODEL, ("y", "v", "p_L", "x_v", "v_v"), 6,
             ("m", "m/s", "m/s2", "1", "1/s"), "s3.Pa^0.5/m",
-            extra_parameters=(
-                real("gamma_b", "parameter", "1", "adaptation gain of b_hat (SI values; the paper's single gamma is "
-                     "gamma_b = gamma)", BS2_GAMMA_B, 0.0, 1e20),
-                real("spool_scale", "parameter", "1/m", "the design's spool coordinates are spool_scale times the "
-                     "spool position and velocity (1e3 is the paper's mm)", BS2_SPOOL_SCALE, 1.0, 1e9),
-            ),
-            extra_outputs=(diagnostic("b_hat", "m/(s3.Pa^0.5)",
-                                      "estimate of b (for the design's scaled spool coordinate)"),)),
+            extra_parameters=_valve_design_parameters(),
+            extra_outputs=(_b_hat(),)),
         sources=("src/bs2.c", "src/backstepping.c", "generated/bs2_law.c"),
     ),
     label="BS2",
@@ -330,9 +336,7 @@ BS2OF = register(Controller(
             5, BS2OF_GAINS, BS2OF_ADAPT, BS2_GAMMA, BS2_MODEL, ("y", "p_L"), 6,
             ("m", "m/s", "m/s2", "1", "1/s"), "s3.Pa^0.5/m",
             extra_parameters=(
-                real("gamma_b", "parameter", "1", "adaptation gain of b_hat (SI values)", BS2_GAMMA_B, 0.0, 1e20),
-                real("spool_scale", "parameter", "1/m", "the design's spool coordinates are spool_scale times the "
-                     "spool position and velocity", BS2_SPOOL_SCALE, 1.0, 1e9),
+                *_valve_design_parameters(),
                 real("omega_o", "parameter", "rad/s", "bandwidth of the observer of position, velocity and "
                      "disturbance (its three poles at exp(-omega_o T_s))", BS2OF_OBSERVER_BANDWIDTH, 1.0, 1e5),
                 real("x_w", "parameter", "m", "width of the smooth branch of f, as a spool opening: "
@@ -343,7 +347,7 @@ BS2OF = register(Controller(
                      "value (0: no adaptation)", BS2OF_PROJECTION, 0.0, 0.99),
             ),
             extra_outputs=(
-                diagnostic("b_hat", "m/(s3.Pa^0.5)", "estimate of b (for the design's scaled spool coordinate)"),
+                _b_hat(),
                 diagnostic("v_hat", "m/s", "observer's estimate of the piston velocity", -1e3, 1e3),
                 diagnostic("x_v_hat", "m", "estimate of the spool position (the valve model driven by the command)",
                            -0.1, 0.1),

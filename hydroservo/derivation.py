@@ -211,44 +211,33 @@ def derive_bs1() -> Design:
     return d
 
 
-def derive_bs2() -> Design:
-    """Extended tuning-function design of section 4 (eqs. 46-77) from the model (41)-(45).
+def _valve_steps(d: Design, model: dict, u) -> Design:
+    """Steps 1 to 5 of the designs with valve dynamics (BS2, BS2OF) on ``model``, filling ``d``.
 
-    Beyond BS1: b f(x3) multiplies the state x4, so its estimate b^ enters
-    (tuning functions pi, update law for b^), and the virtual controls
-    alpha3, alpha4 depend on f(x3), whose derivative the CAS takes.  The
-    adaptation gain of b^ is gamma_b; the paper uses one gamma for b^ and
-    lambda^, which is gamma_b = gamma.
+    Beyond BS1: b f(x3) multiplies the state x4, so its estimate b^ enters (tuning functions
+    pi, update law for b^), and the virtual controls alpha3, alpha4 depend on f, whose
+    derivatives the CAS takes (through the smooth branch S as well for BS2OF, :func:`_total`).
 
     Returns
     -------
     Design
     """
-    x = list(sp.symbols("x1:6", real=True))
-    theta = list(sp.symbols("theta1:7", real=True))
-    theta_hat = list(sp.symbols("theta_hat1:7", real=True))
-    refs = list(sp.symbols("yr0:6", real=True))
-    gains = list(sp.symbols("L1:6", positive=True))
-    adapt = list(sp.symbols("Gamma1:7", positive=True))
-    gamma, gamma_b, b, f, m_over_a = sp.symbols("gamma gamma_b b f M_over_A", positive=True)
-    s = sp.Symbol("s", real=True)
-    lam_hat, b_hat, u = sp.symbols("lambda_hat b_hat u", real=True)
-    d = Design("BS2", x, theta, theta_hat, refs, gains, adapt, gamma, b, f, s, m_over_a,
-               estimates={"b_hat": (b_hat, b, 1 / gamma_b), "lambda_hat": (lam_hat, 1 / b, b / gamma)},
-               gamma_b=gamma_b)
-    x1, x2, x3, x4, x5 = x
-    phi2, phi3, phi5 = [x1, x2, 0, 0, 0, 0], [0, 0, x2, x3, 0, 0], [0, 0, 0, 0, x4, x5]
-    model = {x1: x2, x2: x3 + _dot(phi2, theta), x3: b * f * x4 + _dot(phi3, theta), x4: x5,
-             x5: u + _dot(phi5, theta)}
+    x1, x2, x3, x4, x5 = d.x
+    theta, theta_hat, refs, gains, adapt = d.theta, d.theta_hat, d.refs, d.gains, d.adapt
+    gamma, gamma_b, b, f = d.gamma, d.gamma_b, d.b, d.f
+    b_hat, lam_hat = d.estimates["b_hat"][0], d.estimates["lambda_hat"][0]
+    partial = (lambda e, q: _total(e, q, d)) if d.smooth is not None else sp.diff
     th_rates = sp.symbols("theta_hat_dot1:7", real=True)
     b_rate, lam_rate = sp.symbols("b_hat_dot lambda_hat_dot", real=True)
     rates = {**dict(zip(theta_hat, th_rates)), b_hat: b_rate, lam_hat: lam_rate}
     z1, z2, z3, alpha1, alpha2, v3, omega2, omega3, tau3, _ = _first_three_steps(d, model, x4, lam_hat, rates)
+    if d.smooth is not None:
+        d.w = lam_hat * v3                          # S's argument: known before f (the branch function)
     lam_law = -gamma * v3 * z3                      # as BS1: lambda~ appears in z3' only
     alpha3 = lam_hat * v3 / f                       # the whole virtual control of x4
     z4 = x4 - alpha3
     pi3 = f * z3 * z4                               # z3' holds b~ f z4
-    grad2 = [sp.diff(alpha2, t) * g for t, g in zip(theta_hat, adapt)]   # d alpha2/d theta^ Gamma
+    grad2 = [sp.diff(alpha2, t) * g for t, g in zip(theta_hat, adapt)]   # d alpha2/d theta^ Gamma (no f in it)
 
     def split(expr):
         """(known part, omega, coefficient of b~) of an expression affine in theta and b."""
@@ -273,7 +262,7 @@ def derive_bs2() -> Design:
     known5, omega5, p5 = split(e5)
     tau5 = [t + w * z5 for t, w in zip(tau4, omega5)]
     pi5 = pi4 + p5 * z5
-    grad3 = [sp.diff(alpha3, t) * g for t, g in zip(theta_hat, adapt)]
+    grad3 = [partial(alpha3, t) * g for t, g in zip(theta_hat, adapt)]  # BS2OF: through f and S as well
     sigma35 = -_dot(grad2, omega5)
     sigma45 = -_dot(grad3, omega5)
     theta_law = [g * t for g, t in zip(adapt, tau5)]
@@ -294,6 +283,57 @@ def derive_bs2() -> Design:
                  **{f"theta_hat_dot{j + 1}": e for j, e in enumerate(theta_law)},
                  "b_hat_dot": b_law, "lambda_hat_dot": lam_law}
     return d
+
+
+def _valve_design(name: str, smooth: bool) -> Design:
+    """The symbols and model (41)-(45) of a design with valve dynamics, derived by :func:`_valve_steps`.
+
+    ``smooth`` (BS2OF): the disturbance term delta in x2' and the smooth branch S of f, instead of
+    the branch s = +-1 of BS2.
+
+    Returns
+    -------
+    Design
+    """
+    x = list(sp.symbols("x1:6", real=True))
+    theta = list(sp.symbols("theta1:7", real=True))
+    theta_hat = list(sp.symbols("theta_hat1:7", real=True))
+    refs = list(sp.symbols("yr0:6", real=True))
+    gains = list(sp.symbols("L1:6", positive=True))
+    adapt = list(sp.symbols("Gamma1:7", positive=True))
+    gamma, gamma_b, b, f, m_over_a = sp.symbols("gamma gamma_b b f M_over_A", positive=True)
+    lam_hat, b_hat, u = sp.symbols("lambda_hat b_hat u", real=True)
+    estimates = {"b_hat": (b_hat, b, 1 / gamma_b), "lambda_hat": (lam_hat, 1 / b, b / gamma)}
+    if smooth:
+        width = sp.Symbol("width", positive=True)
+        branch, delta = sp.symbols("S delta", real=True)
+        d = Design(name, x, theta, theta_hat, refs, gains, adapt, gamma, b, f, sp.Integer(1), m_over_a,
+                   estimates=estimates, gamma_b=gamma_b, smooth=branch, width=width, delta=delta)
+    else:
+        delta = 0
+        d = Design(name, x, theta, theta_hat, refs, gains, adapt, gamma, b, f, sp.Symbol("s", real=True),
+                   m_over_a, estimates=estimates, gamma_b=gamma_b)
+    x1, x2, x3, x4, x5 = x
+    phi2, phi3, phi5 = [x1, x2, 0, 0, 0, 0], [0, 0, x2, x3, 0, 0], [0, 0, 0, 0, x4, x5]
+    model = {x1: x2, x2: x3 + _dot(phi2, theta) + delta, x3: b * f * x4 + _dot(phi3, theta), x4: x5,
+             x5: u + _dot(phi5, theta)}
+    return _valve_steps(d, model, u)
+
+
+def derive_bs2() -> Design:
+    """Extended tuning-function design of section 4 (eqs. 46-77) from the model (41)-(45).
+
+    Beyond BS1: b f(x3) multiplies the state x4, so its estimate b^ enters
+    (tuning functions pi, update law for b^), and the virtual controls
+    alpha3, alpha4 depend on f(x3), whose derivative the CAS takes.  The
+    adaptation gain of b^ is gamma_b; the paper uses one gamma for b^ and
+    lambda^, which is gamma_b = gamma.
+
+    Returns
+    -------
+    Design
+    """
+    return _valve_design("BS2", smooth=False)
 
 
 def derive_bs2of() -> Design:
@@ -314,74 +354,7 @@ def derive_bs2of() -> Design:
     -------
     Design
     """
-    x = list(sp.symbols("x1:6", real=True))
-    theta = list(sp.symbols("theta1:7", real=True))
-    theta_hat = list(sp.symbols("theta_hat1:7", real=True))
-    refs = list(sp.symbols("yr0:6", real=True))
-    gains = list(sp.symbols("L1:6", positive=True))
-    adapt = list(sp.symbols("Gamma1:7", positive=True))
-    gamma, gamma_b, b, f, m_over_a, width = sp.symbols("gamma gamma_b b f M_over_A width", positive=True)
-    smooth, delta = sp.symbols("S delta", real=True)
-    lam_hat, b_hat, u = sp.symbols("lambda_hat b_hat u", real=True)
-    d = Design("BS2OF", x, theta, theta_hat, refs, gains, adapt, gamma, b, f, sp.Integer(1), m_over_a,
-               estimates={"b_hat": (b_hat, b, 1 / gamma_b), "lambda_hat": (lam_hat, 1 / b, b / gamma)},
-               gamma_b=gamma_b, smooth=smooth, width=width, delta=delta)
-    x1, x2, x3, x4, x5 = x
-    phi2, phi3, phi5 = [x1, x2, 0, 0, 0, 0], [0, 0, x2, x3, 0, 0], [0, 0, 0, 0, x4, x5]
-    model = {x1: x2, x2: x3 + _dot(phi2, theta) + delta, x3: b * f * x4 + _dot(phi3, theta), x4: x5,
-             x5: u + _dot(phi5, theta)}
-    th_rates = sp.symbols("theta_hat_dot1:7", real=True)
-    b_rate, lam_rate = sp.symbols("b_hat_dot lambda_hat_dot", real=True)
-    rates = {**dict(zip(theta_hat, th_rates)), b_hat: b_rate, lam_hat: lam_rate}
-    z1, z2, z3, alpha1, alpha2, v3, omega2, omega3, tau3, _ = _first_three_steps(d, model, x4, lam_hat, rates)
-    d.w = lam_hat * v3                              # S's argument: known before f (the branch function)
-    lam_law = -gamma * v3 * z3
-    alpha3 = lam_hat * v3 / f
-    z4 = x4 - alpha3
-    pi3 = f * z3 * z4
-    grad2 = [sp.diff(alpha2, t) * g for t, g in zip(theta_hat, adapt)]   # alpha2 holds neither f nor S
-
-    def split(expr):
-        omega = [sp.diff(expr, t) for t in theta]
-        pb = sp.diff(expr, b)
-        return expr.xreplace({**dict(zip(theta, theta_hat)), b: b_hat}), omega, pb
-
-    z5s, a4s = sp.symbols("z5 alpha4")
-    e4 = _derivative(z4, d, model, rates)
-    known4, omega4, p4 = split(e4)
-    tau4 = [t + w * z4 for t, w in zip(tau3, omega4)]
-    pi4 = pi3 + p4 * z4
-    sigma34 = -_dot(grad2, omega4)
-    known4 = known4.xreplace({**dict(zip(th_rates, [g * t for g, t in zip(adapt, tau4)])), lam_rate: lam_law})
-    known4 = known4.xreplace({x5: z5s + a4s})
-    alpha4 = _solve_linear(known4, a4s, -b_hat * f * z3 - gains[3] * z4 - sigma34 * z3 + z5s)
-    z5 = x5 - alpha4
-
-    e5 = _derivative(z5, d, model, rates)
-    known5, omega5, p5 = split(e5)
-    tau5 = [t + w * z5 for t, w in zip(tau4, omega5)]
-    pi5 = pi4 + p5 * z5
-    grad3 = [_total(alpha3, t, d) * g for t, g in zip(theta_hat, adapt)]  # through f and S as well
-    sigma35 = -_dot(grad2, omega5)
-    sigma45 = -_dot(grad3, omega5)
-    theta_law = [g * t for g, t in zip(adapt, tau5)]
-    b_law = gamma_b * pi5
-    known5 = known5.xreplace({**dict(zip(th_rates, theta_law)), b_rate: b_law, lam_rate: lam_law})
-    u_law = _solve_linear(known5, u, -z4 - gains[4] * z5 - sigma35 * z3 - sigma45 * z4)
-
-    d.z = [z1, z2, z3, z4, z5]
-    d.alpha_bar = [alpha1, alpha2, v3 - refs[3], alpha4, u_law]
-    d.omega = [[0] * 6, omega2, omega3, omega4, omega5]
-    d.pi = [pi3, pi4, pi5]
-    d.sigma = {"34": sigma34, "35": sigma35, "45": sigma45}
-    d.theta_hat_dot = theta_law
-    d.estimate_dots = {"b_hat": b_law, "lambda_hat": lam_law}
-    d.u = u_law
-    d.xdot = {xi: e.subs(u, u_law) for xi, e in model.items()}
-    d.outputs = {"u": u_law, "z1": z1, "z2": z2, "z3": z3, "z4": z4, "z5": z5,
-                 **{f"theta_hat_dot{j + 1}": e for j, e in enumerate(theta_law)},
-                 "b_hat_dot": b_law, "lambda_hat_dot": lam_law}
-    return d
+    return _valve_design("BS2OF", smooth=True)
 
 
 def paper_bs1(d: Design) -> dict:

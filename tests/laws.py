@@ -36,3 +36,24 @@ def design_parameters(controller: str) -> tuple[list[float], float]:
     n = 4 if controller == "BS1" else 6
     theta = [c.get(f"theta_hat{j}") for j in range(1, n + 1)]
     return theta, 1.0 / c.get("lambda_hat")
+
+
+def compiled_and_rendered_agree(name: str, cases: int = 100, seed: int = 5) -> None:
+    """The core's compiled law ``name`` (and its extra functions) and its Python rendering return the same
+    floats, bit for bit, at random gains and inputs."""
+    import random
+
+    from hydroservo.core import Law
+    functions = load(source(name), name)
+    constants_fn, rendered = functions[0], functions[1:]
+    law = codegen.LAWS[name]()
+    compiled = [Law(name)] + [Law(f"{name}_{key}") for key in sorted(law.extra)]
+    rng = random.Random(seed)
+    for _ in range(cases):
+        gains = [rng.uniform(0.1, 400.0) for _ in compiled[0].gains]
+        c_python = constants_fn(*gains)
+        c_core = compiled[0].constants(*gains)
+        assert list(c_core) == list(c_python)
+        inputs = [rng.uniform(-2.0, 2.0) for _ in compiled[0].inputs]
+        for core_function, python_function in zip(compiled, rendered):
+            assert list(core_function.evaluate(inputs, c_core)) == list(python_function(*inputs, *c_python))

@@ -146,17 +146,7 @@ def _uncertain_design():
 
 def test_c_law_computes_the_same_numbers_as_its_proven_rendering():
     """The core's compiled law and the Python rendering (proven above) return the same floats, bit for bit."""
-    from hydroservo.core import Law
-    constants_fn, law = laws.load(SOURCE, "bs1_law")[:2]
-    compiled = Law("bs1_law")
-    rng = random.Random(5)
-    for _ in range(200):
-        gains = [rng.uniform(0.1, 400.0) for _ in compiled.gains]
-        c_python = constants_fn(*gains)
-        c_core = compiled.constants(*gains)
-        assert list(c_core) == list(c_python)
-        inputs = [rng.uniform(-2.0, 2.0) for _ in compiled.inputs]
-        assert list(compiled.evaluate(inputs, c_core)) == list(law(*inputs, *c_python))
+    laws.compiled_and_rendered_agree("bs1_law", cases=200)
 
 
 def test_bs1_tracks_on_the_realistic_plant(fmu_dir):

@@ -91,19 +91,8 @@ def test_a_flipped_sign_breaks_the_identity():
 
 
 def test_c_law_computes_the_same_numbers_as_its_proven_rendering():
-    """The core's compiled law and branch and their Python rendering return the same floats, bit for bit."""
-    from hydroservo.core import Law
-    constants_fn, law, branch = laws.load(SOURCE, "bs2_law")
-    compiled, compiled_branch = Law("bs2_law"), Law("bs2_law_branch")
-    rng = random.Random(5)
-    for _ in range(100):
-        gains = [rng.uniform(0.1, 400.0) for _ in compiled.gains]
-        c_python = constants_fn(*gains)
-        c_core = compiled.constants(*gains)
-        assert list(c_core) == list(c_python)
-        inputs = [rng.uniform(-2.0, 2.0) for _ in compiled.inputs]
-        assert list(compiled.evaluate(inputs, c_core)) == list(law(*inputs, *c_python))
-        assert list(compiled_branch.evaluate(inputs, c_core)) == list(branch(*inputs, *c_python))
+    """The core's compiled law and the Python rendering (proven above) return the same floats, bit for bit."""
+    laws.compiled_and_rendered_agree("bs2_law", cases=100)
 
 
 def matched_closed_loop(start_theta, start_b, t_end=1.0):

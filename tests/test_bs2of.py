@@ -11,7 +11,7 @@ import sympy as sp
 import laws
 import lyapunov
 from hydroservo.controllers import BS2_SPOOL_SCALE, I_MAX
-from hydroservo.core import Instance, Law
+from hydroservo.core import Instance
 from hydrostudies import criteria
 from hydrostudies.scenarios import Scenario, spool_limit
 
@@ -114,17 +114,8 @@ def test_a_flipped_sign_breaks_the_identity():
 
 
 def test_c_law_computes_the_same_numbers_as_its_proven_rendering():
-    constants_fn, law, branch = laws.load(SOURCE, "bs2of_law")
-    compiled, compiled_branch = Law("bs2of_law"), Law("bs2of_law_branch")
-    rng = random.Random(6)
-    for _ in range(100):
-        gains = [rng.uniform(0.1, 400.0) for _ in compiled.gains]
-        c_python = constants_fn(*gains)
-        c_core = compiled.constants(*gains)
-        assert list(c_core) == list(c_python)
-        inputs = [rng.uniform(-2.0, 2.0) for _ in compiled.inputs]
-        assert list(compiled.evaluate(inputs, c_core)) == list(law(*inputs, *c_python))
-        assert list(compiled_branch.evaluate(inputs, c_core)) == list(branch(*inputs, *c_python))
+    """The core's compiled law and the Python rendering (proven above) return the same floats, bit for bit."""
+    laws.compiled_and_rendered_agree("bs2of_law", cases=100)
 
 
 # -- the observer --------------------------------------------------------------------------------

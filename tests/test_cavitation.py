@@ -14,6 +14,7 @@ from hydroservo.core import CoreError
 from hydroservo.models import HYDRAULICS, PLANT
 from hydroservo.plant import Equations, Plant
 from hydrostudies.scenarios import Scenario
+from test_plant import jacobian_error
 
 AERATED, CONSTANT = HYDRAULICS.value("two_chamber_aerated"), HYDRAULICS.value("two_chamber")
 Y, V, PA, PB, XV, VV, Z = range(layout.N_STATES)
@@ -179,14 +180,5 @@ def test_jacobian_near_the_floor_and_in_the_dissolution_band(friction, valve):
         pressures = floor + 10 ** rng.uniform(2.5, 6.5, size=2)
         s = np.array([rng.uniform(-0.1, 0.1), rng.uniform(-0.5, 0.5), *pressures, rng.uniform(-4e-3, 4e-3),
                       rng.uniform(-0.3, 0.3), rng.uniform(-3e-5, 3e-5)])
-        i_v = rng.uniform(-4e-3, 4e-3)
-        jac = eq.jacobian(s, i_v)
-        numeric = np.empty((7, 7))
-        for j in range(7):
-            d = 1e-7 * (abs(s[j] - floor) if j in (PA, PB) else max(abs(s[j]), layout.STATE_SCALE[j]))
-            sp, sm = s.copy(), s.copy()
-            sp[j] += d
-            sm[j] -= d
-            numeric[:, j] = (eq.rhs(sp, i_v) - eq.rhs(sm, i_v)) / (2 * d)
-        row_scale = np.abs(numeric).max(axis=1, keepdims=True) + 1e-300
-        assert np.max(np.abs(jac - numeric) / row_scale) < 1e-5
+        step = lambda j, s: 1e-7 * (abs(s[j] - floor) if j in (PA, PB) else max(abs(s[j]), layout.STATE_SCALE[j]))  # noqa: E731
+        assert jacobian_error(eq, s, rng.uniform(-4e-3, 4e-3), step) < 1e-5

@@ -24,22 +24,27 @@ def random_state(rng, hydraulics):
     return s
 
 
+def jacobian_error(eq, s, i_v, step=None) -> float:
+    """The generated Jacobian against central differences: the largest difference relative to its row."""
+    jac = eq.jacobian(s, i_v)
+    numeric = np.empty((7, 7))
+    for j in range(7):
+        d = step(j, s) if step else 1e-7 * max(abs(s[j]), layout.STATE_SCALE[j])
+        sp, sm = s.copy(), s.copy()
+        sp[j] += d
+        sm[j] -= d
+        numeric[:, j] = (eq.rhs(sp, i_v) - eq.rhs(sm, i_v)) / (2 * d)
+    row_scale = np.abs(numeric).max(axis=1, keepdims=True) + 1e-300
+    return float(np.max(np.abs(jac - numeric) / row_scale))
+
+
 @pytest.mark.parametrize("modes", layout.VARIANTS)
 def test_jacobian_matches_central_differences(plant_values, modes):
     eq = Equations(plant_values, *modes)
     rng = np.random.default_rng(3)
     for _ in range(100):
         s, i_v = random_state(rng, modes[1]), rng.uniform(-4e-3, 4e-3)
-        jac = eq.jacobian(s, i_v)
-        numeric = np.empty((7, 7))
-        for j in range(7):
-            d = 1e-7 * max(abs(s[j]), layout.STATE_SCALE[j])
-            sp, sm = s.copy(), s.copy()
-            sp[j] += d
-            sm[j] -= d
-            numeric[:, j] = (eq.rhs(sp, i_v) - eq.rhs(sm, i_v)) / (2 * d)
-        row_scale = np.abs(numeric).max(axis=1, keepdims=True) + 1e-300
-        assert np.max(np.abs(jac - numeric) / row_scale) < 1e-5
+        assert jacobian_error(eq, s, i_v) < 1e-5
 
 
 def test_two_chamber_model_reduces_to_load_pressure_model(plant_values):
