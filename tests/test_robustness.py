@@ -196,6 +196,13 @@ def test_a_study_runs_on_real_dask_scheduler_and_worker_processes(tmp_path):
     address = f"tcp://127.0.0.1:{port}"
     scheduler = subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline:  # the scheduler listens once it has started
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            break
+        except OSError:
+            time.sleep(0.1)
     workers = [subprocess.Popen([str(dask), "worker", address, "--nthreads", "1", "--no-dashboard",
                                  "--name", f"w{k}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                 cwd=tmp_path) for k in range(2)]
