@@ -38,7 +38,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.str import StrPrinter
 
 from . import controllers, derivation, layout, plant_model
-from .models import PLANT, REFERENCE
+from .models import MEASURED_SIGNALS, PLANT, REFERENCE
 from .parameters import table_1_si
 from .spec import ModelSpec
 
@@ -456,7 +456,7 @@ def _plant_c() -> tuple[str, str]:
     notice = NOTICE.format(source="the symbolic plant in hydroservo/plant_model.py")
     n = layout.N_STATES
     h = [f"/* The plant's right-hand side, Jacobian and outputs, one set per variant.\n * {notice} */",
-         "#ifndef HS_PLANT_EQUATIONS_H", "#define HS_PLANT_EQUATIONS_H", "",
+         "#ifndef HS_PLANT_EQUATIONS_H", "#define HS_PLANT_EQUATIONS_H", "", '#include "plant_vars.h"', "",
          f"enum {{ {', '.join(f'HS_S_{name.upper()} = {i}' for i, name in enumerate(layout.STATES))}, "
          f"HS_N_STATES = {n} }};",
          f"enum {{ HS_PLANT_N_VARIANTS = {len(layout.VARIANTS)} }};",
@@ -465,6 +465,10 @@ def _plant_c() -> tuple[str, str]:
          f"    (((friction) * {len(plant_model.HYDRAULICS.items)} + (hydraulics)) * {len(plant_model.VALVE.items)}"
          " + (valve))",
          f"static const double hs_state_scale[HS_N_STATES] = {{{', '.join(_c_number(x) for x in layout.STATE_SCALE)}}};",
+         "/* each measured signal: its physical output and the output its sensor reports */",
+         f"enum {{ HS_PLANT_N_SENSED = {len(MEASURED_SIGNALS)} }};",
+         "static const int hs_plant_sensed[HS_PLANT_N_SENSED][2] = {"
+         + ", ".join(f"{{HS_PLANT_{n}, HS_PLANT_{n}_m}}" for n in MEASURED_SIGNALS) + "};",
          "",
          "typedef struct {",
          "    const char *name;",

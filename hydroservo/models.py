@@ -72,6 +72,33 @@ def physical(name: str, description: str | None = None, start: float | None = No
     return real(name, "parameter", unit, description or text, default if start is None else start, lo, hi)
 
 
+#: The Plant's physical outputs (the sensors' outputs <name>_m follow F_fric, before the flows).
+_PHYSICAL_OUTPUTS = (
+    real("y", "output", "m", "piston (load) position", None, -10.0, 10.0),
+    real("v", "output", "m/s", "piston velocity", None, -1e3, 1e3),
+    real("p_L", "output", "Pa", "load pressure p_A - p_B", None, -1e9, 1e9),
+    real("x_v", "output", "m", "valve spool opening (limited to +-x_v_max)", None, -0.1, 0.1),
+    real("v_v", "output", "m/s", "valve spool velocity (0 for the proportional valve)", None, -1e3, 1e3),
+    real("p_A", "output", "Pa",
+         "gauge pressure in chamber A (load-pressure model: mean of supply and tank plus p_L/2)", None, -1e9, 1e9),
+    real("p_B", "output", "Pa",
+         "gauge pressure in chamber B (load-pressure model: mean of supply and tank minus p_L/2)", None, -1e9, 1e9),
+    real("beta_A", "output", "Pa", "effective bulk modulus of the oil in chamber A (beta without entrained air)",
+         None, 0.0, 1e10),
+    real("beta_B", "output", "Pa", "effective bulk modulus of the oil in chamber B (beta without entrained air)",
+         None, 0.0, 1e10),
+    real("F_fric", "output", "N", "friction force on the piston", None, -1e8, 1e8),
+    real("Q_A", "output", "m3/s", "valve flow into chamber A (load-pressure model: load flow Q_L)", None, -10.0, 10.0),
+    real("Q_B", "output", "m3/s", "valve flow out of chamber B (load-pressure model: load flow Q_L)", None, -10.0,
+         10.0),
+)
+_OUTPUT = {v.name: v for v in _PHYSICAL_OUTPUTS}
+#: What each sensor measures, in the order of the outputs <name>_m.
+_SENSED = {"y": "piston position", "v": "piston velocity", "p_L": "load pressure p_A_m - p_B_m",
+           "p_A": "gauge pressure in chamber A", "p_B": "gauge pressure in chamber B", "x_v": "spool opening",
+           "v_v": "spool velocity"}
+assert tuple(_SENSED) == MEASURED_SIGNALS
+
 PLANT = ModelSpec(
     name="Plant",
     description=("Hydraulic-mechanical system of the adaptive backstepping paper: servo valve, cylinder, "
@@ -117,32 +144,11 @@ PLANT = ModelSpec(
         enumeration("valve", "valve model", VALVE, "second_order"),
         real("i_v", "input", "A", "valve current", 0.0, -1.0, 1.0),
         real("F_ext", "input", "N", "external force on the load", 0.0, -1e7, 1e7),
-        real("y", "output", "m", "piston (load) position", None, -10.0, 10.0),
-        real("v", "output", "m/s", "piston velocity", None, -1e3, 1e3),
-        real("p_L", "output", "Pa", "load pressure p_A - p_B", None, -1e9, 1e9),
-        real("x_v", "output", "m", "valve spool opening (limited to +-x_v_max)", None, -0.1, 0.1),
-        real("v_v", "output", "m/s", "valve spool velocity (0 for the proportional valve)", None, -1e3, 1e3),
-        real("p_A", "output", "Pa",
-             "gauge pressure in chamber A (load-pressure model: mean of supply and tank plus p_L/2)", None, -1e9, 1e9),
-        real("p_B", "output", "Pa",
-             "gauge pressure in chamber B (load-pressure model: mean of supply and tank minus p_L/2)", None, -1e9, 1e9),
-        real("beta_A", "output", "Pa", "effective bulk modulus of the oil in chamber A (beta without entrained air)",
-             None, 0.0, 1e10),
-        real("beta_B", "output", "Pa", "effective bulk modulus of the oil in chamber B (beta without entrained air)",
-             None, 0.0, 1e10),
-        real("F_fric", "output", "N", "friction force on the piston", None, -1e8, 1e8),
-        *(real(f"{name}_m", "output", unit, f"{text} as its sensor measures it (the physical value when sensors = "
-               "ideal)", None, lo, hi)
-          for name, unit, text, lo, hi in (
-              ("y", "m", "piston position", -10.0, 10.0), ("v", "m/s", "piston velocity", -1e3, 1e3),
-              ("p_L", "Pa", "load pressure p_A_m - p_B_m", -1e9, 1e9),
-              ("p_A", "Pa", "gauge pressure in chamber A", -1e9, 1e9),
-              ("p_B", "Pa", "gauge pressure in chamber B", -1e9, 1e9),
-              ("x_v", "m", "spool opening", -0.1, 0.1), ("v_v", "m/s", "spool velocity", -1e3, 1e3))),
-        real("Q_A", "output", "m3/s", "valve flow into chamber A (load-pressure model: load flow Q_L)", None,
-             -10.0, 10.0),
-        real("Q_B", "output", "m3/s", "valve flow out of chamber B (load-pressure model: load flow Q_L)", None,
-             -10.0, 10.0),
+        *_PHYSICAL_OUTPUTS[:-2],
+        *(real(f"{name}_m", "output", _OUTPUT[name].unit, f"{text} as its sensor measures it (the physical value "
+               "when sensors = ideal)", None, _OUTPUT[name].min, _OUTPUT[name].max)
+          for name, text in _SENSED.items()),
+        *_PHYSICAL_OUTPUTS[-2:],
     ),
     sources=("src/plant.c", "src/rodas.c", "generated/plant_equations.c"),
     stop_time=5.0,

@@ -3,12 +3,17 @@
 #ifndef HS_PLANT_EQUATIONS_H
 #define HS_PLANT_EQUATIONS_H
 
+#include "plant_vars.h"
+
 enum { HS_S_Y = 0, HS_S_V = 1, HS_S_P_A = 2, HS_S_P_B = 3, HS_S_X_V = 4, HS_S_V_V = 5, HS_S_Z = 6, HS_N_STATES = 7 };
 enum { HS_PLANT_N_VARIANTS = 12 };
 /* the variant of (friction, hydraulics, valve) codes */
 #define HS_PLANT_VARIANT(friction, hydraulics, valve) \
     (((friction) * 3 + (hydraulics)) * 2 + (valve))
 static const double hs_state_scale[HS_N_STATES] = {0.01, 0.1, 1000000.0, 1000000.0, 0.001, 0.1, 1e-05};
+/* each measured signal: its physical output and the output its sensor reports */
+enum { HS_PLANT_N_SENSED = 7 };
+static const int hs_plant_sensed[HS_PLANT_N_SENSED][2] = {{HS_PLANT_y, HS_PLANT_y_m}, {HS_PLANT_v, HS_PLANT_v_m}, {HS_PLANT_p_L, HS_PLANT_p_L_m}, {HS_PLANT_p_A, HS_PLANT_p_A_m}, {HS_PLANT_p_B, HS_PLANT_p_B_m}, {HS_PLANT_x_v, HS_PLANT_x_v_m}, {HS_PLANT_v_v, HS_PLANT_v_v_m}};
 
 typedef struct {
     const char *name;

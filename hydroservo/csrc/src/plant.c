@@ -20,16 +20,9 @@
 #define WORK_BUDGET_FIXED 20000
 #define WORK_BUDGET_PER_SECOND 2e6
 
-/* The measurement outputs <name>_m, in the order of their sources */
-#define N_SENSED 7
-static const int sensed[N_SENSED] = {HS_PLANT_y, HS_PLANT_v, HS_PLANT_p_L, HS_PLANT_p_A, HS_PLANT_p_B,
-                                     HS_PLANT_x_v, HS_PLANT_v_v};
-static const int measured[N_SENSED] = {HS_PLANT_y_m, HS_PLANT_v_m, HS_PLANT_p_L_m, HS_PLANT_p_A_m, HS_PLANT_p_B_m,
-                                       HS_PLANT_x_v_m, HS_PLANT_v_v_m};
-
 typedef struct {
-    double lagged[N_SENSED];  /* each sensor's first-order lag */
-    double before[N_SENSED];  /* the physical values at the last communication point */
+    double lagged[HS_PLANT_N_SENSED];  /* each sensor's first-order lag (hs_plant_sensed: what it measures) */
+    double before[HS_PLANT_N_SENSED];  /* the physical values at the last communication point */
     uint64_t rng;             /* splitmix64 state of the pressure noise */
     int32_t modelled;
     int32_t pad;
@@ -88,12 +81,12 @@ static double gaussian(uint64_t *x)
 static void sense(double *r, sensor_state *m, double h, int first)
 {
     if (!m->modelled) {
-        for (int j = 0; j < N_SENSED; j++) r[measured[j]] = r[sensed[j]];
+        for (int j = 0; j < HS_PLANT_N_SENSED; j++) r[hs_plant_sensed[j][1]] = r[hs_plant_sensed[j][0]];
         return;
     }
     const double tau = r[HS_PLANT_tau_sensor];
-    for (int j = 0; j < N_SENSED; j++) {
-        const double now = r[sensed[j]];
+    for (int j = 0; j < HS_PLANT_N_SENSED; j++) {
+        const double now = r[hs_plant_sensed[j][0]];
         if (first || tau <= 0.0) {
             m->lagged[j] = now;
         } else {
@@ -102,7 +95,7 @@ static void sense(double *r, sensor_state *m, double h, int first)
             m->lagged[j] = decay * m->lagged[j] + (1.0 - decay) * m->before[j] + ramp * (now - m->before[j]);
         }
         m->before[j] = now;
-        r[measured[j]] = m->lagged[j];
+        r[hs_plant_sensed[j][1]] = m->lagged[j];
     }
     const double q = r[HS_PLANT_y_resolution];
     if (q > 0.0) r[HS_PLANT_y_m] = q * nearbyint(r[HS_PLANT_y_m] / q);
