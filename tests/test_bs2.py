@@ -46,25 +46,7 @@ def identity_residual(fns, state, gains, plant):
     if plant["p"] - s * plant["m_over_a"] * state["x3"] < 0.05 * plant["p"]:
         return None
     run = lambda st: law(*(st[k] for k in VARS), f_of(st), s, *consts)
-    out = run(state)
-    th, b, f = plant["theta"], plant["b"], f_of(state)
-    x = state
-    field = {"x1": x["x2"], "x2": x["x3"] + th[0] * x["x1"] + th[1] * x["x2"],
-             "x3": b * f * x["x4"] + th[2] * x["x2"] + th[3] * x["x3"], "x4": x["x5"],
-             "x5": out[0] + th[4] * x["x4"] + th[5] * x["x5"],
-             **{f"theta_hat{j + 1}": out[6 + j] for j in range(6)}, "b_hat": out[12], "lambda_hat": out[13],
-             **{f"yr{k}": x[f"yr{k + 1}"] for k in range(5)}}
-
-    def terms(st):
-        o = run(st)
-        parts = [z * z / 2 for z in o[1:6]]
-        parts += [(th[j] - st[f"theta_hat{j + 1}"]) ** 2 / (2 * gains[f"Gamma{j + 1}"]) for j in range(6)]
-        parts.append((b - st["b_hat"]) ** 2 / (2 * gains["gamma_b"]))
-        parts.append(b / (2 * gains["gamma"]) * (1 / b - st["lambda_hat"]) ** 2)
-        return parts
-    dterms = lyapunov.directional_derivative(terms, state, field)
-    target = -sum(gains[f"L{k}"] * out[k] ** 2 for k in range(1, 6))
-    return lyapunov.relative_residual(sum(dterms), dterms, target)
+    return lyapunov.valve_design_residual(run, state, gains, plant["theta"], plant["b"], f_of(state))
 
 
 def test_lyapunov_identity_holds_at_1000_random_points():
