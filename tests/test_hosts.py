@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import build_fmus
+from hydroservo.controllers import CONTROLLERS
 from hydroservo.models import PLANT
 from hydrostudies.scenarios import Scenario
 
@@ -52,15 +53,16 @@ def loop_digest(fmu_dir) -> dict:
 @pytest.mark.parametrize("version", VERSIONS)
 def test_a_bare_python_host_runs_any_fmus_in_any_order_and_two_builds(fmu_dir, other_build, version):
     python = host_environment(version)
-    result = subprocess.run([str(python), str(HERE / "hosts" / "python_host.py"), str(fmu_dir), str(other_build)],
-                            capture_output=True, text=True, timeout=600, cwd=str(CACHE))
+    names = ["Plant", "Reference", *(c.fmu for c in CONTROLLERS.values())]
+    result = subprocess.run([str(python), str(HERE / "hosts" / "python_host.py"), str(fmu_dir), str(other_build),
+                             ",".join(names)], capture_output=True, text=True, timeout=600, cwd=str(CACHE))
     assert result.returncode == 0, result.stderr[-3000:]
     out = json.loads(result.stdout.splitlines()[-1])
     assert out["python"].startswith(version) and not out["project_importable"]
     failures = {k: v["error"] for group in ("defaults", "pairs", "builds") for k, v in out[group].items()
                 if not v["ok"]}
     assert not failures
-    assert len(out["pairs"]) == 20
+    assert len(out["pairs"]) == len(names) * (len(names) - 1)
     ours, theirs, ours_again = out["builds"]["simulate_fmu"]["value"]
     assert ours == ours_again and ours != theirs  # each build ran its own defaults
     a, b = out["builds"]["fmu2slave"]["value"]

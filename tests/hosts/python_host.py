@@ -23,6 +23,7 @@ import numpy as np
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 
+#: The FMUs to try, unless the third argument lists them (comma-separated): the test passes the registry's
 FMUS = ("Plant", "Reference", "PI", "BS1", "BS2")
 
 
@@ -93,13 +94,13 @@ def loop(fmu_dir):
     return {"digest": digest.hexdigest(), "y": row["y"]}
 
 
-def main(fmu_dir, other_dir):
+def main(fmu_dir, other_dir, names=FMUS):
     fmu_dir, other_dir = Path(fmu_dir), Path(other_dir)
     out = {"python": sys.version.split()[0]}
-    out["defaults"] = {n: attempt(lambda n=n: last_y(fmu_dir / f"{n}.fmu")) for n in FMUS}
+    out["defaults"] = {n: attempt(lambda n=n: last_y(fmu_dir / f"{n}.fmu")) for n in names}
     out["pairs"] = {}
-    for a in FMUS:
-        for b in FMUS:
+    for a in names:
+        for b in names:
             if a != b:
                 out["pairs"][f"{a}->{b}"] = attempt(lambda a=a, b=b: [last_y(fmu_dir / f"{a}.fmu"),
                                                                       last_y(fmu_dir / f"{b}.fmu")])
@@ -118,4 +119,4 @@ def main(fmu_dir, other_dir):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:3])
+    main(sys.argv[1], sys.argv[2], tuple(sys.argv[3].split(",")) if len(sys.argv) > 3 else FMUS)
