@@ -1,31 +1,42 @@
-"""Build of the two compiled parts: the core of hydroservo and the stepper of cosim.
+"""Build of the two compiled parts: the core of hydroservo (every model of fmus/) and the stepper of cosim.
 
 Both are plain C libraries, loaded with ctypes; they link no libpython, so one build
-serves every Python version.  ``hydroservo/native.py`` compiles the same core sources
-with the same floating-point flags into the FMUs.
+serves every Python version.  The core's sources are those :func:`hydroservo.sources.model_sources`
+lists for every model, with the variable tables written now from the declarations
+(:mod:`hydroservo.tables`); the FMU build compiles the same files with the same flags.
 """
+import sys
 from pathlib import Path
 
 from setuptools import Extension, setup
 
-ROOT = Path(__file__).parent
-CSRC = Path("hydroservo") / "csrc"
-# IEEE arithmetic as written: no contraction into fused multiply-adds, so that every build of the
-# core (this library, the FMUs, a tool compiling the FMU sources) computes the same numbers
-FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math"]
+ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT))  # the declarations and the source lists, importable without the package installed
+
+import fmus  # noqa: E402
+from hydroservo import sources  # noqa: E402
+
+FOLDER = Path("build") / "core-sources"
+
+
+def core_sources() -> list[str]:
+    """Write the core's sources into one folder (the generated tables with them); return the C files."""
+    specs = fmus.specs()
+    files = sources.model_sources(specs, laws=sources.laws_of(specs), digests=True)
+    return [str(FOLDER / name) for name in sources.write_sources(ROOT / FOLDER, files)]
+
 
 core = Extension(
     "hydroservo._core",
-    sources=sorted(str(p) for p in (CSRC / "src").glob("*.c")) + sorted(str(p) for p in (CSRC / "generated").glob("*.c")),
-    include_dirs=[str(CSRC / "include"), str(CSRC / "generated")],
-    depends=sorted(str(p) for p in CSRC.rglob("*.h")),
-    extra_compile_args=FLAGS,
+    sources=core_sources(),
+    include_dirs=[str(FOLDER)],
+    extra_compile_args=list(sources.FLAGS),
     libraries=["m"],
 )
 stepper = Extension(
     "cosim._stepper",
     sources=[str(Path("cosim") / "stepper.c")],
-    extra_compile_args=FLAGS,
+    extra_compile_args=list(sources.FLAGS),
 )
 
 setup(ext_modules=[core, stepper])

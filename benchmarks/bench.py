@@ -35,9 +35,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import build_fmus  # noqa: E402
-from cosim.master import CoSimulation, Slave  # noqa: E402
-from hydroservo.controllers import CONTROLLERS  # noqa: E402
-from hydroservo.models import PLANT, REFERENCE  # noqa: E402
+from fmus import build as fmu_build  # noqa: E402
+from cosim.master import CoSimulation  # noqa: E402
+from cosim.participant import FmuParticipant  # noqa: E402
+from fmus.controller import CONTROLLERS  # noqa: E402
+from fmus.plant import PLANT  # noqa: E402
+from fmus.reference import REFERENCE  # noqa: E402
 from hydrostudies.scenarios import Scenario  # noqa: E402
 
 T_END, H = 20.0, 1e-3
@@ -91,7 +94,7 @@ def loop_wall(participants) -> float:
 
 def fmu_loop(folder: Path, names, stems=None):
     stems = stems or names
-    return lambda: [Slave(n, folder / f"{s}.fmu") for n, s in zip(names, stems)]
+    return lambda: [FmuParticipant(n, folder / f"{s}.fmu") for n, s in zip(names, stems)]
 
 
 def main() -> None:
@@ -103,7 +106,7 @@ def main() -> None:
     walls = {}
     for controller in CONTROLLERS.values():
         names = ("Reference", controller.fmu, "Plant")
-        core = lambda c=controller: Scenario(c.name, "sine", engine="core").slaves()
+        core = lambda c=controller: Scenario(c.name, "sine", engine="core").participants()
         row = {kind: loop_wall(make) for kind, make in (("native", fmu_loop(native, names)),
                                                         ("python", fmu_loop(python, names)), ("core", core))}
         walls[controller.name] = row
@@ -119,8 +122,8 @@ def main() -> None:
         for folder in (null_native, null_python):
             folder.mkdir()
         for spec in nulls.values():
-            build_fmus.build_native(spec, null_native, tmp / "work")
-            build_fmus.build_python(spec, null_python, tmp / "work")
+            fmu_build.build_native(spec, null_native, tmp / "work")
+            fmu_build.build_python(spec, null_python, tmp / "work")
         names = ("Reference", "PI", "Plant")
         stems = [nulls[n].name for n in names]
         floor = {"native": loop_wall(fmu_loop(null_native, names, stems)),
@@ -134,9 +137,9 @@ def main() -> None:
         for folder in (null_native,):
             for stem in ("Reference", "PI"):
                 (folder / f"{stem}.fmu").write_bytes((native / f"{stem}.fmu").read_bytes())
-        with_null_plant = loop_wall(lambda: [Slave("Reference", native / "Reference.fmu"),
-                                             Slave("PI", native / "PI.fmu"),
-                                             Slave("Plant", null_native / "NullPlant.fmu")])
+        with_null_plant = loop_wall(lambda: [FmuParticipant("Reference", native / "Reference.fmu"),
+                                             FmuParticipant("PI", native / "PI.fmu"),
+                                             FmuParticipant("Plant", null_native / "NullPlant.fmu")])
         plant = (walls["pi"]["native"] - with_null_plant) / STEPS + floor["native"] / STEPS / 3
         print(f"native Plant FMU through our master: {1e6 * plant:.2f} us per 1 ms step, its 3 FMI calls included "
               f"(target <= 3 us; baseline 2026-12-14, pythonfmu: 7.4 us)")

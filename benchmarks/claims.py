@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import build_fmus  # noqa: E402
-from cosim.master import CoSimulationError  # noqa: E402
+from cosim.participant import CoSimulationError  # noqa: E402
 from hydrostudies.criteria import mpa, sat  # noqa: E402
 from hydrostudies.scenarios import Scenario, spool_limit  # noqa: E402
 

@@ -8,11 +8,10 @@ The master knows FMUs and signal names, nothing of what they model:
 * all participants advance with one fixed communication step, in a fixed order;
 * every output of every participant is recorded at every communication point.
 
-A participant is a :class:`Slave` (an FMU) or anything with the same protocol:
-a name, ``input_signals()``, ``output_signals()``, ``start()``,
-``stepper_functions()`` (a component and the addresses of its fmi2SetReal,
-fmi2GetReal and fmi2DoStep), ``last_error()`` and ``free_instance()``.  The
-stepping loop itself is compiled (``cosim/stepper.c``) and runs chunk by
+A participant is an FMU (:class:`cosim.participant.FmuParticipant`) or anything
+that keeps the contract :class:`cosim.participant.Participant` states (a name,
+its signals, its life cycle, the addresses of its fmi2SetReal, fmi2GetReal and
+fmi2DoStep, its last error).  The stepping loop itself is compiled (``cosim/stepper.c``) and runs chunk by
 chunk; between chunks the master hands the rows to its sinks (a CSV that
 grows as the run goes, :mod:`cosim.recording`), reports progress and notices
 an interrupt.
@@ -40,459 +39,19 @@ command computed at t_k is in row k; the last row repeats the held value).
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import importlib.machinery
-import os
-import shutil
 import signal
 import threading
 import time
-import weakref
-import zipfile
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .participant import STATUS, CoSimulationError, Interrupted, Participant
+from .recording import Recording, Signal
+
 SCHEMES = ("gauss-seidel", "jacobi")
-STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
-
-
-class CoSimulationError(RuntimeError):
-    """A participant refused a call, or the run was interrupted.  ``recording`` holds the rows completed before."""
-
-    def __init__(self, fmu: str, time: float, message: str, recording=None, status: int | None = None):
-        super().__init__(f"{fmu} at t = {time:g} s: {message}")
-        self.fmu, self.time, self.message, self.recording, self.status = fmu, time, message, recording, status
-
-
-class Interrupted(CoSimulationError):
-    """The run was interrupted (Ctrl-C); ``recording`` holds the rows completed before."""
-
-
-def cache_dir() -> Path:
-    """Where extracted FMUs are kept (``$HYDROSERVO_CACHE`` or ~/.cache/hydroservo).
-
-    Returns
-    -------
-    pathlib.Path
-    """
-    root = os.environ.get("HYDROSERVO_CACHE") or Path.home() / ".cache" / "hydroservo"
-    return Path(root) / "fmus"
-
-
-def extract_cached(path: Path) -> Path:
-    """Extract the FMU ``path`` once per content into the cache and return the folder.
-
-    Returns
-    -------
-    pathlib.Path
-    """
-    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
-    target = cache_dir() / f"{Path(path).stem}-{digest}"
-    if (target / ".complete").exists():
-        return target
-    tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    with zipfile.ZipFile(path) as zf:
-        zf.extractall(tmp)
-    (tmp / ".complete").touch()
-    try:
-        tmp.rename(target)
-    except OSError:  # another process was faster
-        shutil.rmtree(tmp, ignore_errors=True)
-    return target
-
-
-@dataclass(frozen=True)
-class Signal:
-    """A recorded output: participant, variable name, unit, and whether it is discrete."""
-
-    fmu: str
-    name: str
-    unit: str
-    discrete: bool
-
-
-@dataclass(frozen=True)
-class Port:
-    """An input or output of a participant, as the master sees it."""
-
-    name: str
-    value_reference: int
-    unit: str = ""
-    discrete: bool = False
-
-
-class Slave:
-    """One FMU instance, driven through the FMI 2.0 C functions, with FMPy's names for the life cycle.
-
-    Parameters
-    ----------
-    name : str
-        Instance name, unique in a co-simulation.
-    path : path
-        The .fmu file.
-    parameters : dict, optional
-        Values set by :meth:`start` in initialisation mode.
-    logger : callable, optional
-        ``logger(instance, status, message)`` for every message the FMU logs.
-    """
-
-    def __init__(self, name: str, path: Path, parameters: dict | None = None, logger=None):
-        from fmpy import read_model_description
-        self.name = name
-        self.path = Path(path)
-        if not self.path.is_file():
-            raise FileNotFoundError(f"{self.path} not found")
-        try:
-            self.md = read_model_description(str(self.path))
-        except Exception as err:
-            raise ValueError(f"{self.path} is not a readable FMU ({type(err).__name__}: {err})") from None
-        if self.md.coSimulation is None:
-            raise ValueError(f"{self.path} is not a co-simulation FMU")
-        self.guid = self.md.guid
-        self.variables = {v.name: v for v in self.md.modelVariables}
-        self.parameters = dict(parameters or {})
-        for key in self.parameters:
-            var = self.variables.get(key)
-            if var is None or var.causality != "parameter":
-                raise ValueError(f"{name}: {key} is not a parameter of {self.path.name}")
-        self.messages: list[tuple[int, str]] = []
-        self._logger = logger
-        self.fmu = None
-        self.fatal = False
-
-    # -- the participant protocol ---------------------------------------------------------
-    def output_signals(self) -> list[Port]:
-        """The Real outputs, in model-description order.
-
-        Returns
-        -------
-        list of Port
-        """
-        return [Port(v.name, v.valueReference, _unit(v), v.variability == "discrete")
-                for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
-
-    def input_signals(self) -> list[Port]:
-        """The Real inputs, in model-description order.
-
-        Returns
-        -------
-        list of Port
-        """
-        return [Port(v.name, v.valueReference, _unit(v)) for v in self.md.modelVariables
-                if v.causality == "input" and v.type == "Real"]
-
-    def describe(self) -> dict:
-        """What the recording's metadata says of this participant.
-
-        Returns
-        -------
-        dict
-        """
-        return {"file": str(self.path), "guid": self.guid, "parameters": self.parameters, "defaults": self.defaults()}
-
-    def defaults(self) -> dict:
-        """Start values of the parameters as the model description declares them.
-
-        Returns
-        -------
-        dict
-        """
-        values = {}
-        for v in self.md.modelVariables:
-            if v.causality == "parameter" and v.start is not None:
-                values[v.name] = float(v.start) if v.type == "Real" else (
-                    int(v.start) if v.type in ("Integer", "Enumeration") else v.start)
-        return values
-
-    def start(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
-        """Instantiate, set up the experiment, set the parameters and initialise: ready to step."""
-        self.instantiate()
-        self._initialise(start_time, stop_time)
-
-    def restart(self, parameters: dict, start_time: float = 0.0, stop_time: float | None = None) -> None:
-        """fmi2Reset the instance (instantiated once) and initialise it anew with ``parameters``."""
-        for key in parameters:
-            var = self.variables.get(key)
-            if var is None or var.causality != "parameter":
-                raise ValueError(f"{self.name}: {key} is not a parameter of {self.path.name}")
-        self.reset()
-        self.parameters = dict(parameters)
-        self._initialise(start_time, stop_time)
-
-    def _initialise(self, start_time: float, stop_time: float | None) -> None:
-        self.setup_experiment(start_time, stop_time)
-        self.enter_initialization_mode()
-        for key, value in self.parameters.items():
-            self.set(key, value, start_time)
-        self.exit_initialization_mode(start_time)
-
-    def stepper_functions(self) -> tuple[int, int, int, int]:
-        """(component, fmi2SetReal, fmi2GetReal, fmi2DoStep) addresses, for the compiled stepper.
-
-        Returns
-        -------
-        tuple of int
-        """
-        dll = self.fmu.dll
-        address = lambda f: ctypes.cast(getattr(dll, f), ctypes.c_void_p).value  # noqa: E731
-        return self.component, address("fmi2SetReal"), address("fmi2GetReal"), address("fmi2DoStep")
-
-    # -- life cycle -----------------------------------------------------------------------------
-    def instantiate(self) -> None:
-        """fmi2Instantiate (the FMU extracted once per content into :func:`cache_dir`)."""
-        from fmpy.fmi2 import FMU2Slave
-        unzipdir = extract_cached(self.path)
-        self.fmu = FMU2Slave(guid=self.guid, unzipDirectory=str(unzipdir),
-                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
-        self._callbacks = _callbacks_for(self)
-        try:
-            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
-        except Exception as err:
-            raise CoSimulationError(self.name, 0.0, self.last_error(f"fmi2Instantiate failed ({err})"), status=4)
-        self.component = self.fmu.component
-        p, d, n, i = ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t, ctypes.c_int
-        dll = self.fmu.dll
-        self._functions = {
-            "fmi2SetupExperiment": _raw(dll, "fmi2SetupExperiment", [p, i, d, d, i, d]),
-            "fmi2EnterInitializationMode": _raw(dll, "fmi2EnterInitializationMode", [p]),
-            "fmi2ExitInitializationMode": _raw(dll, "fmi2ExitInitializationMode", [p]),
-            "fmi2DoStep": _raw(dll, "fmi2DoStep", [p, d, d, i]),
-            "fmi2Terminate": _raw(dll, "fmi2Terminate", [p]),
-            "fmi2Reset": _raw(dll, "fmi2Reset", [p]),
-            "Real": (_raw(dll, "fmi2SetReal", [p, p, n, p]), ctypes.c_double),
-            "Integer": (_raw(dll, "fmi2SetInteger", [p, p, n, p]), ctypes.c_int),
-            "Boolean": (_raw(dll, "fmi2SetBoolean", [p, p, n, p]), ctypes.c_int),
-            "String": (_raw(dll, "fmi2SetString", [p, p, n, p]), ctypes.c_char_p),
-            "fmi2GetReal": _raw(dll, "fmi2GetReal", [p, p, n, p]),
-        }
-        self._functions["Enumeration"] = self._functions["Integer"]
-
-    def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
-        """fmi2SetupExperiment."""
-        self._call("fmi2SetupExperiment", 0, 0.0, start_time, stop_time is not None,
-                   0.0 if stop_time is None else stop_time, t=start_time)
-
-    def enter_initialization_mode(self, t: float = 0.0) -> None:
-        """fmi2EnterInitializationMode."""
-        self._call("fmi2EnterInitializationMode", t=t)
-
-    def exit_initialization_mode(self, t: float = 0.0) -> None:
-        """fmi2ExitInitializationMode."""
-        self._call("fmi2ExitInitializationMode", t=t)
-
-    def do_step(self, t: float, h: float) -> None:
-        """fmi2DoStep from ``t`` over ``h``."""
-        self._call("fmi2DoStep", t, h, 1, t=t)
-
-    def terminate(self, t: float = 0.0) -> None:
-        """fmi2Terminate."""
-        self._call("fmi2Terminate", t=t)
-
-    def reset(self) -> None:
-        """fmi2Reset: the instance is back at its start values, ready for :meth:`setup_experiment`."""
-        self._call("fmi2Reset", t=0.0)
-
-    def free_instance(self) -> None:
-        """Terminate and free the instance; after fmi2Fatal the standard allows no further call."""
-        if self.fmu is not None and not self.fatal:
-            try:
-                self.fmu.fmi2Terminate(self.component)
-                self.fmu.freeInstance()
-            except Exception:
-                pass
-        self.fmu = None
-
-    # -- variables ---------------------------------------------------------------------------------
-    def set(self, name: str, value, t: float = 0.0) -> None:
-        """Set one variable by name (Real, Integer, Enumeration, Boolean or String).
-
-        An Integer or Enumeration must be given a whole number within 32 bits: the master refuses
-        anything else with an error naming the variable, before the FMU sees it.
-        """
-        var = self.variables.get(name)
-        if var is None:
-            raise ValueError(f"{self.name}: {self.path.name} has no variable {name!r}")
-        value = coerce(var.type, name, value)
-        function, ctype = self._functions[var.type]
-        raw = value.encode() if var.type == "String" else value
-        status = function(self.component, (ctypes.c_uint32 * 1)(var.valueReference), 1, (ctype * 1)(raw))
-        self._check(status, f"setting {name} = {value!r}", t)
-
-    def get_real(self, value_references) -> list[float]:
-        """fmi2GetReal of ``value_references``.
-
-        Returns
-        -------
-        list of float
-        """
-        n = len(value_references)
-        out = (ctypes.c_double * n)()
-        self._check(self._functions["fmi2GetReal"](self.component, (ctypes.c_uint32 * n)(*value_references), n, out),
-                    "fmi2GetReal", 0.0)
-        return list(out)
-
-    # -- errors -----------------------------------------------------------------------------------
-    def log(self, status: int, text: str) -> None:
-        """Keep a message the FMU logged (and pass it to the logger given at construction)."""
-        self.messages.append((status, text))
-        if self._logger is not None:
-            self._logger(self.name, status, text)
-
-    def error(self, status: int, what: str, t: float) -> CoSimulationError:
-        """The error of a call that returned ``status``, with the FMU's last message.
-
-        Returns
-        -------
-        CoSimulationError
-        """
-        self.fatal = self.fatal or status >= 4
-        return CoSimulationError(self.name, t, self.last_error(f"{what} returned fmi2{STATUS[status]}"),
-                                 status=status)
-
-    def last_error(self, fallback: str = "") -> str:
-        """The FMU's last message of status Discard or worse, else ``fallback``.
-
-        Returns
-        -------
-        str
-        """
-        for status, text in reversed(self.messages):
-            if status >= 2:
-                return text
-        return fallback
-
-    def _call(self, function: str, *args, t: float) -> None:
-        self._check(self._functions[function](self.component, *args), function, t)
-
-    def _check(self, status: int, what: str, t: float) -> None:
-        if status > 1:  # Discard, Error, Fatal
-            raise self.error(status, what, t)
-
-
-def coerce(kind: str, name: str, value):
-    """``value`` as the FMI type ``kind`` needs it, or ValueError naming ``name``.
-
-    Returns
-    -------
-    float, int, bool or str
-    """
-    if kind == "Real":
-        try:
-            return float(value)
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} = {value!r} is not a number") from None
-    if kind in ("Integer", "Enumeration"):
-        try:
-            number = float(value)
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} = {value!r} is not an integer") from None
-        if not (np.isfinite(number) and number == int(number)):
-            raise ValueError(f"{name} = {value!r} is not an integer")
-        if not -2 ** 31 <= int(number) < 2 ** 31:
-            raise ValueError(f"{name} = {value!r} does not fit an FMI Integer (32 bits)")
-        return int(number)
-    if kind == "Boolean":
-        if value in (True, False, 0, 1, "true", "false", "0", "1"):
-            return value in (True, 1, "true", "1")
-        raise ValueError(f"{name} = {value!r} is not a Boolean")
-    return str(value)
-
-
-def _unit(variable) -> str:
-    return variable.unit or (variable.declaredType.unit if variable.declaredType is not None else "") or ""
-
-
-def _raw(dll, name, argtypes):
-    f = getattr(dll, name)
-    f.argtypes = argtypes
-    f.restype = ctypes.c_int
-    return f
-
-
-# FMU log messages.  fmpy's native proxy (which formats messages with their
-# arguments) calls one Python logger for the whole process, so the callbacks
-# are made once and each slave gets a copy whose componentEnvironment is its
-# key in _LISTENERS.
-_LISTENERS: dict[int, "weakref.ref"] = {}
-_TEMPLATE = None
-
-
-def _dispatch(env, instance, status, category, message):
-    listener = _LISTENERS.get(env or 0)
-    slave = listener() if listener is not None else None
-    if slave is not None:
-        slave.log(status, message.decode("utf-8", "replace") if message else "")
-
-
-def _callbacks_for(slave):
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                           fmi2CallbackLoggerTYPE)
-    global _TEMPLATE
-    if _TEMPLATE is None:
-        _TEMPLATE = fmi2CallbackFunctions()
-        _TEMPLATE.logger = fmi2CallbackLoggerTYPE(_dispatch)
-        _TEMPLATE.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        _TEMPLATE.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(_TEMPLATE))
-        except Exception:  # without the proxy, messages with format arguments arrive unformatted
-            pass
-    key = len(_LISTENERS) + 1
-    _LISTENERS[key] = weakref.ref(slave)
-    callbacks = fmi2CallbackFunctions()
-    ctypes.pointer(callbacks)[0] = _TEMPLATE
-    callbacks.componentEnvironment = key
-    return callbacks
-
-
-@dataclass
-class Recording:
-    """Signals at the communication points (row k at ``time[k]``)."""
-
-    time: np.ndarray
-    signals: list[Signal]
-    data: np.ndarray
-    metadata: dict = field(default_factory=dict)
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        """The column of a signal, by ``name`` or ``"FMU.name"``.
-
-        Returns
-        -------
-        numpy.ndarray
-        """
-        matches = [j for j, s in enumerate(self.signals) if name in (s.name, f"{s.fmu}.{s.name}")]
-        if len(matches) != 1:
-            raise KeyError(f"{name!r} names {len(matches)} recorded signals")
-        return self.data[:, matches[0]]
-
-    def names(self) -> list[str]:
-        """Column names: the signal name, qualified by the participant where two share it.
-
-        Returns
-        -------
-        list of str
-        """
-        return column_names(self.signals)
-
-
-def column_names(signals) -> list[str]:
-    """Column names of ``signals``: the signal name, qualified by its participant where two share it.
-
-    Returns
-    -------
-    list of str
-    """
-    counts = {}
-    for s in signals:
-        counts[s.name] = counts.get(s.name, 0) + 1
-    return [s.name if counts[s.name] == 1 else f"{s.fmu}.{s.name}" for s in signals]
 
 
 def connect_by_name(signatures):
@@ -569,27 +128,27 @@ class CoSimulation:
 
     Parameters
     ----------
-    slaves : list
-        Participants (:class:`Slave`, or core instances), in stepping order.
+    participants : list
+        Participants (:class:`cosim.participant.Participant`), in stepping order.
     step_size : float
         Communication step [s], > 0, a whole number of nanoseconds.
     scheme : {"gauss-seidel", "jacobi"}
         Coupling scheme (see the module docstring).
     """
 
-    def __init__(self, slaves: list, step_size: float, scheme: str = "gauss-seidel"):
+    def __init__(self, participants: list, step_size: float, scheme: str = "gauss-seidel"):
         if not (step_size > 0.0 and np.isfinite(step_size)):
             raise ValueError(f"step size {step_size} s must be a positive number")
         if scheme not in SCHEMES:
             raise ValueError(f"scheme {scheme!r} is not one of {SCHEMES}")
-        names = [s.name for s in slaves]
+        names = [s.name for s in participants]
         if len(set(names)) != len(names):
             raise ValueError(f"FMU instance names {names} are not unique")
-        self.slaves, self.step_size, self.scheme = slaves, float(step_size), scheme
+        self.participants, self.step_size, self.scheme = participants, float(step_size), scheme
         self.signals: list[Signal] = []
         self._outputs, self._inputs, self._first_column = {}, {}, {}
         column = {}
-        for s in slaves:
+        for s in participants:
             self._first_column[s.name] = len(self.signals)
             self._outputs[s.name] = s.output_signals()
             self._inputs[s.name] = s.input_signals()
@@ -599,8 +158,8 @@ class CoSimulation:
         # (source, output, destination, input)
         self.connections, self.unconnected = connect_by_name(
             [(s.name, [p.name for p in self._outputs[s.name]], [p.name for p in self._inputs[s.name]])
-             for s in slaves])
-        self._wiring = {s.name: ([], []) for s in slaves}  # destination -> (input vrs, source columns)
+             for s in participants])
+        self._wiring = {s.name: ([], []) for s in participants}  # destination -> (input vrs, source columns)
         for source, output, target, input_ in self.connections:
             vr = next(p.value_reference for p in self._inputs[target] if p.name == input_)
             self._wiring[target][0].append(vr)
@@ -658,9 +217,9 @@ class CoSimulation:
         n_steps, t0_ns, h_ns = self.grid(t_end, t_start)
         keep = self._kept_columns(record)
         meta = {"step_size": self.step_size, "t_start": t_start, "t_end": t_end, "scheme": self.scheme,
-                "order": [s.name for s in self.slaves], "connections": [list(c) for c in self.connections],
+                "order": [s.name for s in self.participants], "connections": [list(c) for c in self.connections],
                 "unconnected_inputs": self.unconnected,
-                "fmus": {s.name: s.describe() for s in self.slaves}}
+                "fmus": {s.name: s.describe() for s in self.participants}}
         # only what is kept grows with the run: the sinks take every row as it comes
         kept = _Columns(len(keep))
         self._written = 0  # rows final and handed to the sinks
@@ -678,10 +237,10 @@ class CoSimulation:
                 sink.open(self.signals, meta)
                 opened.append(sink)
             if start:
-                for s in self.slaves:
+                for s in self.participants:
                     _start(s, t_start, t_end)
             row0 = np.zeros(len(self.signals))
-            for s in self.slaves:
+            for s in self.participants:
                 outputs = self._outputs[s.name]
                 row0[self._first_column[s.name]:self._first_column[s.name] + len(outputs)] = \
                     _get_outputs(s, outputs, t_start)
@@ -699,7 +258,7 @@ class CoSimulation:
             raise err from None
         finally:
             if free:
-                for s in self.slaves:
+                for s in self.participants:
                     s.free_instance()
         result = recording()
         _close(opened, result.metadata, None)
@@ -725,9 +284,9 @@ class CoSimulation:
         """
         n_columns = len(self.signals)
         gauss_seidel = self.scheme == "gauss-seidel"
-        participants = (_Participant * len(self.slaves))()
+        stepped = (_Participant * len(self.participants))()
         arrays = []  # keep the ctypes arrays alive while the stepper reads them
-        for j, s in enumerate(self.slaves):
+        for j, s in enumerate(self.participants):
             component, set_real, get_real, do_step = s.stepper_functions()
             in_vr, in_col = self._wiring[s.name]
             outputs = self._outputs[s.name]
@@ -737,7 +296,7 @@ class CoSimulation:
                  (ctypes.c_uint * max(len(outputs), 1))(*[p.value_reference for p in outputs]),
                  (ctypes.c_int64 * max(len(discrete), 1))(*discrete))
             arrays.append(a)
-            participants[j] = _Participant(component, set_real, get_real, do_step, len(in_vr),
+            stepped[j] = _Participant(component, set_real, get_real, do_step, len(in_vr),
                                            ctypes.addressof(a[0]), ctypes.addressof(a[1]), len(outputs),
                                            ctypes.addressof(a[2]), first, len(discrete), ctypes.addressof(a[3]))
         largest = max([len(v[0]) for v in self._wiring.values()] + [1])
@@ -764,7 +323,7 @@ class CoSimulation:
                     rows = np.zeros((m + 1, n_columns))
                     rows[0] = carry
                 wall = time.perf_counter()
-                status = stepper(ctypes.addressof(participants), len(self.slaves), int(gauss_seidel), t0_ns, h_ns,
+                status = stepper(ctypes.addressof(stepped), len(self.participants), int(gauss_seidel), t0_ns, h_ns,
                                  k, k + m, rows.ctypes.data, n_columns, buffer.ctypes.data, ctypes.byref(failure),
                                  ctypes.byref(completed))
                 wall = time.perf_counter() - wall
@@ -774,7 +333,7 @@ class CoSimulation:
                     k += finished
                     rows[0] = rows[finished]
                 if status:
-                    s = self.slaves[failure.participant]
+                    s = self.participants[failure.participant]
                     raise _error_of(s, failure.status, CALLS[failure.call], (t0_ns + h_ns * failure.step) / 1e9)
                 if progress is not None:
                     progress(k, n_steps)
@@ -853,10 +412,9 @@ def _get_outputs(participant, outputs, t: float) -> list[float]:
         raise CoSimulationError(participant.name, t, str(getattr(err, "message", err))) from None
 
 
-def _error_of(participant, status: int, call: str, t: float) -> CoSimulationError:
-    if isinstance(participant, Slave):
-        return participant.error(status, call, t)
-    message = participant.last_error() or f"{call} returned fmi2{STATUS[status]}"
+def _error_of(participant: Participant, status: int, call: str, t: float) -> CoSimulationError:
+    participant.note_status(status)
+    message = participant.last_error(f"{call} returned fmi2{STATUS[status]}")
     return CoSimulationError(participant.name, t, message, status=status)
 
 

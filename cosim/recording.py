@@ -14,26 +14,80 @@ from __future__ import annotations
 import json
 import platform
 import sys
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
-from .master import Recording, Signal, column_names
+#: The packages whose versions a sidecar records unless told others.
+PACKAGES = ("fmpy", "numpy")
 
-PACKAGES = ("hydroservo", "fmpy", "pythonfmu", "numpy", "scipy", "matplotlib")
+
+@dataclass(frozen=True)
+class Signal:
+    """A recorded output: participant, variable name, unit, and whether it is discrete."""
+
+    fmu: str
+    name: str
+    unit: str
+    discrete: bool
 
 
-def package_versions() -> dict[str, str]:
-    """Python, the platform and the versions of the packages a recording depends on.
+@dataclass
+class Recording:
+    """Signals at the communication points (row k at ``time[k]``)."""
+
+    time: np.ndarray
+    signals: list[Signal]
+    data: np.ndarray
+    metadata: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """The column of a signal, by ``name`` or ``"FMU.name"``.
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        matches = [j for j, s in enumerate(self.signals) if name in (s.name, f"{s.fmu}.{s.name}")]
+        if len(matches) != 1:
+            raise KeyError(f"{name!r} names {len(matches)} recorded signals")
+        return self.data[:, matches[0]]
+
+    def names(self) -> list[str]:
+        """Column names: the signal name, qualified by the participant where two share it.
+
+        Returns
+        -------
+        list of str
+        """
+        return column_names(self.signals)
+
+
+def column_names(signals) -> list[str]:
+    """Column names of ``signals``: the signal name, qualified by its participant where two share it.
+
+    Returns
+    -------
+    list of str
+    """
+    counts = {}
+    for s in signals:
+        counts[s.name] = counts.get(s.name, 0) + 1
+    return [s.name if counts[s.name] == 1 else f"{s.fmu}.{s.name}" for s in signals]
+
+
+def package_versions(packages=PACKAGES) -> dict[str, str]:
+    """Python, the platform and the versions of ``packages``.
 
     Returns
     -------
     dict
     """
     versions = {"python": sys.version.split()[0], "platform": platform.platform()}
-    for name in PACKAGES:
+    for name in packages:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
@@ -73,11 +127,14 @@ class CsvSink:
         before the run starts.
     scenario : dict, optional
         What the sidecar records as the scenario.
+    packages : sequence of str
+        The packages whose versions the sidecar records.
     """
 
-    def __init__(self, path: Path, scenario: dict | None = None):
+    def __init__(self, path: Path, scenario: dict | None = None, packages=PACKAGES):
         self.path = Path(path)
         self.scenario = scenario or {}
+        self.packages = tuple(packages)
         check_writable(self.path)
         self._file = None
         self.rows = 0
@@ -102,11 +159,11 @@ class CsvSink:
         if self._file is not None:
             self._file.close()
             self._file = None
-        write_sidecar(self.path, self.signals, meta, self.scenario, error)
+        write_sidecar(self.path, self.signals, meta, self.scenario, error, packages=self.packages)
 
 
 def write_sidecar(csv_path: Path, signals, meta: dict, scenario: dict | None = None, error: str | None = None,
-                  summary: dict | None = None) -> Path:
+                  summary: dict | None = None, packages=PACKAGES) -> Path:
     """Write the JSON sidecar of the recording ``csv_path``.
 
     Returns
@@ -123,7 +180,7 @@ def write_sidecar(csv_path: Path, signals, meta: dict, scenario: dict | None = N
         "signals": [{"column": n, "fmu": s.fmu, "name": s.name, "unit": s.unit, "discrete": s.discrete}
                     for n, s in zip(names, signals)],
         "cosimulation": meta,
-        "versions": package_versions(),
+        "versions": package_versions(packages),
     }
     json_path = Path(csv_path).with_suffix(".json")
     json_path.write_text(json.dumps(sidecar, indent=2, default=_jsonable))
@@ -139,7 +196,7 @@ def add_summary(csv_path: Path, summary: dict) -> None:
 
 
 def write(recording: Recording, csv_path: Path, scenario: dict | None = None, error: str | None = None,
-          summary: dict | None = None) -> tuple[Path, Path]:
+          summary: dict | None = None, packages=PACKAGES) -> tuple[Path, Path]:
     """Write a recording held in memory to ``csv_path`` and its sidecar.
 
     Returns
@@ -147,12 +204,12 @@ def write(recording: Recording, csv_path: Path, scenario: dict | None = None, er
     tuple of pathlib.Path
         The CSV and the sidecar.
     """
-    sink = CsvSink(csv_path, scenario)
+    sink = CsvSink(csv_path, scenario, packages)
     sink.open(recording.signals, recording.metadata)
     sink.write(recording.time, recording.data)
     sink._file.close()
     sink._file = None
-    json_path = write_sidecar(csv_path, recording.signals, recording.metadata, scenario, error, summary)
+    json_path = write_sidecar(csv_path, recording.signals, recording.metadata, scenario, error, summary, packages)
     return Path(csv_path), json_path
 
 

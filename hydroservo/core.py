@@ -23,6 +23,8 @@ from __future__ import annotations
 import ctypes
 import functools
 import importlib.machinery
+import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -177,6 +179,11 @@ class Library:
             self.dll.hs_plant_signed_sqrt.restype = d
             self.dll.hs_plant_signed_sqrt.argtypes = [d, d]
         self.models = {}
+        self.digests = {}
+        digests = None
+        if hasattr(self.dll, "hs_model_digests"):  # an array of strings: its address is that of the first
+            first = ctypes.c_char_p.in_dll(self.dll, "hs_model_digests")
+            digests = ctypes.cast(ctypes.addressof(first), ctypes.POINTER(ctypes.c_char_p))
         k = 0
         while True:
             pointer = self.dll.hs_model_at(k)
@@ -184,6 +191,8 @@ class Library:
                 break
             info = ModelInfo(pointer)
             self.models[info.name] = info
+            if digests is not None:
+                self.digests[info.name] = digests[k].decode()
             k += 1
 
     def model(self, name: str) -> ModelInfo:
@@ -209,6 +218,16 @@ class Library:
 
 
 @functools.cache
+def load(path: str) -> Library:
+    """The core library at ``path``, loaded once per process.
+
+    Returns
+    -------
+    Library
+    """
+    return Library(path)
+
+
 def library() -> Library:
     """This package's core library, loaded once.
 
@@ -216,7 +235,66 @@ def library() -> Library:
     -------
     Library
     """
-    return Library(library_path())
+    return load(str(library_path()))
+
+
+def cache_dir() -> Path:
+    """Where the libraries built on demand are kept (``$HYDROSERVO_CACHE/core`` or ~/.cache/hydroservo/core).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    root = os.environ.get("HYDROSERVO_CACHE") or Path.home() / ".cache" / "hydroservo"
+    return Path(root) / "core"
+
+
+def library_for(spec) -> Library:
+    """A core library holding the model ``spec`` as its sources are now.
+
+    This package's library when it was built from the same sources (its digest of the model is
+    :func:`hydroservo.sources.model_digest`); else a library of that one model, compiled once per
+    content into :func:`cache_dir` (a controller registered since the install, or a C file changed
+    since: no reinstall is needed).
+
+    Returns
+    -------
+    Library
+    """
+    from . import sources
+    wanted = sources.model_digest(spec)
+    try:
+        installed = library()
+    except FileNotFoundError:
+        installed = None
+    if installed is not None and installed.digests.get(spec.name) == wanted:
+        return installed
+    return _built(spec.name, wanted, spec)
+
+
+_BUILT: dict = {}
+
+
+def _built(name: str, digest: str, spec) -> Library:
+    if digest in _BUILT:
+        return _BUILT[digest]
+    from . import sources
+    folder = cache_dir() / f"{name}-{digest[:16]}"
+    path = folder / f"lib{name.lower()}.so"
+    if not path.is_file():
+        tmp = cache_dir() / f".{name}-{digest[:16]}.{os.getpid()}.tmp"
+        shutil.rmtree(tmp, ignore_errors=True)
+        files = sources.model_sources(spec, digests=True)
+        c_files = sources.write_sources(tmp / "sources", files)
+        sources.compile_library(tmp / "sources", c_files, tmp / path.name, sources.PLATFORMS["linux64"],
+                                flags=("-fvisibility=default",))
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            tmp.rename(folder)
+        except OSError:  # another process was faster: its library is the same
+            shutil.rmtree(tmp, ignore_errors=True)
+    _BUILT[digest] = load(str(path))
+    return _BUILT[digest]
 
 
 class Instance:
@@ -463,6 +541,9 @@ class Instance:
         """
         return (self.handle, self.lib.address("hs_set_real"), self.lib.address("hs_get_real"),
                 self.lib.address("hs_do_step"))
+
+    def note_status(self, status: int) -> None:
+        """A call returned ``status``: the core keeps its own mode, nothing to note (the participant contract)."""
 
     def last_message(self) -> str:
         """The last message the instance logged.

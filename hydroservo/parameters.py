@@ -68,36 +68,3 @@ UNCERTAINTY_FACTORS = {
     "M": 0.9, "A": 1.1, "k": 0.8, "d": 0.8, "C_d": 0.9, "w": 1.1,
     "V_t": 0.8, "beta": 0.8, "rho": 0.9, "p_s": 0.9,
 }
-
-
-def default_plant_parameters() -> dict[str, float]:
-    """The plant's parameters as the Plant model declares them (Table 1 in SI, and the rest).
-
-    Returns
-    -------
-    dict
-        Name -> start value of every parameter of the Plant model.
-    """
-    from .models import PLANT
-    return PLANT.defaults()
-
-
-def controller_model_parameters(uncertain: bool = True) -> dict[str, float]:
-    """The model parameters a controller is designed with.
-
-    Parameters
-    ----------
-    uncertain : bool
-        With it (the default, as in section 5.1) every parameter listed in
-        :data:`UNCERTAINTY_FACTORS` is off by its factor; otherwise the true values.
-
-    Returns
-    -------
-    dict
-        Name -> SI value.
-    """
-    values = default_plant_parameters()
-    if uncertain:
-        for name, factor in UNCERTAINTY_FACTORS.items():
-            values[name] *= factor
-    return values

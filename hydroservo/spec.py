@@ -1,8 +1,8 @@
 """Declarations of models: their variables, with units, ranges, display units and descriptions.
 
 A :class:`ModelSpec` is the one place where a model's interface is written.
-From it the code generator writes the model's variable table for the C core
-(``csrc/generated/<model>_vars.[ch]``: names, types, start values, ranges),
+From it :mod:`hydroservo.tables` writes the model's variable table for the C
+core at build time (``<model>_vars.[ch]``: names, types, start values, ranges),
 which the core's one validator checks every value against, and the FMU
 builder writes both FMU sets' modelDescription.xml.  The C file that
 implements the model reads its variables through the generated index
@@ -14,7 +14,8 @@ in both FMU sets.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
+from pathlib import Path
 
 from . import units
 
@@ -131,26 +132,30 @@ class ModelSpec:
         One line for the modelDescription and the README.
     variables : tuple of Variable
         In value-reference order.
-    sources : tuple of str
-        The C files of the core that implement it (paths relative to ``hydroservo/csrc``),
-        beyond the component layer that every model uses; the model's own file first.
-    stop_time : float
-        The default experiment's stop time [s] (its step is 1 ms for every model).
+    sources : tuple of pathlib.Path
+        The model's own C files (its folder's, the model's file first), beyond the component
+        layer that every model uses; the headers they include are found beside them and in
+        the shared core.
+    stop_time, step_size : float
+        The default experiment's stop time and communication step [s].
     """
 
     name: str
     description: str
     variables: tuple[Variable, ...]
-    sources: tuple[str, ...]
+    sources: tuple[Path, ...]
     stop_time: float = 20.0
     step_size: float = 1e-3
-    generated: tuple[str, ...] = field(default=())
 
     def __post_init__(self):
         names = [v.name for v in self.variables]
         duplicates = {n for n in names if names.count(n) > 1}
         if duplicates:
             raise ValueError(f"{self.name}: variables declared twice: {sorted(duplicates)}")
+        object.__setattr__(self, "sources", tuple(Path(s).resolve() for s in self.sources))
+        missing = [str(s) for s in self.sources if not s.is_file()]
+        if missing:
+            raise ValueError(f"{self.name}: source files not found: {', '.join(missing)}")
 
     @property
     def symbol(self) -> str:

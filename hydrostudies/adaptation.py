@@ -24,19 +24,30 @@ same code as the FMUs.
 from __future__ import annotations
 
 import math
+import re
 import sys
 
 import numpy as np
 
-from cosim.master import CoSimulationError
-from hydroservo.controllers import controller
+from cosim.participant import CoSimulationError
+from fmus.controller import controller
 from hydroservo.core import Law
 
 from .scenarios import Scenario
 
-#: The adaptation gains of each design, in the order of :func:`tune`'s result.
-GAIN_NAMES = {"bs1": ("Gamma1", "Gamma2", "Gamma3", "Gamma4", "gamma"),
-              "bs2": ("Gamma1", "Gamma2", "Gamma3", "Gamma4", "Gamma5", "Gamma6", "gamma", "gamma_b")}
+#: The designs this search is for: those with adaptation gains and the branch s of BS1 and BS2's laws.
+DESIGNS = ("bs1", "bs2")
+
+
+def gain_names(kind: str) -> tuple[str, ...]:
+    """The adaptation gains of a design, as its FMU declares them: Gamma1, Gamma2, ..., gamma (and gamma_b).
+
+    Returns
+    -------
+    tuple of str
+    """
+    names = [v.name for v in controller(kind).spec.of("parameter") if re.fullmatch(r"Gamma\d+", v.name)]
+    return (*names, *(n for n in ("gamma", "gamma_b") if n in controller(kind).spec.defaults()))
 
 
 def cost(kind: str, gains: list[float]) -> float:
@@ -47,7 +58,7 @@ def cost(kind: str, gains: list[float]) -> float:
     float
     """
     fmu = controller(kind).fmu
-    parameters = {fmu: dict(zip(GAIN_NAMES[kind], gains))}
+    parameters = {fmu: dict(zip(gain_names(kind), gains))}
     total = 0.0
     for reference in ("sine", "step"):
         for scheme in ("gauss-seidel", "jacobi"):
@@ -68,7 +79,7 @@ def starting_gains(kind: str) -> list[float]:
     list of float
     """
     fmu = controller(kind).fmu
-    off = {name: 0.0 for name in GAIN_NAMES[kind]}
+    off = {name: 0.0 for name in gain_names(kind)}
     rec = Scenario(kind, "sine", parameters={fmu: off}, engine="core").run()
     law = Law(f"{kind}_law")
     defaults = rec.metadata["fmus"][fmu]["defaults"]
@@ -94,7 +105,7 @@ def starting_gains(kind: str) -> list[float]:
     estimates = {n: rec[n.replace("_dot", "")][0] for n in names}
     by_gain = {"gamma": "lambda_hat_dot", "gamma_b": "b_hat_dot",
                **{f"Gamma{j}": f"theta_hat_dot{j}" for j in range(1, 7)}}
-    return [abs(estimates[by_gain[g]]) / rms[names.index(by_gain[g])] for g in GAIN_NAMES[kind]]
+    return [abs(estimates[by_gain[g]]) / rms[names.index(by_gain[g])] for g in gain_names(kind)]
 
 
 def tune(kind: str, max_moves: int = 40, log=print) -> list[float]:
@@ -103,7 +114,7 @@ def tune(kind: str, max_moves: int = 40, log=print) -> list[float]:
     Returns
     -------
     list of float
-        The gains of :data:`GAIN_NAMES` for ``kind``.
+        The gains of :func:`gain_names` for ``kind``.
     """
     gains = starting_gains(kind)
     best = cost(kind, gains)
@@ -120,7 +131,7 @@ def tune(kind: str, max_moves: int = 40, log=print) -> list[float]:
         if not c < 0.999 * best:
             break
         gains, best = trial, c
-        log(f"gain {GAIN_NAMES[kind][j]} -> {gains[j]:.3g}: cost {best:.4g}")
+        log(f"gain {gain_names(kind)[j]} -> {gains[j]:.3g}: cost {best:.4g}")
     # the margin: every gain ten times larger must still run all four loops
     for j in range(len(gains)):
         while True:
@@ -129,7 +140,7 @@ def tune(kind: str, max_moves: int = 40, log=print) -> list[float]:
             if math.isfinite(cost(kind, margin)):
                 break
             gains[j] /= 10.0
-            log(f"gain {GAIN_NAMES[kind][j]} backed off to {gains[j]:.3g} for the margin")
+            log(f"gain {gain_names(kind)[j]} backed off to {gains[j]:.3g} for the margin")
     log(f"final cost {cost(kind, gains):.4g}")
     return gains
 
@@ -142,11 +153,11 @@ def main(argv=None) -> int:
     int
     """
     argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1 or argv[0] not in GAIN_NAMES:
+    if len(argv) != 1 or argv[0] not in DESIGNS:
         print("usage: python -m hydrostudies.adaptation bs1|bs2", file=sys.stderr)
         return 2
     gains = tune(argv[0])
-    print("gains:", ", ".join(f"{n} = {g:.2g}" for n, g in zip(GAIN_NAMES[argv[0]], gains)))
+    print("gains:", ", ".join(f"{n} = {g:.2g}" for n, g in zip(gain_names(argv[0]), gains)))
     return 0
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.peers import run_fmpy_ssp, run_libcosim
-from hydroservo.controllers import CONTROLLERS
+from fmus.controller import CONTROLLERS
 
 from .scenarios import Scenario
 

@@ -21,10 +21,10 @@ import sys
 from pathlib import Path
 
 from cosim import recording as rec_io
-from cosim.master import CoSimulationError, Interrupted, coerce
-from hydroservo.controllers import CONTROLLERS
+from cosim.participant import CoSimulationError, Interrupted, coerce
+from fmus.controller import CONTROLLERS
 
-from .scenarios import DEFAULT_FMU_DIR, ENGINES, REFERENCES, STEP_SIZE, T_END, Scenario, SummarySink
+from .scenarios import DEFAULT_FMU_DIR, ENGINES, PACKAGES, REFERENCES, STEP_SIZE, T_END, Scenario, SummarySink
 
 #: The longest run the command line starts: beyond it the CSV alone would fill a disk.
 MAX_STEPS = 10 ** 8
@@ -164,13 +164,13 @@ def parameters_of(assignments, scenario: Scenario) -> dict:
     dict
         ``{FMU: {name: value}}``, each value of the variable's type.
     """
-    slaves = {s.name: s for s in scenario.slaves()}
+    participants = {s.name: s for s in scenario.participants()}
     out: dict = {}
     for fmu, name, text in assignments:
-        slave = slaves.get(fmu)
-        if slave is None:
-            raise UsageError(f"--set {fmu}.{name}: no FMU named {fmu!r} in the loop ({', '.join(slaves)})")
-        variables = slave.variables if hasattr(slave, "variables") else slave.info.by_name
+        participant = participants.get(fmu)
+        if participant is None:
+            raise UsageError(f"--set {fmu}.{name}: no FMU named {fmu!r} in the loop ({', '.join(participants)})")
+        variables = participant.variables if hasattr(participant, "variables") else participant.info.by_name
         var = variables.get(name)
         if var is None or var.causality != "parameter":
             known = ", ".join(sorted(n for n, v in variables.items() if v.causality == "parameter"))
@@ -201,7 +201,7 @@ def run(args) -> int:
         raise UsageError(f"--t-end {args.t_end:g} s at --step-size {args.step_size:g} s is {n_steps:.3g} steps; a run "
                          f"can have at most {MAX_STEPS:.0e} (its CSV alone would fill a disk)")
     csv_path = args.out / f"{scenario.label}.csv"
-    sink, summary = rec_io.CsvSink(csv_path, scenario.describe()), SummarySink()
+    sink, summary = rec_io.CsvSink(csv_path, scenario.describe(), PACKAGES), SummarySink()
     try:
         # the rows go to disk and into the summary as they come: nothing of the run is held
         simulation.run(scenario.t_end, record=(), sinks=[sink, summary],

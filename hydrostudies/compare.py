@@ -24,10 +24,10 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from hydroservo.controllers import CONTROLLERS
+from fmus.controller import CONTROLLERS
 
 from . import criteria
-from .scenarios import DEFAULT_FMU_DIR, REFERENCE_LABELS, REFERENCES, Scenario, spool_limit
+from .scenarios import DEFAULT_FMU_DIR, PACKAGES, REFERENCE_LABELS, REFERENCES, Scenario, spool_limit
 
 WINDOWS = {"entire": 0.0, "steady": 10.0}
 #: Bonchis et al. halve the supply pressure for RI.
@@ -71,7 +71,7 @@ def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu") -
     -------
     list of Job
     """
-    from hydroservo.models import PLANT, SENSORS
+    from fmus.plant import PLANT, SENSORS
     supply = PLANT.variable("p_s").start
     work = []
     for name in controllers or list(CONTROLLERS):
@@ -83,6 +83,8 @@ def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu") -
                     parameters = {"Plant": {"sensors": SENSORS.value("modelled")}}
                 scenario = {"controller": name, "controller_fmu": c.fmu, "reference": reference,
                             "fmu_dir": str(fmu_dir), "parameters": parameters, "engine": engine}
+                if engine == "core":  # the workers get the libraries as paths: they need nothing registered
+                    scenario["libraries"] = Scenario(**scenario).libraries
                 work.append(Job(name, c.label, reference, reduced, str(out), scenario, not (reduced or sensors),
                                 sensors))
     return work
@@ -96,12 +98,12 @@ def run_job(job: Job) -> dict:
     dict
     """
     from cosim import recording as rec_io
-    from cosim.master import CoSimulationError
+    from cosim.participant import CoSimulationError
     result = {"job": job.name, "controller": job.controller, "label": job.label, "reference": job.reference,
               "reduced": job.reduced, "sensors": job.sensors, "error": None}
     runs = Path(job.out_dir) / "runs"
     scenario = Scenario(**job.scenario)
-    sink = rec_io.CsvSink(runs / f"{job.name}.csv", scenario.describe())
+    sink = rec_io.CsvSink(runs / f"{job.name}.csv", scenario.describe(), PACKAGES)
     try:
         recording = scenario.run(sinks=[sink])
     except CoSimulationError as err:
@@ -347,7 +349,7 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
               f"{_label(BASELINE)}; below 1 is better.  docs/criteria.md has the details.", "",
               markdown_table(t)]
     if sensed:
-        from hydroservo.models import PLANT
+        from fmus.plant import PLANT
         q, n, tau = (PLANT.variable(k).start for k in ("y_resolution", "p_noise", "tau_sensor"))
         lines += ["## With the sensor models", "",
                   f"The same runs with the Plant's sensor models on (`Plant.sensors = modelled`): the position "
@@ -400,7 +402,7 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     work = make_jobs(out, fmu_dir, controllers, engine)
     if engine == "fmu":
         for job in work:
-            Scenario(**job.scenario).slaves()  # every FMU present and readable, before anything runs
+            Scenario(**job.scenario).participants()  # every FMU present and readable, before anything runs
     wall0 = time.perf_counter()
     jobs_count = jobs_count or multiprocessing.cpu_count()
     results = []

@@ -8,7 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from cosim.master import Recording  # noqa: E402
+from cosim.recording import Recording  # noqa: E402
 
 
 def plot_run(recording: Recording, out_dir: Path, label: str) -> list[Path]:

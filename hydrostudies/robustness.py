@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hydroservo.controllers import CONTROLLERS
-from hydroservo.models import PLANT
+from fmus.controller import CONTROLLERS
+from fmus.plant import PLANT
 
 from . import criteria
 from .compare import WINDOWS
@@ -227,20 +227,20 @@ _PARTICIPANTS: dict = {}
 
 
 def _participants(scenario: Scenario) -> list:
-    from cosim.master import Slave
+    from cosim.participant import FmuParticipant
     sets = scenario.parameter_sets()
     out = []
     for name in scenario.names:
         path = scenario.fmu_path(name)
         key = (name, str(path.resolve()), path.stat().st_mtime_ns)
-        slave = _PARTICIPANTS.get(key)
-        if slave is None:
-            slave = Slave(name, path, sets[name])
-            slave.start(0.0, scenario.t_end)
-            _PARTICIPANTS[key] = slave
+        participant = _PARTICIPANTS.get(key)
+        if participant is None:
+            participant = FmuParticipant(name, path, sets[name])
+            participant.start(0.0, scenario.t_end)
+            _PARTICIPANTS[key] = participant
         else:
-            slave.restart(sets[name], 0.0, scenario.t_end)
-        out.append((key, slave))
+            participant.restart(sets[name], 0.0, scenario.t_end)
+        out.append((key, participant))
     return out
 
 
@@ -252,9 +252,11 @@ def run_one(task: dict, sample: int, values: dict, controller: dict, reference: 
     dict
         A row of samples.csv.
     """
-    from cosim.master import CoSimulation, CoSimulationError, Interrupted
+    from cosim.master import CoSimulation
+    from cosim.participant import CoSimulationError, Interrupted
     scenario = Scenario(controller["name"], reference, task["t_end"], task["step_size"], task["scheme"],
-                        Path(task["fmu_dir"]), {"Plant": dict(values)}, task["engine"], controller["fmu"])
+                        Path(task["fmu_dir"]), {"Plant": dict(values)}, task["engine"], controller["fmu"],
+                        task.get("libraries"))
     row = {"sample": sample, "controller": controller["name"], "reference": reference, "status": "ok",
            "message": ""}
     record = ("y_r", "y", "x_v")
@@ -269,9 +271,9 @@ def run_one(task: dict, sample: int, values: dict, controller: dict, reference: 
     except Interrupted:
         raise KeyboardInterrupt from None  # Ctrl-C stops the study; it is not the plant's failure
     except (CoSimulationError, ValueError, OSError) as err:
-        for key, slave in used:  # a participant that failed is not reused: the next run starts a fresh one
+        for key, participant in used:  # a participant that failed is not reused: the next run starts a fresh one
             _PARTICIPANTS.pop(key, None)
-            slave.free_instance()
+            participant.free_instance()
         row.update(status="failed", message=str(err))
         return row
     run = criteria.Run(recording.time, recording["y_r"] - recording["y"], recording["x_v"], spool_limit(recording))
@@ -343,6 +345,20 @@ class Study:
                            for name in ("Reference", "Plant", *(CONTROLLERS[c].fmu for c in self.controllers))}
         return out
 
+    def libraries(self) -> dict | None:
+        """Engine "core": the core library of every model of the study, model -> path (plain data for a worker).
+
+        Returns
+        -------
+        dict or None
+        """
+        if self.engine != "core":
+            return None
+        import fmus
+        from hydroservo.core import library_for
+        names = ("Reference", "Plant", *(CONTROLLERS[c].fmu for c in self.controllers))
+        return {name: str(library_for(fmus.spec(name)).path) for name in names}
+
     def columns(self) -> list[str]:
         """The columns of samples.csv.
 
@@ -363,7 +379,8 @@ class Study:
         todo = [k for k in range(self.samples) if k not in set(skip)]
         base = {"engine": self.engine, "fmu_dir": str(Path(self.fmu_dir).resolve()), "t_end": self.t_end,
                 "step_size": self.step_size, "scheme": self.scheme, "references": list(self.references),
-                "controllers": [{"name": c, "fmu": CONTROLLERS[c].fmu} for c in self.controllers]}
+                "controllers": [{"name": c, "fmu": CONTROLLERS[c].fmu} for c in self.controllers],
+                "libraries": self.libraries()}
         return [dict(base, samples=[(k, plant_values(self.spec, factors[k])) for k in todo[i:i + batch]])
                 for i in range(0, len(todo), batch)]
 

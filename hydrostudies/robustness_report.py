@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hydroservo.controllers import CONTROLLERS
-from hydroservo.models import PLANT
+from fmus.controller import CONTROLLERS
+from fmus.plant import PLANT
 
 from .compare import WINDOWS
 from .scenarios import DEFAULT_FMU_DIR, REFERENCE_LABELS, T_END

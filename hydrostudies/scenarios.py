@@ -14,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.master import CoSimulation, Recording, Slave
-from hydroservo.controllers import CONTROLLERS, controller as registered
+from cosim.master import CoSimulation
+from cosim.participant import FmuParticipant
+from cosim.recording import Recording
+from fmus.controller import CONTROLLERS, controller as registered
 
 #: Reference name on the command line -> parameters of the Reference.
 REFERENCES = {"sine": {"shape": 0}, "step": {"shape": 1}}
@@ -25,6 +27,8 @@ NATIVE_FMU_DIR = Path("build") / "fmus-native"
 ENGINES = ("fmu", "core")
 T_END = 20.0
 STEP_SIZE = 1e-3
+#: The packages whose versions a recording's sidecar records.
+PACKAGES = ("hydroservo", "fmpy", "pythonfmu", "numpy", "scipy", "matplotlib")
 
 
 @dataclass
@@ -48,6 +52,10 @@ class Scenario:
     controller_fmu : str, optional
         The controller's FMU (model) name; looked up in the registry if not given, so a scenario
         built from plain data runs in a process where the controller is not registered.
+    libraries : dict, optional
+        Engine "core": the core library of each participant, model -> path
+        (:func:`hydroservo.core.library_for`); found from the models' declarations if not given,
+        so that a scenario handed to another process carries them as plain data.
     """
 
     controller: str
@@ -59,6 +67,7 @@ class Scenario:
     parameters: dict = field(default_factory=dict)
     engine: str = "fmu"
     controller_fmu: str | None = None
+    libraries: dict | None = None
 
     def __post_init__(self):
         if self.controller_fmu is None:
@@ -69,6 +78,10 @@ class Scenario:
             raise ValueError(f"reference {self.reference!r} is not one of {sorted(REFERENCES)}")
         if self.engine not in ENGINES:
             raise ValueError(f"engine {self.engine!r} is not one of {ENGINES}")
+        if self.engine == "core" and self.libraries is None:
+            import fmus
+            from hydroservo.core import library_for
+            self.libraries = {name: str(library_for(fmus.spec(name)).path) for name in self.names}
 
     @property
     def label(self) -> str:
@@ -117,23 +130,24 @@ class Scenario:
             raise FileNotFoundError(f"{path} not found (build the FMUs with: python build_fmus.py)")
         return path
 
-    def slaves(self) -> list:
+    def participants(self) -> list:
         """The participants, in stepping order.
 
         Returns
         -------
         list
-            :class:`cosim.master.Slave` (engine "fmu") or :class:`hydroservo.core.Instance` (engine "core").
+            :class:`cosim.participant.FmuParticipant` (engine "fmu") or :class:`hydroservo.core.Instance`
+            (engine "core").
         """
         sets = self.parameter_sets()
         if self.engine == "core":
-            from hydroservo.core import Instance
-            return [Instance(name, parameters=sets[name]) for name in self.names]
-        slaves = [Slave(name, self.fmu_path(name), sets[name]) for name in self.names]
-        for s in slaves:
+            from hydroservo.core import Instance, load
+            return [Instance(name, parameters=sets[name], lib=load(self.libraries[name])) for name in self.names]
+        participants = [FmuParticipant(name, self.fmu_path(name), sets[name]) for name in self.names]
+        for s in participants:
             if s.md.modelName != s.name:
                 raise ValueError(f"{s.path} holds the model {s.md.modelName}, not {s.name}")
-        return slaves
+        return participants
 
     def write_ssp(self, path: Path) -> Path:
         """This loop as an SSP 1.0 package (the FMUs, connections by name, parameters, step size).
@@ -158,6 +172,18 @@ class Scenario:
                 "step_size": self.step_size, "scheme": self.scheme, "parameters": self.parameters,
                 "engine": self.engine}
 
+    def plain(self) -> dict:
+        """The scenario as plain data, ``Scenario(**plain)`` in any process.
+
+        Returns
+        -------
+        dict
+        """
+        from dataclasses import asdict
+        out = asdict(self)
+        out["fmu_dir"] = str(self.fmu_dir)
+        return out
+
     def simulation(self) -> CoSimulation:
         """The co-simulation of this loop, ready to run.
 
@@ -165,7 +191,7 @@ class Scenario:
         -------
         CoSimulation
         """
-        return CoSimulation(self.slaves(), self.step_size, self.scheme)
+        return CoSimulation(self.participants(), self.step_size, self.scheme)
 
     def run(self, progress=None, record=None, sinks=()) -> Recording:
         """Run the loop.

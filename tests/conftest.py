@@ -1,4 +1,9 @@
-"""Shared fixtures: both FMU sets are built once per session (skipped when up to date)."""
+"""Shared fixtures: both FMU sets and their packages are built once per session (skipped when up to date).
+
+The build takes a file lock, so pytest-xdist's workers build once between them and each finds the other's
+work done.
+"""
+import fcntl
 import sys
 from pathlib import Path
 
@@ -11,9 +16,15 @@ if str(ROOT) not in sys.path:
 
 @pytest.fixture(scope="session")
 def built() -> dict:
-    """The build's folders: {"python", "native", "ssp", "ssp-native"}."""
+    """The build's folders: {"python", "native", "ssp", "ssp-native", "cross-check"}."""
     import build_fmus
-    return build_fmus.build(ROOT / "build", quiet=True)
+    (ROOT / "build").mkdir(exist_ok=True)
+    with open(ROOT / "build" / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            return build_fmus.build(ROOT / "build", quiet=True)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 @pytest.fixture(scope="session")
@@ -37,5 +48,5 @@ def any_fmu_dir(request, built) -> Path:
 @pytest.fixture(scope="session")
 def plant_values():
     """The Plant's parameters by name (Table 1 in SI and the rest)."""
-    from hydroservo import parameters as P
-    return P.default_plant_parameters()
+    from fmus.plant import default_plant_parameters
+    return default_plant_parameters()

@@ -3,15 +3,23 @@ from __future__ import annotations
 
 import functools
 
+import importlib
+
 from hydroservo import codegen
 from hydroservo.core import Instance
-from hydroservo.parameters import default_plant_parameters
+from fmus.plant import default_plant_parameters
+
+
+@functools.cache
+def law(name: str) -> codegen.Law:
+    """The law ``name`` (bs1_law, bs2_law, bs2of_law) from its controller's derivation."""
+    return importlib.import_module(f"fmus.controller.{name.removesuffix('_law')}.derivation").law()
 
 
 @functools.cache
 def source(name: str) -> str:
-    """The Python rendering of the generated law ``name`` (bs1_law, bs2_law)."""
-    return codegen.python_source(codegen.LAWS[name]())
+    """The Python rendering of the generated law ``name`` (bs1_law, bs2_law, bs2of_law)."""
+    return codegen.python_source(law(name))
 
 
 def load(text: str, name: str):
@@ -46,8 +54,7 @@ def compiled_and_rendered_agree(name: str, cases: int = 100, seed: int = 5) -> N
     from hydroservo.core import Law
     functions = load(source(name), name)
     constants_fn, rendered = functions[0], functions[1:]
-    law = codegen.LAWS[name]()
-    compiled = [Law(name)] + [Law(f"{name}_{key}") for key in sorted(law.extra)]
+    compiled = [Law(name)] + [Law(f"{name}_{key}") for key in sorted(law(name).extra)]
     rng = random.Random(seed)
     for _ in range(cases):
         gains = [rng.uniform(0.1, 400.0) for _ in compiled[0].gains]

@@ -9,9 +9,9 @@ from scipy.integrate import solve_ivp
 
 import laws
 import lyapunov
-from hydroservo import derivation
-from hydroservo import parameters as P
-from hydroservo.controllers import BS1_ADAPT
+from fmus.controller.bs1 import derivation
+from fmus import plant as P
+from fmus.controller.bs1 import BS1_ADAPT
 
 SOURCE = laws.source("bs1_law")
 THETA0, B0 = laws.design_parameters("BS1")
@@ -160,7 +160,7 @@ def test_bs1_tracks_on_the_realistic_plant(fmu_dir):
 
 
 def test_bs1_diverging_adaptation_is_an_error_naming_the_estimate():
-    from cosim.master import CoSimulationError
+    from cosim.participant import CoSimulationError
     from hydrostudies.scenarios import Scenario
     huge = {f"Gamma{j}": 1e3 * g for j, g in enumerate(BS1_ADAPT, start=1)}
     with pytest.raises(CoSimulationError) as err:

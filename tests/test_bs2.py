@@ -7,7 +7,7 @@ import numpy as np
 
 import laws
 import lyapunov
-from hydroservo.controllers import BS2_SPOOL_SCALE
+from fmus.controller.bs2 import BS2_SPOOL_SCALE
 
 SOURCE = laws.source("bs2_law")
 THETA0, B0 = laws.design_parameters("BS2")   # b of the scaled spool coordinate
@@ -80,7 +80,7 @@ def test_c_law_computes_the_same_numbers_as_its_proven_rendering():
 def matched_closed_loop(start_theta, start_b, t_end=1.0):
     """Design model with Table 1's values as plant and the continuous BS2 law (the Python rendering)."""
     from scipy.integrate import solve_ivp
-    from hydroservo import parameters as P
+    from fmus import plant as P
     constants_fn, law, branch = laws.load(SOURCE, "bs2_law")
     values = P.default_plant_parameters()
     adapt = (1.8e-10, 2.4e-13, 1.6e-6, 1.3e-12, 2.3e-5, 2.3e-8)   # the start of the adaptation-gain search

@@ -10,7 +10,8 @@ import sympy as sp
 
 import laws
 import lyapunov
-from hydroservo.controllers import BS2_SPOOL_SCALE, I_MAX
+from fmus.controller.blocks import I_MAX
+from fmus.controller.bs2 import BS2_SPOOL_SCALE
 from hydroservo.core import Instance
 from hydrostudies import criteria
 from hydrostudies.scenarios import Scenario, spool_limit

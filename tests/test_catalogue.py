@@ -13,7 +13,7 @@ import pytest
 
 import catalogue
 from fmpy import read_model_description
-from hydroservo.controllers import CONTROLLERS
+from fmus.controller import CONTROLLERS
 
 MODELS = ("Plant", "Reference", *(c.fmu for c in CONTROLLERS.values()))
 TIMEOUT = 30.0

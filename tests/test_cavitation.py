@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from hydroservo import layout
+from fmus.plant import layout
 from hydroservo.core import CoreError
-from hydroservo.models import HYDRAULICS, PLANT
-from hydroservo.plant import Equations, Plant
+from fmus.plant import HYDRAULICS, PLANT
+from fmus.plant.equations import Equations, Plant
 from hydrostudies.scenarios import Scenario
 from test_plant import jacobian_error
 

@@ -1,14 +1,9 @@
-"""cosim compare: the table, the verdicts on the paper's claims, and the files of a whole comparison."""
-import json
+"""cosim compare: the table and the verdicts on the paper's claims (the files of a whole comparison: test_registry)."""
 import math
-import subprocess
-import sys
 
 import pytest
 
-from hydroservo.controllers import CONTROLLERS
 from hydrostudies import compare
-from hydrostudies.criteria import CRITERIA
 from hydrostudies.scenarios import REFERENCES
 
 
@@ -51,34 +46,3 @@ def test_a_failed_run_leaves_nan_not_a_crash():
     results[0] = dict(results[0], error="Plant at t = 1 s: boom")
     t = compare.table(results)
     assert math.isnan(t["pi"]["sine"]["entire"]["MPA"]) and math.isnan(t["bs1"]["sine"]["entire"]["CI"])
-
-
-def test_cosim_compare_writes_the_report_and_its_parts(fmu_dir, tmp_path):
-    out = tmp_path / "compare"
-    result = subprocess.run([sys.executable, "-m", "hydrostudies", "compare", "--out", str(out), "--jobs", "2",
-                             "--fmu-dir", str(fmu_dir)], capture_output=True, text=True, cwd=tmp_path)
-    assert result.returncode == 0, result.stderr
-    assert "report" in result.stdout and str(out / "report.md") in result.stdout
-    values = json.loads((out / "metrics.json").read_text())["values"]
-    assert set(values) == set(CONTROLLERS)
-    for c in values:
-        for ref in ("sine", "step"):
-            for w in ("entire", "steady"):
-                assert set(values[c][ref][w]) == set(CRITERIA)
-                assert all(math.isfinite(x) for x in values[c][ref][w].values())
-    csv_rows = (out / "metrics.csv").read_text().splitlines()
-    runs = [c for c in CRITERIA.values() if c.kind == "run"]
-    # every criterion per controller, reference and window; the run criteria again with the sensor models
-    assert len(csv_rows) == 1 + len(CONTROLLERS) * 2 * 2 * (len(CRITERIA) + len(runs))
-    assert any(",entire_sensors,MPA," in row for row in csv_rows)
-    for name in ("apa.png", "mpa.png", "wpa.png", "metrics.md", "report.md"):
-        assert (out / name).stat().st_size > 0
-    for c in CONTROLLERS:
-        for ref in ("sine", "step"):
-            for kind in ("tracking", "error", "input"):
-                assert (out / "figures" / f"{c}_{ref}_{kind}.png").exists()
-            assert (out / "runs" / f"{c}_{ref}_reduced_supply.csv").exists()
-    report = (out / "report.md").read_text()
-    assert "reproduced" in report and "![APA](apa.png)" in report
-    # the report's numbers are those of the recordings
-    assert values["bs2"]["sine"]["entire"]["MPA"] < values["pi"]["sine"]["entire"]["MPA"]

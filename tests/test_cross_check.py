@@ -8,8 +8,8 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.util import read_csv, read_ref_opt_file
 
-import build_fmus
-from hydroservo.codegen import core_specs
+from hydrostudies.packages import cross_check_folder
+from fmus import specs as core_specs
 
 FMU_NAMES = [s.name for s in core_specs()]
 
@@ -24,7 +24,7 @@ def test_fmpy_accepts_the_vendor_tree(built):
 @pytest.mark.parametrize("kind", ["python", "native"])
 @pytest.mark.parametrize("name", FMU_NAMES)
 def test_the_fmu_reproduces_its_reference_result(built, kind, name):
-    folder = build_fmus.cross_check_folder(built["cross-check"], name)
+    folder = cross_check_folder(built["cross-check"], name)
     options = read_ref_opt_file(str(folder / f"{name}_ref.opt"))
     inputs = read_csv(str(folder / f"{name}_in.csv")) if (folder / f"{name}_in.csv").exists() else None
     reference = read_csv(str(folder / f"{name}_ref.csv"))

@@ -2,7 +2,7 @@
 import pytest
 import sympy as sp
 
-from hydroservo import derivation
+from fmus.controller.bs2 import derivation
 
 
 @pytest.fixture(scope="module")

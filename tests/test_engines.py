@@ -3,7 +3,7 @@ trajectories, bit for bit, for every controller and reference of the comparison.
 import numpy as np
 import pytest
 
-from hydroservo.controllers import CONTROLLERS
+from fmus.controller import CONTROLLERS
 from hydrostudies.scenarios import Scenario
 
 LOOPS = [(c, r) for c in CONTROLLERS for r in ("sine", "step")]

@@ -6,8 +6,8 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from cosim.master import CoSimulationError, Slave
-from hydroservo.codegen import core_specs
+from cosim.participant import CoSimulationError, FmuParticipant
+from fmus import specs as core_specs
 from hydroservo.units import DISPLAY_UNITS
 
 FMU_NAMES = [s.name for s in core_specs()]
@@ -85,7 +85,7 @@ def _drive(slave, inputs, steps, t0=0.0, h=1e-3):
 
 
 def _start(folder, name, instance, parameters=None):
-    s = Slave(instance, folder / f"{name}.fmu", parameters)
+    s = FmuParticipant(instance, folder / f"{name}.fmu", parameters)
     s.start(0.0, 1.0)
     return s
 
@@ -124,7 +124,7 @@ def _error_of(call):
 @pytest.mark.parametrize("name, value", [("M", 0.0), ("M", -41.0), ("beta", 0.0), ("V_t", -1e-4), ("beta", 1e30),
                                          ("rho", 0.0), ("x_v_max", -5e-3), ("M", math.nan), ("k", math.inf)])
 def test_non_physical_plant_parameter_gives_fmi2error_naming_it(any_fmu_dir, name, value):
-    s = Slave("plant", any_fmu_dir / "Plant.fmu", {name: value})
+    s = FmuParticipant("plant", any_fmu_dir / "Plant.fmu", {name: value})
     err = _error_of(lambda: s.start(0.0, 1.0))
     s.free_instance()
     assert err.status == FMI2_ERROR
@@ -132,7 +132,7 @@ def test_non_physical_plant_parameter_gives_fmi2error_naming_it(any_fmu_dir, nam
 
 
 def test_pressure_beyond_supply_gives_fmi2error(any_fmu_dir):
-    s = Slave("plant", any_fmu_dir / "Plant.fmu", {"p_L0": 9e6})
+    s = FmuParticipant("plant", any_fmu_dir / "Plant.fmu", {"p_L0": 9e6})
     err = _error_of(lambda: s.start(0.0, 1.0))
     s.free_instance()
     assert err.status == FMI2_ERROR and "p_L0" in err.message and "beyond supply" in err.message
@@ -162,14 +162,14 @@ def test_bad_step_size_gives_fmi2error(any_fmu_dir, fmu, h):
     ("PI", {"T_s": 0.0}, "T_s"), ("PI", {"K_p": -1.0}, "K_p"), ("Reference", {"frequency": -1.0}, "frequency"),
     ("BS2", {"L1": 1e30}, "L1"), ("BS2", {"M": 1e30}, "M"), ("BS1", {"A": 1e30}, "A")])
 def test_bad_controller_and_reference_parameters_give_fmi2error(any_fmu_dir, fmu, parameters, culprit):
-    s = Slave("x", any_fmu_dir / f"{fmu}.fmu", parameters)
+    s = FmuParticipant("x", any_fmu_dir / f"{fmu}.fmu", parameters)
     err = _error_of(lambda: s.start(0.0, 1.0))
     s.free_instance()
     assert err.status == FMI2_ERROR and f"parameter {culprit} = " in err.message
 
 
 def test_bad_point_to_point_string_gives_fmi2error(any_fmu_dir):
-    s = Slave("ref", any_fmu_dir / "Reference.fmu", {"shape": 1, "levels": "0 0.01 x"})
+    s = FmuParticipant("ref", any_fmu_dir / "Reference.fmu", {"shape": 1, "levels": "0 0.01 x"})
     err = _error_of(lambda: s.start(0.0, 1.0))
     s.free_instance()
     assert err.status == FMI2_ERROR and "levels" in err.message

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import build_fmus
-from hydroservo.controllers import CONTROLLERS
-from hydroservo.models import PLANT
+from fmus import build as fmu_build
+from fmus.controller import CONTROLLERS
+from fmus.plant import PLANT
 from hydrostudies.scenarios import Scenario
 
 HERE = Path(__file__).resolve().parent
@@ -35,8 +35,7 @@ def host_environment(version: str) -> Path:
 def other_build(tmp_path_factory):
     """A second build: the Plant with another default mass (so a different bundle, as an older version would be)."""
     variables = tuple(v.with_start(OTHER_MASS) if v.name == "M" else v for v in PLANT.variables)
-    folders = build_fmus.build(tmp_path_factory.mktemp("other"), models=[replace(PLANT, variables=variables)],
-                               quiet=True)
+    folders = fmu_build.build(tmp_path_factory.mktemp("other"), models=[replace(PLANT, variables=variables)], log=None)
     return folders["python"]
 
 
@@ -75,12 +74,12 @@ def test_a_bare_python_host_runs_any_fmus_in_any_order_and_two_builds(fmu_dir, o
 def test_our_master_mixes_builds_and_fmus_in_one_process(fmu_dir, native_dir, other_build):
     def y(parameters=None, plant_dir=None, controller="pi"):
         scenario = Scenario(controller, "step", t_end=2.0, fmu_dir=fmu_dir, parameters=parameters or {})
-        slaves = scenario.slaves()
+        participants = scenario.participants()
         if plant_dir is not None:
-            from cosim.master import Slave
-            slaves[-1] = Slave("Plant", plant_dir / "Plant.fmu", scenario.parameter_sets()["Plant"])
+            from cosim.participant import FmuParticipant
+            participants[-1] = FmuParticipant("Plant", plant_dir / "Plant.fmu", scenario.parameter_sets()["Plant"])
         from cosim.master import CoSimulation
-        return CoSimulation(slaves, 1e-3).run(2.0)["y"]
+        return CoSimulation(participants, 1e-3).run(2.0)["y"]
     this = y()
     other = y(plant_dir=other_build)
     assert not np.array_equal(this, other)
@@ -112,7 +111,7 @@ def test_a_loop_with_communication_steps_longer_than_the_sample_period_runs_and_
 def test_bs2_needs_its_measurements_faster_than_every_5_ms(fmu_dir):
     """BS2's valve loop (L4 = L5 = 350 /s behind the spool's 100 rad/s) does not hold with the measurements of every
     5 ms (with T_s = 5 ms too); it ends with an error that names it, never a hang or a NaN (docs/derivation.md)."""
-    from cosim.master import CoSimulationError
+    from cosim.participant import CoSimulationError
     with pytest.raises(CoSimulationError) as err:
         Scenario("bs2", "step", step_size=5e-3, fmu_dir=fmu_dir, parameters={"BS2": {"T_s": 1e-3}}).run()
     assert err.value.fmu == "BS2" and err.value.status == 3
@@ -120,8 +119,8 @@ def test_bs2_needs_its_measurements_faster_than_every_5_ms(fmu_dir):
 
 def test_a_sampled_controller_samples_at_its_own_clock_inside_a_long_step(fmu_dir):
     """Five samples of 1 ms inside one 5 ms step, on the inputs held at its start: the PI integrates five times."""
-    from cosim.master import Slave
-    pi = Slave("PI", fmu_dir / "PI.fmu", {"K_p": 0.1, "K_i": 10.0})
+    from cosim.participant import FmuParticipant
+    pi = FmuParticipant("PI", fmu_dir / "PI.fmu", {"K_p": 0.1, "K_i": 10.0})
     pi.start(0.0, 1.0)
     pi.set("y_r", 0.01)
     pi.do_step(0.0, 5e-3)
@@ -136,7 +135,7 @@ def test_a_sampled_controller_samples_at_its_own_clock_inside_a_long_step(fmu_di
 def test_fmpy_simulate_with_no_options_runs_every_fmu(built, tmp_path, kind):
     """FMPy picks the communication step from the stop time (0.032 s for 20 s): every controller samples on."""
     import sys
-    from hydroservo.codegen import core_specs
+    from fmus import specs as core_specs
     fmpy = Path(sys.executable).parent / "fmpy"
     for spec in core_specs():
         out = tmp_path / f"{spec.name}.csv"

@@ -1,4 +1,4 @@
-"""The layers stay visible: what each package may import, and what an FMU bundles."""
+"""The layers stay visible: what each part of the tree may import, and what an FMU bundles."""
 import ast
 import re
 import zipfile
@@ -7,29 +7,64 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-#: package -> the project's and the FMI packages it must not import
-FORBIDDEN = {
-    "hydroservo": {"cosim", "hydrostudies", "fmus", "fmpy", "pythonfmu"},   # layer 1: models and laws
-    "fmus": {"cosim", "hydrostudies"},                                      # layer 2: FMU wrappers
-    "cosim": {"hydroservo", "hydrostudies", "fmus"},                        # layer 3: the generic master
+MODELS = ("fmus.plant", "fmus.reference", "fmus.controller")
+#: part of the tree -> (its files, the modules it must not import: the project's layers above it and the FMI tools)
+LAYERS = {
+    "the shared core (layer 1)": (["hydroservo"], ("fmus", "cosim", "hydrostudies", "build_fmus", "fmpy", "pythonfmu")),
+    "the models (layer 1)": ([m.replace(".", "/") for m in MODELS],
+                             ("fmus.build", "fmus.model_description", "fmus.python", "fmus.native", "fmus.generate",
+                              "cosim", "hydrostudies", "build_fmus", "fmpy", "pythonfmu")),
+    "the FMU glue and builds (layer 2)": (["fmus"], ("cosim", "hydrostudies", "build_fmus")),
+    "the generic master (layer 3)": (["cosim"], ("hydroservo", "fmus", "hydrostudies", "build_fmus")),
+    "the build's orchestrator": (["build_fmus.py"], ("hydrostudies", "cosim")),
 }
 
 
+def module_of(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
 def imported(path: Path) -> set[str]:
+    """Every module ``path`` imports (relative imports resolved), at any depth of the file."""
+    package = module_of(path) if path.name == "__init__.py" else module_of(path).rpartition(".")[0]
     names = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
-            names |= {a.name.split(".")[0] for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.add(node.module.split(".")[0])
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = package.split(".")[:len(package.split(".")) - node.level + 1] if node.level else []
+            module = ".".join(base + ([node.module] if node.module else []))
+            names.add(module)
+            names |= {f"{module}.{a.name}" for a in node.names}
     return names
 
 
-@pytest.mark.parametrize("package", FORBIDDEN)
-def test_a_package_imports_nothing_of_the_layers_above_it(package):
-    for path in (ROOT / package).rglob("*.py"):
-        wrong = imported(path) & FORBIDDEN[package]
+def files_of(places) -> list[Path]:
+    out = []
+    for place in places:
+        path = ROOT / place
+        out += [path] if path.is_file() else sorted(path.rglob("*.py"))
+    return out
+
+
+@pytest.mark.parametrize("layer", LAYERS)
+def test_a_part_imports_nothing_of_the_layers_above_it(layer):
+    places, forbidden = LAYERS[layer]
+    models = files_of([m.replace(".", "/") for m in MODELS])
+    for path in files_of(places):
+        if layer.startswith("the FMU glue") and path in models:
+            continue  # the models have their own, stricter row
+        wrong = {m for m in imported(path) for f in forbidden if m == f or m.startswith(f + ".")}
         assert not wrong, f"{path.relative_to(ROOT)} imports {sorted(wrong)}"
+
+
+def test_a_model_folder_holds_the_models_own_files_and_the_core_none():
+    # each model's C file lies in its folder; the shared core holds the component layer and the integrator only
+    assert sorted(p.name for p in (ROOT / "hydroservo" / "csrc").rglob("*.c")) == ["component.c", "rodas.c"]
+    import fmus
+    for spec in fmus.specs():
+        assert spec.sources[0].parent.parent.name in ("fmus", "controller"), spec.sources[0]
 
 
 def test_a_pythonfmu_fmu_bundles_only_what_it_runs(fmu_dir):

@@ -5,14 +5,15 @@ import numpy as np
 import pytest
 
 from cosim import recording as rec_io
-from cosim.master import CoSimulation, CoSimulationError, Slave
+from cosim.master import CoSimulation
+from cosim.participant import CoSimulationError, FmuParticipant
 from hydroservo.core import Instance
 
 
 def pi_loop(fmu_dir, scheme, t_end=0.3, plant_parameters=None, **run):
-    slaves = [Slave("Reference", fmu_dir / "Reference.fmu"), Slave("PI", fmu_dir / "PI.fmu"),
-              Slave("Plant", fmu_dir / "Plant.fmu", plant_parameters)]
-    return CoSimulation(slaves, 1e-3, scheme).run(t_end, **run)
+    participants = [FmuParticipant("Reference", fmu_dir / "Reference.fmu"), FmuParticipant("PI", fmu_dir / "PI.fmu"),
+              FmuParticipant("Plant", fmu_dir / "Plant.fmu", plant_parameters)]
+    return CoSimulation(participants, 1e-3, scheme).run(t_end, **run)
 
 
 def replay_plant(recording, drive_rows):
@@ -41,9 +42,9 @@ def replay_pi(recording):
 
 
 def test_connections_are_made_by_name(fmu_dir):
-    slaves = [Slave("Reference", fmu_dir / "Reference.fmu"), Slave("PI", fmu_dir / "PI.fmu"),
-              Slave("Plant", fmu_dir / "Plant.fmu")]
-    sim = CoSimulation(slaves, 1e-3)
+    participants = [FmuParticipant("Reference", fmu_dir / "Reference.fmu"), FmuParticipant("PI", fmu_dir / "PI.fmu"),
+              FmuParticipant("Plant", fmu_dir / "Plant.fmu")]
+    sim = CoSimulation(participants, 1e-3)
     assert set(map(tuple, sim.connections)) == {("Reference", "y_r", "PI", "y_r"), ("Plant", "y_m", "PI", "y_m"),
                                                 ("PI", "i_v", "Plant", "i_v")}
     assert sim.unconnected == ["Plant.F_ext"]
@@ -113,20 +114,20 @@ def test_recording_files_name_signals_units_and_provenance(fmu_dir, tmp_path):
 
 
 def test_bad_settings_are_refused(fmu_dir):
-    slaves = [Slave("Plant", fmu_dir / "Plant.fmu")]
+    participants = [FmuParticipant("Plant", fmu_dir / "Plant.fmu")]
     with pytest.raises(ValueError, match="step size"):
-        CoSimulation(slaves, 0.0)
+        CoSimulation(participants, 0.0)
     with pytest.raises(ValueError, match="scheme"):
-        CoSimulation(slaves, 1e-3, "newton")
+        CoSimulation(participants, 1e-3, "newton")
     with pytest.raises(ValueError, match="not a parameter"):
-        Slave("Plant", fmu_dir / "Plant.fmu", {"y": 1.0})
+        FmuParticipant("Plant", fmu_dir / "Plant.fmu", {"y": 1.0})
     with pytest.raises(ValueError, match="whole number"):
-        CoSimulation(slaves, 1e-3).run(0.0105)
+        CoSimulation(participants, 1e-3).run(0.0105)
 
 
 @pytest.mark.parametrize("value, message", [(0.5, "is not an integer"), (2 ** 40, "32 bits"), ("abc", "not an integer")])
 def test_integers_that_are_not_integers_are_refused_before_the_fmu(fmu_dir, value, message):
-    s = Slave("Plant", fmu_dir / "Plant.fmu", {"friction": value})
+    s = FmuParticipant("Plant", fmu_dir / "Plant.fmu", {"friction": value})
     with pytest.raises(ValueError, match=message):
         s.start(0.0, 1.0)
     s.free_instance()

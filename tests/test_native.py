@@ -13,8 +13,8 @@ import pytest
 from fmpy import read_model_description
 
 import native_hosts
-from cosim.master import Slave
-from hydroservo.codegen import core_specs
+from cosim.participant import FmuParticipant
+from fmus import specs as core_specs
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_NAMES = [s.name for s in core_specs()]
@@ -34,7 +34,7 @@ def test_linux_binaries_link_no_python(native_dir, tmp_path, name):
     linked = subprocess.run(["ldd", str(binary)], capture_output=True, text=True, check=True).stdout
     assert "libpython" not in linked and "pythonfmu" not in linked
     assert (folder / "binaries" / "win64" / f"{name}.dll").exists()
-    assert {"fmi2.c", "component.c", "fmu.c"} <= {p.name for p in (folder / "sources").iterdir()}
+    assert {"fmi2.c", "component.c", "models.c"} <= {p.name for p in (folder / "sources").iterdir()}
 
 
 def _inputs_file(name: str, folder: Path, md) -> tuple[Path | None, float]:
@@ -45,7 +45,7 @@ def _inputs_file(name: str, folder: Path, md) -> tuple[Path | None, float]:
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     if not inputs:
         return None, 2.0
-    from hydroservo.controllers import CONTROLLERS
+    from fmus.controller import CONTROLLERS
     from hydrostudies.scenarios import Scenario
     controller = next(c.name for c in CONTROLLERS.values() if c.fmu == name)
     loop = Scenario(controller, "step", t_end=2.0, engine="core").run(record=inputs)
@@ -74,8 +74,8 @@ def test_fmusim_runs_every_native_fmu_without_python_and_agrees_with_our_master(
     assert "libpython" not in result.stderr  # LD_DEBUG lists every library the process loads
     theirs = np.genfromtxt(tmp_path / "out.csv", delimiter=",", names=True)
     assert len(theirs) == int(round(stop / H)) + 1
-    # our master's Slave, driven with the inputs fmusim applied in each step
-    slave = Slave(name, fmu)
+    # our master's FmuParticipant, driven with the inputs fmusim applied in each step
+    slave = FmuParticipant(name, fmu)
     slave.start(0.0, stop)
     vr = [p.value_reference for p in slave.output_signals()]
     rows = [slave.get_real(vr)]

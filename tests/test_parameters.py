@@ -4,16 +4,17 @@ import math
 import numpy as np
 import pytest
 
-from hydroservo import layout
-from hydroservo import parameters as P
+from fmus.plant import layout
+from fmus import plant as P
+from hydroservo.parameters import TABLE_1_HYDRAULIC, UNCERTAINTY_FACTORS, table_1_si
 from hydroservo.core import CoreError, Instance
-from hydroservo.models import DESIGN, PLANT
-from hydroservo.plant import Equations
+from fmus.plant import DESIGN, PLANT
+from fmus.plant.equations import Equations
 from hydroservo.units import BAR, MM
 
 
 def test_table_1_conversion_to_si():
-    si = P.table_1_si()
+    si = table_1_si()
     assert si["A"] == pytest.approx(946e-6, rel=1e-15)
     assert si["beta"] == pytest.approx(1.2665e9, rel=1e-15)
     assert si["V_t"] == pytest.approx(782e-6, rel=1e-15)
@@ -61,7 +62,7 @@ def test_si_load_pressure_model_reproduces_paper_equations(plant_values):
         i_v = rng.uniform(-5e-3, 5e-3)
         out = eq.rhs([y, v, p_l, 0.0, x_v, v_v, 0.0], i_v)
         acc, dp_bar, acc_v_mm = _paper_rhs(y, v, p_l / BAR, x_v / MM, v_v / MM, values["omega_v"] ** 2 * i_v / MM,
-                                           P.TABLE_1_HYDRAULIC)
+                                           TABLE_1_HYDRAULIC)
         assert out[layout.INDEX["v"]] == pytest.approx(acc, rel=1e-12, abs=1e-12)
         assert out[layout.INDEX["p_A"]] / BAR == pytest.approx(dp_bar, rel=1e-12, abs=1e-9)
         assert out[layout.INDEX["v_v"]] / MM == pytest.approx(acc_v_mm, rel=1e-12, abs=1e-9)
@@ -96,6 +97,6 @@ def test_inconsistent_parameters_are_named(changes, culprit):
 
 def test_uncertain_controller_model():
     true, star = P.default_plant_parameters(), P.controller_model_parameters()
-    for name, factor in P.UNCERTAINTY_FACTORS.items():
+    for name, factor in UNCERTAINTY_FACTORS.items():
         assert star[name] == pytest.approx(factor * true[name])
     assert star["sigma_2"] == true["sigma_2"]

@@ -14,7 +14,7 @@ from fmpy.ssp.ssd import read_ssd
 
 from cosim.master import connect_by_name
 from cosim.peers import run_fmpy_ssp, run_libcosim
-from hydroservo.controllers import CONTROLLERS
+from fmus.controller import CONTROLLERS
 from hydrostudies.scenarios import Scenario
 
 T_END = 5.0

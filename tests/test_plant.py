@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from hydroservo import core, layout
+from fmus.plant import layout
+from hydroservo import core
 from hydroservo.core import CoreError
-from hydroservo.models import REALISTIC
-from hydroservo.plant import Equations, Plant
+from fmus.plant import REALISTIC
+from fmus.plant.equations import Equations, Plant
 from hydroservo.units import BAR
 
 MODES = (REALISTIC["friction"], REALISTIC["hydraulics"], REALISTIC["valve"])

@@ -3,10 +3,11 @@ import re
 from pathlib import Path
 
 from cosim.describe import tables
-from hydroservo.controllers import CONTROLLERS
+from fmus.controller import CONTROLLERS
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
+VARIABLES = (ROOT / "docs" / "variables.md").read_text()
 
 
 def test_ci_runs_the_readme_test_command():
@@ -16,20 +17,21 @@ def test_ci_runs_the_readme_test_command():
     assert test_command in ci.splitlines()
 
 
-def test_readme_variable_tables_match_the_fmus(fmu_dir, native_dir):
-    section = README.split("<!-- fmu-tables:start -->\n")[1].split("<!-- fmu-tables:end -->")[0]
+def test_the_variable_tables_match_the_fmus(fmu_dir, native_dir):
+    section = VARIABLES.split("<!-- fmu-tables:start -->\n")[1].split("<!-- fmu-tables:end -->")[0]
     names = ("Reference", *(c.fmu for c in CONTROLLERS.values()), "Plant")
     assert section == tables([fmu_dir / f"{n}.fmu" for n in names])
     assert section == tables([native_dir / f"{n}.fmu" for n in names])
 
 
-def test_readme_fmpy_command_simulates_the_plant_alone(fmu_dir, tmp_path):
+def test_the_fmpy_command_of_the_docs_simulates_the_plant_alone(fmu_dir, tmp_path):
     import shlex
     import subprocess
     import sys
 
     import numpy as np
-    command = next(c for c in re.findall(r"```sh\n(.+?)\n```", README) if "fmpy simulate" in c)
+    tools = (ROOT / "docs" / "tools.md").read_text()
+    command = next(c for c in re.findall(r"```sh\n(.+?)\n```", tools) if "fmpy simulate" in c)
     args = shlex.split(command)
     assert args[0].endswith("bin/fmpy")
     fmpy = Path(sys.executable).parent / "fmpy"  # the same script, in the environment running the tests
@@ -42,3 +44,14 @@ def test_readme_fmpy_command_simulates_the_plant_alone(fmu_dir, tmp_path):
     # the staircase of currents moves the piston both ways and the spool follows
     assert data["y"].max() > 1e-3 and data["y"].min() < -1e-3
     assert np.all(np.abs(data["x_v"]) <= 5e-3 * (1 + 1e-9))
+
+
+def test_the_readme_is_a_page_a_newcomer_reads_first():
+    lines = README.splitlines()
+    assert len(lines) <= 200
+    commands = re.findall(r"```sh\n(.+?)\n```", README)
+    assert sum(c.startswith("tools/system-packages.sh") for c in commands) == 2  # the two commands
+    for doc in re.findall(r"docs/\w+\.md", README):
+        assert (ROOT / doc).is_file(), doc
+    for controller in CONTROLLERS.values():
+        assert f"`{controller.label}`" in README

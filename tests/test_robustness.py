@@ -16,7 +16,7 @@ from cosim import recording as rec_io
 from hydrostudies import cli, criteria
 from hydrostudies.robustness import DEFAULT_SPEC, Spec, StudyError, draw, plant_values, study
 from hydrostudies.robustness_report import RANKING
-from hydroservo.controllers import CONTROLLERS
+from fmus.controller import CONTROLLERS
 
 SHORT = 2.0  # s per run in the tests: the steady window (from 10 s) is then empty, "—"
 LOW_SUPPLY = Spec.from_dict({"p_s": {"low": 0.25, "high": 0.4}})  # BS2 diverges on every such plant

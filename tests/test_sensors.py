@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from hydroservo.models import MEASURED_SIGNALS, PLANT, SENSORS
-from hydroservo.plant import Plant
+from fmus.plant import MEASURED_SIGNALS, PLANT, SENSORS
+from fmus.plant.equations import Plant
 
 MODELLED = SENSORS.value("modelled")
 

@@ -1,8 +1,8 @@
 """The committed PI gains are what the documented tuning method finds."""
 import pytest
 
-from hydroservo import tuning
-from hydroservo.controllers import PI_GAINS
+from fmus.controller.pi import tuning
+from fmus.controller.pi import PI_GAINS
 
 
 def test_committed_gains_are_reproduced_by_the_tuning():

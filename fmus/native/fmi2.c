@@ -5,7 +5,8 @@
  * has the same shapes and status codes; this file adds what is FMI's own: the callbacks,
  * the GUID check, FMU states as allocated copies.
  *
- * The FMU's own source file (fmu.c, written by build_fmus.py) names its model and GUID.
+ * The FMU's list of models (models.c, written at build time by hydroservo.tables) names its one model and
+ * its GUID.
  */
 #include <stdlib.h>
 #include <string.h>

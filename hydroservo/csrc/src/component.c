@@ -11,7 +11,7 @@
 #include "hs_component.h"
 #include "hs_law.h"
 
-/* the models and laws of this library (generated: csrc/generated/models.c, or one model per FMU) */
+/* the models and laws of this library (models.c, written at build time by hydroservo.tables) */
 extern const hs_model *const hs_models[];
 extern const hs_law *const hs_laws[];
 

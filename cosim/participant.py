@@ -1,0 +1,448 @@
+"""A participant of a co-simulation: the contract the master calls, and an FMU that keeps it.
+
+:class:`Participant` is the protocol :class:`cosim.master.CoSimulation` drives; an
+:class:`FmuParticipant` is an FMI 2.0 co-simulation FMU behind it, extracted once per
+content into a cache, instantiated through FMPy, its messages kept with their status.
+:class:`CoSimulationError` is what a refused call becomes, naming the participant.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import weakref
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+
+
+class CoSimulationError(RuntimeError):
+    """A participant refused a call, or the run was interrupted.  ``recording`` holds the rows completed before."""
+
+    def __init__(self, fmu: str, time: float, message: str, recording=None, status: int | None = None):
+        super().__init__(f"{fmu} at t = {time:g} s: {message}")
+        self.fmu, self.time, self.message, self.recording, self.status = fmu, time, message, recording, status
+
+
+class Interrupted(CoSimulationError):
+    """The run was interrupted (Ctrl-C); ``recording`` holds the rows completed before."""
+
+
+def default_cache() -> Path:
+    """Where FMUs are extracted unless a participant is told otherwise (``$COSIM_CACHE`` or ~/.cache/cosim/fmus).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    root = os.environ.get("COSIM_CACHE") or Path.home() / ".cache" / "cosim"
+    return Path(root) / "fmus"
+
+
+def extract_cached(path: Path, cache: Path) -> Path:
+    """Extract the FMU ``path`` once per content into the folder ``cache`` and return its folder there.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    target = Path(cache) / f"{Path(path).stem}-{digest}"
+    if (target / ".complete").exists():
+        return target
+    tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    with zipfile.ZipFile(path) as zf:
+        zf.extractall(tmp)
+    (tmp / ".complete").touch()
+    try:
+        tmp.rename(target)
+    except OSError:  # another process was faster
+        shutil.rmtree(tmp, ignore_errors=True)
+    return target
+
+
+@dataclass(frozen=True)
+class Port:
+    """An input or output of a participant, as the master sees it."""
+
+    name: str
+    value_reference: int
+    unit: str = ""
+    discrete: bool = False
+
+
+class Participant(Protocol):
+    """What the master calls of a participant: an FMU (:class:`FmuParticipant`) or anything that acts as one.
+
+    The stepping loop calls the participant's own fmi2SetReal, fmi2GetReal and fmi2DoStep
+    (:meth:`stepper_functions`) from compiled code; everything else goes through these methods.
+    """
+
+    name: str
+
+    def input_signals(self) -> list:
+        """The Real inputs (objects with ``name``, ``value_reference``, ``unit``), in declaration order."""
+
+    def output_signals(self) -> list:
+        """The Real outputs (with ``discrete`` too), in declaration order."""
+
+    def start(self, start_time: float, stop_time: float | None) -> None:
+        """Instantiate if needed, set up, set the parameters and initialise: ready to step."""
+
+    def stepper_functions(self) -> tuple[int, int, int, int]:
+        """(component, fmi2SetReal, fmi2GetReal, fmi2DoStep) addresses."""
+
+    def get_real(self, value_references) -> list[float]:
+        """The Real values of ``value_references``."""
+
+    def describe(self) -> dict:
+        """What a recording's metadata says of this participant."""
+
+    def last_error(self, fallback: str = "") -> str:
+        """The last message of status Discard or worse, else ``fallback``."""
+
+    def note_status(self, status: int) -> None:
+        """A call of the stepping loop returned ``status`` (Discard or worse)."""
+
+    def free_instance(self) -> None:
+        """Free the instance (terminating it where the standard allows)."""
+
+
+class FmuParticipant:
+    """One FMU instance, driven through the FMI 2.0 C functions, with FMPy's names for the life cycle.
+
+    Parameters
+    ----------
+    name : str
+        Instance name, unique in a co-simulation.
+    path : path
+        The .fmu file.
+    parameters : dict, optional
+        Values set by :meth:`start` in initialisation mode.
+    logger : callable, optional
+        ``logger(instance, status, message)`` for every message the FMU logs.
+    cache : path, optional
+        Where the FMU is extracted, once per content (:func:`default_cache` by default).
+    """
+
+    def __init__(self, name: str, path: Path, parameters: dict | None = None, logger=None, cache: Path | None = None):
+        from fmpy import read_model_description
+        self.name = name
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise FileNotFoundError(f"{self.path} not found")
+        try:
+            self.md = read_model_description(str(self.path))
+        except Exception as err:
+            raise ValueError(f"{self.path} is not a readable FMU ({type(err).__name__}: {err})") from None
+        if self.md.coSimulation is None:
+            raise ValueError(f"{self.path} is not a co-simulation FMU")
+        self.guid = self.md.guid
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.parameters = dict(parameters or {})
+        for key in self.parameters:
+            var = self.variables.get(key)
+            if var is None or var.causality != "parameter":
+                raise ValueError(f"{name}: {key} is not a parameter of {self.path.name}")
+        self.messages: list[tuple[int, str]] = []
+        self._logger = logger
+        self.fmu = None
+        self.fatal = False
+        self.cache = Path(cache) if cache is not None else default_cache()
+
+    # -- the participant protocol ---------------------------------------------------------
+    def output_signals(self) -> list[Port]:
+        """The Real outputs, in model-description order.
+
+        Returns
+        -------
+        list of Port
+        """
+        return [Port(v.name, v.valueReference, _unit(v), v.variability == "discrete")
+                for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+
+    def input_signals(self) -> list[Port]:
+        """The Real inputs, in model-description order.
+
+        Returns
+        -------
+        list of Port
+        """
+        return [Port(v.name, v.valueReference, _unit(v)) for v in self.md.modelVariables
+                if v.causality == "input" and v.type == "Real"]
+
+    def describe(self) -> dict:
+        """What the recording's metadata says of this participant.
+
+        Returns
+        -------
+        dict
+        """
+        return {"file": str(self.path), "guid": self.guid, "parameters": self.parameters, "defaults": self.defaults()}
+
+    def defaults(self) -> dict:
+        """Start values of the parameters as the model description declares them.
+
+        Returns
+        -------
+        dict
+        """
+        values = {}
+        for v in self.md.modelVariables:
+            if v.causality == "parameter" and v.start is not None:
+                values[v.name] = float(v.start) if v.type == "Real" else (
+                    int(v.start) if v.type in ("Integer", "Enumeration") else v.start)
+        return values
+
+    def start(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """Instantiate, set up the experiment, set the parameters and initialise: ready to step."""
+        self.instantiate()
+        self._initialise(start_time, stop_time)
+
+    def restart(self, parameters: dict, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """fmi2Reset the instance (instantiated once) and initialise it anew with ``parameters``."""
+        for key in parameters:
+            var = self.variables.get(key)
+            if var is None or var.causality != "parameter":
+                raise ValueError(f"{self.name}: {key} is not a parameter of {self.path.name}")
+        self.reset()
+        self.parameters = dict(parameters)
+        self._initialise(start_time, stop_time)
+
+    def _initialise(self, start_time: float, stop_time: float | None) -> None:
+        self.setup_experiment(start_time, stop_time)
+        self.enter_initialization_mode()
+        for key, value in self.parameters.items():
+            self.set(key, value, start_time)
+        self.exit_initialization_mode(start_time)
+
+    def stepper_functions(self) -> tuple[int, int, int, int]:
+        """(component, fmi2SetReal, fmi2GetReal, fmi2DoStep) addresses, for the compiled stepper.
+
+        Returns
+        -------
+        tuple of int
+        """
+        dll = self.fmu.dll
+        address = lambda f: ctypes.cast(getattr(dll, f), ctypes.c_void_p).value  # noqa: E731
+        return self.component, address("fmi2SetReal"), address("fmi2GetReal"), address("fmi2DoStep")
+
+    # -- life cycle -----------------------------------------------------------------------------
+    def instantiate(self) -> None:
+        """fmi2Instantiate (the FMU extracted once per content into :attr:`cache`)."""
+        from fmpy.fmi2 import FMU2Slave
+        unzipdir = extract_cached(self.path, self.cache)
+        self.fmu = FMU2Slave(guid=self.guid, unzipDirectory=str(unzipdir),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        self._callbacks = _callbacks_for(self)
+        try:
+            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
+        except Exception as err:
+            raise CoSimulationError(self.name, 0.0, self.last_error(f"fmi2Instantiate failed ({err})"), status=4)
+        self.component = self.fmu.component
+        p, d, n, i = ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t, ctypes.c_int
+        dll = self.fmu.dll
+        self._functions = {
+            "fmi2SetupExperiment": _raw(dll, "fmi2SetupExperiment", [p, i, d, d, i, d]),
+            "fmi2EnterInitializationMode": _raw(dll, "fmi2EnterInitializationMode", [p]),
+            "fmi2ExitInitializationMode": _raw(dll, "fmi2ExitInitializationMode", [p]),
+            "fmi2DoStep": _raw(dll, "fmi2DoStep", [p, d, d, i]),
+            "fmi2Terminate": _raw(dll, "fmi2Terminate", [p]),
+            "fmi2Reset": _raw(dll, "fmi2Reset", [p]),
+            "Real": (_raw(dll, "fmi2SetReal", [p, p, n, p]), ctypes.c_double),
+            "Integer": (_raw(dll, "fmi2SetInteger", [p, p, n, p]), ctypes.c_int),
+            "Boolean": (_raw(dll, "fmi2SetBoolean", [p, p, n, p]), ctypes.c_int),
+            "String": (_raw(dll, "fmi2SetString", [p, p, n, p]), ctypes.c_char_p),
+            "fmi2GetReal": _raw(dll, "fmi2GetReal", [p, p, n, p]),
+        }
+        self._functions["Enumeration"] = self._functions["Integer"]
+
+    def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """fmi2SetupExperiment."""
+        self._call("fmi2SetupExperiment", 0, 0.0, start_time, stop_time is not None,
+                   0.0 if stop_time is None else stop_time, t=start_time)
+
+    def enter_initialization_mode(self, t: float = 0.0) -> None:
+        """fmi2EnterInitializationMode."""
+        self._call("fmi2EnterInitializationMode", t=t)
+
+    def exit_initialization_mode(self, t: float = 0.0) -> None:
+        """fmi2ExitInitializationMode."""
+        self._call("fmi2ExitInitializationMode", t=t)
+
+    def do_step(self, t: float, h: float) -> None:
+        """fmi2DoStep from ``t`` over ``h``."""
+        self._call("fmi2DoStep", t, h, 1, t=t)
+
+    def terminate(self, t: float = 0.0) -> None:
+        """fmi2Terminate."""
+        self._call("fmi2Terminate", t=t)
+
+    def reset(self) -> None:
+        """fmi2Reset: the instance is back at its start values, ready for :meth:`setup_experiment`."""
+        self._call("fmi2Reset", t=0.0)
+
+    def free_instance(self) -> None:
+        """Terminate and free the instance; after fmi2Fatal the standard allows no further call."""
+        if self.fmu is not None and not self.fatal:
+            try:
+                self.fmu.fmi2Terminate(self.component)
+                self.fmu.freeInstance()
+            except Exception:
+                pass
+        self.fmu = None
+
+    # -- variables ---------------------------------------------------------------------------------
+    def set(self, name: str, value, t: float = 0.0) -> None:
+        """Set one variable by name (Real, Integer, Enumeration, Boolean or String).
+
+        An Integer or Enumeration must be given a whole number within 32 bits: the master refuses
+        anything else with an error naming the variable, before the FMU sees it.
+        """
+        var = self.variables.get(name)
+        if var is None:
+            raise ValueError(f"{self.name}: {self.path.name} has no variable {name!r}")
+        value = coerce(var.type, name, value)
+        function, ctype = self._functions[var.type]
+        raw = value.encode() if var.type == "String" else value
+        status = function(self.component, (ctypes.c_uint32 * 1)(var.valueReference), 1, (ctype * 1)(raw))
+        self._check(status, f"setting {name} = {value!r}", t)
+
+    def get_real(self, value_references) -> list[float]:
+        """fmi2GetReal of ``value_references``.
+
+        Returns
+        -------
+        list of float
+        """
+        n = len(value_references)
+        out = (ctypes.c_double * n)()
+        self._check(self._functions["fmi2GetReal"](self.component, (ctypes.c_uint32 * n)(*value_references), n, out),
+                    "fmi2GetReal", 0.0)
+        return list(out)
+
+    # -- errors -----------------------------------------------------------------------------------
+    def log(self, status: int, text: str) -> None:
+        """Keep a message the FMU logged (and pass it to the logger given at construction)."""
+        self.messages.append((status, text))
+        if self._logger is not None:
+            self._logger(self.name, status, text)
+
+    def note_status(self, status: int) -> None:
+        """A call returned ``status``: after fmi2Fatal the standard allows no further call but freeing."""
+        self.fatal = self.fatal or status >= 4
+
+    def error(self, status: int, what: str, t: float) -> CoSimulationError:
+        """The error of a call that returned ``status``, with the FMU's last message.
+
+        Returns
+        -------
+        CoSimulationError
+        """
+        self.note_status(status)
+        return CoSimulationError(self.name, t, self.last_error(f"{what} returned fmi2{STATUS[status]}"),
+                                 status=status)
+
+    def last_error(self, fallback: str = "") -> str:
+        """The FMU's last message of status Discard or worse, else ``fallback``.
+
+        Returns
+        -------
+        str
+        """
+        for status, text in reversed(self.messages):
+            if status >= 2:
+                return text
+        return fallback
+
+    def _call(self, function: str, *args, t: float) -> None:
+        self._check(self._functions[function](self.component, *args), function, t)
+
+    def _check(self, status: int, what: str, t: float) -> None:
+        if status > 1:  # Discard, Error, Fatal
+            raise self.error(status, what, t)
+
+
+def coerce(kind: str, name: str, value):
+    """``value`` as the FMI type ``kind`` needs it, or ValueError naming ``name``.
+
+    Returns
+    -------
+    float, int, bool or str
+    """
+    if kind == "Real":
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} = {value!r} is not a number") from None
+    if kind in ("Integer", "Enumeration"):
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} = {value!r} is not an integer") from None
+        if not (np.isfinite(number) and number == int(number)):
+            raise ValueError(f"{name} = {value!r} is not an integer")
+        if not -2 ** 31 <= int(number) < 2 ** 31:
+            raise ValueError(f"{name} = {value!r} does not fit an FMI Integer (32 bits)")
+        return int(number)
+    if kind == "Boolean":
+        if value in (True, False, 0, 1, "true", "false", "0", "1"):
+            return value in (True, 1, "true", "1")
+        raise ValueError(f"{name} = {value!r} is not a Boolean")
+    return str(value)
+
+
+def _unit(variable) -> str:
+    return variable.unit or (variable.declaredType.unit if variable.declaredType is not None else "") or ""
+
+
+def _raw(dll, name, argtypes):
+    f = getattr(dll, name)
+    f.argtypes = argtypes
+    f.restype = ctypes.c_int
+    return f
+
+
+# FMU log messages.  fmpy's native proxy (which formats messages with their
+# arguments) calls one Python logger for the whole process, so the callbacks
+# are made once and each participant gets a copy whose componentEnvironment is its
+# key in _LISTENERS.
+_LISTENERS: dict[int, "weakref.ref"] = {}
+_TEMPLATE = None
+
+
+def _dispatch(env, instance, status, category, message):
+    listener = _LISTENERS.get(env or 0)
+    participant = listener() if listener is not None else None
+    if participant is not None:
+        participant.log(status, message.decode("utf-8", "replace") if message else "")
+
+
+def _callbacks_for(participant):
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
+    global _TEMPLATE
+    if _TEMPLATE is None:
+        _TEMPLATE = fmi2CallbackFunctions()
+        _TEMPLATE.logger = fmi2CallbackLoggerTYPE(_dispatch)
+        _TEMPLATE.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        _TEMPLATE.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(_TEMPLATE))
+        except Exception:  # without the proxy, messages with format arguments arrive unformatted
+            pass
+    key = len(_LISTENERS) + 1
+    _LISTENERS[key] = weakref.ref(participant)
+    callbacks = fmi2CallbackFunctions()
+    ctypes.pointer(callbacks)[0] = _TEMPLATE
+    callbacks.componentEnvironment = key
+    return callbacks

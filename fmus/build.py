@@ -1,0 +1,341 @@
+"""The builds of both FMU sets, from the models' folders and the core, and their validation.
+
+For every model (:func:`fmus.specs`: the Plant, the Reference, every registered controller):
+
+* ``<out>/fmus-native/<Model>.fmu``: a native FMI 2.0 co-simulation FMU: the files of
+  :func:`hydroservo.sources.model_sources` for this one model with the FMI glue
+  (``native/fmi2.c``) in ``sources/``, listed in ``<SourceFiles>``, compiled for linux64 (the
+  system C compiler) and win64 (mingw-w64, where installed).  No Python anywhere;
+* ``<out>/fmus/<Model>.fmu``: the pythonfmu FMU: pythonfmu's Python glue (``python/slave.py``)
+  over the same core library, compiled for both platforms and bundled under a package name
+  that is a digest of the bundle's bytes (``hydroservo_<model>_<digest>``), so that FMUs of any
+  kind and of different builds can share one Python process.  Its binary is the status shim
+  (``python/status_shim.c``) in front of pythonfmu's export library, so that bad input is
+  answered with fmi2Error.
+
+Both sets have the same variables (one generator, :mod:`.model_description`).  Every FMU must
+pass ``fmpy.validation.validate_fmu`` with zero problems, or the build fails.
+
+Builds are per model and content-addressed: a model's FMUs are rebuilt when the digest of the
+bytes they are made from changes (its sources, the glue, its modelDescription, the compilers
+and pythonfmu), under names relative to their folders.  A change in one controller's C file
+rebuilds that controller's FMUs only, and a moved checkout rebuilds nothing.  The FMUs are
+reproducible: the same sources give byte-identical files (fixed zip times and order).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+import zipfile
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
+from importlib import metadata
+from pathlib import Path
+
+from hydroservo import sources
+from hydroservo.spec import ModelSpec
+
+from . import model_description as md
+
+HERE = Path(__file__).resolve().parent
+NATIVE_GLUE = HERE / "native" / "fmi2.c"
+SHIM = HERE / "python" / "status_shim.c"
+PYTHON_GLUE = HERE / "python" / "slave.py"
+BINDING = sources.HERE / "core.py"
+INNER = {"linux64": "pythonfmu-export.so", "win64": "pythonfmu-export.dll"}
+#: The folders of a build, by kind of FMU.
+SETS = {"python": "fmus", "native": "fmus-native"}
+#: Every file of a built FMU carries this time: the same sources, the same bytes.
+ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+STAMP = ".source-digest"
+
+
+def version() -> str:
+    """The project's version (the FMUs' version attribute).
+
+    Returns
+    -------
+    str
+    """
+    try:
+        return metadata.version("hydroservo")
+    except metadata.PackageNotFoundError:
+        return "0.0.0"
+
+
+def pythonfmu_version() -> str:
+    """The version of pythonfmu, whose export library the pythonfmu FMUs carry.
+
+    Returns
+    -------
+    str
+    """
+    import pythonfmu
+    return pythonfmu.__version__
+
+
+def fmi_headers() -> list[Path]:
+    """The FMI 2.0 headers (those FMPy ships).
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    import fmpy
+    folder = Path(fmpy.__file__).parent / "c-code"
+    return [folder / name for name in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")]
+
+
+def _platform_flags(p: sources.Platform) -> tuple[str, ...]:
+    # a PE file carries a link time, and an image base hashed from its path, unless told not to: without them
+    # the DLL is the same bytes every build
+    return ("-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base") if p.name == "win64" else ()
+
+
+# -- one FMU of each kind ------------------------------------------------------------------------
+
+def native_files(spec: ModelSpec) -> tuple[dict, bytes, list[str]]:
+    """What the native FMU of ``spec`` is made of: its sources, its modelDescription, its C files.
+
+    Returns
+    -------
+    files : dict
+        ``sources/`` of the FMU: name -> path or text.
+    description : bytes
+        Its modelDescription.xml.
+    c_files : list of str
+    """
+    files = sources.model_sources(spec)  # the list of models is written once the GUID is known
+    files["fmi2.c"] = NATIVE_GLUE
+    for header in fmi_headers():
+        files[header.name] = header
+    c_files = sorted(n for n in files if n.endswith(".c"))
+    root = md.model_description(spec, version(), f"hydroservo {version()} (native core)", False,
+                                source_files=c_files)
+    files.update(sources.model_sources(spec, fmu_guid=root.get("guid")))
+    return dict(sorted(files.items())), md.to_bytes(root), c_files
+
+
+def native_digest(spec: ModelSpec) -> str:
+    """The digest of everything the native FMU of ``spec`` is built from.
+
+    Returns
+    -------
+    str
+    """
+    files, description, _ = native_files(spec)
+    return sources.digest(files, description, sources.compiler_versions(), "native")
+
+
+def build_native(spec: ModelSpec, out: Path, work: Path) -> Path:
+    """The native FMU of ``spec`` in ``out``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    files, description, c_files = native_files(spec)
+    folder = work / "native" / spec.name
+    sources.write_sources(folder / "sources", files)
+    binaries = {}
+    for p in sources.platforms():
+        binaries[p.name] = sources.compile_library(folder / "sources", c_files,
+                                                   folder / "binaries" / p.name / f"{spec.name}{p.suffix}", p,
+                                                   _platform_flags(p))
+    entries = {"modelDescription.xml": description}
+    entries.update({f"binaries/{p}/{path.name}": path.read_bytes() for p, path in binaries.items()})
+    entries.update({f"sources/{name}": sources.file_bytes(content) for name, content in files.items()})
+    return write_zip(out / f"{spec.name}.fmu", entries)
+
+
+def python_bundle(spec: ModelSpec) -> tuple[dict, bytes, str]:
+    """What the pythonfmu FMU of ``spec`` bundles: the core's sources, the glue, its modelDescription, and the
+    bundle's package name, a digest of all that.
+
+    Returns
+    -------
+    files : dict
+        The core library's sources: name -> path or text.
+    description : bytes
+    package : str
+    """
+    files = sources.model_sources(spec)
+    root = md.model_description(spec, version(), f"hydroservo {version()} (pythonfmu {pythonfmu_version()} over "
+                                "the core)", True)
+    description = md.to_bytes(root)
+    digest = sources.digest(files, description, PYTHON_GLUE.read_bytes(), BINDING.read_bytes(), SHIM.read_bytes(),
+                            sources.compiler_versions(), pythonfmu_version())
+    return files, description, f"hydroservo_{spec.name.lower()}_{digest[:10]}"
+
+
+def python_digest(spec: ModelSpec) -> str:
+    """The digest of everything the pythonfmu FMU of ``spec`` is built from (its bundle's name holds it).
+
+    Returns
+    -------
+    str
+    """
+    return python_bundle(spec)[2]
+
+
+def build_python(spec: ModelSpec, out: Path, work: Path) -> Path:
+    """The pythonfmu FMU of ``spec`` in ``out``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from pythonfmu.builder import FmuBuilder
+    files, description, package = python_bundle(spec)
+    build = package.rsplit("_", 1)[1]
+    stage = work / "python" / spec.name
+    bundle = stage / package
+    c_files = sources.write_sources(work / "python-sources" / spec.name, files)
+    for p in sources.platforms():
+        library = "hscore.dll" if p.name == "win64" else "libhscore.so"
+        sources.compile_library(work / "python-sources" / spec.name, c_files, bundle / p.name / library, p,
+                                _platform_flags(p))
+    (bundle / "__init__.py").write_text(f'"""The code the {spec.name} FMU runs (build {build})."""\n')
+    shutil.copyfile(PYTHON_GLUE, bundle / "slave.py")
+    shutil.copyfile(BINDING, bundle / "core.py")
+    (bundle / "modelDescription.xml").write_bytes(description)
+    script = stage / f"{spec.name}_{build}.py"
+    script.write_text(f'"""pythonfmu FMU {spec.name}: the core\'s {spec.name} model (build {build})."""\n'
+                      "import ctypes\n\n"
+                      f"from {package}.slave import CoreSlave\n\n"
+                      "# pythonfmu 0.7's findClass releases this module's dictionary once per fmi2Instantiate (a\n"
+                      "# borrowed reference from PyModule_GetDict); it runs this file each time, and this gives it back\n"
+                      "ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))\n\n\n"
+                      f"class {spec.name}(CoreSlave):\n"
+                      f'    """{spec.description}"""\n\n'
+                      f'    model = "{spec.name}"\n')
+    built = stage / "built.fmu"
+    import sys
+    sys.path.insert(0, str(stage))
+    try:
+        FmuBuilder.build_FMU(script, dest=built, project_files=[bundle], needsExecutionTool=True,
+                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+    finally:
+        sys.path.remove(str(stage))
+    shims = {p.name: sources.compile_library(SHIM.parent, [SHIM.name], work / "shim" / p.name / f"shim{p.suffix}",
+                                             _shim_platform(p), _platform_flags(p)) for p in sources.platforms()}
+    return write_zip(out / f"{spec.name}.fmu", _patched(built, spec.name, shims))
+
+
+def _shim_platform(p: sources.Platform) -> sources.Platform:
+    """The shim's compile: FMI headers from FMPy, dlopen's library on Linux."""
+    headers = fmi_headers()[0].parent
+    extra = ("-ldl",) if p.name == "linux64" else ()
+    return replace(p, flags=p.flags + (f"-I{headers}", f'-DINNER_NAME="{INNER[p.name]}"'),
+                   libraries=p.libraries + extra)
+
+
+def _patched(fmu: Path, model_identifier: str, shims: dict) -> dict:
+    """The entries of pythonfmu's FMU with the status shim in front of pythonfmu's library on each platform."""
+    ours = {f"binaries/{platform}/{model_identifier}{'.dll' if platform == 'win64' else '.so'}": platform
+            for platform in shims}
+    entries = {}
+    with zipfile.ZipFile(fmu) as src:
+        for item in src.infolist():
+            if item.is_dir():
+                continue
+            data = src.read(item.filename)
+            platform = ours.get(item.filename)
+            if platform is not None:
+                entries[f"binaries/{platform}/{INNER[platform]}"] = data
+                entries[item.filename] = shims[platform].read_bytes()
+            else:
+                entries[item.filename] = data
+    return entries
+
+
+def write_zip(path: Path, entries: dict[str, bytes]) -> Path:
+    """A zip of ``entries`` (name -> bytes) in name order, every time fixed: the same entries, the same bytes.
+
+    Written beside ``path`` and renamed over it, so no reader sees half an FMU.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(entries):
+            info = zipfile.ZipInfo(name, ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, entries[name])
+    tmp.replace(path)
+    return path
+
+
+def validate(fmu: Path) -> None:
+    """Raise SystemExit if fmpy's validation finds any problem in ``fmu``."""
+    from fmpy.validation import validate_fmu
+    problems = validate_fmu(str(fmu))
+    if problems:
+        raise SystemExit(f"{fmu} fails validation:\n  " + "\n  ".join(problems))
+
+
+# -- both sets, incrementally --------------------------------------------------------------------
+
+BUILDERS = {"native": (build_native, native_digest), "python": (build_python, python_digest)}
+
+
+def build(out: Path, force: bool = False, models=None, log=print) -> dict:
+    """Build both FMU sets into ``out``, each model's FMUs only where what they are made from changed.
+
+    Parameters
+    ----------
+    models : list of ModelSpec, optional
+        The models to build (all by default).
+    log : callable or None
+        Where a line per FMU built goes.
+
+    Returns
+    -------
+    dict
+        ``{"python": folder, "native": folder}``.
+    """
+    from . import specs as all_specs
+    out = Path(out)
+    models = models or all_specs()
+    folders = {kind: out / name for kind, name in SETS.items()}
+    stamp = out / STAMP
+    try:
+        built = json.loads(stamp.read_text()) if stamp.exists() and not force else {}
+    except ValueError:
+        built = {}
+    wanted = {f"{kind}/{s.name}": BUILDERS[kind][1](s) for kind in BUILDERS for s in models}
+    stale = [(kind, s) for kind in BUILDERS for s in models
+             if built.get(f"{kind}/{s.name}") != wanted[f"{kind}/{s.name}"]
+             or not (folders[kind] / f"{s.name}.fmu").is_file()]
+    if not stale:
+        return folders
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        native = [s for kind, s in stale if kind == "native"]
+        with ThreadPoolExecutor(max_workers=4) as pool:
+            fmus = list(pool.map(lambda s: build_native(s, folders["native"], work), native))
+        fmus += [build_python(s, folders["python"], work) for kind, s in stale if kind == "python"]  # imports
+        for fmu in fmus:
+            validate(fmu)
+            if log:
+                log(f"built {fmu}: valid")
+            kind = "native" if fmu.parent == folders["native"] else "python"
+            built[f"{kind}/{fmu.stem}"] = wanted[f"{kind}/{fmu.stem}"]
+            stamp.write_text(json.dumps(dict(sorted(built.items())), indent=1))
+    return folders
+
+
+def file_digest(path: Path) -> str:
+    """sha256 of a file's bytes.
+
+    Returns
+    -------
+    str
+    """
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

@@ -1,0 +1,228 @@
+"""The plant's equations, written once, symbolically; the core's C right-hand side and Jacobian are generated.
+
+:func:`equations` returns, for one variant of the model, the time derivative
+of every state and every output as sympy expressions of the state
+(:data:`fmus.plant.layout.STATES`) and of the Plant's Real variables (its
+parameters and the inputs ``i_v``, ``F_ext``).  ``python -m fmus.generate``
+differentiates them for the analytic Jacobian the integrator needs and
+prints both as C (``csrc/generated/plant_equations.c``).
+
+Equations (docs/plant.md derives them from the paper):
+
+* mechanics:   M dv/dt = A p_L - k y - d v - F_fric + F_ext
+* friction:    F_fric = sigma_2 v (linear, eq. 1) or LuGre
+               dz/dt = v - sigma_0 |v| z / g(v),  g(v) = F_c + (F_s - F_c) exp(-(v/v_s)^2),
+               F_fric = sigma_0 z + sigma_1 dz/dt + sigma_2 v
+* load-pressure hydraulics (eq. 3 in SI):
+               (V_t / 4 beta) dp_L/dt = Q_L - A v - c_L p_L,
+               Q_L = C_d w x sqrt((p_s - p_T - sign(x) p_L) / rho)
+* two-chamber hydraulics, V_A,B = V_t/2 +- A y, leakage Q_i = c_L (p_A - p_B):
+               (V_A / beta) dp_A/dt = Q_A - A v - Q_i,   (V_B / beta) dp_B/dt = A v + Q_i - Q_B
+  with one orifice per metering edge, Q = C_d w |x| sqrt(2 dp / rho),
+  P->A and B->T for x > 0, P->B and A->T for x < 0; with the chambers
+  symmetric about p_s/2 this is exactly the Q_L above.
+* two chambers of aerated oil: as above with the mixture's bulk modulus E(p) of
+  :func:`bulk_modulus` for beta, mass-conserving (:func:`mixture_volume`; docs/plant.md,
+  "Cavitation"); pressures are gauge, above p_atm, and never fall below p_vap absolute.
+* valve:       x = sat(K_v i) (proportional) or, eq. (4) with static gain K_v,
+               d2x_v/dt2 = omega_v^2 (sat(K_v i) - x_v) - 2 D omega_v dx_v/dt, x = sat(x_v);
+               sat limits to +-x_v_max.
+
+Square roots are signed and laminar below ``dp_lam`` (:class:`SignedSqrt`), so a reversed pressure
+drop reverses the flow, and the Jacobian stays finite at zero drop.
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from .layout import STATES
+from . import FRICTION, HYDRAULICS, PLANT, VALVE
+
+
+class SignedSqrt(sp.Function):
+    """sign(dp) sqrt(|dp|), laminar (a C1 cubic in dp) for |dp| < dp_lam: ``hs_ssqrt(dp, dp_lam)`` in C."""
+
+    nargs = 2
+
+    def fdiff(self, argindex=1):
+        if argindex == 1:
+            return SignedSqrtSlope(*self.args)
+        raise ValueError("the laminar width dp_lam is a parameter: no derivative with respect to it is needed")
+
+
+class SignedSqrtSlope(sp.Function):
+    """d/d(dp) of :class:`SignedSqrt`: ``hs_ssqrt_slope(dp, dp_lam)`` in C."""
+
+    nargs = 2
+
+
+class Clip(sp.Function):
+    """x limited to [-limit, limit]: ``hs_clip(x, limit)`` in C."""
+
+    nargs = 2
+
+    def fdiff(self, argindex=1):
+        if argindex == 1:
+            return ClipSlope(*self.args)
+        raise ValueError("the limit is a parameter: no derivative with respect to it is needed")
+
+
+class ClipSlope(sp.Function):
+    """d/dx of :class:`Clip`: 1 inside the limits, 0 outside (``hs_clip_slope``)."""
+
+    nargs = 2
+
+
+#: One symbol per state and per Real variable of the Plant (parameters, inputs, outputs).
+STATE = {name: sp.Symbol(name, real=True) for name in STATES}
+_POSITIVE = {"M", "A", "beta", "rho", "V_t", "C_d", "w", "p_s", "K_v", "omega_v", "D", "x_v_max", "sigma_0",
+             "F_c", "F_s", "v_s", "p_atm", "polytropic_index", "p_crit", "p_vap"}
+
+def entrained_air(p, r):
+    """Volume of the free air per unit volume of liquid at atmospheric pressure, at gauge pressure ``p``.
+
+    The air's volume fraction at atmospheric pressure is ``air_fraction``; above atmospheric pressure the
+    air dissolves, linearly in pressure, until none is left at ``p_crit`` (the "linear" air dissolution of
+    the Simscape isothermal liquid); what is free is compressed polytropically.  The bubbles hold air and
+    oil vapour, so the air's partial pressure is the absolute pressure less ``p_vap`` (Dalton), and the
+    air's volume grows without bound as the pressure falls to the vapour pressure: the domain of the
+    equations is p + p_atm > p_vap, which the integrator keeps to (it rejects a step that leaves it).
+
+    Returns
+    -------
+    sympy.Expr
+    """
+    absolute = p + r["p_atm"]
+    undissolved = sp.Piecewise((sp.Integer(1), p <= 0),
+                               ((r["p_crit"] - absolute) / (r["p_crit"] - r["p_atm"]), absolute < r["p_crit"]),
+                               (sp.Integer(0), True))
+    partial = absolute - r["p_vap"]
+    ratio = r["air_fraction"] / (1 - r["air_fraction"])
+    return ratio * undissolved * ((r["p_atm"] - r["p_vap"]) / partial) ** (1 / r["polytropic_index"])
+
+
+def mixture_volume(p, r):
+    """Volume of a unit mass of oil with its air, relative to the liquid's volume at atmospheric pressure.
+
+    The liquid has the constant bulk modulus ``beta``; the air's mass is negligible.  The mixture's density
+    is proportional to the inverse of this, and its bulk modulus is -v / (dv/dp).
+
+    Returns
+    -------
+    sympy.Expr
+    """
+    return sp.exp(-p / r["beta"]) + entrained_air(p, r)
+
+
+def bulk_modulus(p, r):
+    """The mixture's bulk modulus at gauge pressure ``p``: rho / (d rho / dp) of :func:`mixture_volume`.
+
+    Returns
+    -------
+    sympy.Expr
+    """
+    v = mixture_volume(p, r)
+    return v / -sp.diff(v, p)
+REAL = {v.name: sp.Symbol(v.name, positive=True) if v.name in _POSITIVE else sp.Symbol(v.name, real=True)
+        for v in PLANT.variables if v.type == "Real"}
+
+
+def equations(friction: int, hydraulics: int, valve: int) -> tuple[dict, dict]:
+    """The right-hand side and the outputs of one variant, as sympy expressions.
+
+    Parameters
+    ----------
+    friction, hydraulics, valve : int
+        Codes of the enumerations FrictionModel, HydraulicsModel, ValveModel.
+
+    Returns
+    -------
+    rhs : dict
+        State name -> its time derivative (0 for unused states).
+    outputs : dict
+        Output name of the Plant -> expression.
+    """
+    s, r = STATE, REAL
+    y, v, p_a, p_b, x_v, v_v, z = (s[n] for n in STATES)
+    rhs = {name: sp.Integer(0) for name in STATES}
+    # valve: the opening that enters the orifices
+    if valve == VALVE.value("second_order"):
+        x = Clip(x_v, r["x_v_max"])
+        w = r["omega_v"]
+        rhs["x_v"] = v_v
+        rhs["v_v"] = w * w * (Clip(r["K_v"] * r["i_v"], r["x_v_max"]) - x_v) - 2 * r["D"] * w * v_v
+        spool_velocity = v_v
+    else:
+        x = Clip(r["K_v"] * r["i_v"], r["x_v_max"])
+        spool_velocity = sp.Integer(0)
+    # friction
+    if friction == FRICTION.value("lugre"):
+        g = r["F_c"] + (r["F_s"] - r["F_c"]) * sp.exp(-(v / r["v_s"]) ** 2)
+        dz = v - r["sigma_0"] * sp.Abs(v) * z / g
+        rhs["z"] = dz
+        f_fric = r["sigma_0"] * z + r["sigma_1"] * dz + r["sigma_2"] * v
+    else:
+        f_fric = r["sigma_2"] * v
+    # hydraulics
+    lam = r["dp_lam"]
+    if hydraulics == HYDRAULICS.value("two_chamber"):
+        p_l = p_a - p_b
+        c = r["C_d"] * r["w"] * sp.sqrt(2 / r["rho"])
+        q_a = sp.Piecewise((c * x * SignedSqrt(r["p_s"] - p_a, lam), x >= 0),
+                           (c * x * SignedSqrt(p_a - r["p_T"], lam), True))
+        q_b = sp.Piecewise((c * x * SignedSqrt(p_b - r["p_T"], lam), x >= 0),
+                           (c * x * SignedSqrt(r["p_s"] - p_b, lam), True))
+        q_leak = r["c_L"] * p_l
+        v_a = r["V_t"] / 2 + r["A"] * y
+        v_b = r["V_t"] / 2 - r["A"] * y
+        rhs["p_A"] = r["beta"] / v_a * (q_a - r["A"] * v - q_leak)
+        rhs["p_B"] = r["beta"] / v_b * (r["A"] * v + q_leak - q_b)
+        chamber_a, chamber_b = p_a, p_b
+        beta_a = beta_b = r["beta"]
+    elif hydraulics == HYDRAULICS.value("two_chamber_aerated"):
+        # Mass balances: the chamber's mass rho(p) V changes by rho(p) times the valve's volume flow
+        # (measured in the chamber) and by the leakage's mass flow, carried at the density of the
+        # chamber it leaves; with E = rho / (d rho / dp) this is dp/dt = E / V (Q - dV/dt).
+        p_l = p_a - p_b
+        c = r["C_d"] * r["w"] * sp.sqrt(2 / r["rho"])
+        q_a = sp.Piecewise((c * x * SignedSqrt(r["p_s"] - p_a, lam), x >= 0),
+                           (c * x * SignedSqrt(p_a - r["p_T"], lam), True))
+        q_b = sp.Piecewise((c * x * SignedSqrt(p_b - r["p_T"], lam), x >= 0),
+                           (c * x * SignedSqrt(r["p_s"] - p_b, lam), True))
+        volume_a, volume_b = mixture_volume(p_a, r), mixture_volume(p_b, r)
+        # leakage volume flow as seen from A and from B: the mass flow c_L p_L rho_upstream over each density
+        leak_a = r["c_L"] * p_l * sp.Piecewise((sp.Integer(1), p_l >= 0), (volume_a / volume_b, True))
+        leak_b = r["c_L"] * p_l * sp.Piecewise((volume_b / volume_a, p_l >= 0), (sp.Integer(1), True))
+        beta_a, beta_b = bulk_modulus(p_a, r), bulk_modulus(p_b, r)
+        v_a = r["V_t"] / 2 + r["A"] * y
+        v_b = r["V_t"] / 2 - r["A"] * y
+        rhs["p_A"] = beta_a / v_a * (q_a - r["A"] * v - leak_a)
+        rhs["p_B"] = beta_b / v_b * (r["A"] * v + leak_b - q_b)
+        chamber_a, chamber_b = p_a, p_b
+    else:
+        p_l = p_a
+        supply = r["p_s"] - r["p_T"]
+        q_l = sp.Piecewise((r["C_d"] * r["w"] * x * SignedSqrt(supply - p_l, lam), x >= 0),
+                           (r["C_d"] * r["w"] * x * SignedSqrt(supply + p_l, lam), True)) / sp.sqrt(r["rho"])
+        rhs["p_A"] = 4 * r["beta"] / r["V_t"] * (q_l - r["A"] * v - r["c_L"] * p_l)
+        q_a = q_b = q_l
+        mean = (r["p_s"] + r["p_T"]) / 2
+        chamber_a, chamber_b = mean + p_l / 2, mean - p_l / 2
+        beta_a = beta_b = r["beta"]
+    rhs["y"] = v
+    rhs["v"] = (r["A"] * p_l - r["k"] * y - r["d"] * v - f_fric + r["F_ext"]) / r["M"]
+    outputs = {"y": y, "v": v, "p_L": p_l, "x_v": x, "v_v": spool_velocity, "p_A": chamber_a, "p_B": chamber_b,
+               "beta_A": beta_a, "beta_B": beta_b, "F_fric": f_fric, "Q_A": q_a, "Q_B": q_b}
+    # the measurement outputs (<name>_m) are the sensors' business, in csrc/src/plant.c
+    assert set(outputs) == {o.name for o in PLANT.of("output") if not o.name.endswith("_m")}
+    return rhs, outputs
+
+
+def jacobian(rhs: dict) -> list[list]:
+    """d rhs_i / d s_j, row by row, by symbolic differentiation.
+
+    Returns
+    -------
+    list of list of sympy.Expr
+    """
+    return [[sp.diff(rhs[i], STATE[j]) for j in STATES] for i in STATES]

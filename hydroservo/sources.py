@@ -1,0 +1,230 @@
+"""What a core library is compiled from, how, and what that is worth as a digest.
+
+Every build of the core (the in-process library of ``setup.py``, each native FMU,
+each pythonfmu FMU's bundled library, a library built on demand for a model the
+installed core does not hold, a tool compiling a native FMU's ``sources/``) uses
+the files that :func:`model_sources` lists and the same floating-point flags, so
+they all compute the same numbers.
+
+A digest names the bytes a build is made from, under their names relative to
+their folders: the same sources give the same digest wherever the checkout lives.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import re
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import tables
+from .spec import ModelSpec
+
+HERE = Path(__file__).resolve().parent
+CSRC = HERE / "csrc"
+#: The component layer every model's library holds.
+COMPONENT = CSRC / "src" / "component.c"
+#: Where a model's includes are looked for beyond its own folder.
+INCLUDE = (CSRC / "include", CSRC / "src")
+#: IEEE arithmetic as written (no fused multiply-adds), in every build of the core.
+FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math")
+#: Only the FMI functions are exported from a library built here (hs_* stay inside it).
+VISIBILITY = ("-fvisibility=hidden",)
+
+
+@dataclass(frozen=True)
+class Platform:
+    """A target: FMI's platform folder, the compiler, the library's file name suffix, extra flags."""
+
+    name: str
+    compiler: str
+    suffix: str
+    flags: tuple[str, ...]
+    libraries: tuple[str, ...]
+
+    def available(self) -> bool:
+        """Whether the compiler is installed.
+
+        Returns
+        -------
+        bool
+        """
+        return shutil.which(self.compiler) is not None
+
+
+PLATFORMS = {
+    "linux64": Platform("linux64", "cc", ".so", ("-fPIC",), ("-lm",)),
+    # static libgcc: the DLL then needs only KERNEL32 and msvcrt, which every Windows has
+    "win64": Platform("win64", "x86_64-w64-mingw32-gcc", ".dll", ("-static-libgcc",), ()),
+}
+
+
+def platforms() -> list[Platform]:
+    """The platforms this machine can compile for (linux64 always; win64 with mingw-w64).
+
+    Returns
+    -------
+    list of Platform
+    """
+    return [p for p in PLATFORMS.values() if p.available()]
+
+
+def _includes(text: str) -> list[str]:
+    return re.findall(r'#include\s+"([^"]+)"', text)
+
+
+def model_sources(specs, laws=(), fmu_guid: str | None = None, digests: bool = False) -> dict[str, str | Path]:
+    """Every file a library of the models ``specs`` compiles from, flat: name -> path, or text if generated.
+
+    The component layer, each model's own files, their variable tables and the list of models
+    (:mod:`hydroservo.tables`), and every header they include, found beside the file that
+    includes it, in the models' folders or in the shared core.
+
+    Parameters
+    ----------
+    specs : ModelSpec or list of ModelSpec
+    laws : list of str
+        The generated law functions to list in the library (the in-process core's tests call them).
+    fmu_guid : str, optional
+        The GUID of the native FMU this library is the binary of (one model).
+    digests : bool
+        List each model's :func:`model_digest` in the library (the in-process core: a model whose
+        sources have changed since is then built anew, :func:`hydroservo.core.library_for`).
+
+    Returns
+    -------
+    dict
+    """
+    specs = [specs] if isinstance(specs, ModelSpec) else list(specs)
+    if digests:
+        return {**model_sources(specs, laws, fmu_guid),
+                "models.c": tables.model_list_c(specs, laws, fmu_guid, [model_digest(s) for s in specs])}
+    files: dict[str, str | Path] = {"component.c": COMPONENT}
+    folders = list(INCLUDE)
+    for spec in specs:
+        for path in spec.sources:
+            if path.name in files and files[path.name] != path:
+                raise ValueError(f"{spec.name}: two source files are named {path.name} ({files[path.name]}, {path})")
+            files[path.name] = path
+            if path.parent not in folders:
+                folders.insert(0, path.parent)
+    files.update(tables.tables(specs, laws, fmu_guid))
+    pending = list(files.items())
+    while pending:
+        _, content = pending.pop()
+        text = content.read_text() if isinstance(content, Path) else content
+        for name in _includes(text):
+            if name in files or name.startswith("fmi2") or name.startswith("fmi3"):
+                continue
+            found = next((f / name for f in folders if (f / name).is_file()), None)
+            if found is None:
+                raise FileNotFoundError(f"header {name} is found neither beside the models' files nor in the core")
+            files[name] = found
+            pending.append((name, found))
+    return dict(sorted(files.items()))
+
+
+def laws_of(specs) -> list[str]:
+    """The generated law functions that the models' sources define (``hs_law_<name>`` in a law's C file).
+
+    Returns
+    -------
+    list of str
+    """
+    out = []
+    for spec in specs:
+        for path in spec.sources:
+            out += re.findall(r"^const hs_law hs_law_(\w+) =", path.read_text(), flags=re.M)
+    return out
+
+
+def model_digest(spec: ModelSpec) -> str:
+    """The digest of what one model's library is compiled from: its files (not the list of models), the flags
+    and the host compiler.
+
+    Returns
+    -------
+    str
+    """
+    files = {k: v for k, v in model_sources(spec).items() if k != "models.c"}
+    return digest(files, " ".join(FLAGS), compiler_versions().split("\n")[0])
+
+
+def file_bytes(content: str | Path) -> bytes:
+    """The bytes of one entry of :func:`model_sources`.
+
+    Returns
+    -------
+    bytes
+    """
+    return content.read_bytes() if isinstance(content, Path) else content.encode()
+
+
+def digest(files: dict, *extra: str | bytes) -> str:
+    """A digest of ``files`` (name -> path or text) by name and content, and of ``extra``.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
+    h = hashlib.sha256()
+    for name in sorted(files):
+        data = file_bytes(files[name])
+        h.update(f"{name}\0{len(data)}\0".encode())
+        h.update(data)
+    for item in extra:
+        data = item if isinstance(item, bytes) else item.encode()
+        h.update(f"\0{len(data)}\0".encode())
+        h.update(data)
+    return h.hexdigest()
+
+
+def write_sources(folder: Path, files: dict) -> list[str]:
+    """Write ``files`` (name -> path or text) into ``folder``; return the C files' names.
+
+    Returns
+    -------
+    list of str
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, content in files.items():
+        data, path = file_bytes(content), folder / name
+        if not (path.is_file() and path.read_bytes() == data):  # unchanged files keep their times
+            path.write_bytes(data)
+    return sorted(name for name in files if name.endswith(".c"))
+
+
+def compile_library(sources: Path, c_files: list[str], output: Path, platform: Platform,
+                    flags: tuple[str, ...] = ()) -> Path:
+    """Compile ``c_files`` of the folder ``sources`` into the shared library ``output``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    output.parent.mkdir(parents=True, exist_ok=True)
+    # compiled in the sources' folder under their bare names: no path of this machine enters the binary
+    command = [platform.compiler, *FLAGS, *VISIBILITY, *platform.flags, *flags, "-shared", "-I.", *c_files,
+               "-o", str(Path(output).resolve()), *platform.libraries]
+    result = subprocess.run(command, capture_output=True, text=True, cwd=sources)
+    if result.returncode != 0:
+        raise RuntimeError(f"compiling {output.name} for {platform.name} failed:\n{result.stderr}")
+    return output
+
+
+@functools.cache
+def compiler_versions() -> str:
+    """The first line of each available compiler's version (for the builds' digests).
+
+    Returns
+    -------
+    str
+    """
+    lines = []
+    for p in platforms():
+        lines.append(subprocess.run([p.compiler, "--version"], capture_output=True, text=True).stdout
+                     .splitlines()[0])
+    return "\n".join(lines)

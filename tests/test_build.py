@@ -1,0 +1,60 @@
+"""Builds per model and by content: what a model's FMUs are made from decides, not where the checkout lives.
+
+The same sources give byte-identical FMUs (both sets) wherever they are built; a change in one
+controller's C file changes that controller's digests only; a checkout moved elsewhere has the same
+digests, so nothing is rebuilt.
+"""
+import json
+import shutil
+import subprocess
+import sys
+import zipfile
+from dataclasses import replace
+from pathlib import Path
+
+import fmus
+from fmus import build as fmu_build
+from fmus.controller import CONTROLLERS
+
+ROOT = Path(__file__).resolve().parents[1]
+DIGESTS = ("import json, fmus; from fmus import build as b; "
+           "print(json.dumps({f'{k}/{s.name}': b.BUILDERS[k][1](s) for k in b.BUILDERS for s in fmus.specs()}))")
+
+
+def digests_at(root: Path) -> dict:
+    out = subprocess.run([sys.executable, "-c", DIGESTS], cwd=root, capture_output=True, text=True, check=True,
+                         env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(root), "HOME": str(Path.home())})
+    return json.loads(out.stdout)
+
+
+def test_the_same_sources_give_byte_identical_fmus_wherever_they_are_built(tmp_path):
+    spec = CONTROLLERS["pi"].spec
+    first = fmu_build.build(tmp_path / "a", models=[spec], log=None)
+    second = fmu_build.build(tmp_path / "deep" / "elsewhere", models=[spec], log=None)
+    for kind in ("python", "native"):
+        a, b = (f[kind] / "PI.fmu" for f in (first, second))
+        assert a.read_bytes() == b.read_bytes(), kind
+        with zipfile.ZipFile(a) as zf:
+            assert {i.date_time for i in zf.infolist()} == {fmu_build.ZIP_TIME}
+            assert [i.filename for i in zf.infolist()] == sorted(i.filename for i in zf.infolist())
+
+
+def test_a_pythonfmu_bundle_is_named_by_its_contents(tmp_path):
+    spec = CONTROLLERS["pi"].spec
+    other = replace(spec, variables=tuple(v.with_start(0.2) if v.name == "K_p" else v for v in spec.variables))
+    names = {fmu_build.python_bundle(s)[2] for s in (spec, other)}
+    assert len(names) == 2 and all(n.startswith("hydroservo_pi_") for n in names)
+    assert fmu_build.python_bundle(spec)[2] == fmu_build.python_bundle(spec)[2]
+
+
+def test_a_moved_checkout_has_the_same_digests_and_one_changed_c_file_changes_its_model_s_only(tmp_path):
+    here = digests_at(ROOT)
+    moved = tmp_path / "moved" / "checkout"
+    for part in ("hydroservo", "fmus"):
+        shutil.copytree(ROOT / part, moved / part, ignore=shutil.ignore_patterns("__pycache__", "*.so"))
+    assert digests_at(moved) == here
+    pi_c = moved / "fmus" / "controller" / "pi" / "pi.c"
+    pi_c.write_text(pi_c.read_text() + "\n/* a change */\n")
+    changed = digests_at(moved)
+    assert {k for k in here if changed[k] != here[k]} == {"native/PI", "python/PI"}
+    assert len(here) == 2 * len(fmus.specs())
