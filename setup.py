@@ -5,6 +5,7 @@ serves every Python version.  The core's sources are those :func:`hydroservo.sou
 lists for every model, with the variable tables written now from the declarations
 (:mod:`hydroservo.tables`); the FMU build compiles the same files with the same flags.
 """
+import os
 import sys
 from pathlib import Path
 
@@ -39,4 +40,5 @@ stepper = Extension(
     extra_compile_args=list(sources.FLAGS),
 )
 
-setup(ext_modules=[core, stepper])
+# the core's files compile in parallel, one process per CPU
+setup(ext_modules=[core, stepper], options={"build_ext": {"parallel": os.cpu_count() or 1}})

@@ -252,8 +252,10 @@ class CoSimulation:
             raise
         except KeyboardInterrupt:
             rec = recording()
-            t = rec.time[-1] if len(rec.time) else t_start
-            err = Interrupted("master", t, "interrupted by the user", rec)
+            t = (t0_ns + h_ns * max(self._written - 1, 0)) / 1e9  # the last communication point of the rows kept
+            by = "the user" if interrupt.signal in (None, signal.SIGINT) else signal.Signals(interrupt.signal).name
+            err = Interrupted("master", t, f"interrupted by {by}", rec)
+            err.signal = interrupt.signal or signal.SIGINT
             _close(opened, rec.metadata, str(err))
             raise err from None
         finally:
@@ -363,8 +365,12 @@ class _Columns:
         return np.concatenate(self.times), np.concatenate(self.blocks)
 
 
+#: The signals that end a run the way Ctrl-C does: the rows kept, the sidecar saying it is incomplete.
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
+
+
 class _InterruptFlag:
-    """Ctrl-C during a run sets a flag that the master reads between chunks (in the main thread only).
+    """Ctrl-C (or SIGTERM, SIGHUP) during a run sets a flag that the master reads between chunks (main thread only).
 
     A KeyboardInterrupt raised inside an FMU's own Python code (pythonfmu) would end that FMU with
     fmi2Fatal; the flag lets the run stop between chunks, with every FMU intact.
@@ -372,24 +378,26 @@ class _InterruptFlag:
 
     def __init__(self):
         self.raised = False
-        self._previous = None
+        self.signal = None
+        self._previous = {}
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
-            try:
-                self._previous = signal.signal(signal.SIGINT, self._handler)
-            except ValueError:
-                self._previous = None
+            for number in STOP_SIGNALS:
+                try:
+                    self._previous[number] = signal.signal(number, self._handler)
+                except (ValueError, OSError):
+                    pass
         return self
 
     def _handler(self, signum, frame):
-        if self.raised:  # a second Ctrl-C: stop at once
+        if self.raised:  # a second one: stop at once
             raise KeyboardInterrupt
-        self.raised = True
+        self.raised, self.signal = True, signum
 
     def __exit__(self, *exc):
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+        for number, previous in self._previous.items():
+            signal.signal(number, previous)
         return False
 
 

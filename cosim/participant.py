@@ -10,7 +10,9 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import re
 import shutil
+import sys
 import weakref
 import zipfile
 from dataclasses import dataclass
@@ -31,7 +33,9 @@ class CoSimulationError(RuntimeError):
 
 
 class Interrupted(CoSimulationError):
-    """The run was interrupted (Ctrl-C); ``recording`` holds the rows completed before."""
+    """The run was interrupted (Ctrl-C, SIGTERM or SIGHUP: ``signal``); ``recording`` holds the rows completed before."""
+
+    signal = 2  # SIGINT
 
 
 def default_cache() -> Path:
@@ -66,6 +70,49 @@ def extract_cached(path: Path, cache: Path) -> Path:
     except OSError:  # another process was faster
         shutil.rmtree(tmp, ignore_errors=True)
     return target
+
+
+def _platform() -> str:
+    import platform as host
+    machine = "64" if host.machine().endswith("64") else "32"
+    return {"win32": "win", "darwin": "darwin"}.get(sys.platform, "linux") + machine
+
+
+def _suffix() -> str:
+    return {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
+
+
+def binary_problem(path: Path) -> str | None:
+    """Why the shared library ``path`` cannot be loaded safely, or None: missing, or an ELF file whose headers point
+    past its end (a truncated binary, which the loader would map and fault on, SIGBUS).
+
+    Returns
+    -------
+    str or None
+    """
+    import struct
+    path = Path(path)
+    if not path.is_file():
+        return f"it has no binary for this platform ({path.parent.name}/{path.name})"
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        head = f.read(64)
+        if head[:4] != b"\x7fELF":
+            return None  # not ELF: the loader's own error is enough
+        if len(head) < 64 or head[4] != 2:
+            return f"its binary {path.name} is truncated or not a 64-bit ELF library ({size} bytes)"
+        endian = "<" if head[5] == 1 else ">"
+        phoff, shoff = struct.unpack_from(endian + "QQ", head, 32)
+        phentsize, phnum, shentsize, shnum = struct.unpack_from(endian + "HHHH", head, 54)
+        if phoff + phnum * phentsize > size or shoff + shnum * shentsize > size:
+            return f"its binary {path.name} is truncated ({size} bytes; its headers reach beyond its end)"
+        f.seek(phoff)
+        for _ in range(phnum):
+            entry = f.read(phentsize)
+            kind, _, offset, _, _, filesz = struct.unpack_from(endian + "IIQQQQ", entry, 0)
+            if kind == 1 and offset + filesz > size:  # PT_LOAD
+                return f"its binary {path.name} is truncated ({size} bytes; a segment reaches to {offset + filesz})"
+    return None
 
 
 @dataclass(frozen=True)
@@ -239,6 +286,13 @@ class FmuParticipant:
         """fmi2Instantiate (the FMU extracted once per content into :attr:`cache`)."""
         from fmpy.fmi2 import FMU2Slave
         unzipdir = extract_cached(self.path, self.cache)
+        folder = unzipdir / "binaries" / _platform()
+        binary = folder / f"{self.md.coSimulation.modelIdentifier}{_suffix()}"
+        # the FMU's binary and any library beside it that it may load (a pythonfmu FMU's export library)
+        for library in [binary, *sorted(p for p in folder.glob(f"*{_suffix()}") if p != binary)]:
+            problem = binary_problem(library)
+            if problem:
+                raise CoSimulationError(self.name, 0.0, f"{self.path}: {problem}", status=4)
         self.fmu = FMU2Slave(guid=self.guid, unzipDirectory=str(unzipdir),
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
         self._callbacks = _callbacks_for(self)
@@ -309,7 +363,7 @@ class FmuParticipant:
         var = self.variables.get(name)
         if var is None:
             raise ValueError(f"{self.name}: {self.path.name} has no variable {name!r}")
-        value = coerce(var.type, name, value)
+        value = coerce(var.type, name, value, enumeration_items(var))
         function, ctype = self._functions[var.type]
         raw = value.encode() if var.type == "String" else value
         status = function(self.component, (ctypes.c_uint32 * 1)(var.valueReference), 1, (ctype * 1)(raw))
@@ -330,7 +384,12 @@ class FmuParticipant:
 
     # -- errors -----------------------------------------------------------------------------------
     def log(self, status: int, text: str) -> None:
-        """Keep a message the FMU logged (and pass it to the logger given at construction)."""
+        """Keep a message the FMU logged (and pass it to the logger given at construction).
+
+        A message that begins with the instance's name (FMUs that name themselves in the text, for hosts that
+        print the text alone) is kept without it: the errors name the participant anyway.
+        """
+        text = text.removeprefix(f"{self.name}: ")
         self.messages.append((status, text))
         if self._logger is not None:
             self._logger(self.name, status, text)
@@ -370,21 +429,38 @@ class FmuParticipant:
             raise self.error(status, what, t)
 
 
-def coerce(kind: str, name: str, value):
+def coerce(kind: str, name: str, value, items=None):
     """``value`` as the FMI type ``kind`` needs it, or ValueError naming ``name``.
+
+    Parameters
+    ----------
+    items : dict, optional
+        An Enumeration's items, name -> value: its value may be given by name, and a value that is none of
+        them is refused with their list.
 
     Returns
     -------
     float, int, bool or str
     """
+    if kind == "Enumeration" and items:
+        if isinstance(value, str) and value in items:
+            return int(items[value])
+        listing = ", ".join(f"{v} = {k}" for k, v in items.items())
+        try:
+            number = coerce("Integer", name, value)
+        except ValueError:
+            raise ValueError(f"{name} = {value!r} is not one of {listing}") from None
+        if number not in items.values():
+            raise ValueError(f"{name} = {value!r} is not one of {listing}")
+        return number
     if kind == "Real":
         try:
-            return float(value)
+            return float(value if not isinstance(value, str) else _decimal(value))
         except (TypeError, ValueError):
             raise ValueError(f"{name} = {value!r} is not a number") from None
     if kind in ("Integer", "Enumeration"):
         try:
-            number = float(value)
+            number = float(value if not isinstance(value, str) else _decimal(value))
         except (TypeError, ValueError):
             raise ValueError(f"{name} = {value!r} is not an integer") from None
         if not (np.isfinite(number) and number == int(number)):
@@ -397,6 +473,29 @@ def coerce(kind: str, name: str, value):
             return value in (True, 1, "true", "1")
         raise ValueError(f"{name} = {value!r} is not a Boolean")
     return str(value)
+
+
+_DECIMAL = re.compile(r"\s*[+-]?((\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?|inf|infinity|nan)\s*", re.IGNORECASE)
+
+
+def _decimal(text: str) -> str:
+    """``text`` if it is a decimal number as people write them (Python's float() also takes "4_1" as 41)."""
+    if not _DECIMAL.fullmatch(text):
+        raise ValueError(text)
+    return text
+
+
+def enumeration_items(variable) -> dict | None:
+    """An Enumeration variable's items (fmpy's model description), name -> value; None for other types.
+
+    Returns
+    -------
+    dict or None
+    """
+    declared = getattr(variable, "declaredType", None)
+    if variable.type != "Enumeration" or declared is None:
+        return None
+    return {item.name: int(item.value) for item in declared.items}
 
 
 def _unit(variable) -> str:

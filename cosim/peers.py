@@ -1,5 +1,6 @@
 """Running an SSP package in other FMI tools, for comparison with this master.
 
+* :func:`run_ecos`: ecos (through ecospy), another fixed-step master that reads SSP;
 * :func:`run_libcosim`: libcosim (through libcosimpy), whose fixed-step
   algorithm steps every FMU on the values of the previous communication
   point: our ``"jacobi"`` scheme.
@@ -58,6 +59,29 @@ def run_libcosim(ssp: Path, t_end: float, step_size: float, signals: list[str]) 
     return out
 
 
+def run_ecos(ssp: Path, t_end: float, step_size: float, signals: list[str]) -> dict:
+    """Simulate ``ssp`` with ecos (through ecospy) and record ``signals`` ("FMU.variable").
+
+    Returns
+    -------
+    dict
+        ``{"time": array, "FMU.variable": array, ...}``.
+    """
+    from ecospy import EcosSimulation
+    n_steps = int(round(t_end / step_size))
+    rows = []
+    with EcosSimulation(step_size=step_size, ssp_path=str(ssp)) as simulation:
+        simulation.init()
+        for k in range(n_steps + 1):
+            if k:
+                simulation.step()
+            rows.append([simulation.get_real(s.replace(".", "::", 1)) for s in signals])
+    data = np.array(rows)
+    out = {"time": np.arange(n_steps + 1) * step_size}
+    out.update({s: data[:, j] for j, s in enumerate(signals)})
+    return out
+
+
 def run_fmpy_ssp(ssp: Path, t_end: float, step_size: float, signals: list[str]) -> dict:
     """Simulate ``ssp`` with FMPy's SSP runner and record ``signals`` ("FMU.variable").
 
@@ -70,13 +94,16 @@ def run_fmpy_ssp(ssp: Path, t_end: float, step_size: float, signals: list[str]) 
     from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
 
     ssd = read_ssd(str(ssp))
+    items = _enumeration_items(ssp)
     parameters = ParameterSet(parameters=[])
     for component in ssd.system.elements:
         for binding in component.parameterBindings:
             for parameter_set in binding.parameterValues:
                 for p in parameter_set.parameters:
+                    # SSP gives an Enumeration's value as its item's name; fmpy's runner sets int(value)
+                    value = items.get(p.value, p.value) if p.type == "Enumeration" else p.value
                     parameters.parameters.append(Parameter(name=f"{component.name}.{p.name}", type=p.type,
-                                                           value=p.value))
+                                                           value=value))
     # fmpy's runner compares the time with the stop time after each step: stop half a step early
     rows = simulate_ssp(str(ssp), stop_time=t_end - 0.5 * step_size, step_size=step_size,
                         parameter_set=parameters)
@@ -87,6 +114,16 @@ def run_fmpy_ssp(ssp: Path, t_end: float, step_size: float, signals: list[str]) 
         column = f"{fmu}.{name}"
         out[signal] = np.concatenate(([np.nan], rows[column]))
     return out
+
+
+def _enumeration_items(ssp: Path) -> dict:
+    """The Enumerations an SSP package declares: item name -> its value as text."""
+    import zipfile
+    from xml.etree import ElementTree as ET
+    with zipfile.ZipFile(ssp) as zf:
+        root = ET.fromstring(zf.read("SystemStructure.ssd"))
+    ssc = "{http://ssp-standard.org/SSP1/SystemStructureCommon}"
+    return {item.get("name"): item.get("value") for item in root.iter(f"{ssc}Item")}
 
 
 def _text(value) -> str:

@@ -21,6 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
+def _lock(file) -> None:
+    """An exclusive lock on an open file, or OSError if another process holds one."""
+    try:
+        import fcntl
+    except ImportError:  # Windows
+        import msvcrt
+        msvcrt.locking(file.fileno(), msvcrt.LK_NBLCK, 1)
+        return
+    fcntl.flock(file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
 #: The packages whose versions a sidecar records unless told others.
 PACKAGES = ("fmpy", "numpy")
 
@@ -136,13 +147,21 @@ class CsvSink:
         self.scenario = scenario or {}
         self.packages = tuple(packages)
         check_writable(self.path)
-        self._file = None
         self.rows = 0
+        # the CSV is locked from now until its sidecar is written: two runs on one file never mix their rows
+        self._file = open(self.path, "a", newline="")
+        try:
+            _lock(self._file)
+        except OSError:
+            self._file.close()
+            self._file = None
+            raise OSError(f"cannot write {self.path}: another run is writing it") from None
 
     def open(self, signals, meta) -> None:
         """Start the CSV with its header."""
         self.signals = list(signals)
-        self._file = open(self.path, "w", newline="")
+        self._file.seek(0)
+        self._file.truncate()
         names = column_names(self.signals)
         self._file.write(",".join(["time [s]"] + [f"{n} [{s.unit}]" for n, s in zip(names, self.signals)]) + "\n")
 
@@ -155,11 +174,17 @@ class CsvSink:
         self._file.flush()
 
     def close(self, meta, error) -> None:
-        """Close the CSV and write the sidecar (complete, or the error that ended the run)."""
+        """Write the sidecar (complete, or the error that ended the run) and close the CSV, which ends its lock."""
+        if self._file is not None:
+            self._file.flush()
+        write_sidecar(self.path, self.signals, meta, self.scenario, error, packages=self.packages)
         if self._file is not None:
             self._file.close()
             self._file = None
-        write_sidecar(self.path, self.signals, meta, self.scenario, error, packages=self.packages)
+
+    def __del__(self):
+        if getattr(self, "_file", None) is not None:
+            self._file.close()
 
 
 def write_sidecar(csv_path: Path, signals, meta: dict, scenario: dict | None = None, error: str | None = None,
@@ -207,9 +232,9 @@ def write(recording: Recording, csv_path: Path, scenario: dict | None = None, er
     sink = CsvSink(csv_path, scenario, packages)
     sink.open(recording.signals, recording.metadata)
     sink.write(recording.time, recording.data)
+    json_path = write_sidecar(csv_path, recording.signals, recording.metadata, scenario, error, summary, packages)
     sink._file.close()
     sink._file = None
-    json_path = write_sidecar(csv_path, recording.signals, recording.metadata, scenario, error, summary, packages)
     return Path(csv_path), json_path
 
 

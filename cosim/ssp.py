@@ -24,7 +24,21 @@ OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 for prefix, uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP)):
     ET.register_namespace(prefix, uri)
 
-_TYPES = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
+_TYPES = {"Real": "Real", "Integer": "Integer", "Enumeration": "Enumeration", "Boolean": "Boolean", "String": "String"}
+
+
+def _is_start(variable, value) -> bool:
+    """Whether ``value`` is the variable's start value as its model description declares it."""
+    if variable.start is None:
+        return False
+    try:
+        if variable.type == "Real":
+            return float(variable.start) == float(value)
+        if variable.type in ("Integer", "Enumeration"):
+            return int(variable.start) == int(value)
+    except (TypeError, ValueError):
+        return False
+    return str(variable.start) == str(value)
 
 
 def _q(ns, tag):
@@ -54,6 +68,7 @@ def system_structure(name: str, components: dict, parameters: dict, step_size: f
                    [v.name for v in md.modelVariables if v.causality == "input"])
                   for instance, md in descriptions.items()]
     links, unconnected = connect_by_name(signatures)
+    enumerations = {}  # the FMUs' Enumeration types, by name: the SSD declares each once
     for instance, md in descriptions.items():
         component = ET.SubElement(elements, _q(SSD, "Component"), {
             "name": instance, "type": "application/x-fmu-sharedlibrary",
@@ -66,15 +81,23 @@ def system_structure(name: str, components: dict, parameters: dict, step_size: f
             # of the input before it (FMPy issue #690); the FMU keeps the input at its start value.
             if f"{instance}.{v.name}" in unconnected:
                 continue
+            if v.type == "Enumeration":
+                # its type is declared (ssd:Enumerations) and a binding names it (ssv:Enumeration), but it gets no
+                # connector: libcosim aborts on an ssc:Enumeration connector, and typing it ssc:Integer would be
+                # wrong; a parameter needs no connector to be bound
+                enumerations[v.declaredType.name] = v.declaredType
+                continue
             connector = ET.SubElement(connectors, _q(SSD, "Connector"), {"name": v.name, "kind": v.causality})
             attributes = {}
             if v.type == "Real" and v.unit in base_units:
                 attributes["unit"] = v.unit
                 units.add(v.unit)
             ET.SubElement(connector, _q(SSC, _TYPES[v.type]), attributes)
-        values = parameters.get(instance) or {}
+        variables = {v.name: v for v in md.modelVariables}
+        # a value the FMU starts with anyway is not bound: a package binds what its scenario changes (and tools
+        # that read no ssv:Enumeration, ecos among them, run the default scenario's packages)
+        values = {k: v for k, v in (parameters.get(instance) or {}).items() if not _is_start(variables[k], v)}
         if values:
-            variables = {v.name: v for v in md.modelVariables}
             bindings = ET.SubElement(component, _q(SSD, "ParameterBindings"))
             binding = ET.SubElement(bindings, _q(SSD, "ParameterBinding"))
             holder = ET.SubElement(binding, _q(SSD, "ParameterValues"))
@@ -86,6 +109,10 @@ def system_structure(name: str, components: dict, parameters: dict, step_size: f
                 text = str(value).lower() if kind == "Boolean" else (repr(float(value)) if kind == "Real"
                                                                       else str(value))
                 attrs = {"value": text}
+                if kind == "Enumeration":  # the item's name, in SSP
+                    declared = variables[key].declaredType
+                    attrs = {"value": next(i.name for i in declared.items if int(i.value) == int(value)),
+                             "name": declared.name}
                 if kind == "Real" and variables[key].unit in base_units:
                     attrs["unit"] = variables[key].unit
                     units.add(variables[key].unit)
@@ -94,6 +121,12 @@ def system_structure(name: str, components: dict, parameters: dict, step_size: f
     for source, output, target, input_ in links:
         ET.SubElement(connections, _q(SSD, "Connection"), {
             "startElement": source, "startConnector": output, "endElement": target, "endConnector": input_})
+    if enumerations:
+        declared = ET.SubElement(root, _q(SSD, "Enumerations"))
+        for name, enumeration in enumerations.items():
+            element = ET.SubElement(declared, _q(SSC, "Enumeration"), {"name": name})
+            for item in enumeration.items:
+                ET.SubElement(element, _q(SSC, "Item"), {"name": item.name, "value": str(int(item.value))})
     unit_list = ET.SubElement(root, _q(SSD, "Units"))
     for unit in sorted(units):
         element = ET.SubElement(unit_list, _q(SSC, "Unit"), {"name": unit})

@@ -27,16 +27,19 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import os
 import tempfile
+import threading
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from importlib import metadata
 from pathlib import Path
 
 from hydroservo import sources
 from hydroservo.spec import ModelSpec
 
+from . import documentation
 from . import model_description as md
 
 HERE = Path(__file__).resolve().parent
@@ -45,6 +48,7 @@ SHIM = HERE / "python" / "status_shim.c"
 PYTHON_GLUE = HERE / "python" / "slave.py"
 BINDING = sources.HERE / "core.py"
 INNER = {"linux64": "pythonfmu-export.so", "win64": "pythonfmu-export.dll"}
+_BUILDER = threading.Lock()
 #: The folders of a build, by kind of FMU.
 SETS = {"python": "fmus", "native": "fmus-native"}
 #: Every file of a built FMU carries this time: the same sources, the same bytes.
@@ -88,13 +92,51 @@ def fmi_headers() -> list[Path]:
     return [folder / name for name in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")]
 
 
-def _platform_flags(p: sources.Platform) -> tuple[str, ...]:
+@dataclass(frozen=True)
+class Variant:
+    """How a set is compiled: the release build, or one with the sanitizers for the tests (linux64 only)."""
+
+    name: str
+    flags: tuple[str, ...] = ()
+    platforms: tuple[str, ...] | None = None
+
+
+RELEASE = Variant("release")
+#: AddressSanitizer and UndefinedBehaviorSanitizer, every finding fatal (tools/sanitizers.sh)
+SANITIZED = Variant("sanitized", ("-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                                  "-fno-omit-frame-pointer", "-g", "-O1"), ("linux64",))
+
+
+def _platforms(variant: Variant) -> list[sources.Platform]:
+    return [p for p in sources.platforms() if variant.platforms is None or p.name in variant.platforms]
+
+
+def _platform_flags(p: sources.Platform, variant: Variant = RELEASE) -> tuple[str, ...]:
     # a PE file carries a link time, and an image base hashed from its path, unless told not to: without them
-    # the DLL is the same bytes every build
-    return ("-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base") if p.name == "win64" else ()
+    # the DLL is the same bytes every build.  An ELF library binds its own calls to itself (-Bsymbolic): a
+    # library of another build loaded with RTLD_GLOBAL never stands in for one of its functions
+    own = ("-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base") if p.name == "win64" else ("-Wl,-Bsymbolic",)
+    return own + variant.flags
+
+
+#: A native FMU's binary exports its fmi2 functions only: the core's stay inside it (hs_component.h).
+NATIVE_FLAGS = ("-DHS_FMU",)
 
 
 # -- one FMU of each kind ------------------------------------------------------------------------
+
+def documentation_page(spec: ModelSpec, kind: str) -> bytes:
+    """``documentation/index.html`` of the FMU of ``spec`` in the set ``kind``.
+
+    Returns
+    -------
+    bytes
+    """
+    plant = next((s for s in spec.sources if s.name == "plant.c"), None)
+    work = sources.core_constant("WORK_BUDGET_MAX", plant) if plant is not None else 0
+    notes = documentation.notes_of(spec, sources.core_constant("HS_SAMPLE_BUDGET"), work)
+    return documentation.index_html(spec, version(), kind, notes).encode()
+
 
 def native_files(spec: ModelSpec) -> tuple[dict, bytes, list[str]]:
     """What the native FMU of ``spec`` is made of: its sources, its modelDescription, its C files.
@@ -118,7 +160,7 @@ def native_files(spec: ModelSpec) -> tuple[dict, bytes, list[str]]:
     return dict(sorted(files.items())), md.to_bytes(root), c_files
 
 
-def native_digest(spec: ModelSpec) -> str:
+def native_digest(spec: ModelSpec, variant: Variant = RELEASE) -> str:
     """The digest of everything the native FMU of ``spec`` is built from.
 
     Returns
@@ -126,10 +168,11 @@ def native_digest(spec: ModelSpec) -> str:
     str
     """
     files, description, _ = native_files(spec)
-    return sources.digest(files, description, sources.compiler_versions(), "native")
+    return sources.digest(files, description, documentation_page(spec, "native"), sources.compiler_versions(),
+                          " ".join(NATIVE_FLAGS + variant.flags), "native")
 
 
-def build_native(spec: ModelSpec, out: Path, work: Path) -> Path:
+def build_native(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE) -> Path:
     """The native FMU of ``spec`` in ``out``.
 
     Returns
@@ -140,17 +183,17 @@ def build_native(spec: ModelSpec, out: Path, work: Path) -> Path:
     folder = work / "native" / spec.name
     sources.write_sources(folder / "sources", files)
     binaries = {}
-    for p in sources.platforms():
+    for p in _platforms(variant):
         binaries[p.name] = sources.compile_library(folder / "sources", c_files,
                                                    folder / "binaries" / p.name / f"{spec.name}{p.suffix}", p,
-                                                   _platform_flags(p))
-    entries = {"modelDescription.xml": description}
+                                                   NATIVE_FLAGS + _platform_flags(p, variant))
+    entries = {"modelDescription.xml": description, "documentation/index.html": documentation_page(spec, "native")}
     entries.update({f"binaries/{p}/{path.name}": path.read_bytes() for p, path in binaries.items()})
     entries.update({f"sources/{name}": sources.file_bytes(content) for name, content in files.items()})
     return write_zip(out / f"{spec.name}.fmu", entries)
 
 
-def python_bundle(spec: ModelSpec) -> tuple[dict, bytes, str]:
+def python_bundle(spec: ModelSpec, variant: Variant = RELEASE) -> tuple[dict, bytes, str]:
     """What the pythonfmu FMU of ``spec`` bundles: the core's sources, the glue, its modelDescription, and the
     bundle's package name, a digest of all that.
 
@@ -166,21 +209,22 @@ def python_bundle(spec: ModelSpec) -> tuple[dict, bytes, str]:
                                 "the core)", True)
     description = md.to_bytes(root)
     digest = sources.digest(files, description, PYTHON_GLUE.read_bytes(), BINDING.read_bytes(), SHIM.read_bytes(),
-                            sources.compiler_versions(), pythonfmu_version())
+                            documentation_page(spec, "pythonfmu"), sources.compiler_versions(), pythonfmu_version(),
+                            " ".join(variant.flags))
     return files, description, f"hydroservo_{spec.name.lower()}_{digest[:10]}"
 
 
-def python_digest(spec: ModelSpec) -> str:
+def python_digest(spec: ModelSpec, variant: Variant = RELEASE) -> str:
     """The digest of everything the pythonfmu FMU of ``spec`` is built from (its bundle's name holds it).
 
     Returns
     -------
     str
     """
-    return python_bundle(spec)[2]
+    return python_bundle(spec, variant)[2]
 
 
-def build_python(spec: ModelSpec, out: Path, work: Path) -> Path:
+def build_python(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE) -> Path:
     """The pythonfmu FMU of ``spec`` in ``out``.
 
     Returns
@@ -188,15 +232,15 @@ def build_python(spec: ModelSpec, out: Path, work: Path) -> Path:
     pathlib.Path
     """
     from pythonfmu.builder import FmuBuilder
-    files, description, package = python_bundle(spec)
+    files, description, package = python_bundle(spec, variant)
     build = package.rsplit("_", 1)[1]
     stage = work / "python" / spec.name
     bundle = stage / package
     c_files = sources.write_sources(work / "python-sources" / spec.name, files)
-    for p in sources.platforms():
+    for p in _platforms(variant):
         library = "hscore.dll" if p.name == "win64" else "libhscore.so"
         sources.compile_library(work / "python-sources" / spec.name, c_files, bundle / p.name / library, p,
-                                _platform_flags(p))
+                                _platform_flags(p, variant))
     (bundle / "__init__.py").write_text(f'"""The code the {spec.name} FMU runs (build {build})."""\n')
     shutil.copyfile(PYTHON_GLUE, bundle / "slave.py")
     shutil.copyfile(BINDING, bundle / "core.py")
@@ -213,15 +257,21 @@ def build_python(spec: ModelSpec, out: Path, work: Path) -> Path:
                       f'    model = "{spec.name}"\n')
     built = stage / "built.fmu"
     import sys
-    sys.path.insert(0, str(stage))
-    try:
-        FmuBuilder.build_FMU(script, dest=built, project_files=[bundle], needsExecutionTool=True,
-                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-    finally:
-        sys.path.remove(str(stage))
-    shims = {p.name: sources.compile_library(SHIM.parent, [SHIM.name], work / "shim" / p.name / f"shim{p.suffix}",
-                                             _shim_platform(p), _platform_flags(p)) for p in sources.platforms()}
-    return write_zip(out / f"{spec.name}.fmu", _patched(built, spec.name, shims))
+    with _BUILDER:  # pythonfmu's builder imports the script: one at a time, with its folder on the path
+        sys.path.insert(0, str(stage))
+        try:
+            FmuBuilder.build_FMU(script, dest=built, project_files=[bundle], needsExecutionTool=True,
+                                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        finally:
+            sys.path.remove(str(stage))
+    guid = md.guid_of(description)
+    shims = {p.name: sources.compile_library(SHIM.parent, [SHIM.name],
+                                             work / "shim" / spec.name / p.name / f"shim{p.suffix}", _shim_platform(p),
+                                             (f'-DFMU_GUID="{guid}"', *_platform_flags(p, variant)))
+             for p in _platforms(variant)}
+    entries = _patched(built, spec.name, shims)
+    entries["documentation/index.html"] = documentation_page(spec, "pythonfmu")
+    return write_zip(out / f"{spec.name}.fmu", entries)
 
 
 def _shim_platform(p: sources.Platform) -> sources.Platform:
@@ -285,7 +335,7 @@ def validate(fmu: Path) -> None:
 BUILDERS = {"native": (build_native, native_digest), "python": (build_python, python_digest)}
 
 
-def build(out: Path, force: bool = False, models=None, log=print) -> dict:
+def build(out: Path, force: bool = False, models=None, log=print, variant: Variant = RELEASE) -> dict:
     """Build both FMU sets into ``out``, each model's FMUs only where what they are made from changed.
 
     Parameters
@@ -294,6 +344,8 @@ def build(out: Path, force: bool = False, models=None, log=print) -> dict:
         The models to build (all by default).
     log : callable or None
         Where a line per FMU built goes.
+    variant : Variant
+        :data:`RELEASE`, or :data:`SANITIZED` for the sanitizers' runs of the tests (in a folder of its own).
 
     Returns
     -------
@@ -309,7 +361,7 @@ def build(out: Path, force: bool = False, models=None, log=print) -> dict:
         built = json.loads(stamp.read_text()) if stamp.exists() and not force else {}
     except ValueError:
         built = {}
-    wanted = {f"{kind}/{s.name}": BUILDERS[kind][1](s) for kind in BUILDERS for s in models}
+    wanted = {f"{kind}/{s.name}": BUILDERS[kind][1](s, variant) for kind in BUILDERS for s in models}
     stale = [(kind, s) for kind in BUILDERS for s in models
              if built.get(f"{kind}/{s.name}") != wanted[f"{kind}/{s.name}"]
              or not (folders[kind] / f"{s.name}.fmu").is_file()]
@@ -317,10 +369,13 @@ def build(out: Path, force: bool = False, models=None, log=print) -> dict:
         return folders
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        native = [s for kind, s in stale if kind == "native"]
-        with ThreadPoolExecutor(max_workers=4) as pool:
-            fmus = list(pool.map(lambda s: build_native(s, folders["native"], work), native))
-        fmus += [build_python(s, folders["python"], work) for kind, s in stale if kind == "python"]  # imports
+
+        def one(job):
+            kind, spec = job
+            return BUILDERS[kind][0](spec, folders[kind], work / kind, variant)
+        # the compilers run in parallel: a thread waits for each
+        with ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 1)) as pool:
+            fmus = list(pool.map(one, stale))
         for fmu in fmus:
             validate(fmu)
             if log:

@@ -141,6 +141,17 @@ def content_guid(root: Element) -> str:
     return "{" + f"{digest[:8]}-{digest[8:12]}-{digest[12:16]}-{digest[16:20]}-{digest[20:32]}" + "}"
 
 
+def guid_of(description: bytes) -> str:
+    """The GUID of a modelDescription.xml.
+
+    Returns
+    -------
+    str
+    """
+    from xml.etree.ElementTree import fromstring
+    return fromstring(description).get("guid")
+
+
 def to_bytes(root: Element) -> bytes:
     """The description as an indented UTF-8 document.
 

@@ -463,6 +463,12 @@ class Instance:
         self._check(dll.hs_serialize(self.handle, state, out, size))
         return out.raw
 
+    def check_state(self, blob: bytes) -> None:
+        """Refuse (raise :class:`CoreError`, the core logging why) serialised bytes that are no valid state of this
+        instance's model (fmi2DeSerializeFMUstate, the state kept)."""
+        state = ctypes.create_string_buffer(self.lib.dll.hs_state_size(self.handle))
+        self._check(self.lib.dll.hs_deserialize(self.handle, blob, len(blob), state))
+
     def set_state(self, blob: bytes) -> None:
         """Restore a state from :meth:`get_state` (fmi2DeSerializeFMUstate then fmi2SetFMUstate)."""
         dll = self.lib.dll
@@ -562,7 +568,8 @@ class Instance:
             raise KeyError(f"{self.info.name} has no variable {name!r}") from None
 
     def _log(self, env, instance, status, category, message):
-        text = message.decode("utf-8", "replace") if message else ""
+        # the core names the instance in the text and escapes '%' (an FMI logger formats the message)
+        text = (message.decode("utf-8", "replace") if message else "").removeprefix(f"{self.name}: ").replace("%%", "%")
         self.messages.append((status, text))
         if self._logger is not None:
             self._logger(self.name, status, text)

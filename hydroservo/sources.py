@@ -61,6 +61,20 @@ PLATFORMS = {
 }
 
 
+def core_constant(name: str, source: Path = CSRC / "include" / "hs_component.h") -> int:
+    """An integer constant a C file defines (``HS_SAMPLE_BUDGET`` of the component layer's header, ...): declared
+    there once, read here.
+
+    Returns
+    -------
+    int
+    """
+    found = re.search(rf"^#define {name} (\d+)", Path(source).read_text(), flags=re.M)
+    if found is None:
+        raise KeyError(f"{Path(source).name} defines no integer {name}")
+    return int(found.group(1))
+
+
 def platforms() -> list[Platform]:
     """The platforms this machine can compile for (linux64 always; win64 with mingw-w64).
 

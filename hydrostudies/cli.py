@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 from cosim import recording as rec_io
-from cosim.participant import CoSimulationError, Interrupted, coerce
+from cosim.participant import CoSimulationError, Interrupted, coerce, enumeration_items
 from fmus.controller import CONTROLLERS
 
 from .scenarios import DEFAULT_FMU_DIR, ENGINES, PACKAGES, REFERENCES, STEP_SIZE, T_END, Scenario, SummarySink
@@ -175,12 +175,41 @@ def parameters_of(assignments, scenario: Scenario) -> dict:
         if var is None or var.causality != "parameter":
             known = ", ".join(sorted(n for n, v in variables.items() if v.causality == "parameter"))
             raise UsageError(f"--set {fmu}.{name}: {fmu} has no parameter {name!r} (its parameters: {known})")
+        items = enumeration_items(var) if hasattr(var, "declaredType") else _core_items(var)
         try:
-            value = coerce(var.type, f"{fmu}.{name}", text)
+            value = coerce(var.type, f"{fmu}.{name}", text, items)
         except ValueError as err:
             raise UsageError(f"--set {fmu}.{name}={text}: {err} ({var.type} parameter of {fmu})") from None
+        low, high = declared_range(var)
+        if var.type == "Real" and not math.isfinite(value):
+            raise UsageError(f"--set {fmu}.{name}={text}: {fmu}.{name} = {value} is not a finite number")
+        if var.type in ("Real", "Integer") and low is not None and not low <= value <= high:
+            unit = f" {var.unit}" if getattr(var, "unit", "") not in ("", "1", None) else ""
+            raise UsageError(f"--set {fmu}.{name}={text}: {value!r}{unit} lies outside the physical range of "
+                             f"{fmu}.{name}, [{low:.10g}, {high:.10g}]{unit}")
         out.setdefault(fmu, {})[name] = value
     return out
+
+
+def declared_range(var) -> tuple[float | None, float | None]:
+    """The range a variable declares, from fmpy's model description or the core's table.
+
+    Returns
+    -------
+    tuple
+    """
+    low, high = getattr(var, "min", None), getattr(var, "max", None)
+    declared = getattr(var, "declaredType", None)
+    if low is None and declared is not None:
+        low, high = getattr(declared, "min", None), getattr(declared, "max", None)
+    return (None, None) if low is None or high is None else (float(low), float(high))
+
+
+def _core_items(var) -> dict | None:
+    """An Enumeration of the core's table (``"0 = linear, 1 = lugre"``) as items, name -> value."""
+    if var.type != "Enumeration" or not var.choices:
+        return None
+    return {pair.split(" = ")[1]: int(pair.split(" = ")[0]) for pair in var.choices.split(", ")}
 
 
 def run(args) -> int:
@@ -209,7 +238,7 @@ def run(args) -> int:
     except Interrupted as err:
         print(f"error: {err}; kept {sink.rows} rows in {csv_path} (its sidecar says it is incomplete)",
               file=sys.stderr)
-        return 130
+        return 128 + int(err.signal)
     except CoSimulationError as err:
         kept = f"; kept {sink.rows} rows in {csv_path}" if sink.rows else ""
         print(f"error: {err}{kept}", file=sys.stderr)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import multiprocessing
+import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -389,6 +390,19 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
     return path
 
 
+def die_with_parent(parent: int) -> None:
+    """In a worker process: end when the process ``parent`` that started it ends, however it ends (Linux's
+    parent-death signal), so that no worker outlives a comparison that was killed."""
+    import ctypes
+    import os
+    import signal
+    import sys
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # it died before the signal was asked for
+        os._exit(1)
+
+
 def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, progress=None,
             controllers=None, engine: str = "fmu") -> tuple[dict, list]:
     """Run every job (in ``jobs_count`` processes), write everything; return (table, results).
@@ -412,7 +426,8 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
             if progress:
                 progress(i, len(work))
     else:
-        with ProcessPoolExecutor(max_workers=jobs_count, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=jobs_count, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
             futures = [pool.submit(run_job, job) for job in work]
             for i, future in enumerate(as_completed(futures), 1):
                 results.append(future.result())

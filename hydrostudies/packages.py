@@ -29,17 +29,38 @@ import fmus
 from fmus.build import SETS, version
 from fmus.controller import CONTROLLERS
 
+from cosim import ssp
+
 from .scenarios import Scenario
 
-#: The cross-check's reference runs: stop time and output interval; the Reference's 20 s at 10 ms keep
-#: its CSV under the cross-check's 1 MB.
-CROSS_CHECK_RUNS = {"Plant": (2.4, 1e-3), "Reference": (20.0, 1e-2)}
-CONTROLLER_RUN = (2.0, 1e-3)
+#: The stop time of each model's reference run (a controller's: its closed loop's first second).
+CROSS_CHECK_STOP = {"Plant": 2.4, "Reference": 20.0}
+CONTROLLER_STOP = 1.0
+#: FMPy's cross-check runner takes at most this many output intervals: from the FMU's default step it doubles the
+#: interval until they fit, and steps at it (fmpy.simulate_fmu, fmpy.cross_check).
+MAX_POINTS = 1000
+
+
+def cross_check_interval(spec, stop: float) -> float:
+    """The output interval (and communication step) FMPy's cross-check runner uses for a run of ``stop`` s.
+
+    Returns
+    -------
+    float
+    """
+    interval = spec.step_size
+    while stop / interval > MAX_POINTS:
+        interval *= 2
+    return interval
 STAMP = ".packages-digest"
 
 
+#: The code that writes the packages: a change of it writes them again.
+WRITERS = (Path(__file__), Path(ssp.__file__), Path(__file__).with_name("scenarios.py"))
+
+
 def _digest(*paths: Path, extra: str = "") -> str:
-    h = hashlib.sha256(extra.encode())
+    h = hashlib.sha256(extra.encode() + b"".join(w.read_bytes() for w in WRITERS))
     for path in paths:
         h.update(path.name.encode() + b"\0" + path.read_bytes())
     return h.hexdigest()
@@ -61,7 +82,7 @@ def write_ssps(ssp_dir: Path, fmu_dir: Path, done: dict, log=print) -> list[Path
             continue
         path = ssp_dir / f"HydraulicServo_{controller.fmu}.ssp"
         key = str(path.relative_to(ssp_dir.parent))
-        digest = _digest(*parts, extra=Path(__file__).read_text())
+        digest = _digest(*parts, extra="")
         if done.get(key) == digest and path.is_file():
             continue
         Scenario(controller.name, "sine", fmu_dir=fmu_dir).write_ssp(path)
@@ -85,7 +106,7 @@ def cross_check_folder(root: Path, model: str) -> Path:
 
 def cross_check_inputs(model: str, fmu_dir: Path):
     """The inputs of a model's reference run: the README's staircase of valve currents for the Plant; a
-    controller's measurements and references from its own closed loop (the step scenario, with the FMUs of
+    controller's measurements and references from its own closed loop (the sine scenario, with the FMUs of
     ``fmu_dir``).
 
     Returns
@@ -101,7 +122,7 @@ def cross_check_inputs(model: str, fmu_dir: Path):
     if controller is None:
         return None
     inputs = [v.name for v in controller.spec.of("input")]
-    loop = Scenario(controller.name, "step", t_end=CONTROLLER_RUN[0], fmu_dir=fmu_dir).run(record=inputs)
+    loop = Scenario(controller.name, "sine", t_end=CONTROLLER_STOP, fmu_dir=fmu_dir).run(record=inputs)
     table = np.zeros(len(loop.time), dtype=[("time", float)] + [(n, float) for n in inputs])
     table["time"] = loop.time
     for j, n in enumerate(inputs):
@@ -115,7 +136,7 @@ def write_cross_check(root: Path, fmu_dir: Path, done: dict, log=print) -> None:
     from fmpy.cross_check.validate_vendor_repo import validate_repo
     from fmpy.util import write_csv
     specs = [s for s in fmus.specs() if (fmu_dir / f"{s.name}.fmu").is_file()]
-    digest = _digest(*[fmu_dir / f"{s.name}.fmu" for s in specs], extra=Path(__file__).read_text())
+    digest = _digest(*[fmu_dir / f"{s.name}.fmu" for s in specs], extra="")
     if done.get("cross-check") == digest and root.is_dir():
         return
     shutil.rmtree(root, ignore_errors=True)
@@ -124,7 +145,8 @@ def write_cross_check(root: Path, fmu_dir: Path, done: dict, log=print) -> None:
         folder.mkdir(parents=True)
         fmu = folder / f"{spec.name}.fmu"
         shutil.copyfile(fmu_dir / f"{spec.name}.fmu", fmu)
-        stop, interval = CROSS_CHECK_RUNS.get(spec.name, CONTROLLER_RUN)
+        stop = CROSS_CHECK_STOP.get(spec.name, CONTROLLER_STOP)
+        interval = cross_check_interval(spec, stop)
         inputs = cross_check_inputs(spec.name, fmu_dir)
         if inputs is not None:
             write_csv(str(folder / f"{spec.name}_in.csv"), inputs)

@@ -57,6 +57,7 @@ class CommandLine:
     argv: tuple
     culprit: str
     prepare: tuple = field(default=())  # (kind, path, source) files to make first, in the case's folder
+    exit: int | None = None             # the exit status wanted (2: a bad command line), or any non-zero
 
 
 def _bad_reals(v) -> list[float]:
@@ -123,6 +124,21 @@ def fmu_cases(path: Path, set_name: str) -> list[Case]:
             add(f"output {v.name} set", [*init, ("set", v.name, 0.0)], v.name)
     for h in (0.0, -STEP, math.nan, math.inf):
         add(f"communication step {h!r}", [*init, ("step", 0.0, h)], "step size")
+    # legal steps of any length return within the time limit: with the result or a named error
+    sampled = "T_s" in {v.name for v in md.modelVariables}
+    for h in (1e2, 1e6, 1e9, 1e300):
+        add(f"a step of {h:g} s", [*init, ("step", 0.0, h)], "sample instants" if sampled and h > 1e2 else "",
+            legal=not (sampled and h > 1e2))
+    if sampled:
+        add("1000 s at T_s = 1e-6", [("set", "T_s", 1e-6), *init, ("step", 0.0, 1000.0)], "sample instants")
+    add("doStep past the stop time", [("init_stop", 0.0025), *steps], "stop time")
+    for tolerance in (math.nan, -1.0, 0.0, math.inf):
+        add(f"tolerance {tolerance!r}", [("setup_tolerance", tolerance)], "tolerance")
+    for function in ("GetReal", "SetReal", "GetInteger", "SetInteger", "GetBoolean", "SetBoolean", "GetString",
+                     "SetString"):
+        for missing in ("vr", "value"):
+            add(f"fmi2{function} of one value with a null {missing} array", [*init, ("null", function, missing)],
+                "null array")
     add("doStep before initialisation", [("step", 0.0, STEP)], "fmi2DoStep")
     add("doStep after terminate", [*init, ("step", 0.0, STEP), ("terminate",), ("step", STEP, STEP)], "fmi2DoStep")
     add("doStep at a skipped communication point", [*init, ("step", 0.0, STEP), ("step", 0.5, STEP)],
@@ -164,6 +180,19 @@ def _execute(case: Case) -> dict:
                 slave.setupExperiment(startTime=0.0)
                 slave.enterInitializationMode()
                 slave.exitInitializationMode()
+            elif call == "init_stop":
+                slave.setupExperiment(startTime=0.0, stopTime=args[0])
+                slave.enterInitializationMode()
+                slave.exitInitializationMode()
+            elif call == "setup_tolerance":
+                slave.setupExperiment(tolerance=args[0], startTime=0.0)
+            elif call == "null":  # one value asked with a null array of references or of values
+                function, missing = args
+                f = getattr(slave, f"fmi2{function}")
+                vr = (ctypes.c_uint * 1)(0)
+                value = (ctypes.c_double * 1)() if "Real" in function else (ctypes.c_int * 1)() \
+                    if "String" not in function else (ctypes.c_char_p * 1)()
+                f(slave.component, None if missing == "vr" else vr, 1, None if missing == "value" else value)
             elif call == "exit_init":
                 slave.exitInitializationMode()
             elif call == "terminate":
@@ -364,6 +393,8 @@ def verdict(case, report: dict) -> str | None:
             return f"exit status {report['code']}"
         if len(lines) != 1 or not lines[0].startswith("error:"):
             return f"not one error line: {lines}"
+        if case.exit is not None and report["code"] != case.exit:
+            return f"exit status {report['code']} (wanted {case.exit}): {lines[0]}"
         if case.culprit not in lines[0]:
             return f"does not name {case.culprit!r}: {lines[0]}"
         return None

@@ -14,17 +14,37 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 
-@pytest.fixture(scope="session")
-def built() -> dict:
-    """The build's folders: {"python", "native", "ssp", "ssp-native", "cross-check"}."""
-    import build_fmus
+#: The default mass of the Plant of :func:`other_build`.
+OTHER_MASS = 50.0
+
+
+def _locked(make):
     (ROOT / "build").mkdir(exist_ok=True)
     with open(ROOT / "build" / ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         try:
-            return build_fmus.build(ROOT / "build", quiet=True)
+            return make()
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+@pytest.fixture(scope="session")
+def built() -> dict:
+    """The build's folders: {"python", "native", "ssp", "ssp-native", "cross-check"}."""
+    import build_fmus
+    return _locked(lambda: build_fmus.build(ROOT / "build", quiet=True))
+
+
+@pytest.fixture(scope="session")
+def other_build(built) -> dict:
+    """A second build, of the Plant with another default mass (so another bundle and another binary, as an older
+    version would be): {"python", "native"}, built once for every worker (build/other-plant)."""
+    from dataclasses import replace
+
+    from fmus import build as fmu_build
+    from fmus.plant import PLANT
+    heavier = replace(PLANT, variables=tuple(v.with_start(OTHER_MASS) if v.name == "M" else v for v in PLANT.variables))
+    return _locked(lambda: fmu_build.build(ROOT / "build" / "other-plant", models=[heavier], log=None))
 
 
 @pytest.fixture(scope="session")

@@ -14,6 +14,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 HOST_SOURCE = ROOT / "tests" / "hosts" / "fmu_host.c"
+FUZZ_SOURCE = ROOT / "tests" / "hosts" / "state_fuzz.c"
 CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
 
 
@@ -85,3 +86,30 @@ def run_host(platform: str, folder: Path, binary: Path, guid: str, steps: int, h
     result = subprocess.run(command, capture_output=True, text=True, env=env, timeout=300)
     assert result.returncode == 0, result.stderr
     return np.loadtxt(result.stdout.splitlines(), delimiter=",", ndmin=2)
+
+
+def state_fuzz(folder: Path, flags=()) -> Path:
+    """The forged-state host (tests/hosts/state_fuzz.c) compiled into ``folder`` (with the sanitizers' ``flags``).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    out = folder / "state_fuzz"
+    subprocess.run(["cc", "-O1", "-g", *flags, f"-I{_fmi_headers()}", str(FUZZ_SOURCE), "-o", str(out), "-ldl", "-lm"],
+                   check=True)
+    return out
+
+
+def python_host_environment() -> dict:
+    """What a C host needs to run a pythonfmu FMU: this Python's libpython loaded first, numpy on the path.
+
+    Returns
+    -------
+    dict
+    """
+    import sysconfig
+
+    import numpy
+    libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
+    return {"LD_PRELOAD": str(libpython), "PYTHONPATH": str(Path(numpy.__file__).parents[1])}

@@ -57,8 +57,10 @@ def _command_line_cases(native):
             if v.type in ("Integer", "Enumeration"):
                 values += ["0.5", str(2 ** 40), str(int(v.max if v.max is not None else 99) + 1)]
             for value in values:
+                # a value the declaration refuses is a bad command line (exit 2); a String the model reads is
+                # refused when it runs (exit 1)
                 cases.append(catalogue.CommandLine(f"--set {key}={value}", (*base, *loop, "--set", f"{key}={value}"),
-                                                   v.name))
+                                                   v.name, exit=None if v.type == "String" else 2))
     fmus = str(native)
     special = [
         ("--out below a regular file", ("--out", "afile/sub"), "afile", (("file", "afile", "text"),)),
@@ -82,10 +84,14 @@ def _command_line_cases(native):
         ("tank above supply", ("--set", "Plant.p_T=9e6"), "p_T", ()),
         ("the piston starts beyond its stroke", ("--set", "Plant.y0=0.5"), "y0", ()),
         ("vapour pressure above atmospheric", ("--set", "Plant.p_vap=4e4", "--set", "Plant.p_atm=3e4"), "p_vap", ()),
+        ("a number with an underscore", ("--set", "Plant.M=4_1"), "4_1", ()),
+        ("a hexadecimal level", ("--reference", "step", "--set", "Reference.levels=0 0x10"), "0x10", ()),
+        ("an enumeration by a wrong name", ("--set", "Plant.friction=dry"), "lugre", ()),
     ]
     for name, extra, culprit, prepare in special:
         argv = ("run", "--controller", "pi", "--reference", "sine", "--t-end", "0.05", "--fmu-dir", fmus, *extra)
-        cases.append(catalogue.CommandLine(name, argv, culprit, prepare))
+        wanted = 2 if name in ("a number with an underscore", "an enumeration by a wrong name") else None
+        cases.append(catalogue.CommandLine(name, argv, culprit, prepare, exit=wanted))
     cases.append(catalogue.CommandLine("compare into a regular file", ("compare", "--out", "afile/x",
                                                                       "--fmu-dir", fmus),
                                        "afile", (("file", "afile", "text"),)))

@@ -39,12 +39,21 @@ def test_pi_holds_zero_steady_state_error_on_a_step(fmu_dir, tmp_path):
     assert e[np.searchsorted(t, 20.0)] < e[np.searchsorted(t, 10.0)] < e[np.searchsorted(t, 3.0)]
 
 
-def test_bad_parameter_gives_one_line_and_exit_status_1(fmu_dir, tmp_path):
+def test_a_value_beyond_its_declared_range_is_a_bad_command_line(fmu_dir, tmp_path):
     result = cosim("run", "--controller", "pi", "--reference", "step", "--out", str(tmp_path),
                    "--fmu-dir", str(fmu_dir), "--set", "Plant.beta=-1", cwd=tmp_path)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: --set Plant.beta=-1") and "physical range" in lines[0]
+
+
+def test_bad_parameter_gives_one_line_and_exit_status_1(fmu_dir, tmp_path):
+    """A value within its range that the model refuses with the others (here: beyond the supply) fails the run."""
+    result = cosim("run", "--controller", "pi", "--reference", "step", "--out", str(tmp_path),
+                   "--fmu-dir", str(fmu_dir), "--set", "Plant.p_L0=9e6", cwd=tmp_path)
     assert result.returncode == 1
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: Plant at t = 0 s") and "beta" in lines[0]
+    assert len(lines) == 1 and lines[0].startswith("error: Plant at t = 0 s") and "p_L0" in lines[0]
 
 
 def test_failure_during_the_run_keeps_the_rows(fmu_dir, tmp_path):

@@ -23,14 +23,16 @@ def test_fmpy_accepts_the_vendor_tree(built):
 
 @pytest.mark.parametrize("kind", ["python", "native"])
 @pytest.mark.parametrize("name", FMU_NAMES)
-def test_the_fmu_reproduces_its_reference_result(built, kind, name):
+def test_the_fmu_reproduces_its_reference_result_as_fmpy_s_runner_simulates_it(built, kind, name):
     folder = cross_check_folder(built["cross-check"], name)
     options = read_ref_opt_file(str(folder / f"{name}_ref.opt"))
     inputs = read_csv(str(folder / f"{name}_in.csv")) if (folder / f"{name}_in.csv").exists() else None
     reference = read_csv(str(folder / f"{name}_ref.csv"))
-    result = simulate_fmu(str(built[kind] / f"{name}.fmu"), start_time=options["StartTime"],
-                          stop_time=options["StopTime"], step_size=options["StepSize"],
-                          output_interval=options["StepSize"], input=inputs, output=list(reference.dtype.names[1:]))
+    assert len(reference) <= 1001  # the runner's at most 1000 output intervals
+    # what fmpy.cross_check's runner calls: the step size and stop time of the options, and no output interval
+    # (fmpy takes the FMU's default step, doubled until at most 1000 intervals fit)
+    result = simulate_fmu(str(built[kind] / f"{name}.fmu"), validate=False, stop_time=options["StopTime"],
+                          step_size=options["StepSize"], input=inputs, output=list(reference.dtype.names[1:]))
     assert np.array_equal(result["time"], reference["time"])
     moving = 0
     for column in reference.dtype.names[1:]:

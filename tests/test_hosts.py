@@ -5,22 +5,19 @@ import hashlib
 import json
 import os
 import subprocess
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fmus import build as fmu_build
 from fmus.controller import CONTROLLERS
-from fmus.plant import PLANT
 from hydrostudies.scenarios import Scenario
 
 HERE = Path(__file__).resolve().parent
 VERSIONS = ("3.11", "3.12", "3.13")
 CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "hydroservo" / "hosts"
 #: the other build's Plant differs from this build's in one default
-OTHER_MASS = 50.0
+from conftest import OTHER_MASS
 
 
 def host_environment(version: str) -> Path:
@@ -32,11 +29,9 @@ def host_environment(version: str) -> Path:
 
 
 @pytest.fixture(scope="module")
-def other_build(tmp_path_factory):
-    """A second build: the Plant with another default mass (so a different bundle, as an older version would be)."""
-    variables = tuple(v.with_start(OTHER_MASS) if v.name == "M" else v for v in PLANT.variables)
-    folders = fmu_build.build(tmp_path_factory.mktemp("other"), models=[replace(PLANT, variables=variables)], log=None)
-    return folders["python"]
+def other_python(other_build):
+    """The pythonfmu set of the second build (conftest.other_build)."""
+    return other_build["python"]
 
 
 def loop_digest(fmu_dir) -> dict:
@@ -50,10 +45,10 @@ def loop_digest(fmu_dir) -> dict:
 
 
 @pytest.mark.parametrize("version", VERSIONS)
-def test_a_bare_python_host_runs_any_fmus_in_any_order_and_two_builds(fmu_dir, other_build, version):
+def test_a_bare_python_host_runs_any_fmus_in_any_order_and_two_builds(fmu_dir, other_python, version):
     python = host_environment(version)
     names = ["Plant", "Reference", *(c.fmu for c in CONTROLLERS.values())]
-    result = subprocess.run([str(python), str(HERE / "hosts" / "python_host.py"), str(fmu_dir), str(other_build),
+    result = subprocess.run([str(python), str(HERE / "hosts" / "python_host.py"), str(fmu_dir), str(other_python),
                              ",".join(names)], capture_output=True, text=True, timeout=600, cwd=str(CACHE))
     assert result.returncode == 0, result.stderr[-3000:]
     out = json.loads(result.stdout.splitlines()[-1])
@@ -71,7 +66,7 @@ def test_a_bare_python_host_runs_any_fmus_in_any_order_and_two_builds(fmu_dir, o
     assert out["loop"]["value"] == loop_digest(fmu_dir)
 
 
-def test_our_master_mixes_builds_and_fmus_in_one_process(fmu_dir, native_dir, other_build):
+def test_our_master_mixes_builds_and_fmus_in_one_process(fmu_dir, native_dir, other_python):
     def y(parameters=None, plant_dir=None, controller="pi"):
         scenario = Scenario(controller, "step", t_end=2.0, fmu_dir=fmu_dir, parameters=parameters or {})
         participants = scenario.participants()
@@ -81,9 +76,9 @@ def test_our_master_mixes_builds_and_fmus_in_one_process(fmu_dir, native_dir, ot
         from cosim.master import CoSimulation
         return CoSimulation(participants, 1e-3).run(2.0)["y"]
     this = y()
-    other = y(plant_dir=other_build)
+    other = y(plant_dir=other_python)
     assert not np.array_equal(this, other)
-    assert np.array_equal(y(plant_dir=other_build), other)
+    assert np.array_equal(y(plant_dir=other_python), other)
     assert np.array_equal(y(parameters={"Plant": {"M": OTHER_MASS}}), other)  # the other build is its default
     assert np.array_equal(y(plant_dir=native_dir), this)
     assert np.array_equal(y(), this)

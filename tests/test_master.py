@@ -125,9 +125,12 @@ def test_bad_settings_are_refused(fmu_dir):
         CoSimulation(participants, 1e-3).run(0.0105)
 
 
-@pytest.mark.parametrize("value, message", [(0.5, "is not an integer"), (2 ** 40, "32 bits"), ("abc", "not an integer")])
-def test_integers_that_are_not_integers_are_refused_before_the_fmu(fmu_dir, value, message):
-    s = FmuParticipant("Plant", fmu_dir / "Plant.fmu", {"friction": value})
+@pytest.mark.parametrize("name, value, message", [
+    ("noise_seed", 0.5, "is not an integer"), ("noise_seed", 2 ** 40, "32 bits"), ("noise_seed", "abc", "not an integer"),
+    ("noise_seed", "4_1", "not an integer"), ("friction", 0.5, "is not one of 0 = linear, 1 = lugre"),
+    ("friction", 7, "is not one of 0 = linear, 1 = lugre"), ("friction", "dry", "is not one of")])
+def test_integers_that_are_not_integers_are_refused_before_the_fmu(fmu_dir, name, value, message):
+    s = FmuParticipant("Plant", fmu_dir / "Plant.fmu", {name: value})
     with pytest.raises(ValueError, match=message):
         s.start(0.0, 1.0)
     s.free_instance()

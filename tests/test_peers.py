@@ -13,7 +13,7 @@ from fmpy import read_model_description
 from fmpy.ssp.ssd import read_ssd
 
 from cosim.master import connect_by_name
-from cosim.peers import run_fmpy_ssp, run_libcosim
+from cosim.peers import run_ecos, run_fmpy_ssp, run_libcosim
 from fmus.controller import CONTROLLERS
 from hydrostudies.scenarios import Scenario
 
@@ -53,7 +53,7 @@ def test_ssp_package_holds_the_loop_wired_by_name(built, kind, controller):
     assert wired == set(expected) and len(wired) >= 3
     bound = {p.name: p.value for b in components[stem].parameterBindings for s in b.parameterValues
              for p in s.parameters}
-    assert float(bound["T_s"]) == 1e-3
+    assert not bound  # the default scenario changes nothing of the controller (its T_s is its start value)
     with zipfile.ZipFile(path) as zf:  # fmpy's reader skips the DefaultExperiment
         root = ET.fromstring(zf.read("SystemStructure.ssd"))
         assert {f"resources/{n}.fmu" for n in components} <= set(zf.namelist())
@@ -125,3 +125,16 @@ def test_fmpy_ssp_on_the_default_sine_differs_only_by_its_clock(fmu_dir, ssp_dir
     for signal in _signals("pi"):
         rel = _relative(ours[signal][1:], peer[signal][1:])
         assert rel < 1e-9, (signal, rel)
+
+
+@pytest.mark.parametrize("kind", SETS)
+@pytest.mark.parametrize("controller", ["pi", "bs2of"])
+def test_ecos_runs_the_packages_as_our_jacobi_master(built, kind, controller):
+    """ecos couples the Jacobi way too; it counts its time in floating point (t += h), to which the agreement is
+    rounding, not the bit."""
+    signals = _signals(controller)
+    ours = Scenario(controller, "sine", t_end=2.0, scheme="jacobi", fmu_dir=built[kind]).run(
+        record=[s.split(".")[1] for s in signals])
+    theirs = run_ecos(built[SETS[kind]] / f"HydraulicServo_{CONTROLLERS[controller].fmu}.ssp", 2.0, 1e-3, signals)
+    for s in signals:
+        assert _relative(ours[s.split(".")[1]], theirs[s]) < 1e-9, s

@@ -2,12 +2,10 @@
 import re
 from pathlib import Path
 
-from cosim.describe import tables
 from fmus.controller import CONTROLLERS
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
-VARIABLES = (ROOT / "docs" / "variables.md").read_text()
 
 
 def test_ci_runs_the_readme_test_command():
@@ -18,10 +16,9 @@ def test_ci_runs_the_readme_test_command():
 
 
 def test_the_variable_tables_match_the_fmus(fmu_dir, native_dir):
-    section = VARIABLES.split("<!-- fmu-tables:start -->\n")[1].split("<!-- fmu-tables:end -->")[0]
-    names = ("Reference", *(c.fmu for c in CONTROLLERS.values()), "Plant")
-    assert section == tables([fmu_dir / f"{n}.fmu" for n in names])
-    assert section == tables([native_dir / f"{n}.fmu" for n in names])
+    from hydrostudies import docs
+    assert docs.written() == docs.section(fmu_dir), "run python -m hydrostudies.docs"
+    assert docs.written() == docs.section(native_dir)
 
 
 def test_the_fmpy_command_of_the_docs_simulates_the_plant_alone(fmu_dir, tmp_path):

@@ -7,6 +7,7 @@ those of the Plant's physical parameters.
 from __future__ import annotations
 
 from hydroservo.parameters import UNCERTAINTY_FACTORS, table_1_si
+from hydroservo.sources import core_constant
 from hydroservo.spec import Variable, real
 
 from fmus import plant, reference
@@ -14,6 +15,8 @@ from fmus import plant, reference
 _T1 = table_1_si()
 #: The current that puts the spool at its 5 mm limit: every controller's output limit.
 I_MAX = _T1["x_v_max"] / _T1["K_v"]
+#: The most sample instants one fmi2DoStep takes (the component layer's HS_SAMPLE_BUDGET): a longer step is refused.
+SAMPLE_BUDGET = core_constant("HS_SAMPLE_BUDGET")
 #: Wide enough for any estimate that has not diverged; beyond it the run ends naming the estimate.
 ESTIMATE_RANGE = (-1e30, 1e30)
 
@@ -26,7 +29,8 @@ def sample_period() -> Variable:
     Variable
     """
     return real("T_s", "parameter", "s", "sample period of the controller: it samples its inputs at k T_s, "
-                "held across a longer communication step", 1e-3, 1e-6, 1.0)
+                f"held across a longer communication step (at most {SAMPLE_BUDGET:.0e} samples in one fmi2DoStep)",
+                1e-3, 1e-6, 1.0)
 
 
 def measurement_inputs(names) -> list[Variable]:

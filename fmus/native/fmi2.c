@@ -8,6 +8,9 @@
  * The FMU's list of models (models.c, written at build time by hydroservo.tables) names its one model and
  * its GUID.
  */
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -24,11 +27,38 @@ typedef struct {
 } fmu;
 
 #define CORE(c) (((fmu *)(c))->core)
+/* a call on a null instance: nothing to log to, an error all the same */
+#define GUARD(c)                        \
+    do {                                \
+        if ((c) == NULL) return fmi2Error; \
+    } while (0)
 
+/* the core's message is formatted text with every '%' written "%%": the logger may take it as its format, as the
+   standard has it, or print it as it is (the Reference FMUs pass their messages so too) */
 static void forward(void *env, const char *instance, int status, const char *category, const char *message)
 {
     const fmu *f = (const fmu *)env;
-    if (f->logger != NULL) f->logger(f->env, instance, (fmi2Status)status, category, "%s", message);
+    if (f->logger != NULL) f->logger(f->env, instance, (fmi2Status)status, category, message);
+}
+
+/* A message to the host's logger as formatted text, every '%' of it written "%%" (the logger may take it as its
+   format, as FMI has it, or print it as it is) */
+static void log_text(fmi2CallbackLogger logger, fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                     const char *category, const char *format, ...)
+{
+    char text[2048], escaped[4096];
+    size_t j = 0;
+    va_list args;
+    if (logger == NULL) return;
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    for (const char *p = text; *p != '\0' && j + 2 < sizeof escaped; p++) {
+        escaped[j++] = *p;
+        if (*p == '%') escaped[j++] = '%';
+    }
+    escaped[j] = '\0';
+    logger(env, name, status, category, escaped);
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -44,14 +74,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     fmi2ComponentEnvironment env = functions != NULL ? functions->componentEnvironment : NULL;
     const char *name = instanceName != NULL ? instanceName : "";
     if (fmuType != fmi2CoSimulation) {
-        if (logger) logger(env, name, fmi2Error, "logStatusError", "%s", "fmi2Instantiate: this FMU supports "
-                           "co-simulation only (fmuType must be fmi2CoSimulation)");
+        log_text(logger, env, name, fmi2Error, "logStatusError", "%s: fmi2Instantiate: this FMU supports "
+                 "co-simulation only (fmuType must be fmi2CoSimulation)", name);
         return NULL;
     }
     if (fmuGUID == NULL || strcmp(fmuGUID, hs_fmu_guid) != 0) {
-        if (logger) logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: the GUID %s is not this FMU's "
-                           "(%s): the modelDescription.xml and the binary come from different builds",
-                           fmuGUID ? fmuGUID : "(null)", hs_fmu_guid);
+        log_text(logger, env, name, fmi2Error, "logStatusError", "%s: fmi2Instantiate: the GUID %s is not this "
+                 "FMU's (%s): the modelDescription.xml and the binary come from different builds", name,
+                 fmuGUID ? fmuGUID : "(null)", hs_fmu_guid);
         return NULL;
     }
     fmu *f = (fmu *)calloc(1, sizeof(fmu));
@@ -76,6 +106,7 @@ void fmi2FreeInstance(fmi2Component c)
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[])
 {
+    GUARD(c);
     (void)nCategories;
     (void)categories;
     return (fmi2Status)hs_set_debug_logging(CORE(c), loggingOn == fmi2True);
@@ -84,99 +115,173 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
+    GUARD(c);
     return (fmi2Status)hs_setup_experiment(CORE(c), toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime);
 }
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return (fmi2Status)hs_enter_initialization_mode(CORE(c)); }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { return (fmi2Status)hs_exit_initialization_mode(CORE(c)); }
-fmi2Status fmi2Terminate(fmi2Component c) { return (fmi2Status)hs_terminate(CORE(c)); }
-fmi2Status fmi2Reset(fmi2Component c) { return (fmi2Status)hs_reset(CORE(c)); }
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    GUARD(c);
+    return (fmi2Status)hs_enter_initialization_mode(CORE(c));
+}
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    GUARD(c);
+    return (fmi2Status)hs_exit_initialization_mode(CORE(c));
+}
+fmi2Status fmi2Terminate(fmi2Component c)
+{
+    GUARD(c);
+    return (fmi2Status)hs_terminate(CORE(c));
+}
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    GUARD(c);
+    return (fmi2Status)hs_reset(CORE(c));
+}
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
+    GUARD(c);
     return (fmi2Status)hs_get_real(CORE(c), vr, nvr, value);
 }
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
+    GUARD(c);
     return (fmi2Status)hs_get_integer(CORE(c), vr, nvr, value);
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
+    GUARD(c);
     return (fmi2Status)hs_get_boolean(CORE(c), vr, nvr, value);
 }
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
+    GUARD(c);
     return (fmi2Status)hs_get_string(CORE(c), vr, nvr, value);
 }
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
+    GUARD(c);
     return (fmi2Status)hs_set_real(CORE(c), vr, nvr, value);
 }
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 {
+    GUARD(c);
     return (fmi2Status)hs_set_integer(CORE(c), vr, nvr, value);
 }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
 {
+    GUARD(c);
     return (fmi2Status)hs_set_boolean(CORE(c), vr, nvr, value);
 }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {
+    GUARD(c);
     return (fmi2Status)hs_set_string(CORE(c), vr, nvr, value);
 }
 
-/* FMU states: an allocated copy of the instance's values */
+/* FMU states: an allocated copy of the instance's values behind a tag (what it is, of which model, how long),
+   so that a pointer that is not such a copy, or one of another model, is refused before it is read */
+#define STATE_TAG 0x74735348u /* "HSst" */
+typedef struct {
+    uint32_t tag;
+    uint32_t pad;
+    const hs_model *model;
+    size_t size;
+    double data[];            /* hs_state_size bytes, aligned for the doubles they hold */
+} fmu_state;
+
+static fmu_state *state_of(fmi2Component c, fmi2FMUstate state, const char *function)
+{
+    fmu_state *s = (fmu_state *)state;
+    if (s == NULL) {
+        hs_error(CORE(c), "%s refused: the state is a null pointer", function);
+        return NULL;
+    }
+    if (s->tag != STATE_TAG || s->model != hs_model_of(CORE(c)) || s->size != hs_state_size(CORE(c))) {
+        hs_error(CORE(c), "%s refused: the pointer is not an FMU state of %s (of another model, freed, or not a "
+                          "state at all)", function, hs_model_of(CORE(c))->name);
+        return NULL;
+    }
+    return s;
+}
+
+static fmu_state *new_state(fmi2Component c)
+{
+    fmu_state *s = (fmu_state *)malloc(sizeof(fmu_state) + hs_state_size(CORE(c)));
+    if (s == NULL) return NULL;
+    s->tag = STATE_TAG;
+    s->pad = 0;
+    s->model = hs_model_of(CORE(c));
+    s->size = hs_state_size(CORE(c));
+    return s;
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
-    void *copy = *state != NULL ? *state : malloc(hs_state_size(CORE(c)));
-    if (copy == NULL) return fmi2Error;
-    *state = copy;
-    return (fmi2Status)hs_get_state(CORE(c), copy);
+    GUARD(c);
+    if (state == NULL) return (fmi2Status)hs_error(CORE(c), "fmi2GetFMUstate refused: the state's address is null");
+    fmu_state *s = *state != NULL ? state_of(c, *state, "fmi2GetFMUstate") : new_state(c);
+    if (s == NULL) return fmi2Error;
+    *state = s;
+    return (fmi2Status)hs_get_state(CORE(c), s->data);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
-    if (state == NULL) return (fmi2Status)hs_error(CORE(c), "fmi2SetFMUstate refused: the state is a null pointer");
-    return (fmi2Status)hs_set_state(CORE(c), state);
+    GUARD(c);
+    fmu_state *s = state_of(c, state, "fmi2SetFMUstate");
+    return s == NULL ? fmi2Error : (fmi2Status)hs_set_state(CORE(c), s->data);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
-    (void)c;
-    if (state != NULL) {
-        free(*state);
-        *state = NULL;
-    }
+    GUARD(c);
+    if (state == NULL || *state == NULL) return fmi2OK;
+    fmu_state *s = state_of(c, *state, "fmi2FreeFMUstate");
+    if (s == NULL) return fmi2Error;
+    s->tag = 0;
+    free(s);
+    *state = NULL;
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
-    (void)state;
+    GUARD(c);
+    if (state_of(c, state, "fmi2SerializedFMUstateSize") == NULL) return fmi2Error;
+    if (size == NULL) return (fmi2Status)hs_error(CORE(c), "fmi2SerializedFMUstateSize refused: size is a null pointer");
     *size = hs_serialized_size(CORE(c));
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
-    return (fmi2Status)hs_serialize(CORE(c), state, bytes, size);
+    GUARD(c);
+    fmu_state *s = state_of(c, state, "fmi2SerializeFMUstate");
+    return s == NULL ? fmi2Error : (fmi2Status)hs_serialize(CORE(c), s->data, bytes, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
 {
-    void *copy = malloc(hs_state_size(CORE(c)));
-    if (copy == NULL) return fmi2Error;
-    const int status = hs_deserialize(CORE(c), bytes, size, copy);
+    GUARD(c);
+    if (state == NULL)
+        return (fmi2Status)hs_error(CORE(c), "fmi2DeSerializeFMUstate refused: the state's address is null");
+    fmu_state *s = new_state(c);
+    if (s == NULL) return fmi2Error;
+    const int status = hs_deserialize(CORE(c), bytes, size, s->data);
     if (status != HS_OK) {
-        free(copy);
+        free(s);
         return (fmi2Status)status;
     }
-    *state = copy;
+    *state = s;
     return fmi2OK;
 }
 
 static fmi2Status unsupported(fmi2Component c, const char *function, const char *why)
 {
+    GUARD(c);
     return (fmi2Status)hs_error(CORE(c), "%s is not supported: %s", function, why);
 }
 
@@ -184,6 +289,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         const fmi2ValueReference vKnown[], size_t nKnown, const fmi2Real dvKnown[],
                                         fmi2Real dvUnknown[])
 {
+    GUARD(c);
     (void)vUnknown, (void)nUnknown, (void)vKnown, (void)nKnown, (void)dvKnown, (void)dvUnknown;
     return unsupported(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
 }
@@ -191,6 +297,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                        const fmi2Integer order[], const fmi2Real value[])
 {
+    GUARD(c);
     (void)vr, (void)nvr, (void)order, (void)value;
     return unsupported(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs is false");
 }
@@ -198,12 +305,14 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[])
 {
+    GUARD(c);
     (void)vr, (void)nvr, (void)order, (void)value;
     return unsupported(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0");
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c)
 {
+    GUARD(c);
     return unsupported(c, "fmi2CancelStep", "fmi2DoStep never returns fmi2Pending");
 }
 
@@ -237,6 +346,7 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
+    GUARD(c);
     return (fmi2Status)hs_do_step(CORE(c), currentCommunicationPoint, communicationStepSize,
                                   noSetFMUStatePriorToCurrentPoint);
 }

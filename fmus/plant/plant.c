@@ -4,6 +4,7 @@
  * relations between its parameters, sets up the state, and integrates it over each
  * communication step with RODAS.
  */
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -19,6 +20,8 @@
    of hanging the host. */
 #define WORK_BUDGET_FIXED 20000
 #define WORK_BUDGET_PER_SECOND 2e6
+/* and at most this in any one step, however long: a second or so of work, never a host kept waiting */
+#define WORK_BUDGET_MAX 2000000
 
 typedef struct {
     double lagged[HS_PLANT_N_SENSED];  /* each sensor's first-order lag (hs_plant_sensed: what it measures) */
@@ -160,7 +163,7 @@ static int plant_step(hs_instance *c, double t, double h)
     double *r = hs_real(c);
     plant_state *p = (plant_state *)hs_model_state(c);
     const hs_plant_equations *eq = &hs_plant_variants[p->variant];
-    const int64_t budget = WORK_BUDGET_FIXED + (int64_t)(WORK_BUDGET_PER_SECOND * h);
+    const int64_t budget = (int64_t)fmin(WORK_BUDGET_FIXED + WORK_BUDGET_PER_SECOND * h, WORK_BUDGET_MAX);
     const int status = hs_rodas_advance(&p->rodas, p->s, h, r, eq->rhs, eq->jacobian, r[HS_PLANT_rtol], p->atol,
                                         budget, outside_domain, beyond_stroke, p);
     eq->outputs(p->s, r);
@@ -174,15 +177,48 @@ static int plant_step(hs_instance *c, double t, double h)
         return hs_error(c, "the integrator's step size fell below 1e-14 s in the step from t = %.9g s (error "
                            "control failed on state %s)", t, state_names[p->rodas.worst]);
     default:
+        if (budget == WORK_BUDGET_MAX)
+            return hs_error(c, "the integrator took its %lld steps of one communication step, from t = %.9g s over "
+                               "%g s, before reaching its end: take shorter communication steps (state %s)",
+                            (long long)budget, t, h, state_names[p->rodas.worst]);
         return hs_error(c, "the integrator exceeded its work budget of %lld steps in the step from t = %.9g s of "
                            "%g s: the plant is too stiff to integrate (state %s; check beta, p_s, sigma_0 and "
                            "rtol)", (long long)budget, t, h, state_names[p->rodas.worst]);
     }
 }
 
+/* A state set from outside: what initialisation derives from the parameters as it derives it, the states
+   finite and inside the model's domain, the integrator's proposal and counters sane (its other arrays are
+   workspace, written before they are read). */
+static int plant_check_state(hs_instance *c, hs_instance *fresh)
+{
+    const plant_state *p = (const plant_state *)hs_model_state(c), *f = (const plant_state *)hs_model_state(fresh);
+    if (hs_check_derived(c, fresh, "atol", p->atol, sizeof p->atol) ||
+        hs_check_derived(c, fresh, "stroke", &p->stroke, sizeof p->stroke) ||
+        hs_check_derived(c, fresh, "floor", &p->floor, sizeof p->floor) ||
+        hs_check_derived(c, fresh, "variant", &p->variant, sizeof p->variant) ||
+        hs_check_derived(c, fresh, "aerated", &p->aerated, sizeof p->aerated) ||
+        hs_check_derived(c, fresh, "sensor.modelled", &p->sensor.modelled, sizeof p->sensor.modelled) ||
+        hs_check_derived(c, fresh, "rodas.n", &p->rodas.n, sizeof p->rodas.n))
+        return HS_ERROR;
+    (void)f;
+    if (hs_check_doubles(c, "s", p->s, HS_N_STATES, -DBL_MAX, DBL_MAX) ||
+        hs_check_doubles(c, "s[y]", &p->s[HS_S_Y], 1, -p->stroke, p->stroke) ||
+        (p->aerated && (hs_check_doubles(c, "s[p_A]", &p->s[HS_S_P_A], 1, nextafter(p->floor, HUGE_VAL), DBL_MAX) ||
+                        hs_check_doubles(c, "s[p_B]", &p->s[HS_S_P_B], 1, nextafter(p->floor, HUGE_VAL), DBL_MAX))) ||
+        hs_check_doubles(c, "sensor.lagged", p->sensor.lagged, HS_PLANT_N_SENSED, -DBL_MAX, DBL_MAX) ||
+        hs_check_doubles(c, "sensor.before", p->sensor.before, HS_PLANT_N_SENSED, -DBL_MAX, DBL_MAX) ||
+        hs_check_doubles(c, "rodas.h", &p->rodas.h, 1, DBL_MIN, DBL_MAX) ||
+        hs_check_int(c, "rodas.accepted", p->rodas.accepted, 0, INT64_MAX) ||
+        hs_check_int(c, "rodas.rejected", p->rodas.rejected, 0, INT64_MAX) ||
+        hs_check_int(c, "rodas.worst", p->rodas.worst, 0, HS_N_STATES - 1))
+        return HS_ERROR;
+    return HS_OK;
+}
+
 const hs_model hs_model_plant = {
     "Plant", HS_PLANT_N_VARIABLES, hs_plant_variables, HS_PLANT_N_REAL, HS_PLANT_N_INTEGER, HS_PLANT_N_STRING,
-    sizeof(plant_state), plant_initialize, plant_step, NULL,
+    sizeof(plant_state), plant_initialize, plant_step, NULL, plant_check_state,
 };
 
 /* -- direct access for the tests and the Python binding: the equations of a variant -------------------- */

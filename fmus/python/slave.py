@@ -26,6 +26,10 @@ from pythonfmu.enums import Fmi2Status
 
 from .core import Instance, Library
 
+#: The value reference no variable has on which the status shim hands this instance serialised bytes to check
+#: (as hexadecimal text) before pythonfmu deserialises them: pythonfmu calls its deserialiser on the class, where
+#: no instance can say why it refuses them (status_shim.c, fmi2DeSerializeFMUstate).
+STATE_CHECK_VR = 0xFFFFFFFE
 #: This bundle's name: unique to the model and the build, so a module of this name anywhere in the process is
 #: this very code (imported perhaps from another FMU of the same build, whose folder a host may have deleted since).
 BUNDLE = __name__.split(".")[0]
@@ -68,7 +72,8 @@ class CoreSlave(Fmi2Slave):
         return parse(_bundle(self.resources) / "modelDescription.xml").getroot()
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._dll.hs_setup_experiment(self._handle, 0, 0.0, start_time, 0, 0.0)
+        self._dll.hs_setup_experiment(self._handle, tolerance is not None, 0.0 if tolerance is None else tolerance,
+                                      start_time, stop_time is not None, 0.0 if stop_time is None else stop_time)
 
     def enter_initialization_mode(self):
         self._dll.hs_enter_initialization_mode(self._handle)
@@ -117,12 +122,19 @@ class CoreSlave(Fmi2Slave):
         return [(s or b"").decode() for s in self._strings[:n]]
 
     def set_string(self, vrs, values):
+        if len(vrs) == 1 and vrs[0] & 0xFFFFFFFF == STATE_CHECK_VR:  # pythonfmu may pass it as a signed int
+            try:
+                self._core.check_state(bytes.fromhex(values[0]))
+            except Exception:
+                pass  # the core has logged why: fmi2Error through the status shim
+            return
         n = self._fill(vrs)
         self._strings[:n] = [str(v).encode() for v in values]
         self._dll.hs_set_string(self._handle, self._vr, n, self._strings)
 
-    # FMU states are the core's serialised states, so serialising them is the identity and a garbled
-    # state is found (and refused with fmi2Error) when it is set
+    # FMU states are the core's serialised states, so serialising them is the identity; the core checks the bytes
+    # as it would any state from outside, where they are deserialised and again where they are set, and logs why
+    # it refuses them: fmi2Error through the status shim
     def _get_fmu_state(self):
         return self._core.get_state()
 
@@ -130,7 +142,7 @@ class CoreSlave(Fmi2Slave):
         try:
             self._core.set_state(bytes(state))
         except Exception:
-            pass  # the core has logged why: fmi2Error through the status shim
+            pass  # the core has logged why
 
     @staticmethod
     def _fmu_state_to_bytes(state):
@@ -138,7 +150,7 @@ class CoreSlave(Fmi2Slave):
 
     @staticmethod
     def _fmu_state_from_bytes(state):
-        return bytes(state)
+        return bytes(state)  # the status shim had this instance check them (STATE_CHECK_VR)
 
     def __del__(self):
         core = getattr(self, "_core", None)
@@ -157,4 +169,5 @@ class CoreSlave(Fmi2Slave):
         return n
 
     def _forward(self, instance, status, message):
-        self.log(message.replace("%", " percent"), Fmi2Status(status))
+        # named in the text, as the native FMUs do, for hosts that print the text alone
+        self.log(f"{instance}: {message}".replace("%", " percent"), Fmi2Status(status))

@@ -29,6 +29,9 @@
 
 #include "fmi2Functions.h"
 
+/* the value reference on which the Python glue checks serialised bytes (slave.py) */
+#define STATE_CHECK_VR 0xFFFFFFFEu
+
 #ifndef INNER_NAME
 #if defined(_WIN32)
 #define INNER_NAME "pythonfmu-export.dll"
@@ -79,6 +82,7 @@ typedef struct {
     fmi2ComponentEnvironment outer_env;
     int debug_logging;
     int error_logged;
+    char name[128];
 } Shim;
 
 static Inner api;
@@ -177,6 +181,26 @@ static int open_inner(void)
     return api.instantiate != NULL && api.doStep != NULL;
 }
 
+/* A message to the host's logger as formatted text, every '%' of it written "%%" (the logger may take it as its
+   format, as FMI has it, or print it as it is) */
+static void log_text(fmi2CallbackLogger logger, fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                     const char *category, const char *format, ...)
+{
+    char text[2048], escaped[4096];
+    size_t j = 0;
+    va_list args;
+    if (logger == NULL) return;
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    for (const char *p = text; *p != '\0' && j + 2 < sizeof escaped; p++) {
+        escaped[j++] = *p;
+        if (*p == '%') escaped[j++] = '%';
+    }
+    escaped[j] = '\0';
+    logger(env, name, status, category, escaped);
+}
+
 /* The inner library logs through this; it passes the message on formatted. */
 static void shim_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                         fmi2String category, fmi2String message, ...)
@@ -185,12 +209,30 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Statu
     char text[4096];
     va_list args;
 
+    char escaped[2 * sizeof(text)];
+    size_t j = 0;
+
     va_start(args, message);
     vsnprintf(text, sizeof(text), message ? message : "", args);
     va_end(args);
+    /* the host's logger takes the message as a printf format: formatted text, its '%' written "%%" */
+    for (const char *p = text; *p != '\0' && j + 2 < sizeof(escaped); p++) {
+        escaped[j++] = *p;
+        if (*p == '%') escaped[j++] = '%';
+    }
+    escaped[j] = '\0';
     if (status >= fmi2Error) s->error_logged = 1;
     if (s->outer_logger && (s->debug_logging || status >= fmi2Warning))
-        s->outer_logger(s->outer_env, name, status, category, text);
+        s->outer_logger(s->outer_env, name, status, category, escaped);
+}
+
+/* What the shim refuses itself, before pythonfmu sees it (a null pointer it would follow, a buffer too short):
+   fmi2Error with a message naming the instance and the call. */
+static fmi2Status refuse(Shim *s, const char *function, const char *why)
+{
+    log_text(s->outer_logger, s->outer_env, s->name, fmi2Error, "logStatusError", "%s: %s refused: %s", s->name,
+             function, why);
+    return fmi2Error;
 }
 
 static fmi2Status settle(Shim *s, fmi2Status status)
@@ -202,8 +244,16 @@ static fmi2Status settle(Shim *s, fmi2Status status)
 #define SHIM ((Shim *)c)
 #define FORWARD(call) \
     do { \
+        if (c == NULL) return fmi2Error; \
         SHIM->error_logged = 0; \
         return settle(SHIM, api.call); \
+    } while (0)
+/* n values asked with a null array: refused before pythonfmu would read it */
+#define ARRAYS(function, n, vr, value) \
+    do { \
+        if (c == NULL) return fmi2Error; \
+        if ((n) > 0 && ((vr) == NULL || (value) == NULL)) \
+            return refuse(SHIM, function, (vr) == NULL ? "a null array of value references" : "a null array of values"); \
     } while (0)
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -214,9 +264,21 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
     Shim *s;
+#ifdef FMU_GUID
+    /* the modelDescription and the binary must be of one build (pythonfmu's library does not check) */
+    if (fmuGUID == NULL || strcmp(fmuGUID, FMU_GUID) != 0) {
+        if (functions)
+            log_text(functions->logger, functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                     "%s: fmi2Instantiate: the GUID %s is not this FMU's (%s): the modelDescription.xml and the binary "
+                     "come from different builds", instanceName ? instanceName : "", fmuGUID ? fmuGUID : "(null)",
+                     FMU_GUID);
+        return NULL;
+    }
+#endif
+    if (functions == NULL) return NULL;
     if (!open_inner()) {
-        if (functions && functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal",
+        if (functions)
+            log_text(functions->logger, functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal",
                               "cannot load " INNER_NAME " beside the FMU's binary (%s). This is a pythonfmu FMU: its "
                               "code runs in a Python 3 interpreter with numpy, which the host process must provide "
                               "(libpython loaded, e.g. LD_PRELOAD of libpython3.so, and numpy on PYTHONPATH). For an "
@@ -231,6 +293,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->callbacks.logger = shim_logger;
     s->callbacks.componentEnvironment = s;
     s->debug_logging = loggingOn == fmi2True;
+    snprintf(s->name, sizeof s->name, "%s", instanceName ? instanceName : "");
     s->inner = api.instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &s->callbacks, visible,
                                fmi2True);
     if (s->inner == NULL) {
@@ -260,6 +323,7 @@ void fmi2FreeInstance(fmi2Component c)
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[])
 {
+    if (c == NULL) return fmi2Error;
     SHIM->debug_logging = loggingOn == fmi2True;
     FORWARD(setDebugLogging(SHIM->inner, fmi2True, nCategories, categories));
 }
@@ -277,51 +341,186 @@ fmi2Status fmi2Reset(fmi2Component c) { FORWARD(reset(SHIM->inner)); }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
+    ARRAYS("fmi2GetReal", nvr, vr, value);
     FORWARD(getReal(SHIM->inner, vr, nvr, value));
 }
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
+    ARRAYS("fmi2GetInteger", nvr, vr, value);
     FORWARD(getInteger(SHIM->inner, vr, nvr, value));
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
+    ARRAYS("fmi2GetBoolean", nvr, vr, value);
     FORWARD(getBoolean(SHIM->inner, vr, nvr, value));
 }
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
+    ARRAYS("fmi2GetString", nvr, vr, value);
     FORWARD(getString(SHIM->inner, vr, nvr, value));
 }
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
+    ARRAYS("fmi2SetReal", nvr, vr, value);
     FORWARD(setReal(SHIM->inner, vr, nvr, value));
 }
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 {
+    ARRAYS("fmi2SetInteger", nvr, vr, value);
     FORWARD(setInteger(SHIM->inner, vr, nvr, value));
 }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
 {
+    ARRAYS("fmi2SetBoolean", nvr, vr, value);
     FORWARD(setBoolean(SHIM->inner, vr, nvr, value));
 }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {
+    ARRAYS("fmi2SetString", nvr, vr, value);
     FORWARD(setString(SHIM->inner, vr, nvr, value));
 }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) { FORWARD(getFMUstate(SHIM->inner, state)); }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) { FORWARD(setFMUstate(SHIM->inner, state)); }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) { FORWARD(freeFMUstate(SHIM->inner, state)); }
+/* FMU states: pythonfmu's (a Python object behind the pointer) wrapped with a tag of this library, so that a
+   pointer that is no state of this FMU (of another FMU, freed, or not a state at all) is refused before
+   pythonfmu would take it for a Python object */
+#define STATE_TAG 0x7473796Eu /* "nyst" */
+static const char state_owner = 0; /* its address is this library's: the FMU's own */
+typedef struct {
+    unsigned int tag;
+    const void *owner;
+    fmi2FMUstate inner;
+} ShimState;
+
+static ShimState *state_of(Shim *s, fmi2FMUstate state, const char *function)
+{
+    ShimState *w = (ShimState *)state;
+    if (w == NULL) {
+        refuse(s, function, "the state is a null pointer");
+        return NULL;
+    }
+    if (w->tag != STATE_TAG || w->owner != &state_owner) {
+        refuse(s, function, "the pointer is not an FMU state of this FMU (of another FMU, freed, or not a state)");
+        return NULL;
+    }
+    return w;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    ShimState *w;
+    fmi2Status status;
+    if (c == NULL) return fmi2Error;
+    if (state == NULL) return refuse(SHIM, "fmi2GetFMUstate", "the state's address is null");
+    if (*state != NULL) {
+        w = state_of(SHIM, *state, "fmi2GetFMUstate");
+        if (w == NULL) return fmi2Error;
+    } else {
+        w = (ShimState *)calloc(1, sizeof(ShimState));
+        if (w == NULL) return refuse(SHIM, "fmi2GetFMUstate", "no memory for the state");
+        w->tag = STATE_TAG;
+        w->owner = &state_owner;
+    }
+    SHIM->error_logged = 0;
+    status = settle(SHIM, api.getFMUstate(SHIM->inner, &w->inner));
+    if (status > fmi2Warning && *state == NULL) {
+        free(w);
+        return status;
+    }
+    *state = w;
+    return status;
+}
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+{
+    ShimState *w;
+    if (c == NULL) return fmi2Error;
+    w = state_of(SHIM, state, "fmi2SetFMUstate");
+    if (w == NULL) return fmi2Error;
+    FORWARD(setFMUstate(SHIM->inner, w->inner));
+}
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    ShimState *w;
+    fmi2Status status;
+    if (c == NULL) return fmi2Error;
+    if (state == NULL || *state == NULL) return fmi2OK;  /* nothing to free */
+    w = state_of(SHIM, *state, "fmi2FreeFMUstate");
+    if (w == NULL) return fmi2Error;
+    SHIM->error_logged = 0;
+    status = settle(SHIM, api.freeFMUstate(SHIM->inner, &w->inner));
+    w->tag = 0;
+    free(w);
+    *state = NULL;
+    return status;
+}
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
-    FORWARD(serializedFMUstateSize(SHIM->inner, state, size));
+    ShimState *w;
+    if (c == NULL) return fmi2Error;
+    w = state_of(SHIM, state, "fmi2SerializedFMUstateSize");
+    if (w == NULL) return fmi2Error;
+    if (size == NULL) return refuse(SHIM, "fmi2SerializedFMUstateSize", "size is a null pointer");
+    FORWARD(serializedFMUstateSize(SHIM->inner, w->inner, size));
 }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
-    FORWARD(serializeFMUstate(SHIM->inner, state, bytes, size));
+    ShimState *w;
+    size_t needed = 0;
+    char why[160];
+    if (c == NULL) return fmi2Error;
+    w = state_of(SHIM, state, "fmi2SerializeFMUstate");
+    if (w == NULL) return fmi2Error;
+    if (bytes == NULL) return refuse(SHIM, "fmi2SerializeFMUstate", "the buffer is a null pointer");
+    /* pythonfmu writes what fits and says fmi2OK: a buffer shorter than the state is refused here */
+    SHIM->error_logged = 0;
+    if (settle(SHIM, api.serializedFMUstateSize(SHIM->inner, w->inner, &needed)) > fmi2Warning) return fmi2Error;
+    if (size < needed) {
+        snprintf(why, sizeof why, "%lu bytes are too few (the state needs %lu)", (unsigned long)size,
+                 (unsigned long)needed);
+        return refuse(SHIM, "fmi2SerializeFMUstate", why);
+    }
+    FORWARD(serializeFMUstate(SHIM->inner, w->inner, bytes, size));
 }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
 {
-    FORWARD(deSerializeFMUstate(SHIM->inner, bytes, size, state));
+    ShimState *w;
+    fmi2Status status;
+    if (c == NULL) return fmi2Error;
+    if (bytes == NULL || state == NULL)
+        return refuse(SHIM, "fmi2DeSerializeFMUstate", bytes == NULL ? "the bytes are a null pointer"
+                                                                     : "the state's address is null");
+    /* pythonfmu deserialises on the class, where no instance can refuse the bytes with fmi2Error: this instance's
+       Python glue checks them first, handed over as hexadecimal text on a value reference no variable has
+       (slave.py, STATE_CHECK_VR), and logs why it refuses them */
+    if (size > ((size_t)64 << 20)) return refuse(SHIM, "fmi2DeSerializeFMUstate", "the bytes are no state (over 64 MB)");
+    {
+        static const char hex[] = "0123456789abcdef";
+        const fmi2ValueReference vr = STATE_CHECK_VR;
+        char *text = (char *)malloc(2 * size + 1);
+        fmi2String values[1];
+        if (text == NULL) return refuse(SHIM, "fmi2DeSerializeFMUstate", "no memory to check the bytes");
+        for (size_t i = 0; i < size; i++) {
+            text[2 * i] = hex[((unsigned char)bytes[i]) >> 4];
+            text[2 * i + 1] = hex[((unsigned char)bytes[i]) & 15];
+        }
+        text[2 * size] = '\0';
+        values[0] = text;
+        SHIM->error_logged = 0;
+        status = settle(SHIM, api.setString(SHIM->inner, &vr, 1, values));
+        free(text);
+        if (status > fmi2Warning) return fmi2Error;
+    }
+    w = (ShimState *)calloc(1, sizeof(ShimState));
+    if (w == NULL) return refuse(SHIM, "fmi2DeSerializeFMUstate", "no memory for the state");
+    w->tag = STATE_TAG;
+    w->owner = &state_owner;
+    SHIM->error_logged = 0;
+    status = settle(SHIM, api.deSerializeFMUstate(SHIM->inner, bytes, size, &w->inner));
+    if (status > fmi2Warning) {
+        free(w);
+        return status;
+    }
+    *state = w;
+    return status;
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown[], size_t nUnknown,

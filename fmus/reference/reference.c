@@ -63,11 +63,18 @@ static int parse_list(hs_instance *c, const char *name, const char *text, double
         if (n == capacity)
             return hs_error(c, "parameter %s: more than %d values in \"%.60s\"", name, capacity, text);
         char *end = NULL;
+        /* decimal numbers only: strtod would also read hexadecimal ("0x10") and words ("inf", "nan") */
+        const char *digits = p + (*p == '+' || *p == '-');
+        const int decimal = (*digits >= '0' && *digits <= '9') || (*digits == '.' && digits[1] >= '0' && digits[1] <= '9');
+        const int hexadecimal = digits[0] == '0' && (digits[1] == 'x' || digits[1] == 'X');
         errno = 0;
-        const double value = strtod(p, &end);
-        if (end == p || (*end != '\0' && *end != ' ' && *end != ',' && *end != '\t' && *end != '\n' && *end != '\r'))
-            return hs_error(c, "parameter %s: \"%.60s\" is not a list of numbers (at \"%.20s\")", name, text, p);
-        if (!isfinite(value) || errno == ERANGE)
+        const double value = decimal && !hexadecimal ? strtod(p, &end) : 0.0;
+        if (!decimal || hexadecimal || end == p ||
+            (*end != '\0' && *end != ' ' && *end != ',' && *end != '\t' && *end != '\n' && *end != '\r'))
+            return hs_error(c, "parameter %s: \"%.60s\" is not a list of decimal numbers (at \"%.20s\")", name, text,
+                            p);
+        /* ERANGE also marks an underflow (1e-320 is a subnormal, 1e-400 rounds to zero): finite numbers both */
+        if (!isfinite(value) || (errno == ERANGE && fabs(value) > 1.0))
             return hs_error(c, "parameter %s: %.20s is not a finite number", name, p);
         out[n++] = value;
         p = end;
@@ -161,7 +168,14 @@ static int reference_step(hs_instance *c, double t, double h)
     return HS_OK;
 }
 
+/* A state set from outside: everything the Reference keeps is what initialisation derives from its parameters. */
+static int reference_check_state(hs_instance *c, hs_instance *fresh)
+{
+    const reference_state *p = (const reference_state *)hs_model_state(c);
+    return hs_check_derived(c, fresh, "levels, times and polynomials", p, sizeof *p);
+}
+
 const hs_model hs_model_reference = {
     "Reference", HS_REFERENCE_N_VARIABLES, hs_reference_variables, HS_REFERENCE_N_REAL, HS_REFERENCE_N_INTEGER,
-    HS_REFERENCE_N_STRING, sizeof(reference_state), reference_initialize, reference_step, NULL,
+    HS_REFERENCE_N_STRING, sizeof(reference_state), reference_initialize, reference_step, NULL, reference_check_state,
 };

@@ -56,7 +56,7 @@ def variables(gains, adapt, gamma, model_names, measurements, references, z_unit
         *extra_outputs,
         diagnostic("lambda_hat", lambda_unit, "estimate of lambda = 1/b"),
         diagnostic("V", "1", "Lyapunov function with Table 1's design model as the true parameters (SI values; the "
-                   "design mixes units)", 0.0, 1e300),
+                   "design mixes units; capped at 1e300)", 0.0, 1e300),
     )
 
 

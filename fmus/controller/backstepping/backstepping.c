@@ -57,6 +57,24 @@ double hs_bs_estimate_terms(const hs_bs_state *p, const double *adapt, double ga
     return value;
 }
 
+int hs_bs_check_state(hs_instance *c, hs_instance *fresh, const hs_bs_state *p, const hs_bs_state *f, double i_max)
+{
+    (void)f;
+#define DERIVED(field) hs_check_derived(c, fresh, #field, &p->field, sizeof p->field)
+    if (DERIVED(n_theta) || DERIVED(n_z) || DERIVED(lambda_min) || DERIVED(b_min) || DERIVED(theta_true) ||
+        DERIVED(b_true) || DERIVED(m_over_a) || DERIVED(p_s) || DERIVED(p_min) || DERIVED(constants))
+        return HS_ERROR;
+#undef DERIVED
+    if (hs_check_doubles(c, "theta_hat", p->theta_hat, p->n_theta, -1e30, 1e30) ||
+        hs_check_doubles(c, "lambda_hat", &p->lambda_hat, 1, p->lambda_min, 1e30) ||
+        hs_check_doubles(c, "b_hat", &p->b_hat, 1, p->b_min, 1e30) ||
+        (p->s != 0.0 && p->s != 1.0 && p->s != -1.0 && hs_refuse_field(c, "s", "is no branch of f (0, 1 or -1)")) ||
+        hs_check_doubles(c, "z", p->z, p->n_z, -1e30, 1e30) || hs_check_doubles(c, "V", &p->V, 1, 0.0, 1e300) ||
+        hs_check_doubles(c, "u", &p->u, 1, -i_max, i_max))
+        return HS_ERROR;
+    return HS_OK;
+}
+
 int hs_bs_finish(hs_instance *c, hs_bs_state *p, double u, const double *theta_rates, double lambda_rate,
                  double period, double i_max)
 {

@@ -50,6 +50,10 @@ void hs_table1_design_model(hs_design_model *m);
 double hs_bs_f(const hs_bs_state *p, double p_l, double s);
 /* V's estimate terms: theta~' Gamma^-1 theta~/2 + |b| lambda~^2 / (2 gamma) (terms with a zero gain left out) */
 double hs_bs_estimate_terms(const hs_bs_state *p, const double *adapt, double gamma);
+/* a state set from outside (hs_model.check_state): what initialisation derives from the parameters as it derives
+   it (fresh), the estimates and coordinates finite, the estimates of 1/b and b at or above their floors, the
+   command within +-i_max */
+int hs_bs_check_state(hs_instance *c, hs_instance *fresh, const hs_bs_state *p, const hs_bs_state *f, double i_max);
 /* integrate the estimates over the sample, check they are finite, limit and store the output */
 int hs_bs_finish(hs_instance *c, hs_bs_state *p, double u, const double *theta_rates, double lambda_rate,
                  double period, double i_max);

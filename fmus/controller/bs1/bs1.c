@@ -66,8 +66,9 @@ static int bs1_sample(hs_instance *c)
     p->z[1] = out[HS_BS1_LAW_OUT_z2];
     p->z[2] = out[HS_BS1_LAW_OUT_z3];
     /* V of eq. (39) with the estimates of this sample, before they move */
-    p->V = 0.5 * (p->z[0] * p->z[0] + p->z[1] * p->z[1] + p->z[2] * p->z[2]) +
-           hs_bs_estimate_terms(p, &r[HS_BS1_Gamma1], r[HS_BS1_gamma]);
+    /* capped: a tiny adaptation gain makes its term huge, and V is a diagnostic, never infinite */
+    p->V = fmin(0.5 * (p->z[0] * p->z[0] + p->z[1] * p->z[1] + p->z[2] * p->z[2]) +
+                hs_bs_estimate_terms(p, &r[HS_BS1_Gamma1], r[HS_BS1_gamma]), 1e300);
     const double rates[4] = {out[HS_BS1_LAW_OUT_theta_hat_dot1], out[HS_BS1_LAW_OUT_theta_hat_dot2],
                              out[HS_BS1_LAW_OUT_theta_hat_dot3], out[HS_BS1_LAW_OUT_theta_hat_dot4]};
     const int status = hs_bs_finish(c, p, p->lambda_hat * v / hs_bs_f(p, p_l, s), rates,
@@ -77,7 +78,13 @@ static int bs1_sample(hs_instance *c)
     return HS_OK;
 }
 
+static int bs1_check_state(hs_instance *c, hs_instance *fresh)
+{
+    return hs_bs_check_state(c, fresh, (const hs_bs_state *)hs_model_state(c),
+                             (const hs_bs_state *)hs_model_state(fresh), hs_real(c)[HS_BS1_i_max]);
+}
+
 const hs_model hs_model_bs1 = {
     "BS1", HS_BS1_N_VARIABLES, hs_bs1_variables, HS_BS1_N_REAL, HS_BS1_N_INTEGER, HS_BS1_N_STRING, sizeof(hs_bs_state),
-    bs1_initialize, hs_sampled_step, bs1_sample,
+    bs1_initialize, hs_sampled_step, bs1_sample, bs1_check_state,
 };

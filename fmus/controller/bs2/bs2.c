@@ -103,7 +103,7 @@ static int bs2_sample(hs_instance *c)
     double v = 0.5 * (p->z[0] * p->z[0] + p->z[1] * p->z[1] + p->z[2] * p->z[2] + p->z[3] * p->z[3] +
                       p->z[4] * p->z[4]) + hs_bs_estimate_terms(p, &r[HS_BS2_Gamma1], r[HS_BS2_gamma]);
     if (r[HS_BS2_gamma_b] > 0.0) v += 0.5 * (p->b_true - p->b_hat) * (p->b_true - p->b_hat) / r[HS_BS2_gamma_b];
-    p->V = v;
+    p->V = fmin(v, 1e300);  /* a tiny adaptation gain makes its term huge: V is capped, not infinite */
     p->b_hat = fmax(p->b_hat + r[HS_BS2_T_s] * out[HS_BS2_LAW_OUT_b_hat_dot], p->b_min);
     if (!isfinite(p->b_hat))
         return hs_error(c, "the adaptive law diverged: b_hat = %g (the adaptation gain gamma_b is too high for this "
@@ -117,7 +117,17 @@ static int bs2_sample(hs_instance *c)
     return HS_OK;
 }
 
+static int bs2_check_state(hs_instance *c, hs_instance *fresh)
+{
+    const bs2_state *q = (const bs2_state *)hs_model_state(c), *f = (const bs2_state *)hs_model_state(fresh);
+    if (hs_check_derived(c, fresh, "scale", &q->scale, sizeof q->scale) ||
+        hs_check_derived(c, fresh, "current_per_u", &q->current_per_u, sizeof q->current_per_u) ||
+        (q->bs.s != 1.0 && q->bs.s != -1.0 && hs_refuse_field(c, "s", "is no branch of f (1 or -1)")))
+        return HS_ERROR;
+    return hs_bs_check_state(c, fresh, &q->bs, &f->bs, hs_real(c)[HS_BS2_i_max]);
+}
+
 const hs_model hs_model_bs2 = {
     "BS2", HS_BS2_N_VARIABLES, hs_bs2_variables, HS_BS2_N_REAL, HS_BS2_N_INTEGER, HS_BS2_N_STRING, sizeof(bs2_state),
-    bs2_initialize, hs_sampled_step, bs2_sample,
+    bs2_initialize, hs_sampled_step, bs2_sample, bs2_check_state,
 };

@@ -222,7 +222,7 @@ static int bs2of_sample(hs_instance *c)
     for (int j = 0; j < 5; j++) v += 0.5 * p->z[j] * p->z[j];
     v += hs_bs_estimate_terms(p, &r[HS_BS2OF_Gamma1], r[HS_BS2OF_gamma]);
     if (r[HS_BS2OF_gamma_b] > 0.0) v += 0.5 * (p->b_true - p->b_hat) * (p->b_true - p->b_hat) / r[HS_BS2OF_gamma_b];
-    p->V = v;
+    p->V = fmin(v, 1e300);  /* a tiny adaptation gain makes its term huge: V is capped, not infinite */
     /* 4. adaptation: a continuous dead zone in |z1|, then the projection onto the box */
     const double e0 = r[HS_BS2OF_e_0], e = fabs(p->z[0]);
     const double active = e > e0 ? 1.0 - e0 / e : 0.0;
@@ -245,7 +245,35 @@ static int bs2of_sample(hs_instance *c)
     return HS_OK;
 }
 
+static int bs2of_check_state(hs_instance *c, hs_instance *fresh)
+{
+    const bs2of_state *q = (const bs2of_state *)hs_model_state(c), *f = (const bs2of_state *)hs_model_state(fresh);
+    const double i_max = hs_real(c)[HS_BS2OF_i_max];
+#define DERIVED(field) hs_check_derived(c, fresh, #field, &q->field, sizeof q->field)
+    if (DERIVED(scale) || DERIVED(current_per_u) || DERIVED(width) || DERIVED(k_obs) || DERIVED(phi) || DERIVED(gam) ||
+        DERIVED(theta_lo) || DERIVED(theta_hi) || DERIVED(b_lo) || DERIVED(b_hi) || DERIVED(lambda_lo) ||
+        DERIVED(lambda_hi) || DERIVED(pad))
+        return HS_ERROR;
+#undef DERIVED
+    if (hs_check_doubles(c, "obs", q->obs, 3, -1e30, 1e30) || hs_check_doubles(c, "accel", &q->accel, 1, -1e30, 1e30) ||
+        hs_check_doubles(c, "spool", q->spool, 2, -1e30, 1e30) ||
+        hs_check_doubles(c, "command", &q->command, 1, -i_max, i_max) ||
+        hs_check_int(c, "started", q->started, 0, 1) || hs_bs_check_state(c, fresh, &q->bs, &f->bs, i_max))
+        return HS_ERROR;
+    /* the projection keeps every estimate in its box */
+    for (int j = 0; j < 6; j++)
+        if (hs_check_doubles(c, "theta_hat (within its projection)", &q->bs.theta_hat[j], 1,
+                             fmin(q->theta_lo[j], q->theta_hi[j]), fmax(q->theta_lo[j], q->theta_hi[j])))
+            return HS_ERROR;
+    if (hs_check_doubles(c, "b_hat (within its projection)", &q->bs.b_hat, 1, fmin(q->b_lo, q->b_hi),
+                         fmax(q->b_lo, q->b_hi)) ||
+        hs_check_doubles(c, "lambda_hat (within its projection)", &q->bs.lambda_hat, 1, fmin(q->lambda_lo, q->lambda_hi),
+                         fmax(q->lambda_lo, q->lambda_hi)))
+        return HS_ERROR;
+    return HS_OK;
+}
+
 const hs_model hs_model_bs2of = {
     "BS2OF", HS_BS2OF_N_VARIABLES, hs_bs2of_variables, HS_BS2OF_N_REAL, HS_BS2OF_N_INTEGER, HS_BS2OF_N_STRING,
-    sizeof(bs2of_state), bs2of_initialize, hs_sampled_step, bs2of_sample,
+    sizeof(bs2of_state), bs2of_initialize, hs_sampled_step, bs2of_sample, bs2of_check_state,
 };

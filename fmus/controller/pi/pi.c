@@ -44,7 +44,14 @@ static int pi_sample(hs_instance *c)
     return HS_OK;
 }
 
+/* A state set from outside: the integral finite (the error it integrates is within +-20 m, the outputs' range) */
+static int pi_check_state(hs_instance *c, hs_instance *fresh)
+{
+    (void)fresh;
+    return hs_check_doubles(c, "integral", &((const pi_state *)hs_model_state(c))->integral, 1, -1e6, 1e6);
+}
+
 const hs_model hs_model_pi = {
     "PI", HS_PI_N_VARIABLES, hs_pi_variables, HS_PI_N_REAL, HS_PI_N_INTEGER, HS_PI_N_STRING, sizeof(pi_state),
-    pi_initialize, hs_sampled_step, pi_sample,
+    pi_initialize, hs_sampled_step, pi_sample, pi_check_state,
 };

@@ -27,7 +27,12 @@
 extern "C" {
 #endif
 
-#if defined(_WIN32)
+/* The core's functions are exported from the in-process library (the Python binding calls them) and hidden in
+   an FMU's binary, which exports its fmi2 functions only (HS_FMU): two FMUs of different builds in one process,
+   loaded with RTLD_GLOBAL, then never bind to each other's core. */
+#if defined(HS_FMU)
+#define HS_EXPORT
+#elif defined(_WIN32)
 #define HS_EXPORT __declspec(dllexport)
 #else
 #define HS_EXPORT __attribute__((visibility("default")))
@@ -43,6 +48,9 @@ enum { HS_MODE_INSTANTIATED = 0, HS_MODE_INITIALIZATION = 1, HS_MODE_STEP = 2, H
 
 /* longest String value a variable takes (with its terminating zero) */
 #define HS_STRING_CAPACITY 4096
+/* most sample instants a sampled model takes in one fmi2DoStep: a longer step is refused, naming it, so that
+   no legal step keeps the host waiting (about a second of work) */
+#define HS_SAMPLE_BUDGET 1000000
 
 typedef struct {
     const char *name;
@@ -71,6 +79,10 @@ typedef struct hs_model {
     int (*step)(hs_instance *c, double t, double h);
     /* sampled models (step = hs_sampled_step): one sample, inputs -> outputs, state over T_s */
     int (*sample)(hs_instance *c);
+    /* a state set or deserialised in step mode, its variables checked already: check the model's own state,
+       every field as if it came from the user; fresh is an instance initialised from the state's parameters,
+       whose derived fields the state's must equal.  NULL: the model keeps no state of its own. */
+    int (*check_state)(hs_instance *c, hs_instance *fresh);
 } hs_model;
 
 typedef void (*hs_logger)(void *env, const char *instance, int status, const char *category,
@@ -127,6 +139,14 @@ int hs_log(hs_instance *c, int status, const char *category, const char *format,
 int hs_error(hs_instance *c, const char *format, ...);
 /* the one validator: value against the physical range of variable v; logs and returns HS_ERROR if outside */
 int hs_check_real(hs_instance *c, const hs_variable *v, double value);
+/* for the models' check_state: every one of n doubles finite and within [lo, hi]; an integer within [lo, hi];
+   n bytes equal to those of the fresh instance's state at the same place (a field derived from the parameters).
+   Each logs the refusal naming the model's field and returns HS_ERROR. */
+int hs_check_doubles(hs_instance *c, const char *field, const double *x, int n, double lo, double hi);
+int hs_check_int(hs_instance *c, const char *field, long long value, long long lo, long long hi);
+int hs_check_derived(hs_instance *c, hs_instance *fresh, const char *field, const void *at, size_t n);
+/* the refusal of a field for another reason: "... the state's <model> field <field> <why>" */
+int hs_refuse_field(hs_instance *c, const char *field, const char *why);
 /* the sample clock of every sampled controller (model.step of a model with a sample function) */
 int hs_sampled_step(hs_instance *c, double t, double h);
 

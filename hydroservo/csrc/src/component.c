@@ -2,8 +2,10 @@
  * The component layer (see hs_component.h): life cycle, variable access, the one
  * validator, errors, and the instance's state as one copyable block.
  */
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -42,6 +44,7 @@ struct hs_instance {
     int32_t *integer;
     char *string;
     void *state;
+    const char *checking;     /* the call whose state the checks of a candidate state refer to */
     char message[1024];
 };
 
@@ -100,11 +103,23 @@ const hs_law *hs_law_at(int k)
 
 /* -- logging and errors ------------------------------------------------------------------ */
 
+/* The message names the instance in its text (a host may print the text alone), and a '%' of it is written
+   "%%": an FMI logger takes the message as a printf format. */
 static int vlog(hs_instance *c, int status, const char *category, const char *format, va_list args)
 {
+    char named[sizeof c->message + sizeof c->name + 2];
     vsnprintf(c->message, sizeof c->message, format, args);
-    if (c->logger != NULL && (status >= HS_WARNING || c->debug_logging))
-        c->logger(c->logger_env, c->name, status, category, c->message);
+    snprintf(named, sizeof named, "%s: %s", c->name, c->message);
+    if (c->logger != NULL && (status >= HS_WARNING || c->debug_logging)) {
+        char escaped[2 * sizeof named];
+        size_t j = 0;
+        for (const char *s = named; *s != '\0' && j + 2 < sizeof escaped; s++) {
+            escaped[j++] = *s;
+            if (*s == '%') escaped[j++] = '%';
+        }
+        escaped[j] = '\0';
+        c->logger(c->logger_env, c->name, status, category, escaped);
+    }
     return status;
 }
 
@@ -152,6 +167,18 @@ static int refuse(hs_instance *c, const char *function, const char *why)
 
 /* -- the one validator ------------------------------------------------------------------------ */
 
+/* digits enough that a value and the bound it crossed print differently */
+static int digits(double value, double bound)
+{
+    char a[40], b[40];
+    for (int n = 6; n < 17; n++) {
+        snprintf(a, sizeof a, "%.*g", n, value);
+        snprintf(b, sizeof b, "%.*g", n, bound);
+        if (strcmp(a, b) != 0) return n;
+    }
+    return 17;
+}
+
 int hs_check_real(hs_instance *c, const hs_variable *v, double value)
 {
     const char *kind = v->causality == HS_PARAMETER ? "parameter" : (v->causality == HS_INPUT ? "input" : "output");
@@ -160,8 +187,9 @@ int hs_check_real(hs_instance *c, const hs_variable *v, double value)
     if (value < v->min || value > v->max) {
         /* a dimensionless value is printed without its unit "1" */
         const char *unit = strcmp(v->unit, "1") == 0 ? "" : v->unit, *sep = *unit ? " " : "";
-        return hs_error(c, "%s %s = %.10g%s%s is not physical: its range is [%g, %g]%s%s (%s)", kind, v->name, value,
-                        sep, unit, v->min, v->max, sep, unit, v->description);
+        const int n = digits(value, value < v->min ? v->min : v->max);
+        return hs_error(c, "%s %s = %.*g%s%s is not physical: its range is [%.*g, %.*g]%s%s (%s)", kind, v->name, n,
+                        value, sep, unit, n, v->min, n, v->max, sep, unit, v->description);
     }
     return HS_OK;
 }
@@ -170,8 +198,9 @@ static int check_integer(hs_instance *c, const hs_variable *v, int value)
 {
     if (value < v->min || value > v->max) {
         if (v->choices != NULL)
-            return hs_error(c, "parameter %s = %d is not one of %s (%s)", v->name, value, v->choices, v->description);
-        return hs_error(c, "parameter %s = %d lies outside [%g, %g] (%s)", v->name, value, v->min, v->max,
+            return hs_error(c, "parameter %s = %d is not one of %s (%s)", v->name, value, v->choices,
+                            v->description);
+        return hs_error(c, "parameter %s = %d lies outside [%.10g, %.10g] (%s)", v->name, value, v->min, v->max,
                         v->description);
     }
     return HS_OK;
@@ -257,6 +286,11 @@ int hs_setup_experiment(hs_instance *c, int tolerance_defined, double tolerance,
     if (!isfinite(start_time)) return refuse(c, "fmi2SetupExperiment", "the start time is not a finite number");
     if (stop_time_defined && !(isfinite(stop_time) && stop_time >= start_time))
         return refuse(c, "fmi2SetupExperiment", "the stop time is not a finite number at or after the start time");
+    if (tolerance_defined && !(isfinite(tolerance) && tolerance > 0.0)) {
+        char why[160];
+        snprintf(why, sizeof why, "the tolerance %g is not a positive number", tolerance);
+        return refuse(c, "fmi2SetupExperiment", why);
+    }
     c->common->tolerance_defined = tolerance_defined;
     c->common->tolerance = tolerance;
     c->common->t_start = start_time;
@@ -341,6 +375,12 @@ int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
                  "ended at t = %.17g s", t, k->t_next);
         return refuse(c, "fmi2DoStep", why);
     }
+    if (k->stop_defined && t + h > k->t_stop + slack) {
+        char why[240];
+        snprintf(why, sizeof why, "the step from t = %.17g s over %.17g s ends after the stop time %.17g s that "
+                 "fmi2SetupExperiment set", t, h, k->t_stop);
+        return refuse(c, "fmi2DoStep", why);
+    }
     int status = c->model->step(c, t, h);
     if (status >= HS_ERROR) return fail(c, status);
     char when[96];
@@ -373,6 +413,15 @@ static const hs_variable *variable(hs_instance *c, const char *function, unsigne
     return v;
 }
 
+/* n > 0 values with a null array of references or values: refused, naming the call */
+static int arrays_missing(hs_instance *c, const char *function, size_t n, const void *vr, const void *value)
+{
+    if (n == 0 || (vr != NULL && value != NULL)) return 0;
+    hs_error(c, "%s refused: %zu values asked with a null array of %s", function, n,
+             vr == NULL ? "value references" : "values");
+    return 1;
+}
+
 /* May v be set now?  Parameters are fixed: only before initialisation ends. */
 static int settable(hs_instance *c, const char *function, const hs_variable *v)
 {
@@ -388,6 +437,7 @@ static int settable(hs_instance *c, const char *function, const hs_variable *v)
 
 int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
 {
+    if (arrays_missing(c, "fmi2GetReal", n, vr, value)) return HS_ERROR;
     for (size_t i = 0; i < n; i++) {
         const hs_variable *v = variable(c, "fmi2GetReal", vr[i], HS_REAL);
         if (v == NULL) return HS_ERROR;
@@ -398,6 +448,7 @@ int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
 
 int hs_set_real(hs_instance *c, const unsigned int *vr, size_t n, const double *value)
 {
+    if (arrays_missing(c, "fmi2SetReal", n, vr, value)) return HS_ERROR;
     for (size_t i = 0; i < n; i++) {
         const hs_variable *v = variable(c, "fmi2SetReal", vr[i], HS_REAL);
         if (v == NULL) return HS_ERROR;
@@ -410,6 +461,7 @@ int hs_set_real(hs_instance *c, const unsigned int *vr, size_t n, const double *
 
 int hs_get_integer(hs_instance *c, const unsigned int *vr, size_t n, int *value)
 {
+    if (arrays_missing(c, "fmi2GetInteger", n, vr, value)) return HS_ERROR;
     for (size_t i = 0; i < n; i++) {
         const hs_variable *v = variable(c, "fmi2GetInteger", vr[i], HS_INTEGER);
         if (v == NULL) return HS_ERROR;
@@ -420,6 +472,7 @@ int hs_get_integer(hs_instance *c, const unsigned int *vr, size_t n, int *value)
 
 int hs_set_integer(hs_instance *c, const unsigned int *vr, size_t n, const int *value)
 {
+    if (arrays_missing(c, "fmi2SetInteger", n, vr, value)) return HS_ERROR;
     for (size_t i = 0; i < n; i++) {
         const hs_variable *v = variable(c, "fmi2SetInteger", vr[i], HS_INTEGER);
         if (v == NULL) return HS_ERROR;
@@ -432,22 +485,23 @@ int hs_set_integer(hs_instance *c, const unsigned int *vr, size_t n, const int *
 
 int hs_get_boolean(hs_instance *c, const unsigned int *vr, size_t n, int *value)
 {
-    (void)value;
     if (n == 0) return HS_OK;
+    if (arrays_missing(c, "fmi2GetBoolean", n, vr, value)) return HS_ERROR;
     return hs_error(c, "fmi2GetBoolean refused: %s has no Boolean variables (value reference %u)", c->model->name,
                     vr[0]);
 }
 
 int hs_set_boolean(hs_instance *c, const unsigned int *vr, size_t n, const int *value)
 {
-    (void)value;
     if (n == 0) return HS_OK;
+    if (arrays_missing(c, "fmi2SetBoolean", n, vr, value)) return HS_ERROR;
     return hs_error(c, "fmi2SetBoolean refused: %s has no Boolean variables (value reference %u)", c->model->name,
                     vr[0]);
 }
 
 int hs_get_string(hs_instance *c, const unsigned int *vr, size_t n, const char **value)
 {
+    if (arrays_missing(c, "fmi2GetString", n, vr, value)) return HS_ERROR;
     for (size_t i = 0; i < n; i++) {
         const hs_variable *v = variable(c, "fmi2GetString", vr[i], HS_STRING);
         if (v == NULL) return HS_ERROR;
@@ -458,6 +512,7 @@ int hs_get_string(hs_instance *c, const unsigned int *vr, size_t n, const char *
 
 int hs_set_string(hs_instance *c, const unsigned int *vr, size_t n, const char *const *value)
 {
+    if (arrays_missing(c, "fmi2SetString", n, vr, value)) return HS_ERROR;
     for (size_t i = 0; i < n; i++) {
         const hs_variable *v = variable(c, "fmi2SetString", vr[i], HS_STRING);
         if (v == NULL) return HS_ERROR;
@@ -477,15 +532,159 @@ size_t hs_state_size(const hs_instance *c) { return c->data_size; }
 
 int hs_get_state(hs_instance *c, void *state)
 {
+    if (state == NULL) return hs_error(c, "fmi2GetFMUstate refused: the state is a null pointer");
     memcpy(state, c->data, c->data_size);
     return HS_OK;
 }
 
+/* -- checks of a state that comes from outside: every value as if the user had given it ----------------- */
+
+int hs_check_doubles(hs_instance *c, const char *field, const double *x, int n, double lo, double hi)
+{
+    for (int i = 0; i < n; i++) {
+        if (isfinite(x[i]) && x[i] >= lo && x[i] <= hi) continue;
+        char name[96];
+        if (n > 1) snprintf(name, sizeof name, "%s[%d]", field, i);
+        else snprintf(name, sizeof name, "%s", field);
+        return hs_error(c, "%s refused: the state's %s field %s = %.17g is %s [%g, %g]", c->checking, c->model->name,
+                        name, x[i], isfinite(x[i]) ? "outside its range" : "not a finite number in its range", lo, hi);
+    }
+    return HS_OK;
+}
+
+int hs_check_int(hs_instance *c, const char *field, long long value, long long lo, long long hi)
+{
+    if (value < lo || value > hi)
+        return hs_error(c, "%s refused: the state's %s field %s = %lld is outside its range [%lld, %lld]", c->checking,
+                        c->model->name, field, value, lo, hi);
+    return HS_OK;
+}
+
+int hs_check_derived(hs_instance *c, hs_instance *fresh, const char *field, const void *at, size_t n)
+{
+    const size_t offset = (size_t)((const unsigned char *)at - (const unsigned char *)c->state);
+    if (memcmp(at, (const unsigned char *)fresh->state + offset, n) != 0)
+        return hs_error(c, "%s refused: the state's %s field %s is not what its parameters give (initialisation "
+                           "computes it from them)", c->checking, c->model->name, field);
+    return HS_OK;
+}
+
+int hs_refuse_field(hs_instance *c, const char *field, const char *why)
+{
+    return hs_error(c, "%s refused: the state's %s field %s %s", c->checking, c->model->name, field, why);
+}
+
+static int check_common(hs_instance *view)
+{
+    const hs_common *k = view->common;
+    if (hs_check_int(view, "mode", k->mode, HS_MODE_INSTANTIATED, HS_MODE_ERROR) ||
+        hs_check_int(view, "tolerance_defined", k->tolerance_defined, 0, 1) ||
+        hs_check_int(view, "stop_defined", k->stop_defined, 0, 1) || hs_check_int(view, "started", k->started, 0, 1) ||
+        hs_check_int(view, "samples", k->samples, 0, INT64_MAX) || hs_check_int(view, "steps", k->steps, 0, INT64_MAX) ||
+        hs_check_doubles(view, "t_start", &k->t_start, 1, -DBL_MAX, DBL_MAX) ||
+        hs_check_doubles(view, "t_next", &k->t_next, 1, k->t_start, DBL_MAX) ||
+        hs_check_doubles(view, "t_stop", &k->t_stop, 1, k->stop_defined ? k->t_start : -DBL_MAX, DBL_MAX) ||
+        hs_check_doubles(view, "tolerance", &k->tolerance, 1, k->tolerance_defined ? DBL_MIN : 0.0, DBL_MAX))
+        return HS_ERROR;
+    return HS_OK;
+}
+
+static int check_variables(hs_instance *view)
+{
+    const hs_model *m = view->model;
+    const int mode = view->common->mode;
+    for (int i = 0; i < m->n_variables; i++) {
+        const hs_variable *v = &m->variables[i];
+        if (v->type == HS_STRING) {
+            if (memchr(view->string + (size_t)v->index * HS_STRING_CAPACITY, '\0', HS_STRING_CAPACITY) == NULL)
+                return hs_error(view, "%s refused: the state's %s is not a string of at most %d characters",
+                                view->checking, v->name, HS_STRING_CAPACITY - 1);
+            continue;
+        }
+        if (mode == HS_MODE_ERROR) continue;  /* after an error the values are what they were when it happened */
+        if (v->type == HS_REAL) {
+            if (v->causality == HS_OUTPUT && mode != HS_MODE_STEP && mode != HS_MODE_TERMINATED) continue;
+            const double x = view->real[v->index];
+            if (!(isfinite(x) && x >= v->min && x <= v->max))
+                return hs_error(view, "%s refused: the state's %s %s = %.17g is %s [%g, %g] (%s)", view->checking,
+                                v->causality == HS_OUTPUT ? "output" : (v->causality == HS_INPUT ? "input" : "parameter"),
+                                v->name, x, isfinite(x) ? "outside its range" : "not a finite number in its range",
+                                v->min, v->max, v->description);
+        } else {
+            const long long x = view->integer[v->index];
+            if (x >= v->min && x <= v->max) continue;
+            if (v->choices != NULL)
+                return hs_error(view, "%s refused: the state's parameter %s = %lld is not one of %s (%s)",
+                                view->checking, v->name, x, v->choices, v->description);
+            return hs_error(view, "%s refused: the state's parameter %s = %lld is outside its range [%.10g, %.10g] "
+                                  "(%s)", view->checking, v->name, x, v->min, v->max, v->description);
+        }
+    }
+    return HS_OK;
+}
+
+/* An instance of c's model initialised from the parameters of the state view: what the state's derived fields
+   must equal.  NULL where its parameters do not initialise the model (the view's message says why). */
+static hs_instance *initialised_from(hs_instance *view)
+{
+    const hs_model *m = view->model;
+    hs_instance *fresh = hs_instantiate_model(m, view->name, NULL, NULL, 0);
+    if (fresh == NULL) {
+        hs_error(view, "%s refused: no memory to check the state", view->checking);
+        return NULL;
+    }
+    for (int i = 0; i < m->n_variables; i++) {
+        const hs_variable *v = &m->variables[i];
+        if (v->causality != HS_PARAMETER) continue;
+        if (v->type == HS_REAL) fresh->real[v->index] = view->real[v->index];
+        else if (v->type == HS_STRING)
+            memcpy(fresh->string + (size_t)v->index * HS_STRING_CAPACITY,
+                   view->string + (size_t)v->index * HS_STRING_CAPACITY, HS_STRING_CAPACITY);
+        else fresh->integer[v->index] = view->integer[v->index];
+    }
+    fresh->common->t_start = view->common->t_start;
+    fresh->common->mode = HS_MODE_INITIALIZATION;
+    if (m->initialize(fresh) >= HS_ERROR) {
+        hs_error(view, "%s refused: the state's parameters do not initialise %s (%s)", view->checking, m->name,
+                 fresh->message);
+        hs_free_instance(fresh);
+        return NULL;
+    }
+    return fresh;
+}
+
+/* A data block of c's model, checked as if every value of it came from the user: its life cycle, every
+   variable against its type and range, and in step mode the model's own state.  Logs the refusal, naming
+   the field, and returns HS_ERROR; the instance is left as it was. */
+static int check_block(hs_instance *c, const void *block, const char *function)
+{
+    hs_instance view = *c;
+    const ptrdiff_t shift = (const unsigned char *)block - c->data;
+    view.data = (unsigned char *)block;
+    view.common = (hs_common *)view.data;
+    view.real = (double *)((unsigned char *)c->real + shift);
+    view.integer = (int32_t *)((unsigned char *)c->integer + shift);
+    view.string = (char *)c->string + shift;
+    view.state = (unsigned char *)c->state + shift;
+    view.checking = function;
+    int status = HS_OK;
+    if (view.common->model_id != c->common->model_id)
+        status = hs_error(&view, "%s refused: the state belongs to another model than %s", function, c->model->name);
+    else if (check_common(&view) != HS_OK || check_variables(&view) != HS_OK)
+        status = HS_ERROR;
+    else if (view.common->mode == HS_MODE_STEP && c->model->check_state != NULL) {
+        hs_instance *fresh = initialised_from(&view);
+        status = fresh == NULL ? HS_ERROR : c->model->check_state(&view, fresh);
+        hs_free_instance(fresh);
+    }
+    memcpy(c->message, view.message, sizeof c->message);
+    return status;
+}
+
 int hs_set_state(hs_instance *c, const void *state)
 {
-    const hs_common *k = (const hs_common *)state;
-    if (k->model_id != c->common->model_id)
-        return hs_error(c, "fmi2SetFMUstate refused: the state belongs to another model");
+    if (state == NULL) return hs_error(c, "fmi2SetFMUstate refused: the state is a null pointer");
+    if (check_block(c, state, "fmi2SetFMUstate") != HS_OK) return HS_ERROR;
     memcpy(c->data, state, c->data_size);
     return HS_OK;
 }
@@ -494,6 +693,8 @@ size_t hs_serialized_size(const hs_instance *c) { return sizeof(serial_header) +
 
 int hs_serialize(hs_instance *c, const void *state, char *bytes, size_t size)
 {
+    if (state == NULL || bytes == NULL)
+        return hs_error(c, "fmi2SerializeFMUstate refused: the %s is a null pointer", state == NULL ? "state" : "buffer");
     if (size < hs_serialized_size(c))
         return hs_error(c, "fmi2SerializeFMUstate refused: %zu bytes are too few (the state needs %zu)", size,
                         hs_serialized_size(c));
@@ -507,7 +708,7 @@ int hs_serialize(hs_instance *c, const void *state, char *bytes, size_t size)
 int hs_deserialize(hs_instance *c, const char *bytes, size_t size, void *state)
 {
     serial_header header;
-    if (bytes == NULL || size < sizeof header)
+    if (bytes == NULL || state == NULL || size < sizeof header)
         return hs_error(c, "fmi2DeSerializeFMUstate refused: %zu bytes are not a serialised state of %s", size,
                         c->model->name);
     memcpy(&header, bytes, sizeof header);
@@ -515,13 +716,12 @@ int hs_deserialize(hs_instance *c, const char *bytes, size_t size, void *state)
         size != sizeof header + c->data_size)
         return hs_error(c, "fmi2DeSerializeFMUstate refused: the bytes are not a serialised state of this %s model "
                            "(another model, another build, or not a state at all)", c->model->name);
+    /* the checksum finds a state damaged in storage; what a state holds is checked below, value by value */
     if (fnv1a(bytes + sizeof header, c->data_size, 1469598103934665603ull) != header.checksum)
         return hs_error(c, "fmi2DeSerializeFMUstate refused: the serialised state is corrupted (checksum mismatch)");
-    const hs_common *k = (const hs_common *)(bytes + sizeof header);
-    if (k->mode < HS_MODE_INSTANTIATED || k->mode > HS_MODE_ERROR)
-        return hs_error(c, "fmi2DeSerializeFMUstate refused: the serialised state is corrupted (mode %d)", k->mode);
+    /* an aligned copy, checked as if it came from the user, before it is handed out */
     memcpy(state, bytes + sizeof header, c->data_size);
-    return HS_OK;
+    return check_block(c, state, "fmi2DeSerializeFMUstate");
 }
 
 /* -- for the models' C files and the bindings ------------------------------------------------------ */
@@ -544,12 +744,24 @@ int hs_sampled_step(hs_instance *c, double t, double h)
     hs_common *k = c->common;
     const double period = c->real[0];
     const double end = t + h - 1e-9 * period;  /* an instant within rounding of t + h belongs to the next step */
+    /* the instants this step takes, counted before any is: a step that holds more than the budget is refused,
+       and so is a clock that cannot count to the step (the instants' numbers are 64-bit integers) */
+    const double span = (end - k->t_start) / period;
+    if (!(span < 9e18))
+        return hs_error(c, "fmi2DoStep refused: the step to t = %.9g s comes %.3g sample instants of T_s = %g s after "
+                           "the start time %.9g s, more than the sample clock counts", t + h, span, period, k->t_start);
+    const double first = fmax((double)k->samples, ceil((t - k->t_start) / period - 1e-9));
+    const double count = ceil(span) - first;
+    if (count > HS_SAMPLE_BUDGET)
+        return hs_error(c, "fmi2DoStep refused: the step from t = %.9g s over %g s holds %.3g sample instants of "
+                           "T_s = %g s, more than the %d one step may take: take shorter communication steps",
+                        t, h, count, period, HS_SAMPLE_BUDGET);
     for (;;) {
         const double instant = k->t_start + (double)k->samples * period;
         if (!(instant < end)) break;
         if (instant < t - 1e-9 * period) {
             /* instants missed (the host skipped time): the clock resumes at the first one in this step */
-            k->samples = (int64_t)ceil((t - k->t_start) / period - 1e-9);
+            k->samples = (int64_t)first;
             continue;
         }
         const int status = c->model->sample(c);

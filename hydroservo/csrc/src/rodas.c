@@ -100,8 +100,12 @@ int hs_rodas_advance(hs_rodas *w, double *s, double duration, const double *r, h
     double h = w->h;
     int jac_current = 0;
     int64_t work = 0;
+    /* the step-size proposal of an earlier call: finite and positive, or started anew */
+    if (!(isfinite(h) && h > 0.0)) h = fmin(duration, 1e-4);
     while (duration - t > 1e-12 * duration) {
-        if (h < 1e-14) {
+        /* error control failing: the step needed is below 1e-14 s while more than that remains to go (a short
+           step that ends the interval is not a failure, whatever its size) */
+        if (h < 1e-14 && duration - t > h) {
             w->h = h;
             return HS_RODAS_STEP_UNDERFLOW;
         }
@@ -167,9 +171,10 @@ int hs_rodas_advance(hs_rodas *w, double *s, double duration, const double *r, h
                 return HS_RODAS_STOPPED;
             }
             const double fac = enorm == 0.0 ? 6.0 : fmin(6.0, fmax(0.2, 0.9 * pow(enorm, -0.25)));
-            /* a step shortened to land on the end of the interval keeps the longer proposal,
-               unless even the short step was too coarse */
-            h = hs < h ? fmin(h, hs * fac) : hs * fac;
+            /* a step shortened to land on the end of the interval keeps the longer proposal, unless even the
+               short step was too coarse; a step below 1e-12 s (a tiny communication step, or the rounding a host
+               leaves) leaves the proposal as it was, so that the next step does not start below the underflow */
+            h = hs < h ? (hs < 1e-12 && fac >= 1.0 ? h : fmin(h, hs * fac)) : hs * fac;
         } else {
             w->rejected += 1;
             w->worst = worst;

@@ -1,0 +1,63 @@
+"""The generated parts of the documentation: the FMU variable tables of docs/variables.md.
+
+    python -m hydrostudies.docs [--fmu-dir build/fmus]
+
+rewrites the section between the ``fmu-tables`` markers from the FMUs' modelDescriptions
+(``cosim describe``); ``tests/test_readme.py`` checks that the page matches both FMU sets.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from cosim.describe import tables
+from fmus.controller import CONTROLLERS
+
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "variables.md"
+START, END = "<!-- fmu-tables:start -->\n", "<!-- fmu-tables:end -->"
+
+
+def names() -> list[str]:
+    """The FMUs of the page, in its order.
+
+    Returns
+    -------
+    list of str
+    """
+    return ["Reference", *(c.fmu for c in CONTROLLERS.values()), "Plant"]
+
+
+def section(fmu_dir: Path) -> str:
+    """The variable tables of the FMUs in ``fmu_dir``.
+
+    Returns
+    -------
+    str
+    """
+    return tables([Path(fmu_dir) / f"{n}.fmu" for n in names()])
+
+
+def written() -> str:
+    """The section as the page has it.
+
+    Returns
+    -------
+    str
+    """
+    return PAGE.read_text().split(START)[1].split(END)[0]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description="Rewrite the FMU variable tables of docs/variables.md.")
+    parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus")
+    args = parser.parse_args(argv)
+    text = PAGE.read_text()
+    head, rest = text.split(START)
+    PAGE.write_text(head + START + section(args.fmu_dir) + END + rest.split(END)[1])
+    print(f"wrote {PAGE}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,309 @@
+"""The hardening of the audit (issue 18), each where it failed before: every call returns, errors name their
+FMU and cause, and the output of a run never mixes or goes unmarked.
+
+Most bad input is in the catalogue (tests/test_catalogue.py: long and tiny steps, the stop time, tolerances,
+null arrays) and forged states in tests/test_state_fuzz.py; here are the cases that need more than one call.
+"""
+import ctypes
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from cosim.participant import coerce, enumeration_items
+from fmus import specs
+from hydroservo.core import CoreError, Instance
+
+ROOT = Path(__file__).resolve().parents[1]
+COSIM = [sys.executable, "-m", "hydrostudies"]
+
+
+def slave(fmu: Path, tmp_path: Path, name: str = "x", guid: str | None = None, logger=None):
+    md = read_model_description(str(fmu))
+    s = FMU2Slave(guid=guid or md.guid, unzipDirectory=extract(str(fmu), unzipdir=str(tmp_path / name)),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    if logger is not None:
+        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy import calloc, free
+        from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        s.instantiate(callbacks=callbacks)
+    else:
+        s.instantiate()
+    return s, md
+
+
+# -- steps of any size -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_a_tiny_step_works_and_so_do_the_steps_after_it(built, tmp_path, kind):
+    s, md = slave(built[kind] / "Plant.fmu", tmp_path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    s.setReal([vr["i_v"]], [1e-3])
+    t = 0.0
+    for _ in range(10):  # a host adding up 0.1 s ten times stops 1.1e-16 s short of 1
+        s.doStep(t, 0.1)
+        t += 0.1
+    s.doStep(t, 1.0 - t)
+    for h in (0.1, 1e-300, 1e-14, 0.1):
+        s.doStep(1.0 if h == 0.1 and t < 1 else t, h)
+        t = (1.0 if t < 1 else t) + h
+    y = s.getReal([vr["y"]])[0]
+    assert math.isfinite(y) and y > 0.05
+    s.terminate()
+    s.freeInstance()
+
+
+def test_a_huge_step_reports_a_sane_budget():
+    plant = Instance("Plant")
+    plant.start()
+    plant.set("i_v", 1e-3)
+    try:
+        plant.do_step(0.0, 1e300)
+    except CoreError as err:
+        assert "-" not in err.message.split("steps")[0].split("its")[-1], err.message
+        assert "2000000" in err.message or "budget" in err.message
+    controller = Instance("BS2")
+    controller.start()
+    with pytest.raises(CoreError, match="sample instants"):
+        controller.do_step(0.0, 1e6)
+
+
+# -- states -----------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_states_of_another_model_or_no_state_at_all_are_refused(built, tmp_path, kind):
+    plant, _ = slave(built[kind] / "Plant.fmu", tmp_path, "plant")
+    pi, _ = slave(built[kind] / "PI.fmu", tmp_path, "pi")
+    for s in (plant, pi):
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+    state = pi.getFMUstate()
+    assert _raw(plant, "fmi2SetFMUstate")(plant.component, state) == 3
+    junk = ctypes.create_string_buffer(b"\x00" * 64)
+    assert _raw(plant, "fmi2SetFMUstate")(plant.component, ctypes.cast(junk, ctypes.c_void_p)) == 3
+    assert _raw(plant, "fmi2FreeFMUstate")(plant.component, None) == 0
+    null_state = ctypes.c_void_p(None)
+    assert _raw(plant, "fmi2FreeFMUstate")(plant.component, ctypes.byref(null_state)) == 0  # nothing to free: fine
+    blob = pi.serializeFMUstate(state)
+    assert _raw(plant, "fmi2DeSerializeFMUstate")(plant.component, blob, len(blob), ctypes.byref(null_state)) == 3
+    junk = b"\x07" * 200
+    assert _raw(plant, "fmi2DeSerializeFMUstate")(plant.component, junk, len(junk), ctypes.byref(null_state)) == 3
+    short = ctypes.create_string_buffer(16)
+    own = plant.getFMUstate()
+    assert _raw(plant, "fmi2SerializeFMUstate")(plant.component, own, short, 16) == 3
+
+
+def _raw(s, name):
+    f = getattr(s.dll, name)
+    f.restype = ctypes.c_int
+    return f
+
+
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_a_guid_not_the_fmu_s_is_refused(built, tmp_path, kind):
+    messages = []
+    with pytest.raises(Exception):
+        slave(built[kind] / "PI.fmu", tmp_path, guid="{00000000-0000-0000-0000-000000000000}",
+              logger=lambda env, name, status, category, message: messages.append(message.decode()))
+    assert any("GUID" in m and "PI" in m or "GUID" in m for m in messages), messages
+
+
+# -- messages ---------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_a_message_names_its_fmu_in_its_text_as_formatted_text(built, tmp_path, kind):
+    """A host that prints the text alone (libcosim) or does not format it (a ctypes logger) still reads who
+    failed and why, with no %s left in it."""
+    messages = []
+    s, md = slave(built[kind] / "BS2.fmu", tmp_path, "myBS2",
+                  logger=lambda env, name, status, category, message: messages.append(message.decode()))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s.setupExperiment(startTime=0.0)
+    with pytest.raises(Exception):
+        s.setReal([vr["M"]], [math.nextafter(0.1, 0.0)])
+    text = messages[-1]
+    assert text.startswith("myBS2: ") and "%s" not in text
+    # the value is printed with the digits that show why it is refused
+    number = text.split("M = ")[1].split(" kg")[0]
+    assert float(number) < 0.1
+
+
+def test_an_enumeration_refused_lists_its_names():
+    md = read_model_description(str(ROOT / "build" / "fmus-native" / "Plant.fmu"))
+    friction = next(v for v in md.modelVariables if v.name == "friction")
+    with pytest.raises(ValueError, match="0 = linear, 1 = lugre"):
+        coerce("Enumeration", "friction", "dry", enumeration_items(friction))
+    assert coerce("Enumeration", "friction", "lugre", enumeration_items(friction)) == 1
+    with pytest.raises(ValueError):
+        coerce("Real", "M", "4_1")
+
+
+# -- exports ------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("model", [s.name for s in specs()])
+def test_a_native_binary_exports_its_fmi2_functions_only(built, tmp_path, model):
+    with zipfile.ZipFile(built["native"] / f"{model}.fmu") as zf:
+        zf.extractall(tmp_path)
+    exported = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "binaries" / "linux64" / f"{model}.so")],
+                              capture_output=True, text=True, check=True).stdout.split()[2::3]
+    assert exported and all(name.startswith("fmi2") for name in exported), exported
+    table = subprocess.run(["x86_64-w64-mingw32-objdump", "-p", str(tmp_path / "binaries" / "win64" / f"{model}.dll")],
+                           capture_output=True, text=True, check=True).stdout
+    names = table.split("[Ordinal/Name Pointer] Table")[1].split("\n\n")[0].split()[2::3] if \
+        "[Ordinal/Name Pointer] Table" in table else []
+    assert names and all(n.startswith("fmi2") for n in names), names
+
+
+def test_two_builds_loaded_globally_each_run_their_own_core(built, other_build, tmp_path):
+    """RTLD_GLOBAL: the first library's symbols would bind the second's calls, were its core exported."""
+    other = other_build["native"] / "Plant.fmu"
+    script = ROOT / "tests" / "hosts" / "global_load.py"
+    out = subprocess.run([sys.executable, str(script), str(built["native"] / "Plant.fmu"), str(other), str(tmp_path)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    light, heavy_y = json.loads(out.stdout)
+    assert light != heavy_y
+
+
+# -- the command line -------------------------------------------------------------------------------
+
+def test_two_runs_on_one_file_never_mix(native_dir, tmp_path):
+    argv = [*COSIM, "run", "--controller", "pi", "--reference", "sine", "--fmu-dir", str(native_dir), "--out",
+            str(tmp_path)]
+    first = subprocess.Popen(argv + ["--t-end", "3000", "--set", "Plant.M=41"], stderr=subprocess.PIPE, text=True)
+    csv = tmp_path / "pi_sine.csv"
+    deadline = time.time() + 60
+    while time.time() < deadline and (not csv.exists() or csv.stat().st_size < 100_000):
+        time.sleep(0.05)
+    second = subprocess.run(argv + ["--t-end", "20", "--set", "Plant.M=50"], capture_output=True, text=True,
+                            timeout=120)
+    first.send_signal(signal.SIGTERM)  # the first run ends now, keeping its rows
+    first.communicate(timeout=120)
+    assert first.returncode == 128 + signal.SIGTERM
+    assert second.returncode == 1 and "another run is writing" in second.stderr
+    rows = csv.read_text().splitlines()
+    assert len(rows) > 2000 and len({len(r.split(",")) for r in rows}) == 1
+    times = [float(r.split(",")[0]) for r in rows[1:]]
+    assert times == sorted(times) and times[0] == 0.0  # one run's rows, in order
+    sidecar = json.loads((tmp_path / "pi_sine.json").read_text())
+    assert not sidecar["complete"] and sidecar["scenario"]["parameters"]["Plant"]["M"] == 41
+
+
+@pytest.mark.parametrize("number", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
+def test_a_run_ended_by_a_signal_keeps_its_rows_and_says_so(native_dir, tmp_path, number):
+    proc = subprocess.Popen([*COSIM, "run", "--controller", "bs2", "--reference", "sine", "--t-end", "600",
+                             "--fmu-dir", str(native_dir), "--out", str(tmp_path)], stderr=subprocess.PIPE, text=True)
+    csv = tmp_path / "bs2_sine.csv"
+    deadline = time.time() + 60
+    while time.time() < deadline and (not csv.exists() or csv.stat().st_size < 200_000):
+        time.sleep(0.1)
+    proc.send_signal(number)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + number, err
+    sidecar = json.loads((tmp_path / "bs2_sine.json").read_text())
+    rows = len(csv.read_text().splitlines()) - 1
+    assert not sidecar["complete"] and "interrupted" in sidecar["error"]
+    # the message says where the kept rows end
+    kept_t = float(err.split("at t = ")[1].split(" s")[0])
+    assert rows > 100 and abs(kept_t - (rows - 1) * 1e-3) < 2e-3, (kept_t, rows)
+
+
+def test_the_workers_of_a_comparison_end_with_it(native_dir, tmp_path):
+    proc = subprocess.Popen([*COSIM, "compare", "--out", str(tmp_path), "--jobs", "2", "--fmu-dir", str(native_dir)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    children = []
+    deadline = time.time() + 60
+    while time.time() < deadline and len(children) < 2:
+        time.sleep(0.2)
+        children = [int(p) for p in subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
+                                                     text=True).stdout.split()]
+    assert children
+    proc.kill()
+    proc.wait()
+    time.sleep(2.0)
+    alive = [p for p in children if Path(f"/proc/{p}").exists() and "zombie" not in
+             Path(f"/proc/{p}/status").read_text().lower()]
+    assert not alive
+
+
+def test_a_tiny_adaptation_gain_runs(tmp_path):
+    out = subprocess.run([*COSIM, "run", "--controller", "bs1", "--reference", "sine", "--t-end", "1", "--engine",
+                          "core", "--set", "BS1.Gamma1=5e-324", "--out", str(tmp_path)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+
+
+def test_a_truncated_binary_is_one_error_line(native_dir, tmp_path):
+    folder = tmp_path / "fmus"
+    folder.mkdir()
+    for fmu in native_dir.glob("*.fmu"):
+        (folder / fmu.name).write_bytes(fmu.read_bytes())
+    with zipfile.ZipFile(native_dir / "Plant.fmu") as src, zipfile.ZipFile(folder / "Plant.fmu", "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            dst.writestr(item, data[:20000] if item.filename == "binaries/linux64/Plant.so" else data)
+    out = subprocess.run([*COSIM, "run", "--controller", "pi", "--reference", "sine", "--t-end", "0.1", "--fmu-dir",
+                          str(folder), "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 1 and len(out.stderr.splitlines()) == 1 and "truncated" in out.stderr, out.stderr
+
+
+# -- interchange -------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_every_fmu_documents_itself(built, kind):
+    for spec in specs():
+        with zipfile.ZipFile(built[kind] / f"{spec.name}.fmu") as zf:
+            page = zf.read("documentation/index.html").decode()
+        assert spec.description.split(" ")[0] in page
+        assert all(f"<code>{v.name}</code>" in page for v in spec.variables)
+        if any(v.name == "T_s" for v in spec.variables):
+            assert "1,000,000" in page  # the sample budget of one step
+
+
+def test_the_ssp_packages_type_enumerations_as_enumerations(built, tmp_path):
+    """An Enumeration parameter is declared as one (ssd:Enumerations) and bound by its item's name, never typed as
+    an Integer; it has no connector, on which libcosim would abort."""
+    from hydrostudies.scenarios import Scenario
+    path = Scenario("pi", "step", fmu_dir=built["native"]).write_ssp(tmp_path / "step.ssp")
+    with zipfile.ZipFile(path) as zf:
+        root = ET.fromstring(zf.read("SystemStructure.ssd"))
+    ssd, ssc, ssv = ("{http://ssp-standard.org/SSP1/SystemStructure" + k + "}" for k in
+                     ("Description", "Common", "ParameterValues"))
+    assert not [c for c in root.iter(f"{ssd}Connector") if c.get("name") in ("shape", "friction", "hydraulics")]
+    declared = {e.get("name"): [i.get("name") for i in e] for e in root.iter(f"{ssc}Enumeration") if len(e)}
+    assert declared["ReferenceShape"] == ["sine", "point_to_point"]
+    shape = next(p for p in root.iter(f"{ssv}Parameter") if p.get("name") == "shape")
+    value = shape.find(f"{ssv}Enumeration")
+    assert value.get("value") == "point_to_point" and value.get("name") == "ReferenceShape"
+    from fmpy.ssp.ssd import read_ssd
+    read_ssd(str(path), validate=True)
+
+
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_fmutool_finds_every_fmu_compliant(built, kind):
+    """fmu-manipulation-toolbox's checker, independent of fmpy's validation."""
+    fmutool = Path(sys.executable).parent / "fmutool"
+    for spec in specs():
+        out = subprocess.run([str(fmutool), "-input", str(built[kind] / f"{spec.name}.fmu"), "-check"],
+                             capture_output=True, text=True, timeout=120)
+        text = out.stdout + out.stderr
+        assert out.returncode == 0 and "seems to be compliant with FMI-2.0" in text, text
+        assert "No semantic error" in text and "ERROR" not in text and "WARNING" not in text, text
