@@ -1,8 +1,11 @@
 """Command line of the studies of the hydraulic servo.
 
     cosim run --controller NAME --reference sine|step [--t-end S] [--step-size S] [--out DIR] [--plot]
-              [--scheme gauss-seidel|jacobi] [--fmu-dir DIR] [--engine fmu|core] [--set FMU.parameter=value ...]
-    cosim compare [--out DIR] [--jobs N] [--fmu-dir DIR] [--engine fmu|core]
+              [--scheme gauss-seidel|jacobi] [--fmu-dir DIR] [--engine fmu|core] [--params FILE ...]
+              [--set FMU.parameter=value ...]
+    cosim compare [--out DIR] [--jobs N] [--fmu-dir DIR] [--engine fmu|core] [--params FILE ...] [--tuned DIR]
+    cosim robustness --samples N [--design lhs|sobol] [--spec FILE] [--params FILE ...] ...
+    cosim tune --controller NAME [--objective MPA] [--budget N] [--plants K] [--seed S] [--out DIR] ...
     cosim describe FMU...
 
 ``run`` prints one summary line and writes ``<out>/<controller>_<reference>.csv``
@@ -61,6 +64,26 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 0 <= value < 2 ** 32:
+        raise argparse.ArgumentTypeError(f"{text} must be within [0, 2**32)")
+    return value
+
+
+def _natural(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text} must be 0 or more")
+    return value
+
+
 def _assignment(text: str) -> tuple[str, str, str]:
     target, sep, value = text.partition("=")
     fmu, dot, name = target.partition(".")
@@ -91,21 +114,31 @@ def parser() -> Parser:
                      help="fmu: the FMUs of --fmu-dir; core: the same compiled core in this process")
     run.add_argument("--plot", action="store_true", help="write PNG figures of tracking, error and valve input")
     run.add_argument("--set", type=_assignment, action="append", default=[], metavar="FMU.NAME=VALUE",
-                     help="set a parameter, e.g. --set Plant.p_s=4e6 (repeatable)")
+                     help="set a parameter, e.g. --set Plant.p_s=4e6 (repeatable; after --params)")
+    run.add_argument("--params", type=Path, action="append", default=[], metavar="FILE",
+                     help="a TOML file of [FMU] tables of name = value, as cosim tune writes (repeatable)")
     comp = sub.add_parser("compare", help="run every controller on both references and compare them (section 5.2)")
     comp.add_argument("--out", type=Path, default=Path("out") / "compare", help="output folder (default out/compare)")
     comp.add_argument("--jobs", type=_positive_int, default=None, help="parallel processes (default: one per CPU)")
     comp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
     comp.add_argument("--engine", choices=ENGINES, default="fmu")
+    comp.add_argument("--params", type=Path, action="append", default=[], metavar="FILE",
+                      help="a TOML file of [FMU] tables of name = value applied to every run (repeatable)")
+    comp.add_argument("--tuned", type=Path, default=None, metavar="DIR",
+                      help="a folder of cosim tune results: every controller with a DIR/<name>.toml also runs tuned, "
+                           "and both on the references the tuning never saw")
     rob = sub.add_parser("robustness", help="every controller on many plants drawn around Table 1 (Monte Carlo)")
     rob.add_argument("--samples", type=_positive_int, required=True,
-                     help="plants, sample 0 the nominal one; the others a Latin hypercube")
-    rob.add_argument("--seed", type=int, default=0, help="seed of the Latin hypercube (default 0)")
+                     help="lhs: plants, sample 0 the nominal one and the others a Latin hypercube; sobol: the base "
+                          "size N of Saltelli's design (a power of 2), N x (factors + 2) plants and the nominal one")
+    rob.add_argument("--design", choices=["lhs", "sobol"], default="lhs",
+                     help="lhs (default): a Latin hypercube; sobol: Saltelli's design, with Sobol indices of MPA")
+    rob.add_argument("--seed", type=_seed, default=0, help="seed of the design (default 0)")
     rob.add_argument("--out", type=Path, default=Path("out") / "robustness",
                      help="output folder (default out/robustness)")
     rob.add_argument("--spec", type=Path, default=None,
-                     help="TOML or JSON file of the varied Plant parameters and their distributions (default: "
-                          "section 5.1's ten at +-20 %%, friction and leakage at +-50 %%)")
+                     help="TOML or JSON file of what varies (Plant parameters, sensors, references) and of the "
+                          "failure criteria (default: docs/studies.md)")
     rob.add_argument("--engine", choices=ENGINES, default="core",
                      help="core (default): the compiled core in each worker; fmu: the FMUs of --fmu-dir")
     rob.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
@@ -117,47 +150,73 @@ def parser() -> Parser:
     rob.add_argument("--resume", action="store_true", help="continue the study in --out where it stopped")
     rob.add_argument("--t-end", type=_positive_float, default=T_END, help=f"duration of each run [s] (default {T_END})")
     rob.add_argument("--batch", type=_positive_int, default=None, help="plants per Dask task (default 8)")
+    rob.add_argument("--params", type=Path, action="append", default=[], metavar="FILE",
+                     help="a TOML file of the controllers' parameters, [FMU] tables of name = value (repeatable)")
+    tune = sub.add_parser("tune", help="tune one controller with the equal budget (differential evolution)")
+    tune.add_argument("--controller", choices=sorted(CONTROLLERS), required=True)
+    tune.add_argument("--objective", default="MPA", help="a run criterion (APA, MPA, WPA, SAT; default MPA)")
+    tune.add_argument("--budget", type=_positive_int, default=200, help="candidates evaluated (default 200)")
+    tune.add_argument("--plants", type=_natural, default=0,
+                      help="plants of the robustness spec per candidate (default 0: the nominal plant only); as "
+                           "many again are held out")
+    tune.add_argument("--seed", type=_seed, default=0, help="seed of the search and the plants (default 0)")
+    tune.add_argument("--scheduler", default=None,
+                      help="a Dask scheduler's address; 'none' runs in this process; default: a local Dask cluster")
+    tune.add_argument("--workers", type=_positive_int, default=None, help="processes of the local Dask cluster")
+    tune.add_argument("--out", type=Path, default=Path("out") / "tune", help="output folder (default out/tune)")
+    tune.add_argument("--t-end", type=_positive_float, default=T_END, help=f"duration of each run [s] (default {T_END})")
     describe = sub.add_parser("describe", help="print markdown tables of the variables of FMUs")
     describe.add_argument("fmus", nargs="+", type=Path)
     return p
 
 
-def progress_bar(stream=sys.stderr, unit: str = ""):
-    """A progress callback ``show(done, total)`` when ``stream`` is a terminal: the bar, the rate, the time left.
+def progress_bar(stream=sys.stderr, unit: str = "", every: float = 5.0):
+    """A progress callback ``show(done, total)``: on a terminal a bar redrawn in place; otherwise one line at most
+    every ``every`` seconds with the count, the rate and the time left (none for what ends sooner, and a last line
+    at the end after any other).
 
     Returns
     -------
-    callable or None
+    callable
     """
-    if not stream.isatty():
-        return None
     import time
-    first = {}
+    tty = stream.isatty()
+    first, last = {}, {"t": None, "shown": False}
 
     def show(done: int, total: int) -> None:
         now = time.perf_counter()
         first.setdefault("t", now)
         first.setdefault("done", done)
-        width = 30
-        filled = int(width * done / total)
-        text = f"\r[{'#' * filled}{' ' * (width - filled)}] {100 * done / total:5.1f} %"
+        if last["t"] is None:
+            last["t"] = now  # the first line after ``every`` seconds: a short run shows none
         elapsed, progressed = now - first["t"], done - first["done"]
-        if unit:
-            text += f" {done}/{total} {unit}"
+        text = f"{100 * done / total:5.1f} % {done}/{total} {unit or 'steps'}"
         if elapsed > 0.5 and progressed > 0:
             rate = progressed / elapsed
             left = (total - done) / rate
             text += (f", {rate:.3g} {unit or 'steps'}/s, " +
                      (f"{left / 60:.1f} min left" if left >= 60 else f"{left:.0f} s left"))
-        stream.write(text.ljust(90))
-        if done == total:
-            stream.write("\r" + " " * 90 + "\r")
+        if tty:
+            width = 30
+            filled = int(width * done / total)
+            stream.write(f"\r[{'#' * filled}{' ' * (width - filled)}] {text}".ljust(90))
+            if done == total:
+                stream.write("\r" + " " * 90 + "\r")
+        elif (done == total and last["shown"]) or (done < total and now - last["t"] >= every):
+            stream.write(f"progress: {text}\n")
+            last["t"], last["shown"] = now, True
         stream.flush()
     return show
 
 
 def parameters_of(assignments, scenario: Scenario) -> dict:
-    """``--set`` values, each checked against its FMU's declared type before anything runs.
+    """``--set`` and ``--params`` values, each checked against its FMU's declared type and range before anything
+    runs.
+
+    Parameters
+    ----------
+    assignments : iterable of tuple
+        (fmu, name, text) from ``--set``, or (fmu, name, text, file) from a ``--params`` file.
 
     Returns
     -------
@@ -166,28 +225,71 @@ def parameters_of(assignments, scenario: Scenario) -> dict:
     """
     participants = {s.name: s for s in scenario.participants()}
     out: dict = {}
-    for fmu, name, text in assignments:
+    for fmu, name, text, *source in assignments:
+        where = f"--params {source[0]}: {fmu}.{name}" if source else f"--set {fmu}.{name}"
         participant = participants.get(fmu)
         if participant is None:
-            raise UsageError(f"--set {fmu}.{name}: no FMU named {fmu!r} in the loop ({', '.join(participants)})")
+            raise UsageError(f"{where}: no FMU named {fmu!r} in the loop ({', '.join(participants)})")
         variables = participant.variables if hasattr(participant, "variables") else participant.info.by_name
         var = variables.get(name)
         if var is None or var.causality != "parameter":
             known = ", ".join(sorted(n for n, v in variables.items() if v.causality == "parameter"))
-            raise UsageError(f"--set {fmu}.{name}: {fmu} has no parameter {name!r} (its parameters: {known})")
+            raise UsageError(f"{where}: {fmu} has no parameter {name!r} (its parameters: {known})")
         items = enumeration_items(var) if hasattr(var, "declaredType") else _core_items(var)
+        shown = f"{where}={text}" if not source else f"{where} = {text}"
         try:
             value = coerce(var.type, f"{fmu}.{name}", text, items)
         except ValueError as err:
-            raise UsageError(f"--set {fmu}.{name}={text}: {err} ({var.type} parameter of {fmu})") from None
+            raise UsageError(f"{shown}: {err} ({var.type} parameter of {fmu})") from None
         low, high = declared_range(var)
         if var.type == "Real" and not math.isfinite(value):
-            raise UsageError(f"--set {fmu}.{name}={text}: {fmu}.{name} = {value} is not a finite number")
+            raise UsageError(f"{shown}: {fmu}.{name} = {value} is not a finite number")
         if var.type in ("Real", "Integer") and low is not None and not low <= value <= high:
             unit = f" {var.unit}" if getattr(var, "unit", "") not in ("", "1", None) else ""
-            raise UsageError(f"--set {fmu}.{name}={text}: {value!r}{unit} lies outside the physical range of "
+            raise UsageError(f"{shown}: {value!r}{unit} lies outside the physical range of "
                              f"{fmu}.{name}, [{low:.10g}, {high:.10g}]{unit}")
         out.setdefault(fmu, {})[name] = value
+    return out
+
+
+def file_assignments(paths) -> list:
+    """The entries of ``--params`` files, as :func:`parameters_of` takes them.
+
+    Returns
+    -------
+    list of tuple
+    """
+    from .parameter_files import ParameterFileError, assignments
+    try:
+        return assignments(paths)
+    except ParameterFileError as err:
+        raise UsageError(str(err)) from None
+
+
+def checked_parameters(paths, controllers, engine: str, fmu_dir: Path, allowed=None) -> dict:
+    """``--params`` files for a study of several controllers: every entry checked against the FMU it names, in a
+    loop of the first controller that has that FMU (the Plant and the Reference are in every loop).
+
+    Parameters
+    ----------
+    allowed : collection of str, optional
+        The FMUs a file may set (all of the loops' by default).
+
+    Returns
+    -------
+    dict
+        FMU -> name -> value.
+    """
+    entries = file_assignments(paths)
+    out: dict = {}
+    for entry in entries:
+        fmu = entry[0]
+        if allowed is not None and fmu not in allowed:
+            raise UsageError(f"--params {entry[3]}: [{fmu}] cannot be set here (only {', '.join(sorted(allowed))})")
+        owner = next((c for c in controllers if CONTROLLERS[c].fmu == fmu), controllers[0])
+        scenario = Scenario(owner, "sine", fmu_dir=fmu_dir, engine=engine)
+        for key, values in parameters_of([entry], scenario).items():
+            out.setdefault(key, {}).update(values)
     return out
 
 
@@ -223,7 +325,7 @@ def run(args) -> int:
     base = Scenario(args.controller, args.reference, args.t_end, args.step_size, args.scheme, args.fmu_dir,
                     engine=args.engine)
     scenario = Scenario(args.controller, args.reference, args.t_end, args.step_size, args.scheme, args.fmu_dir,
-                        parameters_of(args.set, base), args.engine)
+                        parameters_of([*file_assignments(args.params), *args.set], base), args.engine)
     simulation = scenario.simulation()
     n_steps = simulation.grid(scenario.t_end)[0]
     if n_steps > MAX_STEPS:
@@ -248,7 +350,8 @@ def run(args) -> int:
     if args.plot:
         from .plots import plot_run
         plot_run(rec_io.read(csv_path), args.out, scenario.label)
-    print(f"{scenario.label}: RMS error {result['rms_error']:.3e} m, max error {result['max_error']:.3e} m, "
+    print(f"{scenario.label}: APA {1e3 * result['max_error']:.4g} mm, MPA {1e3 * result['mean_error']:.4g} mm, "
+          f"RMS error {1e3 * result['rms_error']:.4g} mm (entire run), "
           f"max |x_v| {1e3 * result['max_spool_opening']:.3f} mm"
           f"{' (saturated)' if result['spool_saturated'] else ''}, wall {result['wall_time']:.2f} s, "
           f"real-time factor {result['real_time_factor']:.1f} -> {csv_path}")
@@ -264,22 +367,75 @@ def robustness(args) -> int:
         The exit status.
     """
     from .robustness import BATCH, Spec, StudyError, study
+    controllers = list(CONTROLLERS)
+    parameters = checked_parameters(args.params, controllers, args.engine, args.fmu_dir,
+                                    allowed={CONTROLLERS[c].fmu for c in controllers}) if args.params else {}
     try:
         spec = Spec.read(args.spec)
         summary = study(spec, args.out, args.samples, args.seed, args.engine, args.fmu_dir, args.scheduler,
                         args.workers, args.resume, args.t_end, args.batch or BATCH,
-                        progress=progress_bar(unit="samples"))
+                        progress=progress_bar(unit="plants"), design=args.design, parameters=parameters)
     except StudyError as err:
         raise UsageError(str(err)) from None
     except KeyboardInterrupt:
         print(f"error: interrupted by the user; the finished samples are in {args.out / 'samples.csv'} "
               f"(continue with --resume)", file=sys.stderr)
         return 130
-    failures = {c: sum(summary["controllers"][c][r]["failures"] for r in summary["controllers"][c])
-                for c in summary["controllers"]}
-    print(f"robustness: {summary['samples']} plants, {summary['runs']} runs in {summary['wall_time']:.1f} s; "
-          f"failed runs: " + ", ".join(f"{CONTROLLERS[c].label} {n}" for c, n in failures.items()) +
-          f"; report: {args.out / 'report.md'}")
+    cells = summary["controllers"]
+    failed = ", ".join(f"{CONTROLLERS[c].label} " + " / ".join(f"{cells[c][r]['failures']}" for r in cells[c])
+                       for c in cells)
+    print(f"robustness: {summary['plants']} plants, {summary['runs']} runs in {summary['wall_time']:.1f} s; failed "
+          f"runs ({' / '.join(next(iter(cells.values())))}): {failed}; report: {args.out / 'report.md'}")
+    return 0
+
+
+def tuned_values(folder: Path, engine: str, fmu_dir: Path) -> dict:
+    """``--tuned DIR``: controller -> its tuned values, from every DIR/<controller>.toml, checked.
+
+    Returns
+    -------
+    dict
+    """
+    if not folder.is_dir():
+        raise UsageError(f"--tuned {folder}: no such folder (cosim tune --out writes one)")
+    out = {}
+    for name, c in CONTROLLERS.items():
+        path = folder / f"{name}.toml"
+        if path.exists():
+            values = checked_parameters([path], [name], engine, fmu_dir, allowed={c.fmu})
+            out[name] = values.get(c.fmu, {})
+    if not out:
+        raise UsageError(f"--tuned {folder}: holds no <controller>.toml ({', '.join(f'{n}.toml' for n in CONTROLLERS)})")
+    return out
+
+
+def tune(args) -> int:
+    """``cosim tune``.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    from .tune import TuneError, Tuning, tune as run_tuning
+    try:
+        tuning = Tuning(args.controller, args.objective, args.budget, args.plants, args.seed, args.t_end)
+        result = run_tuning(tuning, args.out, args.scheduler, args.workers, progress=progress_bar(unit="candidates"))
+    except TuneError as err:
+        raise UsageError(str(err)) from None
+    except KeyboardInterrupt:
+        print("error: interrupted by the user; nothing was written", file=sys.stderr)
+        return 130
+
+    def text(x):
+        return f"{1e3 * x:.4g} mm" if math.isfinite(x) and args.objective != "SAT" else (
+            f"{x:.4g}" if math.isfinite(x) else "infeasible")
+    held = result["checks"].get("held_out_plants")
+    held_text = (f"; held-out plants {text(held['default']['objective'])} -> {text(held['tuned']['objective'])}"
+                 if held else "")
+    print(f"tune {CONTROLLERS[args.controller].label}: {args.objective} {text(result['objective_default'])} -> "
+          f"{text(result['objective_tuned'])} in {result['evaluations']} evaluations{held_text}; "
+          f"{args.out / (args.controller + '.toml')}")
     return 0
 
 
@@ -292,7 +448,11 @@ def compare(args) -> int:
         The exit status.
     """
     from .compare import claims, compare as run_comparison
-    table, results = run_comparison(args.out, args.jobs, args.fmu_dir, progress=progress_bar(), engine=args.engine)
+    controllers = list(CONTROLLERS)
+    parameters = checked_parameters(args.params, controllers, args.engine, args.fmu_dir) if args.params else {}
+    tuned = tuned_values(args.tuned, args.engine, args.fmu_dir) if args.tuned is not None else None
+    table, results = run_comparison(args.out, args.jobs, args.fmu_dir, progress=progress_bar(), engine=args.engine,
+                                    parameters=parameters, tuned=tuned)
     failed = [r for r in results if r["error"]]
     verdicts = claims(table)
     print(f"compared {', '.join(CONTROLLERS[c].label for c in table)} in {len(results)} runs; "
@@ -319,6 +479,8 @@ def main(argv=None) -> int:
             return compare(args)
         if args.command == "robustness":
             return robustness(args)
+        if args.command == "tune":
+            return tune(args)
         from cosim.describe import tables
         print(tables(args.fmus), end="")
         return 0

@@ -37,6 +37,8 @@ REDUCED_SUPPLY = 0.5
 ALIKE = 1.5
 #: The reference controller of the composite index.
 BASELINE = "pi"
+#: The suffix of a tuned controller's runs (``cosim compare --tuned``).
+TUNED = ".tuned"
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,7 @@ class Job:
     scenario: dict           # Scenario(**scenario)
     figures: bool
     sensors: bool = False    # the Plant's sensor models on
+    held_out: str = ""       # a reference the tuning never saw (its label in hydrostudies.tune.HELD_OUT)
 
     @property
     def name(self) -> str:
@@ -60,34 +63,61 @@ class Job:
         -------
         str
         """
-        return (f"{self.controller}_{self.reference}" + ("_reduced_supply" if self.reduced else "")
+        return (f"{self.controller}_{self.held_out or self.reference}" + ("_reduced_supply" if self.reduced else "")
                 + ("_sensors" if self.sensors else ""))
 
 
-def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu") -> list[Job]:
+def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu", parameters: dict | None = None,
+              tuned: dict | None = None) -> list[Job]:
     """The comparison's runs: every controller on every reference, nominal, with half the supply pressure, and
-    with the sensor models.
+    with the sensor models; with ``tuned`` (controller -> its tuned values) each tuned controller again as
+    ``<name>.tuned``, and both on the references the tuning never saw.
+
+    Parameters
+    ----------
+    parameters : dict, optional
+        FMU -> name -> value applied to every run (``--params``).
 
     Returns
     -------
     list of Job
     """
     from fmus.plant import PLANT, SENSORS
+
+    from .tune import HELD_OUT
     supply = PLANT.variable("p_s").start
     work = []
-    for name in controllers or list(CONTROLLERS):
+    base = parameters or {}
+
+    def merged(*tables):
+        out_ = {}
+        for table_ in tables:
+            for fmu, values in table_.items():
+                out_.setdefault(fmu, {}).update(values)
+        return out_
+
+    def add(key, label, c, reference, reduced, sensors, extra, figures, held_out=""):
+        scenario = {"controller": key, "controller_fmu": c.fmu, "reference": reference, "fmu_dir": str(fmu_dir),
+                    "parameters": merged(base, extra), "engine": engine}
+        if engine == "core":  # the workers get the libraries as paths: they need nothing registered
+            scenario["libraries"] = Scenario(**scenario).libraries
+        work.append(Job(key, label, reference, reduced, str(out), scenario, figures, sensors, held_out))
+
+    variants = [(name, name, CONTROLLERS[name].label, {}) for name in controllers or list(CONTROLLERS)]
+    variants += [(name, f"{name}{TUNED}", f"{CONTROLLERS[name].label} tuned", {CONTROLLERS[name].fmu: values})
+                 for name, values in (tuned or {}).items()]
+    for name, key, label, values in variants:
         c = CONTROLLERS[name]
         for reference in REFERENCES:
             for reduced, sensors in ((False, False), (True, False), (False, True)):
-                parameters = {"Plant": {"p_s": REDUCED_SUPPLY * supply}} if reduced else {}
+                extra = {"Plant": {"p_s": REDUCED_SUPPLY * supply}} if reduced else {}
                 if sensors:
-                    parameters = {"Plant": {"sensors": SENSORS.value("modelled")}}
-                scenario = {"controller": name, "controller_fmu": c.fmu, "reference": reference,
-                            "fmu_dir": str(fmu_dir), "parameters": parameters, "engine": engine}
-                if engine == "core":  # the workers get the libraries as paths: they need nothing registered
-                    scenario["libraries"] = Scenario(**scenario).libraries
-                work.append(Job(name, c.label, reference, reduced, str(out), scenario, not (reduced or sensors),
-                                sensors))
+                    extra = {"Plant": {"sensors": SENSORS.value("modelled")}}
+                add(key, label, c, reference, reduced, sensors, merged(values, extra), not (reduced or sensors))
+        if tuned:
+            for held, (shape, reference_parameters) in HELD_OUT.items():
+                add(key, label, c, shape, False, False, merged(values, {"Reference": reference_parameters}), False,
+                    held)
     return work
 
 
@@ -101,7 +131,7 @@ def run_job(job: Job) -> dict:
     from cosim import recording as rec_io
     from cosim.participant import CoSimulationError
     result = {"job": job.name, "controller": job.controller, "label": job.label, "reference": job.reference,
-              "reduced": job.reduced, "sensors": job.sensors, "error": None}
+              "reduced": job.reduced, "sensors": job.sensors, "held_out": job.held_out, "error": None}
     runs = Path(job.out_dir) / "runs"
     scenario = Scenario(**job.scenario)
     sink = rec_io.CsvSink(runs / f"{job.name}.csv", scenario.describe(), PACKAGES)
@@ -126,7 +156,8 @@ def table(results: list[dict]) -> dict:
     -------
     dict
     """
-    by = {(r["controller"], r["reference"], r["reduced"]): r for r in results if not r.get("sensors")}
+    by = {(r["controller"], r["reference"], r["reduced"]): r for r in results
+          if not r.get("sensors") and not r.get("held_out")}
     controllers = list(dict.fromkeys(r["controller"] for r in results))
     run_names = [c.name for c in criteria.of_kind("run")]
     out = {}
@@ -156,7 +187,7 @@ def sensor_table(results: list[dict]) -> dict:
     names = [c.name for c in criteria.of_kind("run")]
     out = {}
     for r in results:
-        if r.get("sensors"):
+        if r.get("sensors") and not r.get("held_out"):
             for w in WINDOWS:
                 values = r["windows"][w] if not r["error"] else dict.fromkeys(names, math.nan)
                 out.setdefault(r["controller"], {}).setdefault(r["reference"], {})[w] = dict(values)
@@ -232,6 +263,8 @@ def claims(t: dict) -> list[dict]:
 
 
 def _label(c: str) -> str:
+    if c.endswith(TUNED) and c[:-len(TUNED)] in CONTROLLERS:
+        return f"{CONTROLLERS[c[:-len(TUNED)]].label} tuned"
     return CONTROLLERS[c].label if c in CONTROLLERS else c
 
 
@@ -336,6 +369,7 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
     """
     failed = [r for r in results if r["error"]]
     described = "; ".join(f"{_label(c)}: {CONTROLLERS[c].description}" for c in t if c in CONTROLLERS)
+    published = {c: v for c, v in t.items() if not c.endswith(TUNED)}
     lines = ["# Controller comparison", "",
              f"Controllers ({described}) on the realistic plant (LuGre friction, two compressible chambers with "
              "leakage, second-order valve with the 5 mm spool limit), 20 s per run at a 1 ms sample period.  "
@@ -366,7 +400,7 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
             lines.append(f"### {_label(c)}, {REFERENCE_LABELS[ref]} reference")
             lines += [f"![{label} {kind}](figures/{label}_{kind}.png)" for kind in ("tracking", "error", "input")]
             lines.append("")
-    verdicts = claims(t)
+    verdicts = claims(published)
     if verdicts:
         lines += ["## The paper's claims", ""]
         for item in verdicts:
@@ -376,12 +410,14 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
         if not all(item["reproduced"] for item in verdicts):
             lines += ["What was tried for the claims not reproduced, and why they may differ: the section "
                       "\"The paper's claims\" of docs/criteria.md (`python benchmarks/claims.py` reruns it).", ""]
-    beyond = beyond_the_paper(t, sensed or {})
+    beyond = beyond_the_paper(published, {c: v for c, v in (sensed or {}).items() if not c.endswith(TUNED)})
     if beyond:
         lines += ["## Beyond the paper: BS2OF's targets", ""]
         lines += [f"* **{'met' if item['reproduced'] else 'not met'}**: {item['claim']}. {item['evidence']}."
                   for item in beyond]
         lines += ["", "Its other targets (still holds, no chatter, failures) are measured in docs/bs2of.md.", ""]
+    if any(c.endswith(TUNED) for c in t):
+        lines += tuned_section(t, results)
     if failed:
         lines += ["## Runs that failed", ""] + [f"* {r['job']}: {r['error']}" for r in failed] + [""]
     lines.append(f"{len(results)} runs, {wall:.1f} s wall time in all; recordings in runs/.")
@@ -403,9 +439,116 @@ def die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
+def split_tuned(t: dict) -> tuple[dict, dict]:
+    """A table's published controllers, and its tuned ones under their own names.
+
+    Returns
+    -------
+    tuple of dict
+    """
+    published = {c: v for c, v in t.items() if not c.endswith(TUNED)}
+    tuned = {c[:-len(TUNED)]: v for c, v in t.items() if c.endswith(TUNED)}
+    return published, tuned
+
+
+def rankings(t: dict, criterion: str = "MPA", window: str = "entire") -> dict:
+    """reference -> the controllers from best to worst on a criterion (a failed run, NaN, last).
+
+    Returns
+    -------
+    dict
+    """
+    def key(c, ref):
+        x = t[c][ref][window][criterion]
+        return (not math.isfinite(x), x if math.isfinite(x) else 0.0)
+    return {ref: sorted(t, key=lambda c: key(c, ref)) for ref in REFERENCES}
+
+
+def held_out_table(results: list[dict]) -> dict:
+    """controller (``<name>`` or ``<name>.tuned``) -> held-out reference -> APA and MPA of the entire run (NaN:
+    failed).
+
+    Returns
+    -------
+    dict
+    """
+    out = {}
+    for r in results:
+        if r.get("held_out"):
+            values = r["windows"]["entire"] if not r["error"] else {"APA": math.nan, "MPA": math.nan}
+            out.setdefault(r["controller"], {})[r["held_out"]] = {"APA": values["APA"], "MPA": values["MPA"]}
+    return out
+
+
+def tuned_section(t: dict, results: list[dict]) -> list[str]:
+    """The report's section on the equal-budget tuning: each controller as published and as tuned, which
+    rankings and which of the paper's claims change, on the benchmark references and on the held-out ones.
+
+    Returns
+    -------
+    list of str
+    """
+    from .tune import HELD_OUT
+    published, tuned = split_tuned(t)
+    both = [c for c in published if c in tuned]
+    lines = ["## Tuned with an equal budget", "",
+             "Each controller as published and as `cosim tune` left it (the same optimiser, budget and objective "
+             "for every controller; docs/tuning.md).  MPA of the entire run, mm:", "",
+             "| controller | " + " | ".join(f"{REFERENCE_LABELS[r]}, published | tuned" for r in REFERENCES) + " |",
+             "|---|" + "---|---|" * len(REFERENCES)]
+    for c in both:
+        lines.append(f"| {_label(c)} | " + " | ".join(
+            f"{1e3 * published[c][r]['entire']['MPA']:.3g} | {1e3 * tuned[c][r]['entire']['MPA']:.3g}"
+            for r in REFERENCES) + " |")
+    mixed = dict(published, **{c: tuned[c] for c in both})
+    before, after = rankings(published), rankings({c: mixed[c] for c in published})
+    lines += ["", "Ranking by MPA (entire run), best first:", ""]
+    for ref in REFERENCES:
+        same = before[ref] == after[ref]
+        lines.append(f"* {REFERENCE_LABELS[ref]}: published {' < '.join(_label(c) for c in before[ref])}; tuned "
+                     f"{' < '.join(_label(c) for c in after[ref])} ({'unchanged' if same else '**changed**'})")
+    old, new = claims(published), claims({c: mixed[c] for c in published})
+    if old and new:
+        lines += ["", "The paper's claims, published gains → tuned gains:", ""]
+        for a, b in zip(old, new):
+            change = "unchanged" if a["reproduced"] == b["reproduced"] else "**changes**"
+            lines.append(f"* {a['claim']}: {'reproduced' if a['reproduced'] else 'not reproduced'} → "
+                         f"{'reproduced' if b['reproduced'] else 'not reproduced'} ({change}). Tuned: {b['evidence']}.")
+    held = held_out_table(results)
+    if held:
+        lines += ["", "On references the tuning never saw (nominal plant), MPA / APA of the entire run, mm:", "",
+                  "| controller | " + " | ".join(f"{h}, published | tuned" for h in HELD_OUT) + " |",
+                  "|---|" + "---|---|" * len(HELD_OUT)]
+
+        def cell(c, h):
+            v = held.get(c, {}).get(h)
+            return "failed" if not v or not math.isfinite(v["MPA"]) else f"{1e3 * v['MPA']:.3g} / {1e3 * v['APA']:.3g}"
+        for c in both:
+            lines.append(f"| {_label(c)} | " + " | ".join(f"{cell(c, h)} | {cell(c + TUNED, h)}" for h in HELD_OUT)
+                         + " |")
+        lines += ["", "Ranking by MPA on the held-out references, best first:", ""]
+        for h in HELD_OUT:
+            def mpa(c):
+                v = held.get(c, {}).get(h, {"MPA": math.nan})["MPA"]
+                return (not math.isfinite(v), v if math.isfinite(v) else 0.0)
+            a = sorted(both, key=mpa)
+            b = sorted(both, key=lambda c: mpa(c + TUNED))
+            lines.append(f"* {h}: published {' < '.join(_label(c) for c in a)}; tuned "
+                         f"{' < '.join(_label(c) for c in b)} ({'unchanged' if a == b else '**changed**'})")
+    return lines + [""]
+
+
 def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, progress=None,
-            controllers=None, engine: str = "fmu") -> tuple[dict, list]:
+            controllers=None, engine: str = "fmu", parameters: dict | None = None,
+            tuned: dict | None = None) -> tuple[dict, list]:
     """Run every job (in ``jobs_count`` processes), write everything; return (table, results).
+
+    Parameters
+    ----------
+    parameters : dict, optional
+        FMU -> name -> value for every run (``--params``).
+    tuned : dict, optional
+        controller -> its tuned values (``--tuned DIR``): each also runs tuned, and on the held-out references.
 
     Returns
     -------
@@ -413,7 +556,7 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    work = make_jobs(out, fmu_dir, controllers, engine)
+    work = make_jobs(out, fmu_dir, controllers, engine, parameters, tuned)
     if engine == "fmu":
         for job in work:
             Scenario(**job.scenario).participants()  # every FMU present and readable, before anything runs
@@ -438,6 +581,8 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     t = table(results)
     sensed = sensor_table(results)
     write_tables(t, out, sensed)
+    if tuned:
+        (out / "held_out.json").write_text(json.dumps(held_out_table(results), indent=2, allow_nan=True))
     bar_charts(t, out)
     report(t, results, out, time.perf_counter() - wall0, sensed)
     return t, results

@@ -1,67 +1,119 @@
-"""Monte Carlo robustness: every controller on many plants drawn around Table 1, on Dask or in this process.
+"""Robustness over many plants: every controller on plants, sensors and references drawn around the nominal
+ones, on Dask or in this process, with failures as a control engineer means them.
 
-The controllers keep their design model (the uncertain model of section 5.1) and their gains;
-the plant's parameters vary.  :class:`Spec` names the varied parameters of the Plant and the
-distribution of each one's factor on its nominal value; :func:`draw` makes the plants (a
-seeded Latin hypercube, sample 0 the nominal plant); :func:`run_batch` runs every controller
-on both references for a batch of plants and returns one row per run, a failed run included
-with its message.  :func:`study` spreads the batches over a Dask cluster (a local one by
-default), writes each row to ``samples.csv`` as its batch completes (so an interrupted study
-keeps them and ``--resume`` goes on from there), and ends with ``summary.json`` and
-``report.md`` (:mod:`hydrostudies.robustness_report`).
+The controllers keep their design model (the uncertain model of section 5.1) and their gains; what varies is
+what a real servo differs in.  A :class:`Spec` says what varies and how (a TOML or JSON file):
 
-A task is plain data (paths, names and numbers), never an FMU or a ctypes handle.  Each run
-depends only on its plant, so the rows are the same to the bit whatever the number of
-workers, the scheduler and the batch size; the final ``samples.csv`` is sorted.
+* ``[parameters.NAME]``: a factor on the nominal value of any Real parameter of the Plant (the valve's
+  ``omega_v``, ``D``, ``K_v``, ``x_v_max``, the sensors' ``p_noise``, ... included), distributed
+  ``uniform``, ``loguniform`` or ``triangular`` (with a ``mode``);
+* ``[sensors] on = P``: the Plant's sensor models on for a share P of the plants (their noise seeded by the
+  plant's number);
+* ``[reference.amplitude]``, ``[reference.frequency]``, ``[reference.hold]``, ``[reference.transition]``:
+  factors on the references' amplitude (the sine's, and the point-to-point levels'), the sine's frequency,
+  the point-to-point holds' length and its transitions' duration;
+* ``[failure]``: the thresholds of the performance failures (:mod:`hydrostudies.failures`).
+
+:func:`draw` makes the plants: sample 0 the nominal one, then a seeded Latin hypercube (``design="lhs"``), or
+Saltelli's design for Sobol indices (``design="sobol"``, SALib).  :func:`run_batch` runs every controller on
+both references for a batch of plants and returns one row per run with its criteria, its oscillation figure
+and its status (``ok`` or the failure kind, with the figure that tripped it).  :func:`study` spreads the
+batches over a Dask cluster (a local one by default), writes each row to ``samples.csv`` as its batch
+completes (so an interrupted study keeps them and ``--resume`` goes on from there, every kept row checked),
+and ends with ``summary.json`` and ``report.md`` (:mod:`hydrostudies.robustness_report`).
+
+A task is plain data (paths, names and numbers), never an FMU or a ctypes handle.  Each run depends only on
+its plant, so the rows are the same to the bit whatever the number of workers, the scheduler and the batch
+size; the final ``samples.csv`` is sorted.
 """
 from __future__ import annotations
 
 import csv
-import hashlib
+import io
 import json
 import math
-import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from fmus.controller import CONTROLLERS
 from fmus.plant import PLANT
+from fmus.reference import REFERENCE
 
-from . import criteria
+from . import criteria, failures, statistics
+from .cluster import Cluster, ClusterError
 from .compare import WINDOWS
 from .scenarios import DEFAULT_FMU_DIR, ENGINES, REFERENCES, STEP_SIZE, T_END, Scenario, spool_limit
 
 #: The criteria of each run in the table, per window.
 RUN_CRITERIA = tuple(c.name for c in criteria.of_kind("run"))
-#: Section 5.1's uncertain parameters (±20 %), and the friction and leakage parameters (±50 %).
+#: What varies by default, and within what (docs/studies.md gives the sources): section 5.1's ten uncertain
+#: parameters within +-20 %, friction and leakage within +-50 %, the valve's dynamics and gain within +-20 %
+#: (a servo valve datasheet's spread), the sensor models on for half the plants, with their noise within a
+#: factor 2 either way.
 DEFAULT_SPEC = {
-    **{name: {"distribution": "uniform", "low": 0.8, "high": 1.2}
-       for name in ("M", "A", "k", "d", "C_d", "w", "V_t", "beta", "rho", "p_s")},
-    **{name: {"distribution": "uniform", "low": 0.5, "high": 1.5}
-       for name in ("F_c", "F_s", "sigma_0", "sigma_1", "sigma_2", "c_L")},
+    "parameters": {
+        **{name: {"distribution": "uniform", "low": 0.8, "high": 1.2}
+           for name in ("M", "A", "k", "d", "C_d", "w", "V_t", "beta", "rho", "p_s")},
+        **{name: {"distribution": "uniform", "low": 0.5, "high": 1.5}
+           for name in ("F_c", "F_s", "sigma_0", "sigma_1", "sigma_2", "c_L")},
+        **{name: {"distribution": "uniform", "low": 0.8, "high": 1.2} for name in ("omega_v", "D", "K_v")},
+        "p_noise": {"distribution": "loguniform", "low": 0.5, "high": 2.0},
+    },
+    "sensors": {"on": 0.5},
 }
 DISTRIBUTIONS = ("uniform", "loguniform", "triangular")
+DESIGNS = ("lhs", "sobol")
+#: The reference's factors: what each scales.
+REFERENCE_FACTORS = {"amplitude": "the amplitude of the sine and of the point-to-point levels",
+                     "frequency": "the sine's frequency", "hold": "the length of the point-to-point holds",
+                     "transition": "the duration of the point-to-point transitions"}
+SECTIONS = ("parameters", "sensors", "reference", "failure")
 #: Plants per task: about 2 s of work on the core engine, so that Dask's overhead per task is small.
 BATCH = 8
+#: The signals a run records: the criteria and the oscillation detector read them.
+RECORDED = ("y_r", "y_r_d1", "y", "v", "x_v")
 
 
 class StudyError(ValueError):
     """A study that cannot run as asked: the message names the culprit."""
 
 
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise StudyError(f"{where} = {value!r} must be a number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise StudyError(f"{where} = {value!r} must be a finite number")
+    return value
+
+
 @dataclass(frozen=True)
 class Factor:
-    """The factor on one Plant parameter's nominal value: ``uniform`` or ``loguniform`` in [low, high],
-    or ``triangular`` in [low, high] with its peak at ``mode``."""
+    """What one column of the design varies, and how.
+
+    ``name`` is a Plant parameter (its factor on the nominal value), ``sensors`` (a Bernoulli draw: the sensor
+    models on, with probability ``p``) or ``reference.<what>`` (a factor on a reference's nominal value).
+    """
 
     name: str
     distribution: str
-    low: float
-    high: float
+    low: float = 0.0
+    high: float = 1.0
     mode: float | None = None
+    p: float | None = None
+
+    @property
+    def nominal(self) -> float:
+        """Its value on the nominal plant (sample 0).
+
+        Returns
+        -------
+        float
+        """
+        return 0.0 if self.distribution == "bernoulli" else 1.0
 
     def quantile(self, u: np.ndarray) -> np.ndarray:
         """The factor at probabilities ``u`` in [0, 1).
@@ -70,7 +122,10 @@ class Factor:
         -------
         numpy.ndarray
         """
+        u = np.asarray(u, dtype=float)
         lo, hi = self.low, self.high
+        if self.distribution == "bernoulli":
+            return (u < self.p).astype(float)
         if self.distribution == "uniform":
             return lo + (hi - lo) * u
         if self.distribution == "loguniform":
@@ -80,15 +135,41 @@ class Factor:
                         hi - np.sqrt((1 - u) * (hi - lo) * (hi - self.mode)))
 
 
+def _factor(name: str, entry, where: str) -> Factor:
+    if not isinstance(entry, dict):
+        raise StudyError(f"{where}: give a table with distribution, low and high")
+    unknown = set(entry) - {"distribution", "low", "high", "mode"}
+    if unknown:
+        raise StudyError(f"{where}: unknown key {sorted(unknown)[0]!r} (keys: distribution, low, high, mode)")
+    distribution = entry.get("distribution", "uniform")
+    if distribution not in DISTRIBUTIONS:
+        raise StudyError(f"{where}: distribution {distribution!r} is not one of {', '.join(DISTRIBUTIONS)}")
+    for key in ("low", "high"):
+        if key not in entry:
+            raise StudyError(f"{where}: {key} is missing")
+    low, high = _number(entry["low"], f"{where}: low"), _number(entry["high"], f"{where}: high")
+    mode = _number(entry["mode"], f"{where}: mode") if "mode" in entry else None
+    if not low < high:
+        raise StudyError(f"{where}: the bounds are reversed or equal (low {low:g} >= high {high:g})")
+    if distribution == "triangular" and (mode is None or not low <= mode <= high):
+        raise StudyError(f"{where}: a triangular factor needs a mode within [low, high]")
+    if distribution != "triangular" and mode is not None:
+        raise StudyError(f"{where}: mode is for a triangular factor")
+    if distribution == "loguniform" and low <= 0:
+        raise StudyError(f"{where}: a loguniform factor needs low > 0")
+    return Factor(name, distribution, low, high, mode)
+
+
 @dataclass(frozen=True)
 class Spec:
-    """The varied Plant parameters, in order."""
+    """What a study varies (its factors, in order) and when a run has failed."""
 
     factors: tuple
+    failure: failures.Criteria = field(default_factory=failures.Criteria)
 
     @classmethod
-    def from_dict(cls, table: dict, source: str = "the spec") -> "Spec":
-        """Check and read ``{name: {"distribution": ..., "low": ..., "high": ..., "mode": ...}}``.
+    def from_dict(cls, table, source: str = "the spec") -> "Spec":
+        """Check and read a spec: its sections ``parameters``, ``sensors``, ``reference`` and ``failure``.
 
         Returns
         -------
@@ -97,55 +178,70 @@ class Spec:
         Raises
         ------
         StudyError
-            Naming the parameter: unknown, not a Real parameter, nominal value zero, a bad
-            distribution, reversed bounds, or a bound that makes the parameter non-physical.
+            Naming what is wrong: an unknown or misplaced key, a boolean or text where a number goes, a parameter
+            the Plant does not have or has at 0, reversed bounds, a bound that makes a value non-physical.
         """
-        if not isinstance(table, dict) or not table:
-            raise StudyError(f"{source}: no parameters to vary")
-        real = {v.name: v for v in PLANT.variables if v.causality == "parameter" and v.type == "Real"}
+        if not isinstance(table, dict):
+            raise StudyError(f"{source}: give a table of {', '.join(SECTIONS)}")
+        for key in table:
+            if key not in SECTIONS:
+                hint = " (a parameter goes under [parameters.NAME])" if key in PLANT.defaults() else ""
+                raise StudyError(f"{source}: unknown key {key!r} at its top{hint}; its sections are "
+                                 f"{', '.join(SECTIONS)}")
         factors = []
-        for name, entry in table.items():
+        parameters = table.get("parameters", {})
+        if not isinstance(parameters, dict):
+            raise StudyError(f"{source}: [parameters] must be a table of parameters")
+        real = {v.name: v for v in PLANT.variables if v.causality == "parameter" and v.type == "Real"}
+        for name, entry in parameters.items():
             where = f"{source}: Plant.{name}"
             if name not in real:
                 raise StudyError(f"{where} is not a Real parameter of the Plant (its Real parameters: "
                                  f"{', '.join(sorted(real))})")
-            if not isinstance(entry, dict):
-                raise StudyError(f"{where}: give a table with distribution, low and high")
-            unknown = set(entry) - {"distribution", "low", "high", "mode"}
-            if unknown:
-                raise StudyError(f"{where}: unknown key {sorted(unknown)[0]!r} (keys: distribution, low, high, mode)")
-            distribution = entry.get("distribution", "uniform")
-            if distribution not in DISTRIBUTIONS:
-                raise StudyError(f"{where}: distribution {distribution!r} is not one of {', '.join(DISTRIBUTIONS)}")
-            try:
-                low, high = float(entry["low"]), float(entry["high"])
-                mode = float(entry["mode"]) if "mode" in entry else None
-            except KeyError as missing:
-                raise StudyError(f"{where}: {missing.args[0]} is missing") from None
-            except (TypeError, ValueError):
-                raise StudyError(f"{where}: low, high and mode must be numbers") from None
-            if not (math.isfinite(low) and math.isfinite(high)):
-                raise StudyError(f"{where}: low and high must be finite")
-            if not low < high:
-                raise StudyError(f"{where}: the bounds are reversed or equal (low {low:g} >= high {high:g})")
-            if distribution == "triangular" and (mode is None or not low <= mode <= high):
-                raise StudyError(f"{where}: a triangular factor needs a mode within [low, high]")
-            if distribution == "loguniform" and low <= 0:
-                raise StudyError(f"{where}: a loguniform factor needs low > 0")
+            f = _factor(name, entry, where)
             v = real[name]
             if v.start == 0:
                 raise StudyError(f"{where}: its nominal value is 0, which no factor changes")
-            for bound, factor in (("low", low), ("high", high)):
-                value = factor * v.start
-                if not v.min <= value <= v.max:
-                    raise StudyError(f"{where}: the factor {bound} = {factor:g} makes it {value:g} {v.unit}, "
-                                     f"outside its physical range [{v.min:g}, {v.max:g}] {v.unit}")
-            factors.append(Factor(name, distribution, low, high, mode))
-        return cls(tuple(factors))
+            for bound, value in (("low", f.low), ("high", f.high)):
+                if not v.min <= value * v.start <= v.max:
+                    raise StudyError(f"{where}: the factor {bound} = {value:g} makes it {value * v.start:g} "
+                                     f"{v.unit}, outside its physical range [{v.min:g}, {v.max:g}] {v.unit}")
+            factors.append(f)
+        sensors = table.get("sensors", {})
+        if not isinstance(sensors, dict):
+            raise StudyError(f"{source}: [sensors] must be a table (on = the share of plants with sensor models)")
+        for key in sensors:
+            if key != "on":
+                raise StudyError(f"{source}: [sensors] has no key {key!r} (only 'on': the share of plants with "
+                                 "the sensor models on; their parameters go under [parameters.NAME])")
+        if "on" in sensors:
+            p = _number(sensors["on"], f"{source}: [sensors] on")
+            if not 0.0 <= p <= 1.0:
+                raise StudyError(f"{source}: [sensors] on = {p:g} must be a share, within [0, 1]")
+            if p > 0:
+                factors.append(Factor("sensors", "bernoulli", 0.0, 1.0, p=p))
+        references = table.get("reference", {})
+        if not isinstance(references, dict):
+            raise StudyError(f"{source}: [reference] must be a table of {', '.join(REFERENCE_FACTORS)}")
+        for name, entry in references.items():
+            if name not in REFERENCE_FACTORS:
+                raise StudyError(f"{source}: [reference] has no factor {name!r} (its factors: "
+                                 f"{', '.join(REFERENCE_FACTORS)})")
+            f = _factor(f"reference.{name}", entry, f"{source}: reference.{name}")
+            if f.low <= 0:
+                raise StudyError(f"{source}: reference.{name}: the factor low = {f.low:g} must be positive")
+            factors.append(f)
+        if not factors:
+            raise StudyError(f"{source}: nothing to vary")
+        try:
+            criteria_ = failures.Criteria.from_dict(table.get("failure", {}), f"{source}: [failure]")
+        except failures.CriteriaError as err:
+            raise StudyError(str(err)) from None
+        return cls(tuple(factors), criteria_)
 
     @classmethod
     def read(cls, path: Path | None) -> "Spec":
-        """The spec in a TOML or JSON file (a table ``parameters`` or the parameters at the top), or the default.
+        """The spec in a TOML or JSON file, or the default.
 
         Returns
         -------
@@ -167,8 +263,6 @@ class Spec:
         except Exception as err:  # noqa: BLE001 (a parse error of either format: one line naming the file)
             raise StudyError(f"--spec {path}: not valid {'JSON' if path.suffix.lower() == '.json' else 'TOML'} "
                              f"({err})") from None
-        if isinstance(table, dict) and isinstance(table.get("parameters"), dict):
-            table = table["parameters"]
         return cls.from_dict(table, f"--spec {path}")
 
     def as_dict(self) -> dict:
@@ -178,11 +272,12 @@ class Spec:
         -------
         dict
         """
-        return {f.name: {k: v for k, v in asdict(f).items() if k != "name" and v is not None} for f in self.factors}
+        return {"factors": {f.name: {k: v for k, v in asdict(f).items() if k != "name" and v is not None}
+                            for f in self.factors}, "failure": self.failure.as_dict()}
 
     @property
     def names(self) -> list[str]:
-        """The varied parameters, in order.
+        """The factors' names, in order.
 
         Returns
         -------
@@ -191,33 +286,89 @@ class Spec:
         return [f.name for f in self.factors]
 
 
-def draw(spec: Spec, samples: int, seed: int) -> np.ndarray:
-    """The factors of each plant: row 0 the nominal plant (all 1), rows 1.. a seeded Latin hypercube.
+def plants(design: str, samples: int, spec: Spec) -> int:
+    """How many plants a design of ``samples`` makes: sample 0 and ``samples`` - 1 for a Latin hypercube; sample 0
+    and the Saltelli design of base ``samples`` for Sobol.
+
+    Returns
+    -------
+    int
+    """
+    return samples if design == "lhs" else 1 + statistics.design_size(spec.names, samples)
+
+
+def draw(spec: Spec, samples: int, seed: int, design: str = "lhs") -> np.ndarray:
+    """The factors of each plant: row 0 the nominal plant, then the design's points.
 
     Returns
     -------
     numpy.ndarray
-        ``(samples, len(spec.factors))``.
+        ``(plants, len(spec.factors))``.
     """
     from scipy.stats import qmc
+    if design not in DESIGNS:
+        raise StudyError(f"--design {design!r} is not one of {', '.join(DESIGNS)}")
     if samples < 1:
         raise StudyError(f"--samples {samples}: a study needs at least 1 sample (sample 0 is the nominal plant)")
-    factors = np.ones((samples, len(spec.factors)))
-    if samples > 1:
-        u = qmc.LatinHypercube(d=len(spec.factors), seed=seed).random(samples - 1)
-        for j, f in enumerate(spec.factors):
-            factors[1:, j] = f.quantile(u[:, j])
+    if design == "lhs":
+        u = qmc.LatinHypercube(d=len(spec.factors), seed=seed).random(samples - 1) if samples > 1 else None
+    else:
+        try:
+            u = statistics.sobol_design(spec.names, samples, seed)
+        except ValueError as err:
+            raise StudyError(f"--samples {samples}: {err}") from None
+    factors = np.array([[f.nominal for f in spec.factors]], dtype=float)
+    if u is not None:
+        factors = np.vstack([factors, np.column_stack([f.quantile(u[:, j]) for j, f in enumerate(spec.factors)])])
     return factors
 
 
-def plant_values(spec: Spec, factors) -> dict:
-    """The Plant's parameters of one sample: each varied parameter's nominal value times its factor.
+def _levels(amplitude: float, count: int) -> str:
+    pattern = (0.0, 1.0, 0.0, -1.0)
+    return " ".join(repr(pattern[k % 4] * amplitude) for k in range(count))
+
+
+def sample_parameters(spec: Spec, factors, sample: int, reference: str, t_end: float) -> dict:
+    """The parameters of one sample's loop on ``reference``: the Plant's, and the Reference's where they differ
+    from its defaults, ``{"Plant": {...}, "Reference": {...}}``.
 
     Returns
     -------
     dict
     """
-    return {f.name: float(PLANT.variable(f.name).start * x) for f, x in zip(spec.factors, factors)}
+    plant, ref = {}, {}
+    values = dict(zip(spec.names, (float(x) for x in factors)))
+    for f in spec.factors:
+        if f.name in PLANT.defaults():
+            plant[f.name] = float(PLANT.variable(f.name).start * values[f.name])
+    if values.get("sensors", 0.0) == 1.0:
+        plant.update(sensors=1, noise_seed=sample + 1)
+    amplitude = values.get("reference.amplitude", 1.0)
+    nominal = REFERENCE.defaults()
+    if reference == "sine":
+        if amplitude != 1.0:
+            ref["amplitude"] = nominal["amplitude"] * amplitude
+        if values.get("reference.frequency", 1.0) != 1.0:
+            ref["frequency"] = nominal["frequency"] * values["reference.frequency"]
+    elif any(values.get(f"reference.{k}", 1.0) != 1.0 for k in ("amplitude", "hold", "transition")):
+        hold, transition = values.get("reference.hold", 1.0), values.get("reference.transition", 1.0)
+        first, spacing = hold * 1.0, hold * 2.0  # the nominal switching times are 1, 3, 5, ... s
+        times = [first + k * spacing for k in range(int((t_end - first) / spacing) + 1) if first + k * spacing < t_end]
+        ref.update(levels=_levels(0.05 * amplitude, len(times) + 1), times=" ".join(repr(t) for t in times),
+                   transition=nominal["transition"] * transition)
+    return {"Plant": plant, "Reference": ref}
+
+
+def reference_period(parameters: dict, reference: str) -> float | None:
+    """The period of a periodic reference (the sine's), for the oscillation detector; None otherwise.
+
+    Returns
+    -------
+    float or None
+    """
+    if reference != "sine":
+        return None
+    return 1.0 / parameters.get("Reference", {}).get("frequency", REFERENCE.defaults()["frequency"])
 
 
 # -- the work of a task ---------------------------------------------------------------------------
@@ -244,8 +395,8 @@ def _participants(scenario: Scenario) -> list:
     return out
 
 
-def run_one(task: dict, sample: int, values: dict, controller: dict, reference: str) -> dict:
-    """One closed loop of one sample: its criteria per window, or its failure.
+def run_one(task: dict, sample: int, parameters: dict, controller: dict, reference: str) -> dict:
+    """One closed loop of one sample: its criteria per window, its oscillation figure and its status.
 
     Returns
     -------
@@ -254,34 +405,42 @@ def run_one(task: dict, sample: int, values: dict, controller: dict, reference: 
     """
     from cosim.master import CoSimulation
     from cosim.participant import CoSimulationError, Interrupted
+    criteria_ = failures.Criteria(**task["failure"])
+    parameters = dict(parameters)
+    if controller.get("parameters"):
+        parameters[controller["fmu"]] = dict(controller["parameters"], **parameters.get(controller["fmu"], {}))
     scenario = Scenario(controller["name"], reference, task["t_end"], task["step_size"], task["scheme"],
-                        Path(task["fmu_dir"]), {"Plant": dict(values)}, task["engine"], controller["fmu"],
-                        task.get("libraries"))
+                        Path(task["fmu_dir"]), {k: dict(v) for k, v in parameters.items() if v}, task["engine"],
+                        controller["fmu"], task.get("libraries"))
     row = {"sample": sample, "controller": controller["name"], "reference": reference, "status": "ok",
-           "message": ""}
-    record = ("y_r", "y", "x_v")
+           "figure": math.nan, "message": ""}
     used = []
     try:
         if task["engine"] == "fmu":
             used = _participants(scenario)
             recording = CoSimulation([s for _, s in used], scenario.step_size, scenario.scheme).run(
-                scenario.t_end, record=record, start=False, free=False)
+                scenario.t_end, record=RECORDED, start=False, free=False)
         else:
-            recording = scenario.run(record=record)
+            recording = scenario.run(record=RECORDED)
     except Interrupted:
         raise KeyboardInterrupt from None  # Ctrl-C stops the study; it is not the plant's failure
     except (CoSimulationError, ValueError, OSError) as err:
         for key, participant in used:  # a participant that failed is not reused: the next run starts a fresh one
             _PARTICIPANTS.pop(key, None)
             participant.free_instance()
-        row.update(status="failed", message=str(err))
+        row.update(status=failures.crash_kind(str(err), controller["fmu"]), message=str(err))
         return row
-    run = criteria.Run(recording.time, recording["y_r"] - recording["y"], recording["x_v"], spool_limit(recording))
+    t = recording.time
+    run = criteria.Run(t, recording["y_r"] - recording["y"], recording["x_v"], spool_limit(recording))
     for window, t_s in WINDOWS.items():
         # a run shorter than a window's start has no value there (NaN: "—" in the report)
-        values = criteria.run_criteria(run, t_s) if t_s < recording.time[-1] else dict.fromkeys(RUN_CRITERIA, math.nan)
+        values = criteria.run_criteria(run, t_s) if t_s < t[-1] else dict.fromkeys(RUN_CRITERIA, math.nan)
         for name, value in values.items():
             row[f"{window}_{name}"] = value
+    row["oscillation"] = failures.oscillation(t, recording["v"], recording["y_r_d1"], criteria_,
+                                              reference_period(parameters, reference))
+    row["status"], row["figure"] = failures.judge({"APA": row["entire_APA"], "SAT": row["entire_SAT"],
+                                                   "oscillation": row["oscillation"]}, criteria_)
     return row
 
 
@@ -291,13 +450,13 @@ def run_batch(task: dict) -> list[dict]:
     Returns
     -------
     list of dict
-        One row per sample × controller × reference.
+        One row per sample x controller x reference.
     """
     rows = []
-    for sample, values in task["samples"]:
+    for sample, by_reference in task["samples"]:
         for controller in task["controllers"]:
             for reference in task["references"]:
-                rows.append(run_one(task, sample, values, controller, reference))
+                rows.append(run_one(task, sample, by_reference[reference], controller, reference))
     return rows
 
 
@@ -317,10 +476,14 @@ class Study:
     scheme: str = "gauss-seidel"
     controllers: tuple = ()
     references: tuple = tuple(REFERENCES)
+    design: str = "lhs"
+    parameters: dict = field(default_factory=dict)  # the controllers' FMU -> name -> value (``--params``)
 
     def __post_init__(self):
         if self.engine not in ENGINES:
             raise StudyError(f"--engine {self.engine!r} is not one of {', '.join(ENGINES)}")
+        if self.design not in DESIGNS:
+            raise StudyError(f"--design {self.design!r} is not one of {', '.join(DESIGNS)}")
         if not self.controllers:
             self.controllers = tuple(CONTROLLERS)
         for name in self.controllers:
@@ -330,6 +493,16 @@ class Study:
             raise StudyError(f"--samples {self.samples}: a study needs at least 1 sample "
                              "(sample 0 is the nominal plant)")
 
+    @property
+    def plants(self) -> int:
+        """How many plants the study runs (sample 0 the nominal one).
+
+        Returns
+        -------
+        int
+        """
+        return plants(self.design, self.samples, self.spec)
+
     def identity(self) -> dict:
         """The study as plain data; two studies with the same identity have the same rows.
 
@@ -337,9 +510,11 @@ class Study:
         -------
         dict
         """
-        out = {"spec": self.spec.as_dict(), "samples": self.samples, "seed": self.seed, "engine": self.engine,
-               "t_end": self.t_end, "step_size": self.step_size, "scheme": self.scheme,
+        out = {"spec": self.spec.as_dict(), "design": self.design, "samples": self.samples, "seed": self.seed,
+               "engine": self.engine, "t_end": self.t_end, "step_size": self.step_size, "scheme": self.scheme,
                "controllers": {c: CONTROLLERS[c].fmu for c in self.controllers}, "references": list(self.references)}
+        if self.parameters:
+            out["parameters"] = self.parameters
         if self.engine == "fmu":
             out["fmus"] = {name: _guid(Path(self.fmu_dir) / f"{name}.fmu")
                            for name in ("Reference", "Plant", *(CONTROLLERS[c].fmu for c in self.controllers))}
@@ -367,7 +542,7 @@ class Study:
         list of str
         """
         return (["sample", "controller", "reference"] + [f"factor_{n}" for n in self.spec.names] +
-                [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["status", "message"])
+                [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["oscillation", "status", "figure", "message"])
 
     def tasks(self, factors: np.ndarray, skip=(), batch: int = BATCH) -> list[dict]:
         """The work, ``batch`` samples per task, without the samples in ``skip``.
@@ -376,13 +551,39 @@ class Study:
         -------
         list of dict
         """
-        todo = [k for k in range(self.samples) if k not in set(skip)]
+        todo = [k for k in range(self.plants) if k not in set(skip)]
         base = {"engine": self.engine, "fmu_dir": str(Path(self.fmu_dir).resolve()), "t_end": self.t_end,
                 "step_size": self.step_size, "scheme": self.scheme, "references": list(self.references),
-                "controllers": [{"name": c, "fmu": CONTROLLERS[c].fmu} for c in self.controllers],
-                "libraries": self.libraries()}
-        return [dict(base, samples=[(k, plant_values(self.spec, factors[k])) for k in todo[i:i + batch]])
+                "controllers": [{"name": c, "fmu": CONTROLLERS[c].fmu,
+                                 "parameters": self.parameters.get(CONTROLLERS[c].fmu, {})} for c in self.controllers],
+                "libraries": self.libraries(), "failure": self.spec.failure.as_dict()}
+        return [dict(base, samples=[(k, {ref: sample_parameters(self.spec, factors[k], k, ref, self.t_end)
+                                          for ref in self.references}) for k in todo[i:i + batch]])
                 for i in range(0, len(todo), batch)]
+
+    def command(self, row: dict) -> str:
+        """The ``cosim run`` command that reproduces a row's run.
+
+        Returns
+        -------
+        str
+        """
+        import shlex
+        sample = int(row["sample"])
+        factors = [float(row[f"factor_{n}"]) for n in self.spec.names]
+        parameters = sample_parameters(self.spec, factors, sample, row["reference"], self.t_end)
+        argv = ["cosim", "run", "--controller", row["controller"], "--reference", row["reference"]]
+        if self.t_end != T_END:
+            argv += ["--t-end", repr(self.t_end)]
+        if self.engine == "core":
+            argv += ["--engine", "core"]
+        elif Path(self.fmu_dir) != DEFAULT_FMU_DIR:
+            argv += ["--fmu-dir", str(self.fmu_dir)]
+        parameters[CONTROLLERS[row["controller"]].fmu] = self.parameters.get(CONTROLLERS[row["controller"]].fmu, {})
+        for fmu in ("Plant", "Reference", CONTROLLERS[row["controller"]].fmu):
+            for name, value in parameters[fmu].items():
+                argv += ["--set", f"{fmu}.{name}={value!r}" if isinstance(value, float) else f"{fmu}.{name}={value}"]
+        return " ".join(shlex.quote(a) for a in argv)
 
 
 def _guid(path: Path) -> str:
@@ -396,7 +597,7 @@ def _guid(path: Path) -> str:
 
 
 class SampleTable:
-    """samples.csv: rows appended as their batch completes, sorted when the study ends."""
+    """samples.csv: rows appended as their batch completes, every kept row checked on resume, sorted at the end."""
 
     def __init__(self, path: Path, study: Study, factors: np.ndarray):
         self.path = Path(path)
@@ -405,21 +606,63 @@ class SampleTable:
         self.columns = study.columns()
         self.runs_per_sample = len(study.controllers) * len(study.references)
 
+    def valid(self, row: dict) -> bool:
+        """Whether a row read back is one this study wrote, whole: its sample, controller and reference, its
+        factors to the bit, a known status, and criteria that a run of that status has.
+
+        Returns
+        -------
+        bool
+        """
+        if None in row or any(row.get(c) is None for c in self.columns):  # too many or too few fields
+            return False
+        try:
+            sample = int(row["sample"])
+        except ValueError:
+            return False
+        if not (0 <= sample < len(self.factors) and row["controller"] in self.study.controllers
+                and row["reference"] in self.study.references and row["status"] in failures.STATUSES):
+            return False
+        if any(row[f"factor_{n}"] != repr(float(x)) for n, x in zip(self.study.spec.names, self.factors[sample])):
+            return False
+        numbers = [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["oscillation", "figure"]
+        crashed = row["status"] in failures.KINDS and failures.KINDS[row["status"]].crash
+        try:
+            values = [float(row[k]) if row[k] != "" else None for k in numbers]
+        except ValueError:
+            return False
+        if crashed:
+            return all(v is None for v in values) and row["message"] != ""
+        return all(v is not None for v in values)
+
+    def read(self) -> list[dict]:
+        """The rows in the file, without a last line cut short (an interrupted write) and without any row that is
+        not :meth:`valid`.
+
+        Returns
+        -------
+        list of dict
+        """
+        if not self.path.exists():
+            return []
+        text = self.path.read_bytes().decode("utf-8", "replace")
+        if text and not text.endswith("\n"):
+            text = text[:text.rfind("\n") + 1]  # the torn last line
+        rows = list(csv.DictReader(io.StringIO(text, newline="")))
+        return [r for r in rows if self.valid(r)]
+
     def done(self) -> dict[int, list[dict]]:
-        """The samples with all their rows in the file (a sample cut short by an interruption is not done).
+        """The samples with all their rows in the file, each row whole and this study's.
 
         Returns
         -------
         dict
             sample -> its rows.
         """
-        if not self.path.exists():
-            return {}
-        by: dict[int, list[dict]] = {}
-        with open(self.path, newline="") as f:
-            for row in csv.DictReader(f):
-                by.setdefault(int(row["sample"]), []).append(row)
-        return {k: rows for k, rows in by.items() if len(rows) == self.runs_per_sample}
+        by: dict[int, dict] = {}
+        for row in self.read():
+            by.setdefault(int(row["sample"]), {})[(row["controller"], row["reference"])] = row
+        return {k: list(rows.values()) for k, rows in by.items() if len(rows) == self.runs_per_sample}
 
     def start(self, kept: dict) -> None:
         """Rewrite the file with the rows ``kept`` (from :meth:`done`), ready to append."""
@@ -437,7 +680,7 @@ class SampleTable:
                 writer.writerow(self.format(row))
 
     def format(self, row: dict) -> dict:
-        """A result row as text: factors and criteria with repr (exact), failures with empty criteria.
+        """A result row as text: numbers with repr (exact), a crashed run's criteria empty.
 
         Returns
         -------
@@ -447,10 +690,10 @@ class SampleTable:
                "status": row["status"], "message": row["message"].replace("\n", " ")}
         for name, x in zip(self.study.spec.names, self.factors[row["sample"]]):
             out[f"factor_{name}"] = repr(float(x))
-        for w in WINDOWS:
-            for c in RUN_CRITERIA:
-                key = f"{w}_{c}"
-                out[key] = repr(float(row[key])) if key in row else ""
+        for key in [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["oscillation", "figure"]:
+            out[key] = repr(float(row[key])) if key in row else ""
+        if failures.KINDS.get(row["status"]) is not None and failures.KINDS[row["status"]].crash:
+            out["figure"] = ""
         return out
 
     def finish(self) -> list[dict]:
@@ -462,8 +705,7 @@ class SampleTable:
         """
         order = {c: i for i, c in enumerate(self.study.controllers)}
         refs = {r: i for i, r in enumerate(self.study.references)}
-        with open(self.path, newline="") as f:
-            rows = list(csv.DictReader(f))
+        rows = self.read()
         rows.sort(key=lambda r: (int(r["sample"]), order[r["controller"]], refs[r["reference"]]))
         with open(self.path, "w", newline="") as f:
             writer = csv.DictWriter(f, self.columns)
@@ -488,7 +730,7 @@ def prepare(study: Study, out: Path, resume: bool):
         raise StudyError(f"--out {out} is a file, not a folder")
     identity = study.identity()
     stamp = out / "study.json"
-    table = SampleTable(out / "samples.csv", study, draw(study.spec, study.samples, study.seed))
+    table = SampleTable(out / "samples.csv", study, draw(study.spec, study.samples, study.seed, study.design))
     done = {}
     if stamp.exists():
         try:
@@ -522,85 +764,10 @@ def _short(value) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-class Cluster:
-    """Where the tasks run: ``"none"`` in this process, ``"local"`` a LocalCluster, or a scheduler address."""
-
-    def __init__(self, scheduler: str | None, workers: int | None):
-        self.scheduler = scheduler or "local"
-        self.workers = workers or os.cpu_count() or 1
-        self.client = self._cluster = None
-
-    def __enter__(self):
-        if self.scheduler == "none":
-            return self
-        import logging
-
-        from distributed import Client, LocalCluster
-        if self.scheduler == "local":
-            # processes, one thread each: a pythonfmu FMU holds the interpreter's lock while it steps
-            self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                         dashboard_address=None, silence_logs=logging.ERROR)
-            self.client = Client(self._cluster)
-        else:
-            _reachable(self.scheduler)
-            try:
-                self.client = Client(self.scheduler, timeout="5s")
-            except (OSError, TimeoutError, ValueError) as err:
-                raise StudyError(f"--scheduler {self.scheduler}: cannot reach the Dask scheduler "
-                                 f"({type(err).__name__}: {err})") from None
-        return self
-
-    def __exit__(self, *exc):
-        if self.client is not None:
-            self.client.close()
-        if self._cluster is not None:
-            self._cluster.close()
-        return False
-
-    def results(self, tasks):
-        """Each task's rows as it completes.
-
-        Yields
-        ------
-        list of dict
-        """
-        if self.client is None:
-            for task in tasks:
-                yield run_batch(task)
-            return
-        from distributed import as_completed
-        futures = [self.client.submit(run_batch, task, pure=False, key=f"robustness-batch-{_key(task)}")
-                   for task in tasks]
-        try:
-            for future in as_completed(futures):
-                yield future.result()
-        finally:
-            for future in futures:
-                future.cancel()
-
-
-def _reachable(address: str) -> None:
-    """Refuse at once a tcp:// scheduler that nothing listens at (Dask would retry until its timeout)."""
-    import socket
-    from urllib.parse import urlsplit
-    parts = urlsplit(address if "://" in address else f"tcp://{address}")
-    if parts.scheme != "tcp" or not parts.hostname or parts.port is None:
-        return  # another protocol or no port: Dask's own connection decides
-    try:
-        socket.create_connection((parts.hostname, parts.port), timeout=5).close()
-    except OSError as err:
-        raise StudyError(f"--scheduler {address}: cannot reach the Dask scheduler ({err.strerror or err})") from None
-
-
-def _key(task: dict) -> str:
-    first = task["samples"][0][0] if task["samples"] else 0
-    digest = hashlib.sha1(json.dumps(task, sort_keys=True, default=repr).encode()).hexdigest()[:12]
-    return f"{first}-{digest}"
-
-
 def study(spec: Spec, out: Path, samples: int, seed: int = 0, engine: str = "core", fmu_dir: Path = DEFAULT_FMU_DIR,
           scheduler: str | None = None, workers: int | None = None, resume: bool = False, t_end: float = T_END,
-          batch: int = BATCH, progress=None, controllers=()) -> dict:
+          batch: int = BATCH, progress=None, controllers=(), design: str = "lhs", references=None,
+          parameters: dict | None = None) -> dict:
     """Run the study, write samples.csv, summary.json and report.md into ``out``.
 
     Returns
@@ -616,20 +783,24 @@ def study(spec: Spec, out: Path, samples: int, seed: int = 0, engine: str = "cor
         Ctrl-C: the rows of every finished batch are in samples.csv.
     """
     from .robustness_report import report, summarise
-    s = Study(spec, samples, seed, engine, Path(fmu_dir), t_end, controllers=tuple(controllers))
+    s = Study(spec, samples, seed, engine, Path(fmu_dir), t_end, controllers=tuple(controllers), design=design,
+              references=tuple(references or REFERENCES), parameters=dict(parameters or {}))
     table, done, commit = prepare(s, out, resume)
     tasks = s.tasks(table.factors, skip=done, batch=batch)
     wall = time.perf_counter()
     finished = len(done)
-    with Cluster(scheduler, workers) as cluster:
-        commit()  # the folder is written only once the study can run
-        if progress is not None:
-            progress(finished, s.samples)
-        for rows in cluster.results(tasks):
-            table.append(rows)
-            finished += len({r["sample"] for r in rows})
+    try:
+        with Cluster(scheduler, workers) as cluster:
+            commit()  # the folder is written only once the study can run
             if progress is not None:
-                progress(finished, s.samples)
+                progress(finished, s.plants)
+            for rows in cluster.completed(run_batch, tasks, "robustness-batch"):
+                table.append(rows)
+                finished += len({r["sample"] for r in rows})
+                if progress is not None:
+                    progress(finished, s.plants)
+    except ClusterError as err:
+        raise StudyError(str(err)) from None
     rows = table.finish()
     summary = summarise(s, rows)
     summary["wall_time"] = time.perf_counter() - wall

@@ -236,6 +236,7 @@ class SummarySink:
         self._limit = _spool_limit(meta)
         self._rows, self._square, self._max_error, self._max_opening, self._saturated = 0, 0.0, 0.0, 0.0, 0
         self._first = self._last = None
+        self._integral, self._last_error = 0.0, 0.0  # the trapezoidal integral of |e| (MPA), across blocks
         self._wall = float("nan")
 
     def write(self, times, rows) -> None:
@@ -249,6 +250,11 @@ class SummarySink:
         self._max_error = max(self._max_error, float(np.max(np.abs(e))))
         self._max_opening = max(self._max_opening, float(np.max(opening)))
         self._saturated += int(np.count_nonzero(opening >= self._limit * (1.0 - 1e-6)))
+        t, magnitude = np.asarray(times, dtype=float), np.abs(e)
+        if self._first is not None:  # the interval from the last block's final row
+            t, magnitude = np.concatenate(([self._last], t)), np.concatenate(([self._last_error], magnitude))
+        self._integral += float(np.trapezoid(magnitude, t)) if len(t) > 1 else 0.0
+        self._last_error = float(magnitude[-1])
         self._first = float(times[0]) if self._first is None else self._first
         self._last = float(times[-1])
 
@@ -262,8 +268,9 @@ class SummarySink:
         Returns
         -------
         dict
-            ``rms_error``, ``max_error`` [m], ``max_spool_opening`` [m], ``spool_saturated``,
-            ``saturated_fraction``, ``wall_time`` [s] and ``real_time_factor``.
+            ``rms_error``, ``max_error`` [m] (the APA of the entire run), ``mean_error`` [m] (its MPA),
+            ``max_spool_opening`` [m], ``spool_saturated``, ``saturated_fraction``, ``wall_time`` [s] and
+            ``real_time_factor``.
         """
         n = max(self._rows, 1)
         duration = (self._last - self._first) if self._rows else 0.0
@@ -271,6 +278,7 @@ class SummarySink:
         return {
             "rms_error": float(np.sqrt(self._square / n)),
             "max_error": self._max_error,
+            "mean_error": self._integral / duration if duration > 0 else float("nan"),
             "max_spool_opening": self._max_opening,
             "spool_saturated": bool(self._max_opening >= self._limit * (1.0 - 1e-6)),
             "saturated_fraction": self._saturated / n,

@@ -14,6 +14,7 @@ from hydroservo.spec import Variable, real
 
 from ..blocks import command_output, current_limit, design_model, diagnostic, measurement_inputs, reference_inputs, \
     sample_period
+from ..registry import Tunable
 
 HERE = Path(__file__).resolve().parent
 #: The run-time C every backstepping controller compiles with its own file.
@@ -58,6 +59,28 @@ def variables(gains, adapt, gamma, model_names, measurements, references, z_unit
         diagnostic("V", "1", "Lyapunov function with Table 1's design model as the true parameters (SI values; the "
                    "design mixes units; capped at 1e300)", 0.0, 1e300),
     )
+
+
+#: The search of ``cosim tune`` for every backstepping gain L (1/s): at 1 ms, L T from 0.03 to 1.2.
+GAIN_SEARCH = (30.0, 1200.0)
+#: ... and for every adaptation gain: from a thousandth to a hundred times its default, on a log scale (the
+#: defaults span 25 decades, docs/derivation.md: only a factor on each makes sense).
+ADAPTATION_SEARCH = (1e-3, 1e2)
+
+
+def tunables(gains, adapt, gamma, gamma_b=None) -> tuple[Tunable, ...]:
+    """What ``cosim tune`` searches for a backstepping design: every gain L and every adaptation gain.
+
+    Returns
+    -------
+    tuple of Tunable
+    """
+    low, high = ADAPTATION_SEARCH
+    adaptation = [(f"Gamma{j}", g) for j, g in enumerate(adapt, 1)] + [("gamma", gamma)]
+    if gamma_b is not None:
+        adaptation.append(("gamma_b", gamma_b))
+    return (*(Tunable(f"L{j}", *GAIN_SEARCH, "log") for j in range(1, len(gains) + 1)),
+            *(Tunable(name, low * value, high * value, "log") for name, value in adaptation))
 
 
 def valve_design_parameters(gamma_b: float, spool_scale: float) -> tuple[Variable, ...]:

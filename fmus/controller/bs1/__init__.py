@@ -19,6 +19,7 @@ BS1_GAMMA = 8.5e-12
 
 CONTROLLER = Controller(
     name="bs1",
+    tunable=backstepping.tunables(BS1_GAINS, BS1_ADAPT, BS1_GAMMA),
     spec=ModelSpec(
         name="BS1",
         description=("Adaptive backstepping position controller without valve dynamics (section 3 of the paper), "

@@ -23,6 +23,7 @@ BS2_SPOOL_SCALE = 3e5
 
 CONTROLLER = Controller(
     name="bs2",
+    tunable=backstepping.tunables(BS2_GAINS, BS2_ADAPT, BS2_GAMMA, BS2_GAMMA_B),
     spec=ModelSpec(
         name="BS2",
         description=("Adaptive backstepping position controller with valve dynamics (section 4 of the paper), "

@@ -11,7 +11,7 @@ from hydroservo.spec import ModelSpec, real
 from .. import backstepping
 from ..blocks import diagnostic
 from ..bs2 import BS2_ADAPT, BS2_GAINS, BS2_GAMMA, BS2_GAMMA_B, BS2_SPOOL_SCALE
-from ..registry import Controller
+from ..registry import Controller, Tunable
 
 HERE = Path(__file__).resolve().parent
 #: BS2's gains, its observer's bandwidth, the width of its smooth branch of f as a spool opening, the dead zone
@@ -25,6 +25,11 @@ BS2OF_PROJECTION = 0.5
 
 CONTROLLER = Controller(
     name="bs2of",
+    # the backstepping gains as BS2's, and its own: the observer's bandwidth, the branch width, the dead zone and
+    # the projection
+    tunable=(*backstepping.tunables(BS2OF_GAINS, BS2OF_ADAPT, BS2_GAMMA, BS2_GAMMA_B),
+             Tunable("omega_o", 200.0, 3000.0, "log"), Tunable("x_w", 1e-6, 1e-4, "log"),
+             Tunable("e_0", 1e-6, 5e-4, "log"), Tunable("projection", 0.05, 0.95)),
     spec=ModelSpec(
         name="BS2OF",
         description=("Output-feedback adaptive backstepping position controller with valve dynamics: BS2's design "

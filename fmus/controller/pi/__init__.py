@@ -7,7 +7,7 @@ from pathlib import Path
 from hydroservo.spec import ModelSpec, real
 
 from ..blocks import I_MAX, command_output, diagnostic, measurement_inputs, reference_inputs, sample_period
-from ..registry import Controller
+from ..registry import Controller, Tunable
 
 HERE = Path(__file__).resolve().parent
 #: Gains found by ``python -m fmus.controller.pi.tuning`` (docs/pi_tuning.md); tests/test_tuning.py reruns it.
@@ -15,6 +15,7 @@ PI_GAINS = {"K_p": 0.095849, "K_i": 0.0453148}
 
 CONTROLLER = Controller(
     name="pi",
+    tunable=(Tunable("K_p", 0.01, 1.0, "log"), Tunable("K_i", 1e-3, 10.0, "log")),
     spec=ModelSpec(
         name="PI",
         description="PI position controller i_v = K_p e + K_i int(e), e = y_r - y, sampled, with anti-windup",
