@@ -273,18 +273,20 @@ def library_for(spec) -> Library:
 
 
 _BUILT: dict = {}
+#: What a cached library holds beyond its model's sources (2: its generated laws listed too).
+CACHE_LAYOUT = 2
 
 
 def _built(name: str, digest: str, spec) -> Library:
     if digest in _BUILT:
         return _BUILT[digest]
     from . import sources
-    folder = cache_dir() / f"{name}-{digest[:16]}"
+    folder = cache_dir() / f"{name}-{digest[:16]}-{CACHE_LAYOUT}"
     path = folder / f"lib{name.lower()}.so"
     if not path.is_file():
         tmp = cache_dir() / f".{name}-{digest[:16]}.{os.getpid()}.tmp"
         shutil.rmtree(tmp, ignore_errors=True)
-        files = sources.model_sources(spec, digests=True)
+        files = sources.model_sources(spec, laws=sources.laws_of([spec]), digests=True)  # its laws for the tests
         c_files = sources.write_sources(tmp / "sources", files)
         sources.compile_library(tmp / "sources", c_files, tmp / path.name, sources.PLATFORMS["linux64"],
                                 flags=("-fvisibility=default",))

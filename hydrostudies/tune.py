@@ -276,11 +276,15 @@ def tune(tuning: Tuning, out: Path, scheduler: str | None = None, workers: int |
     except ClusterError as err:
         raise TuneError(str(err)) from None
     try:
+        def values_at(u):
+            # the registered defaults exactly (the optimiser's scaling may move them by an ulp), else the point's
+            return dict(defaults) if np.allclose(u, x0, rtol=0.0, atol=1e-12) else space.values(u)
+
         def mapper(_, candidates):
             points = [np.asarray(u, dtype=float) for u in candidates]
-            results = cluster.map(evaluate, [tuning.task(space.values(u), loops) for u in points], "tune")
+            results = cluster.map(evaluate, [tuning.task(values_at(u), loops) for u in points], "tune")
             for u, result in zip(points, results):
-                history.append({"values": space.values(u), "objective": result["objective"],
+                history.append({"values": values_at(u), "objective": result["objective"],
                                 "feasible": result["feasible"], "failed": result["failed"]})
                 if progress is not None:
                     progress(len(history), tuning.generations * POPULATION)
@@ -288,7 +292,8 @@ def tune(tuning: Tuning, out: Path, scheduler: str | None = None, workers: int |
 
         dimension = len(space.tunables)
         init = qmc.LatinHypercube(d=dimension, seed=tuning.seed).random(POPULATION)
-        x0 = space.unit(space.defaults())
+        defaults = space.defaults()
+        x0 = space.unit(defaults)
         init[0] = x0  # evaluated first; scipy puts x0 first as well
         differential_evolution(lambda u: 0.0, [(0.0, 1.0)] * dimension, maxiter=tuning.generations - 1,
                                popsize=POPULATION, init=init, x0=x0, seed=tuning.seed, polish=False,
@@ -297,7 +302,7 @@ def tune(tuning: Tuning, out: Path, scheduler: str | None = None, workers: int |
         history = history[:tuning.generations * POPULATION]
         best = min(range(len(history)), key=lambda k: (not history[k]["feasible"], history[k]["objective"]
                                                       if history[k]["feasible"] else history[k]["failed"], k))
-        defaults, tuned = space.defaults(), history[best]["values"]
+        tuned = history[best]["values"]
         checks = {}
         for name, (plants_, references) in {"held_out_plants": (held_out, benchmark),
                                             "held_out_references": ([(0, None)], HELD_OUT)}.items():

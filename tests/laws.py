@@ -31,6 +31,13 @@ def load(text: str, name: str):
     return tuple(functions)
 
 
+def current(model: str, **kwargs) -> Instance:
+    """An instance of ``model`` as its sources are now (not as the installed package's library was built)."""
+    import fmus
+    from hydroservo.core import library_for
+    return Instance(model, lib=library_for(fmus.spec(model)), **kwargs)
+
+
 def design_parameters(controller: str) -> tuple[list[float], float]:
     """(theta, b) of the design model with Table 1's values, as the controller's core computes them.
 
@@ -38,7 +45,7 @@ def design_parameters(controller: str) -> tuple[list[float], float]:
     BS2's b is for its scaled spool coordinate.
     """
     t1 = default_plant_parameters()
-    c = Instance(controller)
+    c = current(controller)
     model = {v.name: t1[v.name] for v in c.info.of("parameter") if v.description.startswith("controller model")}
     c.start(parameters=model)
     n = 4 if controller == "BS1" else 6
@@ -51,10 +58,11 @@ def compiled_and_rendered_agree(name: str, cases: int = 100, seed: int = 5) -> N
     floats, bit for bit, at random gains and inputs."""
     import random
 
-    from hydroservo.core import Law
+    from hydroservo.core import Law, library_for
     functions = load(source(name), name)
     constants_fn, rendered = functions[0], functions[1:]
-    compiled = [Law(name)] + [Law(f"{name}_{key}") for key in sorted(law(name).extra)]
+    lib = library_for(law(name).model)  # the law as its sources are now
+    compiled = [Law(name, lib)] + [Law(f"{name}_{key}", lib) for key in sorted(law(name).extra)]
     rng = random.Random(seed)
     for _ in range(cases):
         gains = [rng.uniform(0.1, 400.0) for _ in compiled[0].gains]

@@ -65,16 +65,16 @@ def residuals_at_valid_points(residual, random_point, rng, n: int) -> list:
     return found
 
 
-def valve_design_residual(run, state, gains, theta, b, f, delta=0):
+def valve_design_residual(run, state, gains, theta, b, f, delta=0, delta_p=0):
     """The identity's residual for a design with valve dynamics (BS2, BS2OF) at ``state``.
 
     ``run(state)`` returns the law's outputs (u, z1..z5, the six theta_hat rates, b_hat's and
     lambda_hat's); the plant is the design model with the true ``theta``, ``b``, ``f`` (and the
-    disturbance ``delta`` in x2').
+    disturbances ``delta`` in x2' and ``delta_p`` in x3').
     """
     out, x, th = run(state), state, theta
     field = {"x1": x["x2"], "x2": x["x3"] + th[0] * x["x1"] + th[1] * x["x2"] + delta,
-             "x3": b * f * x["x4"] + th[2] * x["x2"] + th[3] * x["x3"], "x4": x["x5"],
+             "x3": b * f * x["x4"] + th[2] * x["x2"] + th[3] * x["x3"] + delta_p, "x4": x["x5"],
              "x5": out[0] + th[4] * x["x4"] + th[5] * x["x5"],
              **{f"theta_hat{j + 1}": out[6 + j] for j in range(6)}, "b_hat": out[12], "lambda_hat": out[13],
              **{f"yr{k}": x[f"yr{k + 1}"] for k in range(5)}}

@@ -6,7 +6,6 @@ import random
 import mpmath as mp
 import numpy as np
 import pytest
-import sympy as sp
 
 import laws
 import lyapunov
@@ -20,7 +19,7 @@ SOURCE = laws.source("bs2of_law")
 THETA0, B0 = laws.design_parameters("BS2")
 N_POINTS = 200
 VARS = ["x1", "x2", "x3", "x4", "x5"] + [f"theta_hat{j}" for j in range(1, 7)] + ["b_hat", "lambda_hat"] + \
-    [f"yr{k}" for k in range(6)] + ["delta"]
+    [f"yr{k}" for k in range(6)] + ["delta", "delta_p"]
 
 
 def random_point(rng: random.Random):
@@ -31,7 +30,7 @@ def random_point(rng: random.Random):
     b = mp.mpf(B0) * u(0.7, 1.3)
     state = {"x1": u(-0.05, 0.05), "x2": u(-0.5, 0.5), "x3": u(-150, 150), "x4": scale * u(-4e-3, 4e-3),
              "x5": scale * u(-0.3, 0.3), "b_hat": b * u(0.6, 1.4), "lambda_hat": u(0.6, 1.4) / b,
-             "delta": u(-10, 10), **{f"yr{k}": u(-1, 1) * 10 ** (k - 1.3) for k in range(6)}}
+             "delta": u(-10, 10), "delta_p": u(-3e3, 3e3), **{f"yr{k}": u(-1, 1) * 10 ** (k - 1.3) for k in range(6)}}
     for j, t in enumerate(theta):
         state[f"theta_hat{j + 1}"] = t * u(0.6, 1.4)
     gains = {**{f"L{k}": u(20, 400) for k in range(1, 6)}, **{f"Gamma{j}": mp.mpf(10) ** u(-3, 4) for j in range(1, 7)},
@@ -57,7 +56,8 @@ def identity_residual(fns, state, gains, plant):
     if plant["p"] - plant["m_over_a"] * abs(state["x3"]) < 0.05 * plant["p"]:
         return None
     run = lambda st: law(*(st[k] for k in VARS), f_of(st), smooth_of(st), *consts)  # noqa: E731
-    return lyapunov.valve_design_residual(run, state, gains, plant["theta"], plant["b"], f_of(state), delta=state["delta"])
+    return lyapunov.valve_design_residual(run, state, gains, plant["theta"], plant["b"], f_of(state), delta=state["delta"],
+                                          delta_p=state["delta_p"])
 
 
 def _points(n, seed):
@@ -101,71 +101,125 @@ def test_c_law_computes_the_same_numbers_as_its_proven_rendering():
     laws.compiled_and_rendered_agree("bs2of_law", cases=100)
 
 
-# -- the observer --------------------------------------------------------------------------------
+# -- the observers ---------------------------------------------------------------------------------
 
-def _observer_gains():
-    """The current estimator's gains that put its three error poles at z0, solved by sympy."""
-    T, z0, z, k1, k2, k3 = sp.symbols("T z0 z k1 k2 k3")
-    F = sp.Matrix([[1, T, T ** 2 / 2], [0, 1, T], [0, 0, 1]])
-    H = sp.Matrix([[1, 0, 0]])
-    K = sp.Matrix([k1, k2, k3])
-    poly = sp.expand((z * sp.eye(3) - (sp.eye(3) - K * H) * F).det())
-    target = sp.expand((z - z0) ** 3)
-    solution = sp.solve([sp.Eq(poly.coeff(z, i), target.coeff(z, i)) for i in range(3)], [k1, k2, k3])
-    return sp.lambdify((T, z0), [solution[k1], solution[k2], solution[k3]]), F, H
+def _expm_blocks(a: np.ndarray, n: int):
+    """F and G of x+ = F x + G w over one sample of x' = A x + B w, w held: exp of the block matrix [[A, B], 0]."""
+    from scipy.linalg import expm
+    e = expm(a)
+    return e[:n, :n], e[:n, n:]
 
 
-def _error_matrix(k, T):
-    F = np.array([[1, T, T * T / 2], [0, 1, T], [0, 0, 1]])
-    return (np.eye(3) - np.outer(k, [1, 0, 0])) @ F
+def _ackermann(F: np.ndarray, roots) -> np.ndarray:
+    """The current estimator's gains k: (I - k h) F with eigenvalues ``roots``, h = (1, 0, ...)."""
+    n = len(F)
+    o = np.array([np.linalg.matrix_power(F, j)[0] for j in range(1, n + 1)])
+    alpha = np.poly(roots)  # highest power first
+    a_of_f = sum(c * np.linalg.matrix_power(F, n - j) for j, c in enumerate(alpha))
+    return a_of_f @ np.linalg.solve(o, np.eye(n)[-1])
+
+
+def _design(c):
+    T = c.get("T_s")
+    th = [c.get(f"theta_hat{j}") for j in range(1, 7)]
+    b_hat = c.get("lambda_hat") ** -1
+    return T, th, b_hat
+
+
+def _mechanics(c):
+    T, th, _ = _design(c)
+    a = np.zeros((4, 4))
+    a[0, 1], a[1, 0], a[1, 1], a[1, 2], a[1, 3] = T, th[0] * T, th[1] * T, T, T
+    return _expm_blocks(a, 3)
+
+
+def _valve(c):
+    T, th, b_hat = _design(c)
+    c0 = b_hat * math.sqrt(c.get("p_s"))
+    a = np.zeros((6, 6))
+    a[0, 0], a[0, 1], a[0, 3], a[0, 5] = th[3] * T, c0 * T, T, T
+    a[1, 2], a[2, 1], a[2, 2], a[2, 4] = T, th[4] * T, th[5] * T, T
+    return _expm_blocks(a, 4), c0
 
 
 @pytest.mark.parametrize("omega_o, T", [(1000.0, 1e-3), (300.0, 1e-3), (2000.0, 2e-4)])
-def test_observer_error_decays_with_its_three_poles_at_exp_minus_omega_o_t(omega_o, T):
-    gains, _, _ = _observer_gains()
-    z0 = math.exp(-omega_o * T)
-    k = np.array(gains(T, z0), dtype=float)
-    eigenvalues = np.linalg.eigvals(_error_matrix(k, T))
-    assert np.allclose(eigenvalues, z0, atol=2e-4 * (1 + z0))  # a triple root: computed to ~ eps^(1/3)
-    start = np.array([1e-3, 0.1, 10.0])
-    e = start.copy()
-    for _ in range(int(round(20.0 / (omega_o * T)))):  # twenty time constants 1/omega_o
-        e = _error_matrix(k, T) @ e
-    assert np.abs(e / start).max() < 1e-3
-    for j in range(3):  # a flipped sign in one gain and the error grows
-        mutated = k.copy()
-        mutated[j] = -mutated[j]
-        assert np.abs(np.linalg.eigvals(_error_matrix(mutated, T))).max() > 1.0
-
-
-def test_the_core_runs_that_observer():
-    """BS2OF's velocity and disturbance estimates, fed a position record, are those of the sympy-derived observer."""
-    gains, _, _ = _observer_gains()
-    c = Instance("BS2OF", parameters={**{f"Gamma{j}": 0.0 for j in range(1, 7)}, "gamma": 0.0, "gamma_b": 0.0})
+def test_the_implemented_observer_of_the_mechanics_has_its_three_poles_at_exp_minus_omega_o_t(omega_o, T):
+    """Black box: the free response of the core's estimates (no adaptation, no pressure), fitted by a third-order
+    recurrence, has the characteristic roots of the error map e+ = (I - k h) F e, all at exp(-omega_o T)."""
+    c = laws.current("BS2OF", parameters={"omega_o": omega_o, "T_s": T, "projection": 0.0})
     c.start()
-    T, omega_o = c.get("T_s"), c.get("omega_o")
-    k = np.array(gains(T, math.exp(-omega_o * T)), dtype=float)
-    theta1, theta2 = c.get("theta_hat1"), c.get("theta_hat2")
-    m_over_a = c.get("M") / c.get("A")
+    series = []
+    for n in range(60):
+        c.set("y_m", 1e-3 if n == 0 else 0.0)  # the first sample starts the estimate at 1 mm: an initial error
+        c.set("p_L_m", 0.0)
+        c.do_step(n * T, T)
+        series.append((c.get("v_hat"), c.get("delta_hat")))
+    rows, rhs = [], []
+    for sig in np.array(series).T:
+        sig = sig / np.abs(sig).max()
+        for k in range(1, 25):
+            rows.append(sig[k:k + 3])
+            rhs.append(sig[k + 3])
+    coefficients = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)[0]
+    roots = np.roots(np.concatenate(([1.0], -coefficients[::-1])))
+    z0 = math.exp(-omega_o * T)
+    assert np.allclose(roots, z0, atol=3e-3), (roots, z0)  # a triple root: its computation is ill-conditioned
+    F, _ = _mechanics(c)
+    k = _ackermann(F, [z0] * 3)
+    assert np.allclose(np.linalg.eigvals((np.eye(3) - np.outer(k, [1, 0, 0])) @ F), z0, atol=1e-4)
+
+
+def test_the_core_runs_those_observers_and_their_poles_are_where_the_parameters_put_them():
+    """The core's estimates of velocity, disturbance, spool and unexplained flow, fed position and pressure records
+    (no adaptation), are those of the observers written out here from their design; their error maps have the poles
+    exp(-omega_o T) (three), exp(-omega_p T) (two) and exp(-omega_s T) (two)."""
+    c = laws.current("BS2OF", parameters={**{f"Gamma{j}": 0.0 for j in range(1, 7)}, "gamma": 0.0, "gamma_b": 0.0,
+                                          "projection": 0.0, "x_w": 0.1})
+    c.start()
+    T, th, b_hat = _design(c)
+    (Fm, Gm), ((Fv, Gv), c0) = _mechanics(c), _valve(c)
+    km = _ackermann(Fm, [math.exp(-c.get("omega_o") * T)] * 3)
+    zp, zs = math.exp(-c.get("omega_p") * T), math.exp(-c.get("omega_s") * T)
+    kv = _ackermann(Fv, [zp, zp, zs, zs])
+    for F, k, roots in ((Fm, km, [math.exp(-c.get("omega_o") * T)] * 3), (Fv, kv, [zp, zp, zs, zs])):
+        h = np.eye(len(F))[0]
+        assert np.allclose(np.sort(np.abs(np.linalg.eigvals((np.eye(len(F)) - np.outer(k, h)) @ F))), np.sort(roots),
+                           atol=1e-3)
+    for j in range(3):  # a flipped sign in one gain of the mechanics' observer and its error grows
+        mutated = km.copy()
+        mutated[j] = -mutated[j]
+        assert np.abs(np.linalg.eigvals((np.eye(3) - np.outer(mutated, [1, 0, 0])) @ Fm)).max() > 1.0
+    m_over_a, scale = c.get("M") / c.get("A"), c.get("spool_scale")
+    current_per_u = 1.0 / (scale * c.get("omega_v") ** 2 * c.get("K_v"))
     rng = np.random.default_rng(3)
-    ys = 0.01 * np.sin(2 * np.pi * 1.3 * T * np.arange(400)) + 1e-6 * rng.standard_normal(400)
-    ps = 2e6 * np.cos(2 * np.pi * 0.7 * T * np.arange(400))
+    n_samples = 400
+    ys = 0.01 * np.sin(2 * np.pi * 1.3 * T * np.arange(n_samples)) + 1e-6 * rng.standard_normal(n_samples)
+    ps = 2e6 * np.cos(2 * np.pi * 0.7 * T * np.arange(n_samples)) + 5e3 * rng.standard_normal(n_samples)
     ours, mine = [], []
-    xi, accel = None, 0.0
+    m = v = None
+    x3_prev = command = 0.0
     for n, (y, p) in enumerate(zip(ys, ps)):
         c.set("y_m", y)
         c.set("p_L_m", p)
         c.do_step(n * T, T)
-        ours.append((c.get("v_hat"), c.get("delta_hat")))
-        if xi is None:
-            xi = np.array([y, 0.0, 0.0])
+        ours.append((c.get("v_hat"), c.get("delta_hat"), c.get("x_v_hat"), c.get("delta_p_hat")))
+        if m is None:
+            m, v = np.array([y, 0.0, 0.0]), np.array([p / m_over_a, 0.0, 0.0, 0.0])
         else:
-            a = accel + xi[2]
-            predicted = np.array([xi[0] + T * xi[1] + 0.5 * T * T * a, xi[1] + T * a, xi[2]])
-            xi = predicted + k * (y - predicted[0])
-        accel = p / m_over_a + theta1 * xi[0] + theta2 * xi[1]
-        mine.append((xi[1], xi[2]))
-    assert np.allclose(np.array(ours), np.array(mine), rtol=1e-9, atol=1e-12)
+            f = math.sqrt(c.get("p_s"))  # x_w = 0.1 m: the branch S is within 1e-4 of 0
+            w3 = th[2] * m[1] + (b_hat * f - c0) * v[1]
+            w5 = command / current_per_u
+            predicted = Fv @ v + Gv @ np.array([w5, w3])
+            v = predicted + kv * (p / m_over_a - predicted[0])
+            predicted = Fm @ m + Gm[:, 0] * x3_prev
+            m = predicted + km * (y - predicted[0])
+        x3_prev, command = p / m_over_a, c.get("i_v")
+        mine.append((m[1], m[2], v[1] / scale, v[3]))
+    ours, mine = np.array(ours), np.array(mine)
+    # the valve's within 3e-3 and 1e-2: the branch S (about 1e-4 here, not an output) moves f and the flow a
+    # little, and delta_p_hat integrates that
+    for j, tolerance in enumerate((1e-6, 1e-6, 3e-3, 1e-2)):
+        assert np.abs(ours[:, j] - mine[:, j]).max() < tolerance * np.abs(mine[:, j]).max(), j
 
 
 # -- on the realistic plant ------------------------------------------------------------------------
@@ -178,12 +232,12 @@ def _mpa(rec):
     return criteria.run_criteria(criteria.Run(rec.time, rec["y_r"] - rec["y"], rec["x_v"], spool_limit(rec)), 0.0)["MPA"]
 
 
-def test_the_spool_estimate_is_the_plants_spool():
-    """The valve model driven by the command reproduces the spool: its parameters are the plant's (section 5.1)."""
+def test_the_spool_estimate_follows_the_plants_spool():
+    """The spool estimate, the design's valve (faster and less damped than the plant's) corrected by the measured
+    pressure, stays within a tenth of the spool's travel on the run."""
     rec = _run("bs2of", "step")
-    assert np.abs(rec["x_v_hat"] - rec["x_v"]).max() < 1e-8
-    assert np.abs(rec["v_v_hat"] - rec["v_v"]).max() < 1e-5
-    assert np.abs(rec["x_v"]).max() > 1e-4
+    travel = np.abs(rec["x_v"]).max()
+    assert np.abs(rec["x_v_hat"] - rec["x_v"]).max() < 0.1 * travel
 
 
 @pytest.mark.parametrize("reference", ["sine", "step"])

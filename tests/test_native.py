@@ -90,8 +90,8 @@ def test_fmusim_runs_every_native_fmu_without_python_and_agrees_with_our_master(
     for j, variable in enumerate(outputs):
         scale = max(np.max(np.abs(ours[:, j])), 1e-300)
         # fmusim's CSV keeps 16 digits, so the inputs read back differ from those it applied in the last
-        # digit; BS2OF's observer amplifies that to 2e-12 of its command
-        assert np.max(np.abs(ours[:, j] - theirs[variable])) <= 1e-11 * scale, variable
+        # digit; BS2OF's observers amplify that to 1.3e-11 of its z5 (the valve observer differentiates the pressure)
+        assert np.max(np.abs(ours[:, j] - theirs[variable])) <= 1e-10 * scale, variable
     assert np.ptp(ours, axis=0).max() > 0  # the outputs move
 
 

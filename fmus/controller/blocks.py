@@ -84,19 +84,29 @@ def current_limit() -> Variable:
     return real("i_max", "parameter", "A", "output limit: the current of the 5 mm spool limit", I_MAX, 1e-6, 1.0)
 
 
-def design_model(names) -> list[Variable]:
+def design_model(names, chosen=None) -> list[Variable]:
     """The controller's model parameters ``names``: section 5.1's uncertain values, the plant's ranges.
+
+    Parameters
+    ----------
+    chosen : dict, optional
+        name -> (value, why): a design's own choice for a parameter instead of section 5.1's.
 
     Returns
     -------
     list of Variable
     """
     star = plant.controller_model_parameters()
+    chosen = chosen or {}
     out = []
     for name in names:
         factor = UNCERTAINTY_FACTORS.get(name)
         note = f" ({factor:g} x Table 1, section 5.1)" if factor else " (Table 1)"
-        out.append(plant.physical(name, f"controller model: {plant.PHYSICAL[name][3]}{note}", star[name]))
+        value = star[name]
+        if name in chosen:
+            value, why = chosen[name]
+            note = f" ({why})"
+        out.append(plant.physical(name, f"controller model: {plant.PHYSICAL[name][3]}{note}", value))
     return out
 
 

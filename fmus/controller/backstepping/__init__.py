@@ -29,7 +29,7 @@ VALVE_MODEL = MODEL + ("omega_v", "D")
 
 
 def variables(gains, adapt, gamma, model_names, measurements, references, z_units, lambda_unit,
-              extra_parameters=(), extra_outputs=()) -> tuple[Variable, ...]:
+              extra_parameters=(), extra_outputs=(), chosen=None, v_description=None) -> tuple[Variable, ...]:
     """A backstepping design's variables: sample period, gains L and Gamma, design model, limits, inputs, outputs.
 
     Returns
@@ -43,7 +43,7 @@ def variables(gains, adapt, gamma, model_names, measurements, references, z_unit
         *(real(f"Gamma{j}", "parameter", "1", f"adaptation gain of theta_hat{j} (SI values; the design mixes units, "
                "see docs/derivation.md)", g, 0.0, 1e20) for j, g in enumerate(adapt, start=1)),
         real("gamma", "parameter", "1", "adaptation gain of lambda_hat (SI values)", gamma, 0.0, 1e20),
-        *design_model(model_names),
+        *design_model(model_names, chosen),
         current_limit(),
         real("f_guard", "parameter", "1", "the argument of f = sqrt(p_s - s p_L) is kept >= f_guard p_s", 0.01,
              1e-6, 0.99),
@@ -56,8 +56,8 @@ def variables(gains, adapt, gamma, model_names, measurements, references, z_unit
           for j in range(1, len(adapt) + 1)),
         *extra_outputs,
         diagnostic("lambda_hat", lambda_unit, "estimate of lambda = 1/b"),
-        diagnostic("V", "1", "Lyapunov function with Table 1's design model as the true parameters (SI values; the "
-                   "design mixes units; capped at 1e300)", 0.0, 1e300),
+        diagnostic("V", "1", v_description or "Lyapunov function with Table 1's design model as the true parameters "
+                   "(SI values; the design mixes units; capped at 1e300)", 0.0, 1e300),
     )
 
 

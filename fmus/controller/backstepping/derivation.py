@@ -94,6 +94,7 @@ class Design:
     w: sp.Expr = None            # BS2OF: the argument of S
     width: sp.Symbol = None      # BS2OF: the width of S
     delta: sp.Symbol = None      # BS2OF: the estimated disturbance acceleration in x2' (constant in the design)
+    delta_p: sp.Symbol = None    # BS2OF: the estimated unexplained rate in x3' (leakage, supply; constant likewise)
 
     def lyapunov(self):
         """V = z'z/2 + theta~' Gamma^-1 theta~/2 + the estimate terms (see each design).
@@ -278,8 +279,8 @@ def valve_steps(d: Design, model: dict, u) -> Design:
 def valve_design(name: str, smooth: bool) -> Design:
     """The symbols and model (41)-(45) of a design with valve dynamics, derived by :func:`valve_steps`.
 
-    ``smooth`` (BS2OF): the disturbance term delta in x2' and the smooth branch S of f, instead of
-    the branch s = +-1 of BS2.
+    ``smooth`` (BS2OF): the disturbance terms delta in x2' and delta_p in x3' and the smooth branch S of
+    f, instead of the branch s = +-1 of BS2.
 
     Returns
     -------
@@ -296,15 +297,15 @@ def valve_design(name: str, smooth: bool) -> Design:
     estimates = {"b_hat": (b_hat, b, 1 / gamma_b), "lambda_hat": (lam_hat, 1 / b, b / gamma)}
     if smooth:
         width = sp.Symbol("width", positive=True)
-        branch, delta = sp.symbols("S delta", real=True)
+        branch, delta, delta_p = sp.symbols("S delta delta_p", real=True)
         d = Design(name, x, theta, theta_hat, refs, gains, adapt, gamma, b, f, sp.Integer(1), m_over_a,
-                   estimates=estimates, gamma_b=gamma_b, smooth=branch, width=width, delta=delta)
+                   estimates=estimates, gamma_b=gamma_b, smooth=branch, width=width, delta=delta, delta_p=delta_p)
     else:
-        delta = 0
+        delta = delta_p = 0
         d = Design(name, x, theta, theta_hat, refs, gains, adapt, gamma, b, f, sp.Symbol("s", real=True),
                    m_over_a, estimates=estimates, gamma_b=gamma_b)
     x1, x2, x3, x4, x5 = x
     phi2, phi3, phi5 = [x1, x2, 0, 0, 0, 0], [0, 0, x2, x3, 0, 0], [0, 0, 0, 0, x4, x5]
-    model = {x1: x2, x2: x3 + dot(phi2, theta) + delta, x3: b * f * x4 + dot(phi3, theta), x4: x5,
+    model = {x1: x2, x2: x3 + dot(phi2, theta) + delta, x3: b * f * x4 + dot(phi3, theta) + delta_p, x4: x5,
              x5: u + dot(phi5, theta)}
     return valve_steps(d, model, u)

@@ -1,0 +1,144 @@
+"""Equal-budget tuning: the registry's space, the defaults evaluated first and never beaten by the result, the same
+bytes on any number of workers, a controller of a test tuned with nothing else touched, parameter files that
+every command applies and checks, and the comparison of published and tuned gains."""
+import dataclasses
+import json
+import math
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmus.controller import CONTROLLERS, Tunable, register, unregister
+from hydrostudies import cli
+from hydrostudies.parameter_files import read_values
+from hydrostudies.tune import POPULATION, Space, Tuning, TuneError, score, tune
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = 2.0  # s per run
+
+
+def test_every_controller_declares_its_space_and_the_unit_cube_maps_both_ways():
+    for name, c in CONTROLLERS.items():
+        space = Space(name)
+        assert c.tunable, name
+        defaults = space.defaults()
+        u = space.unit(defaults)
+        assert np.all((0 <= u) & (u <= 1)) and space.values(u) == pytest.approx(defaults, rel=1e-12)
+    bs2of = {t.name for t in CONTROLLERS["bs2of"].tunable}
+    assert {"L1", "L5", "Gamma1", "gamma", "omega_o", "x_w", "e_0", "projection"} <= bs2of
+    assert {t.name: t.scale for t in CONTROLLERS["pi"].tunable} == {"K_p": "log", "K_i": "log"}
+
+
+def test_a_failed_run_makes_a_candidate_infeasible_and_worse_than_any_feasible_one():
+    ok = [{"label": "sine", "status": "ok", "value": 2e-4}, {"label": "step", "status": "ok", "value": 1e-4}]
+    assert score(ok, robust=False) == pytest.approx({"objective": 1.5e-4, "feasible": True, "failed": 0.0,
+                                                     "penalised": 1.5e-4})
+    bad = [ok[0], {"label": "step", "status": "limit_cycle", "value": 1e-5}]
+    s = score(bad, robust=False)
+    assert s["objective"] == math.inf and not s["feasible"] and s["penalised"] == 1.5
+    plants = [{"label": "sine", "status": "ok", "value": v} for v in np.linspace(1e-4, 1e-3, 10)]
+    assert score(plants, robust=True)["objective"] == pytest.approx(9e-4)  # the 90th percentile of 10
+    plants[-1] = dict(plants[-1], status="diverged")
+    assert score(plants, robust=True)["objective"] == pytest.approx(9e-4)  # 1 of 10 failed: still feasible
+    plants[-2] = dict(plants[-2], status="tracking_lost")
+    assert score(plants, robust=True)["objective"] == math.inf  # the 90th percentile falls among the failures
+
+
+@pytest.mark.parametrize("kwargs, culprit", [
+    (dict(controller="nope"), "--controller 'nope'"),
+    (dict(controller="pi", objective="RMS"), "--objective 'RMS'"),
+    (dict(controller="pi", budget=POPULATION - 1), "--budget"),
+    (dict(controller="pi", plants=-1), "--plants"),
+])
+def test_a_bad_tuning_is_refused_naming_the_option(kwargs, culprit):
+    with pytest.raises(TuneError, match=culprit):
+        Tuning(**kwargs)
+
+
+def test_the_same_seed_and_budget_give_the_same_bytes_on_any_number_of_workers(tmp_path):
+    tuning = Tuning("pi", budget=2 * POPULATION, plants=2, seed=4, t_end=SHORT)
+    serial = tune(tuning, tmp_path / "serial", scheduler="none")
+    tune(tuning, tmp_path / "dask", workers=2)
+    for name in ("pi.toml", "pi.json", "pi_convergence.png"):
+        assert (tmp_path / "serial" / name).read_bytes() == (tmp_path / "dask" / name).read_bytes(), name
+    assert serial["history"][0]["values"] == Space("pi").defaults()  # the defaults first
+    assert len(serial["history"]) == 2 * POPULATION == serial["evaluations"]
+    assert serial["objective_tuned"] <= serial["objective_default"] or not math.isfinite(serial["objective_default"])
+    assert set(serial["checks"]) == {"held_out_plants", "held_out_references"}
+    assert read_values(tmp_path / "serial" / "pi.toml") == {"PI": serial["tuned"]}
+    stored = json.loads((tmp_path / "serial" / "pi.json").read_text())
+    assert {"seed", "budget", "space", "history", "objective_default", "objective_tuned"} <= set(stored)
+
+
+def git_status() -> str:
+    return subprocess.run(["git", "status", "--porcelain", "--untracked-files=all"], cwd=ROOT, capture_output=True,
+                          text=True).stdout
+
+
+def test_a_controller_defined_in_a_test_is_tuned_with_nothing_else_touched(tmp_path):
+    from test_registry import p_controller
+    before = git_status()
+    entry = register(dataclasses.replace(p_controller(tmp_path / "p"), tunable=(Tunable("K_p", 0.02, 2.0, "log"),)))
+    try:
+        result = tune(Tuning("p", budget=POPULATION, t_end=SHORT), tmp_path / "out", scheduler="none")
+    finally:
+        unregister(entry.name)
+    assert result["history"][0]["values"] == {"K_p": 0.1} and len(result["history"]) == POPULATION
+    finite = [h["objective"] for h in result["history"] if h["feasible"]]
+    assert finite and result["objective_tuned"] == min(finite)
+    assert read_values(tmp_path / "out" / "p.toml") == {"P": result["tuned"]}
+    assert git_status() == before
+
+
+def test_parameter_files_are_applied_and_checked_by_every_command(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "gains.toml").write_text("[PI]\nK_p = 0.2\nK_i = 0.5\n")
+    assert cli.main(["run", "--controller", "pi", "--reference", "step", "--t-end", "1", "--engine", "core",
+                     "--params", "gains.toml", "--out", "run"]) == 0
+    meta = json.loads((tmp_path / "run" / "pi_step.json").read_text())
+    assert meta["scenario"]["parameters"]["PI"] == {"K_p": 0.2, "K_i": 0.5}
+    capsys.readouterr()
+    for text, culprit in (("[PI]\nK_p = 5000.0\n", "--params bad.toml: PI.K_p = 5000.0: 5000.0 A/m lies outside"),
+                          ("[PI]\nK_p = true\n", "--params bad.toml: PI.K_p = True must be a finite number"),
+                          ("[PI]\nKp = 0.1\n", "PI has no parameter 'Kp'"),
+                          ("[Valve]\nK = 1.0\n", "Valve"),
+                          ("[PI\n", "not valid TOML")):
+        (tmp_path / "bad.toml").write_text(text)
+        for command in (["run", "--controller", "pi", "--reference", "sine", "--engine", "core"],
+                        ["compare", "--engine", "core"], ["robustness", "--samples", "2"]):
+            status = cli.main(command + ["--params", "bad.toml"])
+            err = capsys.readouterr().err.strip().splitlines()
+            assert status == 2 and len(err) == 1 and culprit in err[0], (command, err)
+    (tmp_path / "plant.toml").write_text("[Plant]\np_s = 4e6\n")
+    assert cli.main(["robustness", "--samples", "2", "--params", "plant.toml"]) == 2
+    assert "[Plant] cannot be set here" in capsys.readouterr().err
+
+
+def test_a_robustness_study_runs_the_controllers_of_a_parameter_file(tmp_path):
+    from hydrostudies.robustness import Spec, study
+    spec = Spec.from_dict({"parameters": {"M": {"low": 0.9, "high": 1.1}}})
+    kwargs = dict(samples=2, seed=1, t_end=SHORT, scheduler="none", controllers=("pi",))
+    plain = study(spec, tmp_path / "plain", **kwargs)
+    tuned = study(spec, tmp_path / "tuned", parameters={"PI": {"K_p": 0.2, "K_i": 0.5}}, **kwargs)
+    assert plain["controllers"]["pi"]["step"]["windows"]["entire"]["MPA"]["median"] != \
+        tuned["controllers"]["pi"]["step"]["windows"]["entire"]["MPA"]["median"]
+    assert "--set PI.K_p=0.2" in tuned["worst"]["pi"]["command"]
+
+
+def test_compare_tuned_runs_published_and_tuned_and_says_what_changes(tmp_path):
+    from hydrostudies.compare import TUNED, compare
+    from hydrostudies.tune import HELD_OUT
+    t, results = compare(tmp_path, jobs_count=2, controllers=["pi", "bs1", "bs2"], engine="core",
+                         tuned={"pi": {"K_p": 0.154, "K_i": 2.8}})
+    assert f"pi{TUNED}" in t and not any(r["error"] for r in results)
+    assert t[f"pi{TUNED}"]["step"]["entire"]["APA"] < t["pi"]["step"]["entire"]["APA"]
+    held = json.loads((tmp_path / "held_out.json").read_text())
+    assert set(held) == {"pi", f"pi{TUNED}", "bs1", "bs2"} and set(held["pi"]) == set(HELD_OUT)
+    report = (tmp_path / "report.md").read_text()
+    section = report[report.index("## Tuned with an equal budget"):]
+    assert "| PI |" in section and "Ranking by MPA (entire run)" in section
+    assert section.count("published gains → tuned gains") == 1
+    assert sum(line.startswith("* BS") and "→" in line for line in section.splitlines()) == 7  # the seven claims
+    assert "On references the tuning never saw" in section
