@@ -193,7 +193,9 @@ class CoSimulation:
             get every row of every signal).
         sinks : sequence
             Objects with ``open(signals, metadata)``, ``write(times, rows)`` and
-            ``close(metadata, error)`` that receive the rows as the run goes.
+            ``close(metadata, error)`` that receive the rows as the run goes.  A sink whose
+            ``write`` returns True ends the run there (a monitor that has seen enough): the
+            recording then ends early, its metadata's ``stopped`` names the sink's class.
         progress : callable, optional
             ``progress(steps done, steps)`` between chunks.
         start : bool
@@ -223,6 +225,7 @@ class CoSimulation:
         # only what is kept grows with the run: the sinks take every row as it comes
         kept = _Columns(len(keep))
         self._written = 0  # rows final and handed to the sinks
+        self._stopped = None  # the sink that ended the run early
         wall0 = time.perf_counter()
         opened = []
         interrupt = _InterruptFlag()
@@ -230,6 +233,8 @@ class CoSimulation:
         def recording() -> Recording:
             times, data = kept.arrays()
             m = dict(meta, wall_time=time.perf_counter() - wall0, completed_steps=max(self._written - 1, 0))
+            if self._stopped:
+                m["stopped"] = self._stopped
             return Recording(times, [self.signals[j] for j in keep], data, m)
 
         try:
@@ -310,10 +315,12 @@ class CoSimulation:
             times = (t0_ns + h_ns * np.arange(k0, k0 + len(block), dtype=np.int64)) / 1e9
             kept.append(times, block[:, keep])
             for sink in sinks:
-                sink.write(times, block)
+                if sink.write(times, block) is True:
+                    self._stopped = type(sink).__name__
             self._written = k0 + len(block)
 
-        chunk = 64
+        largest_chunk = min([MAX_CHUNK] + [int(getattr(sink, "max_chunk", MAX_CHUNK)) for sink in sinks])
+        chunk = min(64, largest_chunk)
         k = 0
         rows = np.zeros((chunk + 1, n_columns))
         rows[0] = row0
@@ -341,7 +348,9 @@ class CoSimulation:
                     progress(k, n_steps)
                 if interrupt.raised:
                     raise KeyboardInterrupt
-                chunk = int(min(MAX_CHUNK, max(16, chunk * min(4.0, CHUNK_SECONDS / max(wall, 1e-6)))))
+                if self._stopped:
+                    break
+                chunk = int(min(largest_chunk, max(16, chunk * min(4.0, CHUNK_SECONDS / max(wall, 1e-6)))))
         finally:
             hand_over(rows[:1], k)  # the row of the last communication point reached
 

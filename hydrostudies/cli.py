@@ -447,16 +447,21 @@ def compare(args) -> int:
     int
         The exit status.
     """
-    from .compare import claims, compare as run_comparison
+    from .compare import _label, claims, compare as run_comparison, split_tuned
     controllers = list(CONTROLLERS)
     parameters = checked_parameters(args.params, controllers, args.engine, args.fmu_dir) if args.params else {}
     tuned = tuned_values(args.tuned, args.engine, args.fmu_dir) if args.tuned is not None else None
-    table, results = run_comparison(args.out, args.jobs, args.fmu_dir, progress=progress_bar(), engine=args.engine,
+    table, results = run_comparison(args.out, args.jobs, args.fmu_dir, progress=progress_bar(unit="runs"),
+                                    engine=args.engine,
                                     parameters=parameters, tuned=tuned)
     failed = [r for r in results if r["error"]]
-    verdicts = claims(table)
-    print(f"compared {', '.join(CONTROLLERS[c].label for c in table)} in {len(results)} runs; "
-          f"{sum(v['reproduced'] for v in verdicts)} of {len(verdicts)} claims of the paper reproduced; "
+    published, tuned_table = split_tuned(table)
+    verdicts = claims(published)
+    text = f"{sum(v['reproduced'] for v in verdicts)} of {len(verdicts)} claims of the paper reproduced"
+    if tuned_table:
+        again = claims({c: tuned_table.get(c, v) for c, v in published.items()})
+        text += f" ({sum(v['reproduced'] for v in again)} with the tuned gains)"
+    print(f"compared {', '.join(_label(c) for c in table)} in {len(results)} runs; {text}; "
           f"report: {args.out / 'report.md'}")
     for r in failed:
         print(f"error: {r['job']}: {r['error']}", file=sys.stderr)

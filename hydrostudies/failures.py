@@ -223,3 +223,42 @@ def oscillation(t, v, v_r, criteria: Criteria, period: float | None = None) -> f
     cycles = steady[:n * per].reshape(n, per)
     residual = cycles - cycles.mean(axis=0)
     return float(np.sqrt(np.mean(residual ** 2) * n / (n - 1)))
+
+
+class TrackingMonitor:
+    """A sink of the master that ends a run once its tracking is lost: |y_r - y| above ``apa`` at any sample
+    (the run's APA can then only be above it).  For searches, where a failed run counts only as failed.
+
+    ``worst`` is the largest |y_r - y| seen, ``at`` the time it first went beyond ``apa``.
+    """
+
+    max_chunk = 500  # rows at least every 0.5 s at 1 ms: a lost run ends within half a second
+
+    def __init__(self, apa: float):
+        self.apa, self.worst, self.at = apa, 0.0, math.nan
+
+    def open(self, signals, meta) -> None:
+        """Find the reference's and the position's columns."""
+        names = [s.name for s in signals]
+        self._columns = names.index("y_r"), names.index("y")
+
+    def write(self, times, rows) -> bool:
+        """Take rows; True (end the run) once tracking is lost.
+
+        Returns
+        -------
+        bool
+        """
+        rows = np.asarray(rows)
+        if len(rows) == 0:
+            return False
+        error = np.abs(rows[:, self._columns[0]] - rows[:, self._columns[1]])
+        self.worst = max(self.worst, float(error.max()))
+        if self.worst > self.apa:
+            if math.isnan(self.at):
+                self.at = float(np.asarray(times)[np.argmax(error > self.apa)])
+            return True
+        return False
+
+    def close(self, meta, error) -> None:
+        """Nothing to release."""

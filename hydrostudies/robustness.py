@@ -415,13 +415,16 @@ def run_one(task: dict, sample: int, parameters: dict, controller: dict, referen
     row = {"sample": sample, "controller": controller["name"], "reference": reference, "status": "ok",
            "figure": math.nan, "message": ""}
     used = []
+    # a search (the tuning) ends a run once it has lost tracking: a failed run counts only as failed there
+    monitor = failures.TrackingMonitor(criteria_.apa) if task.get("stop_when_lost") else None
+    sinks = [monitor] if monitor else []
     try:
         if task["engine"] == "fmu":
             used = _participants(scenario)
             recording = CoSimulation([s for _, s in used], scenario.step_size, scenario.scheme).run(
-                scenario.t_end, record=RECORDED, start=False, free=False)
+                scenario.t_end, record=RECORDED, start=False, free=False, sinks=sinks)
         else:
-            recording = scenario.run(record=RECORDED)
+            recording = scenario.run(record=RECORDED, sinks=sinks)
     except Interrupted:
         raise KeyboardInterrupt from None  # Ctrl-C stops the study; it is not the plant's failure
     except (CoSimulationError, ValueError, OSError) as err:
@@ -429,6 +432,10 @@ def run_one(task: dict, sample: int, parameters: dict, controller: dict, referen
             _PARTICIPANTS.pop(key, None)
             participant.free_instance()
         row.update(status=failures.crash_kind(str(err), controller["fmu"]), message=str(err))
+        return row
+    if recording.metadata.get("stopped"):
+        row.update(status="tracking_lost", figure=monitor.worst,
+                   message=f"tracking lost at t = {monitor.at:g} s (ended there): |y_r - y| = {monitor.worst:g} m")
         return row
     t = recording.time
     run = criteria.Run(t, recording["y_r"] - recording["y"], recording["x_v"], spool_limit(recording))

@@ -244,7 +244,7 @@ class Tuning:
         import fmus
         fmu = CONTROLLERS[self.controller].fmu
         run = {"engine": "core", "fmu_dir": "", "t_end": self.t_end, "step_size": STEP_SIZE,
-               "scheme": "gauss-seidel", "failure": failures.Criteria().as_dict(),
+               "scheme": "gauss-seidel", "failure": failures.Criteria().as_dict(), "stop_when_lost": True,
                "libraries": {name: str(library_for(fmus.spec(name)).path) for name in ("Reference", "Plant", fmu)}}
         return {"controller": self.controller, "fmu": fmu, "values": values, "loops": loops, "run": run,
                 "objective": self.objective, "robust": self.plants > 0}

@@ -134,3 +134,44 @@ def test_integers_that_are_not_integers_are_refused_before_the_fmu(fmu_dir, name
     with pytest.raises(ValueError, match=message):
         s.start(0.0, 1.0)
     s.free_instance()
+
+
+class _Enough:
+    """A monitor: ends the run once it has seen ``rows`` rows, and takes them at most ``max_chunk`` at a time."""
+
+    max_chunk = 50
+
+    def __init__(self, rows):
+        self.rows, self.seen, self.blocks = rows, 0, []
+
+    def open(self, signals, meta):
+        pass
+
+    def write(self, times, rows):
+        self.seen += len(rows)
+        self.blocks.append(len(rows))
+        return self.seen >= self.rows
+
+    def close(self, meta, error):
+        self.closed = (meta.get("stopped"), error)
+
+
+def test_a_sink_may_end_the_run_and_the_recording_keeps_what_ran(fmu_dir):
+    monitor = _Enough(120)
+    rec = pi_loop(fmu_dir, "gauss-seidel", t_end=1.0, sinks=[monitor])
+    assert rec.metadata["stopped"] == "_Enough" and monitor.closed == ("_Enough", None)
+    assert 120 <= len(rec.time) <= 121 + 50 and rec.time[-1] < 1.0
+    assert max(monitor.blocks) <= 50
+    whole = pi_loop(fmu_dir, "gauss-seidel", t_end=1.0)
+    assert np.array_equal(whole["y"][:len(rec.time)], rec["y"])  # the same run, ended early
+    assert "stopped" not in whole.metadata
+
+
+def test_the_tracking_monitor_ends_a_lost_run_within_half_a_second(fmu_dir):
+    from hydrostudies.failures import TrackingMonitor
+    monitor = TrackingMonitor(1e-3)
+    rec = pi_loop(fmu_dir, "gauss-seidel", t_end=5.0, sinks=[monitor])  # the PI lags a 50 mm sine by more than 1 mm
+    assert rec.metadata["stopped"] == "TrackingMonitor" and monitor.worst > 1e-3
+    assert rec.time[-1] <= monitor.at + 0.5 + 1e-9
+    error = np.abs(rec["y_r"] - rec["y"])
+    assert error[rec.time < monitor.at].max() <= 1e-3 < error[rec.time == monitor.at][0]

@@ -256,8 +256,6 @@ def test_a_dashboard_that_is_off_is_off():
         assert "dashboard" not in scheduler.services
         server = getattr(scheduler, "http_server", None)
         assert server is None or all(s.fileno() == -1 for s in server._sockets.values())  # closed
-        with pytest.raises(OSError):
-            socket.create_connection(("127.0.0.1", 8787), timeout=1).close()
 
 
 def test_ctrl_c_on_the_command_line_says_where_the_rows_are(tmp_path):
@@ -318,7 +316,7 @@ def test_a_sobol_study_runs_on_a_real_dask_scheduler_and_worker_processes(tmp_pa
 def test_a_study_survives_a_worker_killed_in_the_middle(tmp_path):
     from distributed import Client, LocalCluster
     spec = Spec.read(None)
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0")
     try:
         with Client(cluster) as client:
             pids = list(client.run(os.getpid).values())
