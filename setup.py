@@ -1,4 +1,5 @@
-"""Build of the two compiled parts: the core of hydroservo (every model of fmus/) and the stepper of cosim.
+"""Build of the two compiled parts: the core of hydroservo (every model of fmus/) and the stepper of cosim
+(its loop and its CSV formatter).
 
 Both are plain C libraries, loaded with ctypes; they link no libpython, so one build
 serves every Python version.  The core's sources are those :func:`hydroservo.sources.model_sources`
@@ -15,9 +16,12 @@ ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))  # the declarations and the source lists, importable without the package installed
 
 import fmus  # noqa: E402
+from cosim import shortest  # noqa: E402
 from hydroservo import sources  # noqa: E402
 
 FOLDER = Path("build") / "core-sources"
+#: The stepper's generated header (the CSV formatter's power-of-five tables, cosim/shortest.py).
+STEPPER_FOLDER = Path("build") / "stepper-sources"
 
 
 def core_sources() -> list[str]:
@@ -34,9 +38,11 @@ core = Extension(
     extra_compile_args=list(sources.FLAGS),
     libraries=["m"],
 )
+shortest.write(ROOT / STEPPER_FOLDER / "cs_pow5.h")
 stepper = Extension(
     "cosim._stepper",
-    sources=[str(Path("cosim") / "stepper.c")],
+    sources=[str(Path("cosim") / "stepper.c"), str(Path("cosim") / "format.c")],
+    include_dirs=[str(STEPPER_FOLDER)],
     extra_compile_args=list(sources.FLAGS),
 )
 

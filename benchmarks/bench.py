@@ -9,9 +9,11 @@ One run prints, on this machine:
   included) and real-time factor, best of REPEAT;
 * the native Plant FMU's cost per 1 ms step through our master, its FMI calls included:
   the PI loop minus the same loop with a Plant that computes nothing, plus that null
-  Plant's own calls;
+  Plant's own calls (per step of the loop alone: a long run less a short one, so that
+  instantiation cancels and loading is outside);
 * the FMI floor: a loop of FMUs with the same interfaces and glue that compute nothing
-  (native and pythonfmu), per step and per FMI call of the master;
+  (native and pythonfmu), per step and per FMI call of the master, measured the same way;
+* benchmarks/breakdown.py counts the instructions of each part of a step with callgrind;
 * fmusim running the native Plant for 20 s (a sine current from an input file);
 * the BS2 loop in our master beside libcosim (Jacobi, the native SSP package), as a ratio.
 
@@ -92,6 +94,37 @@ def loop_wall(participants) -> float:
     return best
 
 
+def loop_only(make, steps: int = STEPS) -> float:
+    """Best wall seconds of a run of ``steps`` communication steps, its participants loaded before the clock.
+
+    Returns
+    -------
+    float
+    """
+    best = math.inf
+    for _ in range(REPEAT):
+        simulation = CoSimulation(make(), H)
+        t0 = time.perf_counter()
+        simulation.run(steps * H, record=())
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def per_step(make, steps: int = STEPS) -> float:
+    """Wall seconds per step of the loop alone: a long run less a short one, over the steps between.
+
+    Instantiation, initialisation and the master's set-up are in both runs and cancel; loading the FMUs
+    is outside both.  (Until 2026-12-18 the floor was a whole run's wall over its steps, loading
+    included: 2.76 us per step, more than the in-process core's whole step.)
+
+    Returns
+    -------
+    float
+    """
+    short = max(steps // 20, 10)
+    return (loop_only(make, steps) - loop_only(make, short)) / (steps - short)
+
+
 def fmu_loop(folder: Path, names, stems=None):
     stems = stems or names
     return lambda: [FmuParticipant(n, folder / f"{s}.fmu") for n, s in zip(names, stems)]
@@ -126,23 +159,25 @@ def main() -> None:
             fmu_build.build_python(spec, null_python, tmp / "work")
         names = ("Reference", "PI", "Plant")
         stems = [nulls[n].name for n in names]
-        floor = {"native": loop_wall(fmu_loop(null_native, names, stems)),
-                 "python": loop_wall(fmu_loop(null_python, names, stems))}
-        print("FMI floor (the same interfaces and glue, no computation; 3 FMUs, 9 FMI calls per step):")
-        for kind, wall in floor.items():
-            print(f"  {kind:7} FMUs: {1e6 * wall / STEPS:6.2f} us per step, {1e6 * wall / STEPS / 9:6.3f} us per FMI "
+        floor = {"native": per_step(fmu_loop(null_native, names, stems)),
+                 "python": per_step(fmu_loop(null_python, names, stems))}
+        print("FMI floor (the same interfaces and glue, no computation; 3 FMUs, 9 FMI calls per step; the loop alone, "
+              "loading excluded):")
+        for kind, step in floor.items():
+            print(f"  {kind:7} FMUs: {1e6 * step:6.3f} us per step, {1e6 * step / 9:6.3f} us per FMI "
                   f"call of the master (fmi2SetReal, fmi2DoStep, fmi2GetReal)"
                   + ("; baseline 2026-12-14: 20 us per step" if kind == "python" else ""))
         # the Plant through our master: the PI loop minus the same loop with a null Plant, plus its calls
         for folder in (null_native,):
             for stem in ("Reference", "PI"):
                 (folder / f"{stem}.fmu").write_bytes((native / f"{stem}.fmu").read_bytes())
-        with_null_plant = loop_wall(lambda: [FmuParticipant("Reference", native / "Reference.fmu"),
-                                             FmuParticipant("PI", native / "PI.fmu"),
-                                             FmuParticipant("Plant", null_native / "NullPlant.fmu")])
-        plant = (walls["pi"]["native"] - with_null_plant) / STEPS + floor["native"] / STEPS / 3
-        print(f"native Plant FMU through our master: {1e6 * plant:.2f} us per 1 ms step, its 3 FMI calls included "
-              f"(target <= 3 us; baseline 2026-12-14, pythonfmu: 7.4 us)")
+        with_null_plant = per_step(lambda: [FmuParticipant("Reference", native / "Reference.fmu"),
+                                            FmuParticipant("PI", native / "PI.fmu"),
+                                            FmuParticipant("Plant", null_native / "NullPlant.fmu")])
+        pi_loop = per_step(fmu_loop(native, ("Reference", "PI", "Plant")))
+        plant = pi_loop - with_null_plant + floor["native"] / 3
+        print(f"native Plant FMU through our master: {1e6 * plant:.2f} us per 1 ms step, its 3 FMI calls included, "
+              f"loading excluded (target <= 3 us; baseline 2026-12-14, pythonfmu: 7.4 us)")
 
     fmusim = Path.home() / ".cache" / "fmusim" / "fmusim"
     if fmusim.exists():

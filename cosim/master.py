@@ -39,14 +39,13 @@ command computed at t_k is in row k; the last row repeats the held value).
 from __future__ import annotations
 
 import ctypes
-import importlib.machinery
 import signal
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 
+from . import compiled
 from .participant import STATUS, CoSimulationError, Interrupted, Participant
 from .recording import Recording, Signal
 
@@ -91,31 +90,6 @@ class _Participant(ctypes.Structure):
                 ("output_column", ctypes.c_int64), ("n_discrete", ctypes.c_int64), ("discrete_column", ctypes.c_void_p)]
 
 
-class _Failure(ctypes.Structure):
-    _fields_ = [("step", ctypes.c_int64), ("participant", ctypes.c_int64), ("call", ctypes.c_int64),
-                ("status", ctypes.c_int64)]
-
-
-def _stepper():
-    global _STEPPER
-    if _STEPPER is None:
-        here = Path(__file__).resolve().parent
-        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-            path = here / f"_stepper{suffix}"
-            if path.exists():
-                dll = ctypes.CDLL(str(path))
-                break
-        else:
-            raise FileNotFoundError(f"the compiled stepper is missing from {here} (install the package: pip install -e .)")
-        f = dll.cs_run
-        i64, p = ctypes.c_int64, ctypes.c_void_p
-        f.restype = i64
-        f.argtypes = [p, i64, i64, i64, i64, i64, i64, p, i64, p, ctypes.POINTER(_Failure), ctypes.POINTER(i64)]
-        _STEPPER = f
-    return _STEPPER
-
-
-_STEPPER = None
 #: Wall time the master aims at per chunk: short enough for progress and Ctrl-C, long enough to cost nothing.
 CHUNK_SECONDS = 0.2
 #: Most communication steps per chunk: the chunk's rows are all the master holds of a run (a few MB),
@@ -308,8 +282,8 @@ class CoSimulation:
                                            ctypes.addressof(a[2]), first, len(discrete), ctypes.addressof(a[3]))
         largest = max([len(v[0]) for v in self._wiring.values()] + [1])
         buffer = np.zeros(largest)
-        failure, completed = _Failure(), ctypes.c_int64()
-        stepper = _stepper()
+        failure, completed = compiled.Failure(), ctypes.c_int64()
+        stepper = compiled.run_function()
 
         def hand_over(block, k0):
             times = (t0_ns + h_ns * np.arange(k0, k0 + len(block), dtype=np.int64)) / 1e9

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import compiled
+
 def _lock(file) -> None:
     """An exclusive lock on an open file, or OSError if another process holds one."""
     try:
@@ -149,7 +151,7 @@ class CsvSink:
         check_writable(self.path)
         self.rows = 0
         # the CSV is locked from now until its sidecar is written: two runs on one file never mix their rows
-        self._file = open(self.path, "a", newline="")
+        self._file = open(self.path, "ab")
         try:
             _lock(self._file)
         except OSError:
@@ -163,14 +165,18 @@ class CsvSink:
         self._file.seek(0)
         self._file.truncate()
         names = column_names(self.signals)
-        self._file.write(",".join(["time [s]"] + [f"{n} [{s.unit}]" for n, s in zip(names, self.signals)]) + "\n")
+        header = ",".join(["time [s]"] + [f"{n} [{s.unit}]" for n, s in zip(names, self.signals)]) + "\n"
+        self._file.write(header.encode())
 
     def write(self, times, rows) -> None:
-        """Append rows (and flush, so that a crash keeps them)."""
-        for first in range(0, len(times), 1024):  # the text of 1024 rows at a time: memory stays small
-            block = np.column_stack([times[first:first + 1024], rows[first:first + 1024]]).tolist()
-            self._file.write("".join(",".join(map(repr, row)) + "\n" for row in block))
-            self.rows += len(block)
+        """Append rows (and flush, so that a crash keeps them).
+
+        Each number is written as Python's ``repr`` writes it (the shortest text that reads back
+        as the same double), by the compiled formatter: a tenth of the cost of ``repr``.
+        """
+        for first in range(0, len(times), 4096):  # the text of 4096 rows at a time: memory stays small
+            self._file.write(compiled.format_rows(times[first:first + 4096], rows[first:first + 4096]))
+            self.rows += len(times[first:first + 4096])
         self._file.flush()
 
     def close(self, meta, error) -> None:

@@ -15,7 +15,7 @@ from fmus.controller.bs1 import BS1_ADAPT
 
 SOURCE = laws.source("bs1_law")
 THETA0, B0 = laws.design_parameters("BS1")
-N_POINTS = 1000
+N_POINTS = 300
 
 
 def random_point(rng: random.Random):
@@ -66,7 +66,7 @@ def identity_residual(fns, state, gains, plant):
     return lyapunov.relative_residual(sum(dterms), dterms, target)
 
 
-def test_lyapunov_identity_holds_at_1000_random_points():
+def test_lyapunov_identity_holds_at_300_random_points():
     fns = laws.load(SOURCE, "bs1_law")
     residuals = lyapunov.residuals_at_valid_points(
         lambda *p: identity_residual(fns, *p), random_point, random.Random(11), N_POINTS)

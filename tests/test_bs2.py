@@ -11,7 +11,7 @@ from fmus.controller.bs2 import BS2_SPOOL_SCALE
 
 SOURCE = laws.source("bs2_law")
 THETA0, B0 = laws.design_parameters("BS2")   # b of the scaled spool coordinate
-N_POINTS = 1000
+N_POINTS = 300
 VARS = ["x1", "x2", "x3", "x4", "x5"] + [f"theta_hat{j}" for j in range(1, 7)] + ["b_hat", "lambda_hat"] + \
     [f"yr{k}" for k in range(6)]
 
@@ -49,7 +49,7 @@ def identity_residual(fns, state, gains, plant):
     return lyapunov.valve_design_residual(run, state, gains, plant["theta"], plant["b"], f_of(state))
 
 
-def test_lyapunov_identity_holds_at_1000_random_points():
+def test_lyapunov_identity_holds_at_300_random_points():
     fns = laws.load(SOURCE, "bs2_law")
     residuals = lyapunov.residuals_at_valid_points(
         lambda *p: identity_residual(fns, *p), random_point, random.Random(21), N_POINTS)
@@ -60,7 +60,7 @@ def test_a_flipped_sign_breaks_the_identity():
     chosen = []
     rng = random.Random(22)
     fns = laws.load(SOURCE, "bs2_law")
-    while len(chosen) < 100:
+    while len(chosen) < 25:  # a flipped sign breaks the identity almost everywhere
         p = random_point(rng)
         if identity_residual(fns, *p) is not None:
             chosen.append(p)

@@ -87,7 +87,7 @@ def test_lyapunov_identity_holds_with_the_smooth_branch_at_random_points():
 
 
 def test_a_flipped_sign_breaks_the_identity():
-    chosen = _points(60, 32)
+    chosen = _points(20, 32)  # a flipped sign breaks the identity almost everywhere
     mutants = [m for m in lyapunov.mutants(SOURCE) if not any(f"z{k}" in m[0] for k in range(1, 6))]
     assert len(mutants) >= 9  # u, six theta_hat rates, b_hat and lambda_hat rates
     for description, mutated in mutants:

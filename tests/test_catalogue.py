@@ -29,6 +29,9 @@ def _summary(failures, total):
 def test_every_bad_fmi_input_gets_a_named_fmi2error(built, set_name, tmp_path):
     cases = [case for model in MODELS for case in catalogue.fmu_cases(built[set_name] / f"{model}.fmu", set_name)]
     assert len(cases) > 1000
+    # each set takes every other case, the two sets between them every case once (both answer through the same
+    # core and glue checks); CI's sanitizers' job (tools/sanitizers.sh) runs every case on both sets
+    cases = cases[set_name == "python"::2]
     reports = catalogue.run_in_server(cases, TIMEOUT, tmp_path)
     failures = [(case.name, wrong) for case, report in zip(cases, reports)
                 if (wrong := catalogue.verdict(case, report))]

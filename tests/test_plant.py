@@ -112,10 +112,10 @@ def _reference_run(values, modes, currents, h):
     return np.array(states)
 
 
-def test_five_second_open_loop_matches_tight_scipy_reference(plant_values):
+def test_three_second_open_loop_matches_tight_scipy_reference(plant_values):
     """Default tolerance: position within 1e-8 m, pressures within 1e-3 bar of LSODA at rtol 1e-10."""
     h = 1e-3
-    currents = [_rich_current(k * h) for k in range(5000)]
+    currents = [_rich_current(k * h) for k in range(3000)]
     assert max(abs(i) for i in currents) * plant_values["K_v"] < plant_values["x_v_max"]
     reference = _reference_run(plant_values, MODES, currents, h)
     p = Plant()

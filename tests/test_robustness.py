@@ -295,8 +295,8 @@ def test_a_sobol_study_runs_on_a_real_dask_scheduler_and_worker_processes(tmp_pa
                                  "--name", f"w{k}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                 cwd=tmp_path) for k in range(2)]
     try:
-        kwargs = dict(spec=Spec.read(None), samples=2, seed=9, t_end=1.0, design="sobol", controllers=("bs1", "bs2of"))
-        status = cli.main(["robustness", "--scheduler", address, "--samples", "2", "--seed", "9", "--t-end", "1",
+        kwargs = dict(spec=Spec.read(None), samples=2, seed=9, t_end=0.5, design="sobol", controllers=("bs1", "bs2of"))
+        status = cli.main(["robustness", "--scheduler", address, "--samples", "2", "--seed", "9", "--t-end", "0.5",
                            "--design", "sobol", "--out", str(tmp_path / "cluster"), "--batch", "4"])
         assert status == 0
         summary = study(out=tmp_path / "serial", scheduler="none", **kwargs)

@@ -13,6 +13,8 @@
 #include <stdint.h>
 
 #define HS_RODAS_MAX_N 8
+/* the number of states the integrator is compiled for apart, unrolled (the Plant's) */
+#define HS_RODAS_FAST_N 7
 
 enum { HS_RODAS_OK = 0, HS_RODAS_STEP_UNDERFLOW = 1, HS_RODAS_STOPPED = 2, HS_RODAS_WORK_BUDGET = 3 };
 

@@ -45,6 +45,12 @@ struct hs_instance {
     char *string;
     void *state;
     const char *checking;     /* the call whose state the checks of a candidate state refer to */
+    int n_outputs;            /* the Real outputs, in declaration order, with their ranges: what each step checks */
+    struct checked_output {
+        int index;
+        double min, max;
+        const hs_variable *variable;
+    } *outputs;
     char message[1024];
 };
 
@@ -250,6 +256,19 @@ hs_instance *hs_instantiate_model(const hs_model *m, const char *instance_name, 
         free(c);
         return NULL;
     }
+    for (int i = 0; i < m->n_variables; i++)
+        c->n_outputs += m->variables[i].causality == HS_OUTPUT && m->variables[i].type == HS_REAL;
+    c->outputs = (struct checked_output *)calloc((size_t)(c->n_outputs > 0 ? c->n_outputs : 1), sizeof *c->outputs);
+    if (c->outputs == NULL) {
+        free(c->data);
+        free(c);
+        return NULL;
+    }
+    for (int i = 0, k = 0; i < m->n_variables; i++) {
+        const hs_variable *v = &m->variables[i];
+        if (v->causality == HS_OUTPUT && v->type == HS_REAL)
+            c->outputs[k++] = (struct checked_output){v->index, v->min, v->max, v};
+    }
     c->common = (hs_common *)c->data;
     c->real = (double *)(c->data + real_at);
     c->integer = (int32_t *)(c->data + integer_at);
@@ -268,6 +287,7 @@ hs_instance *hs_instantiate(const char *model, const char *instance_name, hs_log
 void hs_free_instance(hs_instance *c)
 {
     if (c == NULL) return;
+    free(c->outputs);
     free(c->data);
     free(c);
 }
@@ -307,15 +327,17 @@ int hs_enter_initialization_mode(hs_instance *c)
     return HS_OK;
 }
 
-/* Every output finite and inside its physical range, else an error naming it. */
-static int check_outputs(hs_instance *c, const char *when)
+/* Every output finite and inside its physical range, else an error naming it and when: "at initialisation"
+   (when_t NaN) or at t = when_t (the message is formatted only then: it is most of a step's glue). */
+static int check_outputs(hs_instance *c, double when_t)
 {
-    const hs_model *m = c->model;
-    for (int i = 0; i < m->n_variables; i++) {
-        const hs_variable *v = &m->variables[i];
-        if (v->causality != HS_OUTPUT || v->type != HS_REAL) continue;
-        const double value = c->real[v->index];
-        if (!isfinite(value) || value < v->min || value > v->max) {
+    for (int i = 0; i < c->n_outputs; i++) {
+        const struct checked_output *o = &c->outputs[i];
+        const double value = c->real[o->index];
+        if (!isfinite(value) || value < o->min || value > o->max) {
+            const hs_variable *v = o->variable;
+            char when[96] = "at initialisation";
+            if (!isnan(when_t)) snprintf(when, sizeof when, "at t = %.9g s", when_t);
             const char *unit = strcmp(v->unit, "1") == 0 ? "" : v->unit, *sep = *unit ? " " : "";
             return hs_error(c, "output %s = %.10g%s%s %s %s: its range is [%g, %g]%s%s (%s)", v->name, value, sep, unit,
                             isfinite(value) ? "left its physical range" : "is not a finite number", when, v->min,
@@ -331,7 +353,7 @@ int hs_exit_initialization_mode(hs_instance *c)
         return refuse(c, "fmi2ExitInitializationMode", "it must follow fmi2EnterInitializationMode, once");
     int status = c->model->initialize(c);
     if (status >= HS_ERROR) return fail(c, status);
-    status = check_outputs(c, "at initialisation");
+    status = check_outputs(c, NAN);
     if (status >= HS_ERROR) return fail(c, status);
     c->common->mode = HS_MODE_STEP;
     c->common->t_next = c->common->t_start;
@@ -383,9 +405,7 @@ int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
     }
     int status = c->model->step(c, t, h);
     if (status >= HS_ERROR) return fail(c, status);
-    char when[96];
-    snprintf(when, sizeof when, "at t = %.9g s", t + h);
-    status = check_outputs(c, when);
+    status = check_outputs(c, t + h);
     if (status >= HS_ERROR) return fail(c, status);
     k->t_next = t + h;
     k->started = 1;

@@ -1,4 +1,10 @@
-/* RODAS4 with step-size control (see hs_rodas.h). */
+/* RODAS4 with step-size control (see hs_rodas.h).
+
+   The step is written once, for n states, and compiled twice: for any n, and for n = HS_RODAS_FAST_N (the
+   Plant's seven states), where the LU decomposition, the solves and the stage sums unroll completely,
+   which cuts the integrator's own instructions by more than half.  The arithmetic is the same in the same order, so the results are the
+   same to the bit.  benchmarks/breakdown.py builds with HS_PROFILE_PARTS, which keeps the LU functions
+   apart (and generic) so that their share can be counted. */
 #include <math.h>
 #include <stddef.h>
 
@@ -22,12 +28,24 @@ static const double C_ROS[6][5] = {
     {8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136, -6.058818238834054},
 };
 
+/* every loop over the states or the stages unrolled (complete for a constant n; the same operations in the same
+   order, so the same bits) */
+#define HS_UNROLL _Pragma("GCC unroll 8")
+
+#ifdef HS_PROFILE_PARTS
+#define HS_STEP_PART static __attribute__((noinline))
+#else
+#define HS_STEP_PART static inline __attribute__((always_inline))
+#endif
+
 /* LU decomposition with partial pivoting, in place; 0 if singular. */
-static int lu_factor(double *a, int32_t *piv, int n)
+HS_STEP_PART int lu_factor(double *a, int32_t *piv, int n)
 {
+    HS_UNROLL
     for (int k = 0; k < n; k++) {
         int m = k;
         double big = fabs(a[k * n + k]);
+        HS_UNROLL
         for (int i = k + 1; i < n; i++) {
             if (fabs(a[i * n + k]) > big) {
                 big = fabs(a[i * n + k]);
@@ -37,24 +55,28 @@ static int lu_factor(double *a, int32_t *piv, int n)
         piv[k] = m;
         if (big == 0.0) return 0;
         if (m != k) {
+            HS_UNROLL
             for (int j = 0; j < n; j++) {
                 const double t = a[k * n + j];
                 a[k * n + j] = a[m * n + j];
                 a[m * n + j] = t;
             }
         }
+        HS_UNROLL
         for (int i = k + 1; i < n; i++) {
             a[i * n + k] /= a[k * n + k];
             const double f = a[i * n + k];
             if (f != 0.0)
+                HS_UNROLL
                 for (int j = k + 1; j < n; j++) a[i * n + j] -= f * a[k * n + j];
         }
     }
     return 1;
 }
 
-static void lu_solve(const double *lu, const int32_t *piv, double *b, int n)
+HS_STEP_PART void lu_solve(const double *lu, const int32_t *piv, double *b, int n)
 {
+    HS_UNROLL
     for (int k = 0; k < n; k++) {
         const int m = piv[k];
         if (m != k) {
@@ -63,22 +85,27 @@ static void lu_solve(const double *lu, const int32_t *piv, double *b, int n)
             b[m] = t;
         }
     }
+    HS_UNROLL
     for (int i = 0; i < n; i++) {
         double acc = b[i];
+        HS_UNROLL
         for (int j = 0; j < i; j++) acc -= lu[i * n + j] * b[j];
         b[i] = acc;
     }
+    HS_UNROLL
     for (int i = n - 1; i >= 0; i--) {
         double acc = b[i];
+        HS_UNROLL
         for (int j = i + 1; j < n; j++) acc -= lu[i * n + j] * b[j];
         b[i] = acc / lu[i * n + i];
     }
 }
 
-static double error_norm(const double *e, const double *s_old, const double *s_new, double rtol, const double *atol,
+HS_STEP_PART double error_norm(const double *e, const double *s_old, const double *s_new, double rtol, const double *atol,
                          int n, int32_t *worst)
 {
     double acc = 0.0, largest = -1.0;
+    HS_UNROLL
     for (int j = 0; j < n; j++) {
         const double w = atol[j] + rtol * fmax(fabs(s_old[j]), fabs(s_new[j]));
         const double q = (e[j] / w) * (e[j] / w);
@@ -91,11 +118,11 @@ static double error_norm(const double *e, const double *s_old, const double *s_n
     return sqrt(acc / n);
 }
 
-int hs_rodas_advance(hs_rodas *w, double *s, double duration, const double *r, hs_rhs_fn rhs,
-                     hs_jacobian_fn jacobian, double rtol, const double *atol, int64_t budget,
-                     hs_domain_fn domain, hs_accept_fn accept, const void *context)
+static inline __attribute__((always_inline)) int advance(hs_rodas *w, double *s, double duration, const double *r,
+                                                        hs_rhs_fn rhs, hs_jacobian_fn jacobian, double rtol,
+                                                        const double *atol, int64_t budget, hs_domain_fn domain,
+                                                        hs_accept_fn accept, const void *context, const int n)
 {
-    const int n = w->n;
     double t = 0.0;
     double h = w->h;
     int jac_current = 0;
@@ -120,7 +147,9 @@ int hs_rodas_advance(hs_rodas *w, double *s, double duration, const double *r, h
             jac_current = 1;
         }
         const double inv_hg = 1.0 / (hs * GAMMA);
+        HS_UNROLL
         for (int i = 0; i < n; i++) {
+            HS_UNROLL
             for (int j = 0; j < n; j++) w->mat[i * n + j] = -w->jac[i * n + j];
             w->mat[i * n + i] += inv_hg;
         }
@@ -131,21 +160,29 @@ int hs_rodas_advance(hs_rodas *w, double *s, double duration, const double *r, h
         }
         const double inv_h = 1.0 / hs;
         for (int st = 0; st < 6; st++) {
+            HS_UNROLL
             for (int i = 0; i < n; i++) {
                 double acc = s[i];
+                HS_UNROLL
                 for (int j = 0; j < st; j++) acc += A_ROS[st][j] * w->k[j][i];
                 w->arg[i] = acc;
             }
             rhs(w->arg, r, w->f);
+            double c[5] = {0.0};  /* C_ROS[st][j] / hs, as (C_ROS[st][j] * inv_h) * k was computed before: the same bits */
+            HS_UNROLL
+            for (int j = 0; j < st; j++) c[j] = C_ROS[st][j] * inv_h;
+            HS_UNROLL
             for (int i = 0; i < n; i++) {
                 double acc = w->f[i];
-                for (int j = 0; j < st; j++) acc += C_ROS[st][j] * inv_h * w->k[j][i];
+                HS_UNROLL
+                for (int j = 0; j < st; j++) acc += c[j] * w->k[j][i];
                 w->k[st][i] = acc;
             }
             lu_solve(w->mat, w->piv, w->k[st], n);
         }
         int finite = 1;
         int32_t worst = 0;
+        HS_UNROLL
         for (int i = 0; i < n; i++) {
             w->y1[i] = w->arg[i] + w->k[5][i];
             if (finite && !isfinite(w->y1[i])) {
@@ -163,6 +200,7 @@ int hs_rodas_advance(hs_rodas *w, double *s, double duration, const double *r, h
         const double enorm = finite ? error_norm(w->k[5], s, w->y1, rtol, atol, n, &worst) : HUGE_VAL;
         if (enorm <= 1.0) {
             t += hs;
+            HS_UNROLL
             for (int i = 0; i < n; i++) s[i] = w->y1[i];
             w->accepted += 1;
             jac_current = 0;
@@ -183,4 +221,17 @@ int hs_rodas_advance(hs_rodas *w, double *s, double duration, const double *r, h
     }
     w->h = h;
     return HS_RODAS_OK;
+}
+
+int hs_rodas_advance(hs_rodas *w, double *s, double duration, const double *r, hs_rhs_fn rhs,
+                     hs_jacobian_fn jacobian, double rtol, const double *atol, int64_t budget,
+                     hs_domain_fn domain, hs_accept_fn accept, const void *context)
+{
+#define HS_RODAS_N(N) \
+    case N: return advance(w, s, duration, r, rhs, jacobian, rtol, atol, budget, domain, accept, context, N)
+    switch (w->n) {
+    HS_RODAS_N(HS_RODAS_FAST_N);
+    default: return advance(w, s, duration, r, rhs, jacobian, rtol, atol, budget, domain, accept, context, w->n);
+    }
+#undef HS_RODAS_N
 }

@@ -1,0 +1,311 @@
+"""The closed-loop step's cost, part by part, in instructions that do not move with the machine's load.
+
+    python benchmarks/breakdown.py [--steps N]
+
+Instructions are counted by valgrind's callgrind (this machine has no hardware counters); each
+figure is an exact count of one deterministic run, the same on a busy machine as on a quiet one.
+Beside them, best-of-REPEAT wall times.  One run prints:
+
+* the in-process BS2 loop (sine, 1 ms steps), instructions per step, split into the reference,
+  the controller (its generated law apart), the plant (RODAS's own work, the right-hand sides,
+  the Jacobian, the LU factorisation and solves, the outputs and sensors, and the aerated oil's
+  exp/log/pow inside them) and the master's bookkeeping (the stepper and the FMI-shaped calls).
+  The core is compiled for this with inlining off, so that each part is its own function; the
+  production build's total is printed beside it;
+* the native FMU loop and the FMI floor (three FMUs with the same interfaces and glue that compute
+  nothing), in instructions per step of the loop alone and in wall time per step measured as the
+  difference of a long and a short run (so that loading, which bench.py's figures include, cancels);
+* the layers above the loop, in instructions per step of a whole process (differences of runs
+  that add one thing at a time): the master's Python around the stepper, recording every signal
+  in memory, writing the CSV, the summary sink, and the paper's criteria on the recording;
+* a study's CPU per run: ``cosim robustness --engine core`` on a local Dask cluster and in
+  process (``--scheduler none``), the difference being Dask's scheduling.
+
+Baseline, before issue 23 (commit 5d3711e, counted here the same way): the in-process BS2 loop
+31,569 instructions per step in the production build; the issue's figures on a quiet machine:
+2.6 us per step in process, 3.5 us native, a study's CPU 64 ms per run, ``cosim run`` 0.54 s of
+wall for a 0.05 s loop (0.67 s measured here at 5d3711e).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+#: Wall times are the best of this many runs.
+REPEAT = 5
+H = 1e-3
+#: Parts of the in-process loop: a name and the functions whose inclusive counts make it (a leading
+#: "-" subtracts).  Function names are those of the C sources; libm's are matched by pattern.
+LOOP_PARTS = [
+    ("reference", ["reference_step"]),
+    ("controller, without its law", ["bs2_sample", "-hs_bs2_law"]),
+    ("  its generated law", ["hs_bs2_law"]),
+    ("plant", ["plant_step"]),
+    ("  RODAS's own work", ["hs_rodas_advance", "-lu_factor", "-lu_solve", "-rhs_*", "-jacobian_*",
+                            "-error_norm", "-outside_domain", "-beyond_stroke"]),
+    ("  right-hand sides", ["rhs_*"]),
+    ("  Jacobian", ["jacobian_*"]),
+    ("  LU factorisation", ["lu_factor"]),
+    ("  LU solves", ["lu_solve"]),
+    ("  error norm and domain", ["error_norm", "outside_domain", "beyond_stroke"]),
+    ("  outputs and sensors", ["outputs_*", "sense"]),
+    ("  of which libm's exp/log/pow", ["@libm"]),
+    ("master bookkeeping", ["ffi_call", "-reference_step", "-bs2_sample", "-plant_step"]),
+]
+
+
+def _callgrind(command: list, out: Path, toggle: str | None = None, env=None) -> Path:
+    args = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", "--dump-line=no"]
+    if toggle:
+        args.append(f"--toggle-collect={toggle}")
+    result = subprocess.run(args + command, capture_output=True, text=True, env=env)
+    if result.returncode != 0:
+        raise RuntimeError(f"callgrind failed: {result.stderr[-2000:]}")
+    return out
+
+
+def total(profile: Path) -> int:
+    """The total instructions of a callgrind profile.
+
+    Returns
+    -------
+    int
+    """
+    for line in profile.read_text().splitlines():
+        if line.startswith(("summary:", "totals:")):
+            return int(line.split()[1])
+    raise ValueError(f"{profile} has no totals")
+
+
+def inclusive(profile: Path) -> dict:
+    """Inclusive instructions of every function of a profile, as ``{(name, object): count}``.
+
+    Returns
+    -------
+    dict
+    """
+    text = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", str(profile)],
+                          capture_output=True, text=True, check=True).stdout
+    out = {}
+    for line in text.splitlines():
+        m = re.match(r"\s*([\d,]+)\s+(?:\([^)]*\)\s+)?(.*?)(?:\s+\[(.*)\])?\s*$", line)
+        # the function list only (its lines name their object; the annotated sources' call lines do not)
+        if not m or not m.group(3) or ":" not in m.group(2) or re.search(r"\(\S+x\)$", m.group(2)):
+            continue
+        name = m.group(2).rsplit(":", 1)[1].strip()
+        key = (name, Path(m.group(3) or "").name)
+        out[key] = out.get(key, 0) + int(m.group(1).replace(",", ""))
+    return out
+
+
+def _part(counts: dict, names: list) -> int:
+    value = 0
+    for entry in names:
+        sign, name = (-1, entry[1:]) if entry.startswith("-") else (1, entry)
+        if name == "@libm":
+            hits = [c for (f, obj), c in counts.items() if obj.startswith("libm") and re.search(r"exp|log|pow", f)
+                    and not f.startswith("__")]
+            hits = hits or [c for (f, obj), c in counts.items() if obj.startswith("libm") and re.search(r"exp|log|pow", f)]
+        elif name.endswith("*"):
+            hits = [c for (f, _), c in counts.items() if f.startswith(name[:-1])]
+        else:
+            hits = [c for (f, _), c in counts.items() if f == name]
+        value += sign * sum(hits)
+    return value
+
+
+def profiling_libraries(folder: Path) -> dict:
+    """The loop's models compiled as the core is, with inlining off and symbols kept.
+
+    Returns
+    -------
+    dict
+        Model name -> library path.
+    """
+    import fmus
+    from hydroservo import sources
+    out = {}
+    for name in ("Reference", "BS2", "Plant"):
+        spec = fmus.spec(name)
+        files = sources.model_sources(spec, laws=sources.laws_of([spec]), digests=True)
+        c_files = sources.write_sources(folder / name, files)
+        path = folder / name / f"lib{name.lower()}.so"
+        sources.compile_library(folder / name, c_files, path, sources.PLATFORMS["linux64"],
+                                flags=("-fvisibility=default", "-gdwarf-4", "-fno-inline", "-fno-optimize-sibling-calls",
+                                       "-DHS_PROFILE_PARTS"))
+        out[name] = str(path)
+    return out
+
+
+def child(args) -> None:
+    """One run in this process (what callgrind counts): ``--child WHAT``."""
+    from cosim.master import CoSimulation
+    from hydrostudies.scenarios import Scenario
+    libraries = json.loads(args.libraries) if args.libraries else None
+    t_end = args.steps * H
+    if args.child in ("native", "null"):
+        from cosim.participant import FmuParticipant
+        folder = Path(args.fmu_dir)
+        stems = ["NullReference", "NullPI", "NullPlant"] if args.child == "null" else ["Reference", "BS2", "Plant"]
+        names = ["Reference", "PI", "Plant"] if args.child == "null" else ["Reference", "BS2", "Plant"]
+        CoSimulation([FmuParticipant(n, folder / f"{s}.fmu") for n, s in zip(names, stems)], H).run(t_end, record=())
+        return
+    scenario = Scenario("bs2", "sine", t_end=t_end, engine="core", libraries=libraries)
+    simulation = scenario.simulation()
+    if args.child == "setup":
+        simulation.run(H, record=())
+    elif args.child == "loop":
+        simulation.run(t_end, record=())
+    elif args.child == "memory":
+        simulation.run(t_end)
+    elif args.child in ("csv", "summary", "recorded", "criteria"):
+        from cosim.recording import CsvSink
+        from hydrostudies.scenarios import SummarySink
+        sinks = [CsvSink(Path(args.out) / "run.csv", scenario.describe())]
+        if args.child != "csv":
+            sinks.append(SummarySink())
+        recording = simulation.run(t_end, record=None if args.child in ("recorded", "criteria") else (),
+                                   sinks=sinks)
+        if args.child == "criteria":
+            from hydrostudies import criteria
+            run = criteria.Run(recording.time, recording["y_r"] - recording["y"], recording["x_v"], 5e-3)
+            for t_s in (0.0, min(10.0, t_end / 2)):  # the comparison's two windows (the steady one from 10 s)
+                criteria.run_criteria(run, t_s)
+
+
+def _process(what: str, steps: int, tmp: Path, libraries=None, fmu_dir=None, toggle=None) -> Path:
+    command = [sys.executable, __file__, "--child", what, "--steps", str(steps), "--out", str(tmp)]
+    if libraries:
+        command += ["--libraries", json.dumps(libraries)]
+    if fmu_dir:
+        command += ["--fmu-dir", str(fmu_dir)]
+    env = dict(os.environ, PYTHONHASHSEED="0", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    return _callgrind(command, tmp / f"{what}-{toggle or 'all'}-{steps}.out", toggle, env)
+
+
+def study_cpu(samples: int, tmp: Path, scheduler: str | None) -> tuple[float, int]:
+    """CPU seconds (this process's children, workers included) and runs of a robustness study.
+
+    Returns
+    -------
+    tuple
+    """
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    out = tmp / f"study-{scheduler or 'dask'}"
+    shutil.rmtree(out, ignore_errors=True)
+    command = [sys.executable, "-m", "hydrostudies", "robustness", "--samples", str(samples), "--engine", "core",
+               "--out", str(out), "--workers", "2"] + (["--scheduler", scheduler] if scheduler else [])
+    subprocess.run(command, check=True, capture_output=True, cwd=ROOT)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    with open(out / "samples.csv") as f:
+        runs = sum(1 for _ in f) - 1
+    return cpu, runs
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--steps", type=int, default=20000, help="communication steps of each counted run")
+    parser.add_argument("--samples", type=int, default=50, help="plants of the study whose CPU is measured")
+    parser.add_argument("--child", help=argparse.SUPPRESS)
+    parser.add_argument("--libraries", help=argparse.SUPPRESS)
+    parser.add_argument("--fmu-dir", help=argparse.SUPPRESS)
+    parser.add_argument("--out", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        child(args)
+        return
+    if shutil.which("valgrind") is None:
+        sys.exit("error: valgrind is not installed (tools/system-packages.sh installs it)")
+    import build_fmus
+    from fmus import build as fmu_build
+    from bench import null_specs, per_step
+    from cosim.participant import FmuParticipant
+    from hydrostudies.scenarios import Scenario
+
+    steps = args.steps
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        libs = profiling_libraries(tmp / "profiling")
+        short = max(steps // 10, 10)
+        counts = {}
+        for n in (short, steps):
+            counts[n] = inclusive(_process("loop", n, tmp, libs, toggle="ffi_call"))
+        per = {name: (_part(counts[steps], parts) - _part(counts[short], parts)) / (steps - short)
+               for name, parts in LOOP_PARTS}
+        loop = (_part(counts[steps], ["ffi_call"]) - _part(counts[short], ["ffi_call"])) / (steps - short)
+        production = (total(_process("loop", steps, tmp, toggle="ffi_call")) -
+                      total(_process("loop", short, tmp, toggle="ffi_call"))) / (steps - short)
+        core_wall = per_step(lambda: Scenario("bs2", "sine", engine="core").participants(), steps)
+        print(f"in-process BS2 loop, sine, instructions per 1 ms step (callgrind; inlining off, {loop:,.0f} in all; "
+              f"the production build: {production:,.0f}, baseline 31,569); wall {1e6 * core_wall:.2f} us per step "
+              "(target 1.2 us; baseline 2.6 us)")
+        for name, _ in LOOP_PARTS:
+            print(f"  {name:32} {per[name]:10,.0f}  {100 * per[name] / loop:5.1f} %")
+
+        folders = build_fmus.build(ROOT / "build", quiet=True)
+        native = folders["native"]
+        nulls = null_specs(tmp)
+        (tmp / "null").mkdir()
+        for spec in nulls.values():
+            fmu_build.build_native(spec, tmp / "null", tmp / "work")
+        fmu_counts = {}
+        for what, folder in (("native", native), ("null", tmp / "null")):
+            fmu_counts[what] = (total(_process(what, steps, tmp, fmu_dir=folder, toggle="ffi_call")) -
+                                total(_process(what, short, tmp, fmu_dir=folder, toggle="ffi_call"))) / (steps - short)
+        native_wall = per_step(lambda: [FmuParticipant(n, native / f"{n}.fmu") for n in ("Reference", "BS2",
+                                                                                              "Plant")], steps)
+        null_wall = per_step(lambda: [FmuParticipant(n, tmp / "null" / f"Null{n}.fmu") for n in
+                                           ("Reference", "PI", "Plant")], steps)
+        print(f"native FMU BS2 loop: {fmu_counts['native']:,.0f} instructions and {1e6 * native_wall:.2f} us per step, "
+              f"loading excluded (target 1.5 us; baseline 3.5 us with loading)")
+        print(f"FMI floor (3 null native FMUs, 9 FMI calls a step): {fmu_counts['null']:,.0f} instructions and "
+              f"{1e6 * null_wall:.3f} us per step, loading excluded (bench.py's 2.76 us included five loadings)")
+
+        layers = {}
+        for what in ("setup", "loop", "memory", "csv", "summary", "recorded", "criteria"):
+            layers[what] = total(_process(what, steps, tmp))
+        loop_process = layers["loop"] - layers["setup"]
+        print(f"layers above the loop, instructions per step of a whole process (a {steps}-step run):")
+        rows = [("the loop with the master's Python", loop_process),
+                ("recording every signal in memory", layers["memory"] - layers["loop"]),
+                ("writing the CSV", layers["csv"] - layers["loop"]),
+                ("the summary sink", layers["summary"] - layers["csv"]),
+                ("the criteria on the recording", layers["criteria"] - layers["recorded"])]
+        for name, value in rows:
+            print(f"  {name:36} {value / steps:10,.0f}")
+        print(f"  (setting up: imports, libraries, instances: {layers['setup']:,} instructions once)")
+
+        walls = []
+        for _ in range(REPEAT):
+            subprocess.run([sys.executable, "-m", "hydrostudies", "run", "--controller", "bs2", "--reference", "sine",
+                            "--engine", "core", "--out", str(tmp / "run")], check=True, capture_output=True, cwd=ROOT)
+            walls.append(json.loads((tmp / "run" / "bs2_sine.json").read_text())["summary"]["wall_time"])
+        loop_wall = core_wall * 20000
+        print(f"cosim run --engine core, BS2, sine, 20 s, every signal into the CSV: wall {min(walls):.3f} s (best of "
+              f"{REPEAT}), {min(walls) / loop_wall:.1f} x its loop of {loop_wall:.3f} s (target 3 x; baseline 0.54 s, "
+              "10 x)")
+
+        for scheduler in (None, "none"):
+            small, large = study_cpu(args.samples, tmp, scheduler), study_cpu(2 * args.samples, tmp, scheduler)
+            marginal = (large[0] - small[0]) / (large[1] - small[1])
+            print(f"study, {'local Dask cluster of 2 workers' if scheduler is None else 'in process (--scheduler none)'}: "
+                  f"{1e3 * marginal:.1f} ms of CPU per run ({args.samples} plants more, {large[1] - small[1]} runs more); "
+                  f"{1e3 * large[0] / large[1]:.1f} ms per run with the start-up of {2 * args.samples} plants "
+                  "(target 30 ms; baseline 64 ms)")
+
+
+if __name__ == "__main__":
+    main()
