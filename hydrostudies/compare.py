@@ -28,9 +28,9 @@ from pathlib import Path
 from fmus.controller import CONTROLLERS
 
 from . import criteria
-from .scenarios import DEFAULT_FMU_DIR, PACKAGES, REFERENCE_LABELS, REFERENCES, Scenario, spool_limit
+from .criteria import WINDOWS
+from .scenarios import DEFAULT_FMU_DIR, HELD_OUT, PACKAGES, REFERENCE_LABELS, REFERENCES, Scenario, spool_limit
 
-WINDOWS = {"entire": 0.0, "steady": 10.0}
 #: Bonchis et al. halve the supply pressure for RI.
 REDUCED_SUPPLY = 0.5
 #: Two criterion values are "alike" when their ratio lies within [1/ALIKE, ALIKE].
@@ -53,7 +53,7 @@ class Job:
     scenario: dict           # Scenario(**scenario)
     figures: bool
     sensors: bool = False    # the Plant's sensor models on
-    held_out: str = ""       # a reference the tuning never saw (its label in hydrostudies.tune.HELD_OUT)
+    held_out: str = ""       # a reference the tuning never saw (its label in hydrostudies.scenarios.HELD_OUT)
 
     @property
     def name(self) -> str:
@@ -84,7 +84,6 @@ def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu", p
     """
     from fmus.plant import PLANT, SENSORS
 
-    from .tune import HELD_OUT
     supply = PLANT.variable("p_s").start
     work = []
     base = parameters or {}
@@ -488,7 +487,6 @@ def tuned_section(t: dict, results: list[dict]) -> list[str]:
     -------
     list of str
     """
-    from .tune import HELD_OUT
     published, tuned = split_tuned(t)
     both = [c for c in published if c in tuned]
     lines = ["## Tuned with an equal budget", "",

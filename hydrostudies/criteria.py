@@ -21,6 +21,9 @@ from typing import Callable
 
 import numpy as np
 
+#: The windows of the criteria: the entire run, and the steady state from 10 s (Bonchis et al.).
+WINDOWS = {"entire": 0.0, "steady": 10.0}
+
 
 def _window(t, x, t_s):
     t = np.asarray(t, dtype=float)

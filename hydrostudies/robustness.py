@@ -44,8 +44,9 @@ from fmus.reference import REFERENCE
 
 from . import criteria, failures, statistics
 from .cluster import Cluster, ClusterError
-from .compare import WINDOWS
-from .scenarios import DEFAULT_FMU_DIR, ENGINES, REFERENCES, STEP_SIZE, T_END, Scenario, spool_limit
+from .criteria import WINDOWS
+from .scenarios import (DEFAULT_FMU_DIR, ENGINES, REFERENCE_FACTORS, REFERENCES, STEP_SIZE, T_END, Scenario,
+                        spool_limit)
 
 #: The criteria of each run in the table, per window.
 RUN_CRITERIA = tuple(c.name for c in criteria.of_kind("run"))
@@ -66,10 +67,6 @@ DEFAULT_SPEC = {
 }
 DISTRIBUTIONS = ("uniform", "loguniform", "triangular")
 DESIGNS = ("lhs", "sobol")
-#: The reference's factors: what each scales.
-REFERENCE_FACTORS = {"amplitude": "the amplitude of the sine and of the point-to-point levels",
-                     "frequency": "the sine's frequency", "hold": "the length of the point-to-point holds",
-                     "transition": "the duration of the point-to-point transitions"}
 SECTIONS = ("parameters", "sensors", "reference", "failure")
 #: Plants per task: about 2 s of work on the core engine, so that Dask's overhead per task is small.
 BATCH = 8

@@ -19,8 +19,8 @@ from fmus.controller import CONTROLLERS
 from fmus.plant import PLANT
 
 from . import failures, statistics
-from .compare import WINDOWS
-from .scenarios import REFERENCE_LABELS
+from .criteria import WINDOWS
+from .scenarios import REFERENCE_FACTORS, REFERENCE_LABELS
 
 #: The criteria the tables show (SAT is a fraction).
 SHOWN = ("APA", "MPA", "WPA", "SAT")
@@ -219,7 +219,6 @@ def _factor_row(f) -> str:
     if f.distribution == "bernoulli":
         return f"| sensor models (`sensors`, `noise_seed` = sample + 1) | on with probability {f.p:g} | off |"
     if f.name.startswith("reference."):
-        from .robustness import REFERENCE_FACTORS
         what, nominal = REFERENCE_FACTORS[f.name.split(".", 1)[1]], "1"
     else:
         v = PLANT.variable(f.name)

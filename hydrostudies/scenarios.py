@@ -22,6 +22,17 @@ from fmus.controller import CONTROLLERS, controller as registered
 #: Reference name on the command line -> parameters of the Reference.
 REFERENCES = {"sine": {"shape": 0}, "step": {"shape": 1}}
 REFERENCE_LABELS = {"sine": "sinusoidal", "step": "point-to-point"}
+#: References that a tuning's search never sees (its held-out checks): Reference parameters on the two shapes.
+HELD_OUT = {
+    "sine_1Hz_30mm": ("sine", {"amplitude": 0.03, "frequency": 1.0}),
+    "sine_0.2Hz_80mm": ("sine", {"amplitude": 0.08, "frequency": 0.2}),
+    "steps_other": ("step", {"levels": "0 0.03 -0.06 0.07 -0.02 0.04 0", "times": "1.5 4 6.5 9 12.5 15.5",
+                             "transition": 0.4}),
+}
+#: The reference's factors of a robustness study: what each scales.
+REFERENCE_FACTORS = {"amplitude": "the amplitude of the sine and of the point-to-point levels",
+                     "frequency": "the sine's frequency", "hold": "the length of the point-to-point holds",
+                     "transition": "the duration of the point-to-point transitions"}
 DEFAULT_FMU_DIR = Path("build") / "fmus"
 NATIVE_FMU_DIR = Path("build") / "fmus-native"
 ENGINES = ("fmu", "core")

@@ -40,7 +40,7 @@ from fmus.controller import CONTROLLERS
 from . import criteria, failures, statistics
 from .cluster import Cluster, ClusterError
 from .robustness import Spec, draw, run_one, sample_parameters
-from .scenarios import REFERENCES, STEP_SIZE, T_END
+from .scenarios import HELD_OUT, REFERENCES, STEP_SIZE, T_END  # noqa: F401 (HELD_OUT: tune's)
 
 #: Candidates per generation, the same for every controller.
 POPULATION = 20
@@ -48,13 +48,6 @@ POPULATION = 20
 PENALTY = 1.0
 #: The percentile over the plants of a robust tuning.
 QUANTILE = 0.9
-#: References the search never sees: Reference parameters on the two shapes.
-HELD_OUT = {
-    "sine_1Hz_30mm": ("sine", {"amplitude": 0.03, "frequency": 1.0}),
-    "sine_0.2Hz_80mm": ("sine", {"amplitude": 0.08, "frequency": 0.2}),
-    "steps_other": ("step", {"levels": "0 0.03 -0.06 0.07 -0.02 0.04 0", "times": "1.5 4 6.5 9 12.5 15.5",
-                             "transition": 0.4}),
-}
 
 
 class TuneError(ValueError):
