@@ -21,8 +21,8 @@ Beside them, best-of-REPEAT wall times.  One run prints:
 * a study's CPU per run: ``cosim robustness --engine core`` on a local Dask cluster and in
   process (``--scheduler none``), the difference being Dask's scheduling.
 
-Baseline, before issue 23 (commit 5d3711e, counted here the same way): the in-process BS2 loop
-31,569 instructions per step in the production build; the issue's figures on a quiet machine:
+The baseline, commit 5d3711e before issue 23 (``--baseline``), is checked out in a git worktree,
+built, and counted and timed beside this tree in the same run.  The issue's figures on a quiet machine:
 2.6 us per step in process, 3.5 us native, a study's CPU 64 ms per run, ``cosim run`` 0.54 s of
 wall for a 0.05 s loop (0.67 s measured here at 5d3711e).
 """
@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import resource
@@ -45,6 +46,8 @@ sys.path.insert(0, str(ROOT))
 
 #: Wall times are the best of this many runs.
 REPEAT = 5
+#: The commit before issue 23, measured beside this tree by default.
+BASELINE = "5d3711e"
 H = 1e-3
 #: Parts of the in-process loop: a name and the functions whose inclusive counts make it (a leading
 #: "-" subtracts).  Function names are those of the C sources; libm's are matched by pattern.
@@ -150,7 +153,9 @@ def profiling_libraries(folder: Path) -> dict:
 
 
 def child(args) -> None:
-    """One run in this process (what callgrind counts): ``--child WHAT``."""
+    """One run in this process (what callgrind counts): ``--child WHAT``, of the tree ``--root``."""
+    if args.root:
+        sys.path.insert(0, args.root)
     from cosim.master import CoSimulation
     from hydrostudies.scenarios import Scenario
     libraries = json.loads(args.libraries) if args.libraries else None
@@ -161,6 +166,18 @@ def child(args) -> None:
         stems = ["NullReference", "NullPI", "NullPlant"] if args.child == "null" else ["Reference", "BS2", "Plant"]
         names = ["Reference", "PI", "Plant"] if args.child == "null" else ["Reference", "BS2", "Plant"]
         CoSimulation([FmuParticipant(n, folder / f"{s}.fmu") for n, s in zip(names, stems)], H).run(t_end, record=())
+        return
+    if args.child == "wall":  # wall seconds per step of the loop alone, printed (as bench.per_step measures it)
+        short = max(args.steps // 20, 10)
+        best = {}
+        for n in (args.steps, short):
+            best[n] = math.inf
+            for _ in range(REPEAT):
+                simulation = Scenario("bs2", "sine", t_end=n * H, engine="core").simulation()
+                t0 = time.perf_counter()
+                simulation.run(n * H, record=())
+                best[n] = min(best[n], time.perf_counter() - t0)
+        print((best[args.steps] - best[short]) / (args.steps - short))
         return
     scenario = Scenario("bs2", "sine", t_end=t_end, engine="core", libraries=libraries)
     simulation = scenario.simulation()
@@ -185,14 +202,54 @@ def child(args) -> None:
                 criteria.run_criteria(run, t_s)
 
 
-def _process(what: str, steps: int, tmp: Path, libraries=None, fmu_dir=None, toggle=None) -> Path:
+def _command(what: str, steps: int, tmp: Path, libraries=None, fmu_dir=None, root=None) -> tuple[list, dict]:
     command = [sys.executable, __file__, "--child", what, "--steps", str(steps), "--out", str(tmp)]
     if libraries:
         command += ["--libraries", json.dumps(libraries)]
     if fmu_dir:
         command += ["--fmu-dir", str(fmu_dir)]
     env = dict(os.environ, PYTHONHASHSEED="0", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    return _callgrind(command, tmp / f"{what}-{toggle or 'all'}-{steps}.out", toggle, env)
+    if root:
+        command += ["--root", str(root)]
+        env["PYTHONPATH"] = str(root)
+    return command, env
+
+
+def _process(what: str, steps: int, tmp: Path, libraries=None, fmu_dir=None, toggle=None, root=None) -> Path:
+    command, env = _command(what, steps, tmp, libraries, fmu_dir, root)
+    name = f"{what}-{toggle or 'all'}-{steps}-{'base' if root else 'now'}.out"
+    return _callgrind(command, tmp / name, toggle, env)
+
+
+def baseline_tree(commit: str, folder: Path) -> Path:
+    """A checkout of ``commit`` with its compiled core and stepper built in place (a git worktree).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    subprocess.run(["git", "worktree", "add", "--detach", str(folder), commit], cwd=ROOT, check=True,
+                   capture_output=True)
+    subprocess.run([sys.executable, "setup.py", "-q", "build_ext", "--inplace"], cwd=folder, check=True,
+                   capture_output=True)
+    return folder
+
+
+def walls_beside(steps: int, tmp: Path, base: Path, rounds: int = 3) -> tuple[float, float]:
+    """Wall seconds per step of the in-process loop, this tree's and the baseline's, measured in turns.
+
+    Returns
+    -------
+    tuple of float
+        (now, baseline), each the best of its rounds.
+    """
+    out = {ROOT: math.inf, base: math.inf}
+    for _ in range(rounds):  # in turns, so that a slow phase of a shared machine hits both
+        for root in out:
+            command, env = _command("wall", steps, tmp, root=root)
+            result = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
+            out[root] = min(out[root], float(result.stdout.split()[-1]))
+    return out[ROOT], out[base]
 
 
 def study_cpu(samples: int, tmp: Path, scheduler: str | None) -> tuple[float, int]:
@@ -222,7 +279,11 @@ def main() -> None:
     parser.add_argument("--child", help=argparse.SUPPRESS)
     parser.add_argument("--libraries", help=argparse.SUPPRESS)
     parser.add_argument("--fmu-dir", help=argparse.SUPPRESS)
+    parser.add_argument("--baseline", default=BASELINE,
+                        help=f"the commit whose in-process loop is measured beside this tree's (default {BASELINE}, "
+                             "before issue 23; 'none' to skip)")
     parser.add_argument("--out", help=argparse.SUPPRESS)
+    parser.add_argument("--root", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         child(args)
@@ -250,8 +311,20 @@ def main() -> None:
                       total(_process("loop", short, tmp, toggle="ffi_call"))) / (steps - short)
         core_wall = per_step(lambda: Scenario("bs2", "sine", engine="core").participants(), steps)
         print(f"in-process BS2 loop, sine, instructions per 1 ms step (callgrind; inlining off, {loop:,.0f} in all; "
-              f"the production build: {production:,.0f}, baseline 31,569); wall {1e6 * core_wall:.2f} us per step "
-              "(target 1.2 us; baseline 2.6 us)")
+              f"the production build: {production:,.0f}); wall {1e6 * core_wall:.2f} us per step (target 1.2 us; "
+              "the issue's baseline 2.6 us)")
+        if args.baseline != "none":
+            try:
+                base = baseline_tree(args.baseline, tmp / "baseline")
+                base_count = (total(_process("loop", steps, tmp, toggle="ffi_call", root=base)) -
+                              total(_process("loop", short, tmp, toggle="ffi_call", root=base))) / (steps - short)
+                now_wall, base_wall = walls_beside(steps, tmp, base)
+                print(f"  beside {args.baseline} on this machine: {production:,.0f} against {base_count:,.0f} "
+                      f"instructions per step ({100 * (production / base_count - 1):+.0f} %), {1e6 * now_wall:.2f} "
+                      f"against {1e6 * base_wall:.2f} us per step (best of 3 turns each)")
+            finally:
+                subprocess.run(["git", "worktree", "remove", "--force", str(tmp / "baseline")], cwd=ROOT,
+                               capture_output=True)
         for name, _ in LOOP_PARTS:
             print(f"  {name:32} {per[name]:10,.0f}  {100 * per[name] / loop:5.1f} %")
 

@@ -77,7 +77,7 @@ def format_rows(times, rows) -> memoryview:
     rows = np.ascontiguousarray(rows, dtype=float)
     n = len(times)
     if n == 0:
-        return b""
+        return memoryview(b"")
     if rows.shape[0] != n:
         raise ValueError(f"{n} times for {rows.shape[0]} rows")
     out = np.empty(n * (rows.shape[1] + 1) * NUMBER_BYTES + n + SLACK, dtype=np.uint8)  # not zeroed: written first

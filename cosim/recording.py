@@ -175,8 +175,9 @@ class CsvSink:
         as the same double), by the compiled formatter: a tenth of the cost of ``repr``.
         """
         for first in range(0, len(times), 4096):  # the text of 4096 rows at a time: memory stays small
-            self._file.write(compiled.format_rows(times[first:first + 4096], rows[first:first + 4096]))
-            self.rows += len(times[first:first + 4096])
+            block = slice(first, first + 4096)
+            self._file.write(compiled.format_rows(times[block], rows[block]))
+            self.rows += len(times[block])
         self._file.flush()
 
     def close(self, meta, error) -> None:

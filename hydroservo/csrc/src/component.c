@@ -45,12 +45,8 @@ struct hs_instance {
     char *string;
     void *state;
     const char *checking;     /* the call whose state the checks of a candidate state refer to */
-    int n_outputs;            /* the Real outputs, in declaration order, with their ranges: what each step checks */
-    struct checked_output {
-        int index;
-        double min, max;
-        const hs_variable *variable;
-    } *outputs;
+    int n_outputs;            /* the Real outputs, in declaration order: what each step checks */
+    const hs_variable **outputs;
     char message[1024];
 };
 
@@ -258,17 +254,14 @@ hs_instance *hs_instantiate_model(const hs_model *m, const char *instance_name, 
     }
     for (int i = 0; i < m->n_variables; i++)
         c->n_outputs += m->variables[i].causality == HS_OUTPUT && m->variables[i].type == HS_REAL;
-    c->outputs = (struct checked_output *)calloc((size_t)(c->n_outputs > 0 ? c->n_outputs : 1), sizeof *c->outputs);
+    c->outputs = (const hs_variable **)calloc((size_t)(c->n_outputs > 0 ? c->n_outputs : 1), sizeof *c->outputs);
     if (c->outputs == NULL) {
         free(c->data);
         free(c);
         return NULL;
     }
-    for (int i = 0, k = 0; i < m->n_variables; i++) {
-        const hs_variable *v = &m->variables[i];
-        if (v->causality == HS_OUTPUT && v->type == HS_REAL)
-            c->outputs[k++] = (struct checked_output){v->index, v->min, v->max, v};
-    }
+    for (int i = 0, k = 0; i < m->n_variables; i++)
+        if (m->variables[i].causality == HS_OUTPUT && m->variables[i].type == HS_REAL) c->outputs[k++] = &m->variables[i];
     c->common = (hs_common *)c->data;
     c->real = (double *)(c->data + real_at);
     c->integer = (int32_t *)(c->data + integer_at);
@@ -332,10 +325,9 @@ int hs_enter_initialization_mode(hs_instance *c)
 static int check_outputs(hs_instance *c, double when_t)
 {
     for (int i = 0; i < c->n_outputs; i++) {
-        const struct checked_output *o = &c->outputs[i];
-        const double value = c->real[o->index];
-        if (!isfinite(value) || value < o->min || value > o->max) {
-            const hs_variable *v = o->variable;
+        const hs_variable *v = c->outputs[i];
+        const double value = c->real[v->index];
+        if (!isfinite(value) || value < v->min || value > v->max) {
             char when[96] = "at initialisation";
             if (!isnan(when_t)) snprintf(when, sizeof when, "at t = %.9g s", when_t);
             const char *unit = strcmp(v->unit, "1") == 0 ? "" : v->unit, *sep = *unit ? " " : "";

@@ -1,9 +1,8 @@
 /* RODAS4 with step-size control (see hs_rodas.h).
 
    The step is written once, for n states, and compiled twice: for any n, and for n = HS_RODAS_FAST_N (the
-   Plant's seven states), where the LU decomposition, the solves and the stage sums unroll completely,
-   which cuts the integrator's own instructions by more than half.  The arithmetic is the same in the same order, so the results are the
-   same to the bit.  benchmarks/breakdown.py builds with HS_PROFILE_PARTS, which keeps the LU functions
+   Plant's seven states), where the LU decomposition, the solves and the stage sums unroll completely.
+   The arithmetic is the same in the same order, so the results are the same to the bit.  benchmarks/breakdown.py builds with HS_PROFILE_PARTS, which keeps the LU functions
    apart (and generic) so that their share can be counted. */
 #include <math.h>
 #include <stddef.h>
@@ -28,8 +27,7 @@ static const double C_ROS[6][5] = {
     {8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136, -6.058818238834054},
 };
 
-/* every loop over the states or the stages unrolled (complete for a constant n; the same operations in the same
-   order, so the same bits) */
+/* a loop over the states unrolled (completely for a constant n; the same operations in the same order) */
 #define HS_UNROLL _Pragma("GCC unroll 8")
 
 #ifdef HS_PROFILE_PARTS
@@ -101,8 +99,8 @@ HS_STEP_PART void lu_solve(const double *lu, const int32_t *piv, double *b, int 
     }
 }
 
-HS_STEP_PART double error_norm(const double *e, const double *s_old, const double *s_new, double rtol, const double *atol,
-                         int n, int32_t *worst)
+HS_STEP_PART double error_norm(const double *e, const double *s_old, const double *s_new, double rtol,
+                               const double *atol, int n, int32_t *worst)
 {
     double acc = 0.0, largest = -1.0;
     HS_UNROLL
