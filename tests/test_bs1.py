@@ -13,7 +13,15 @@ from fmus.controller.bs1 import derivation
 from fmus import plant as P
 from fmus.controller.bs1 import BS1_ADAPT
 
-SOURCE = laws.source("bs1_law")
+# the derivation's tests share one worker (and one derivation, cached per process), derived when first needed
+pytestmark = pytest.mark.xdist_group("derivations")
+
+
+def _source() -> str:
+    """The Python rendering of the generated bs1_law (laws.source)."""
+    return laws.source("bs1_law")
+
+
 THETA0, B0 = laws.design_parameters("BS1")
 N_POINTS = 300
 
@@ -67,7 +75,7 @@ def identity_residual(fns, state, gains, plant):
 
 
 def test_lyapunov_identity_holds_at_300_random_points():
-    fns = laws.load(SOURCE, "bs1_law")
+    fns = laws.load(_source(), "bs1_law")
     residuals = lyapunov.residuals_at_valid_points(
         lambda *p: identity_residual(fns, *p), random_point, random.Random(11), N_POINTS)
     assert max(residuals) < 1e-9
@@ -78,9 +86,9 @@ def test_a_flipped_sign_breaks_the_identity():
     points = []
     while len(points) < 20:
         p = random_point(rng)
-        if identity_residual(laws.load(SOURCE, "bs1_law"), *p) is not None:
+        if identity_residual(laws.load(_source(), "bs1_law"), *p) is not None:
             points.append(p)
-    mutants = [m for m in lyapunov.mutants(SOURCE) if not any(f"z{k}" in m[0] for k in range(1, 4))]
+    mutants = [m for m in lyapunov.mutants(_source()) if not any(f"z{k}" in m[0] for k in range(1, 4))]
     assert len(mutants) >= 6  # v, four theta_hat rates, lambda_hat rate
     for description, source in mutants:
         fns = laws.load(source, "bs1_law")
@@ -91,7 +99,7 @@ def test_a_flipped_sign_breaks_the_identity():
 
 def test_continuous_closed_loop_decreases_v_and_drives_z_to_zero():
     """Design model with Table 1's values as plant, the continuous law of BS1 (the Python rendering)."""
-    constants_fn, law = laws.load(SOURCE, "bs1_law")[:2]
+    constants_fn, law = laws.load(_source(), "bs1_law")[:2]
     values = P.default_plant_parameters()
     theta, b = THETA0, B0
     m_over_a, p_s = values["M"] / values["A"], values["p_s"]

@@ -4,12 +4,21 @@ import random
 
 import mpmath as mp
 import numpy as np
+import pytest
 
 import laws
 import lyapunov
 from fmus.controller.bs2 import BS2_SPOOL_SCALE
 
-SOURCE = laws.source("bs2_law")
+# the derivation's tests share one worker (and one derivation, cached per process), derived when first needed
+pytestmark = pytest.mark.xdist_group("derivations")
+
+
+def _source() -> str:
+    """The Python rendering of the generated bs2_law (laws.source)."""
+    return laws.source("bs2_law")
+
+
 THETA0, B0 = laws.design_parameters("BS2")   # b of the scaled spool coordinate
 N_POINTS = 300
 VARS = ["x1", "x2", "x3", "x4", "x5"] + [f"theta_hat{j}" for j in range(1, 7)] + ["b_hat", "lambda_hat"] + \
@@ -50,7 +59,7 @@ def identity_residual(fns, state, gains, plant):
 
 
 def test_lyapunov_identity_holds_at_300_random_points():
-    fns = laws.load(SOURCE, "bs2_law")
+    fns = laws.load(_source(), "bs2_law")
     residuals = lyapunov.residuals_at_valid_points(
         lambda *p: identity_residual(fns, *p), random_point, random.Random(21), N_POINTS)
     assert max(residuals) < 1e-9
@@ -59,12 +68,12 @@ def test_lyapunov_identity_holds_at_300_random_points():
 def test_a_flipped_sign_breaks_the_identity():
     chosen = []
     rng = random.Random(22)
-    fns = laws.load(SOURCE, "bs2_law")
+    fns = laws.load(_source(), "bs2_law")
     while len(chosen) < 25:  # a flipped sign breaks the identity almost everywhere
         p = random_point(rng)
         if identity_residual(fns, *p) is not None:
             chosen.append(p)
-    mutants = [m for m in lyapunov.mutants(SOURCE) if not any(f"z{k}" in m[0] for k in range(1, 6))]
+    mutants = [m for m in lyapunov.mutants(_source()) if not any(f"z{k}" in m[0] for k in range(1, 6))]
     assert len(mutants) >= 9  # u, six theta_hat rates, b_hat and lambda_hat rates
     for description, mutated in mutants:
         fns = laws.load(mutated, "bs2_law")
@@ -81,7 +90,7 @@ def matched_closed_loop(start_theta, start_b, t_end=1.0):
     """Design model with Table 1's values as plant and the continuous BS2 law (the Python rendering)."""
     from scipy.integrate import solve_ivp
     from fmus import plant as P
-    constants_fn, law, branch = laws.load(SOURCE, "bs2_law")
+    constants_fn, law, branch = laws.load(_source(), "bs2_law")
     values = P.default_plant_parameters()
     adapt = (1.8e-10, 2.4e-13, 1.6e-6, 1.3e-12, 2.3e-5, 2.3e-8)   # the start of the adaptation-gain search
     gamma, gamma_b = 2.2e-5, 4.3e-19

@@ -15,7 +15,15 @@ from hydroservo.core import Instance
 from hydrostudies import criteria
 from hydrostudies.scenarios import Scenario, spool_limit
 
-SOURCE = laws.source("bs2of_law")
+# the derivation's tests share one worker (and one derivation, cached per process), derived when first needed
+pytestmark = pytest.mark.xdist_group("derivations")
+
+
+def _source() -> str:
+    """The Python rendering of the generated bs2of_law (laws.source)."""
+    return laws.source("bs2of_law")
+
+
 THETA0, B0 = laws.design_parameters("BS2")
 N_POINTS = 200
 VARS = ["x1", "x2", "x3", "x4", "x5"] + [f"theta_hat{j}" for j in range(1, 7)] + ["b_hat", "lambda_hat"] + \
@@ -61,7 +69,7 @@ def identity_residual(fns, state, gains, plant):
 
 
 def _points(n, seed):
-    fns = laws.load(SOURCE, "bs2of_law")
+    fns = laws.load(_source(), "bs2of_law")
     rng = random.Random(seed)
     chosen = []
     while len(chosen) < n:
@@ -72,7 +80,7 @@ def _points(n, seed):
 
 
 def test_lyapunov_identity_holds_with_the_smooth_branch_at_random_points():
-    fns = laws.load(SOURCE, "bs2of_law")
+    fns = laws.load(_source(), "bs2of_law")
     points = _points(N_POINTS, 31)
     residuals = [identity_residual(fns, *p) for p in points]
     assert max(residuals) < 1e-9
@@ -88,7 +96,7 @@ def test_lyapunov_identity_holds_with_the_smooth_branch_at_random_points():
 
 def test_a_flipped_sign_breaks_the_identity():
     chosen = _points(20, 32)  # a flipped sign breaks the identity almost everywhere
-    mutants = [m for m in lyapunov.mutants(SOURCE) if not any(f"z{k}" in m[0] for k in range(1, 6))]
+    mutants = [m for m in lyapunov.mutants(_source()) if not any(f"z{k}" in m[0] for k in range(1, 6))]
     assert len(mutants) >= 9  # u, six theta_hat rates, b_hat and lambda_hat rates
     for description, mutated in mutants:
         fns = laws.load(mutated, "bs2of_law")

@@ -7,6 +7,9 @@ import pytest
 
 from fmus import generate
 
+# the derivations are cached per process: their tests share one worker
+pytestmark = pytest.mark.xdist_group("derivations")
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

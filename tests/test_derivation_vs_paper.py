@@ -4,6 +4,9 @@ import sympy as sp
 
 from fmus.controller.bs2 import derivation
 
+# the derivations are cached per process: their tests share one worker
+pytestmark = pytest.mark.xdist_group("derivations")
+
 
 @pytest.fixture(scope="module")
 def design():

@@ -23,6 +23,9 @@ from hydroservo.spec import ModelSpec, real
 from hydrostudies import cli
 from hydrostudies.criteria import CRITERIA
 
+# one worker takes the module, so that the recipe (a module fixture: a build, runs and a comparison) runs once
+pytestmark = pytest.mark.xdist_group("registry")
+
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "tests" / "reference" / "compare"
 

@@ -15,6 +15,9 @@ from fmpy import read_model_description
 import native_hosts
 from fmus import specs
 
+# one worker takes the module, so that the fuzz host (a module fixture) is compiled once
+pytestmark = pytest.mark.xdist_group("state_fuzz")
+
 MODELS = [s.name for s in specs()]
 
 
