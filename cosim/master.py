@@ -1,4 +1,4 @@
-"""A fixed-step co-simulation master for FMI 2.0 co-simulation FMUs.
+"""A fixed-step co-simulation master for FMI 2.0 and 3.0 co-simulation FMUs, mixed in one loop.
 
 The master knows FMUs and signal names, nothing of what they model:
 
@@ -51,6 +51,8 @@ from .recording import Recording, Signal
 
 SCHEMES = ("gauss-seidel", "jacobi")
 CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
+#: the same calls of an FMI 3 participant (its ``stepper_abi`` is 3)
+CALLS3 = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")
 
 
 def connect_by_name(signatures):
@@ -87,7 +89,8 @@ class _Participant(ctypes.Structure):
     _fields_ = [("component", ctypes.c_void_p), ("set_real", ctypes.c_void_p), ("get_real", ctypes.c_void_p),
                 ("do_step", ctypes.c_void_p), ("n_inputs", ctypes.c_int64), ("input_vr", ctypes.c_void_p),
                 ("input_column", ctypes.c_void_p), ("n_outputs", ctypes.c_int64), ("output_vr", ctypes.c_void_p),
-                ("output_column", ctypes.c_int64), ("n_discrete", ctypes.c_int64), ("discrete_column", ctypes.c_void_p)]
+                ("output_column", ctypes.c_int64), ("n_discrete", ctypes.c_int64), ("discrete_column", ctypes.c_void_p),
+                ("abi", ctypes.c_int64)]
 
 
 #: Wall time the master aims at per chunk: short enough for progress and Ctrl-C, long enough to cost nothing.
@@ -279,7 +282,8 @@ class CoSimulation:
             arrays.append(a)
             stepped[j] = _Participant(component, set_real, get_real, do_step, len(in_vr),
                                            ctypes.addressof(a[0]), ctypes.addressof(a[1]), len(outputs),
-                                           ctypes.addressof(a[2]), first, len(discrete), ctypes.addressof(a[3]))
+                                           ctypes.addressof(a[2]), first, len(discrete), ctypes.addressof(a[3]),
+                                           getattr(s, "stepper_abi", 2))
         largest = max([len(v[0]) for v in self._wiring.values()] + [1])
         buffer = np.zeros(largest)
         failure, completed = compiled.Failure(), ctypes.c_int64()
@@ -317,7 +321,8 @@ class CoSimulation:
                     rows[0] = rows[finished]
                 if status:
                     s = self.participants[failure.participant]
-                    raise _error_of(s, failure.status, CALLS[failure.call], (t0_ns + h_ns * failure.step) / 1e9)
+                    calls = CALLS3 if getattr(s, "stepper_abi", 2) == 3 else CALLS
+                    raise _error_of(s, failure.status, calls[failure.call], (t0_ns + h_ns * failure.step) / 1e9)
                 if progress is not None:
                     progress(k, n_steps)
                 if interrupt.raised:

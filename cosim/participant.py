@@ -1,8 +1,10 @@
 """A participant of a co-simulation: the contract the master calls, and an FMU that keeps it.
 
 :class:`Participant` is the protocol :class:`cosim.master.CoSimulation` drives; an
-:class:`FmuParticipant` is an FMI 2.0 co-simulation FMU behind it, extracted once per
+:class:`FmuParticipant` is an FMI 2.0 or 3.0 co-simulation FMU behind it, extracted once per
 content into a cache, instantiated through FMPy, its messages kept with their status.
+FMUs of both versions mix in one loop: the master sees the same signals and the same calls
+(FMI 3's Float64, Int32 and Int64 are FMI 2's Real, Integer and Enumeration here).
 :class:`CoSimulationError` is what a refused call becomes, naming the participant.
 """
 from __future__ import annotations
@@ -22,6 +24,18 @@ from typing import Protocol
 import numpy as np
 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+#: FMI 3's types under the FMI 2 names the master uses
+TYPE_NAMES = {"Float64": "Real", "Int32": "Integer"}
+
+
+def kind_of(variable) -> str:
+    """A variable's type under FMI 2's names (Real, Integer, Enumeration, Boolean, String), whatever its FMI version.
+
+    Returns
+    -------
+    str
+    """
+    return TYPE_NAMES.get(variable.type, variable.type)
 
 
 class CoSimulationError(RuntimeError):
@@ -76,6 +90,14 @@ def _platform() -> str:
     import platform as host
     machine = "64" if host.machine().endswith("64") else "32"
     return {"win32": "win", "darwin": "darwin"}.get(sys.platform, "linux") + machine
+
+
+def _platform_tuple() -> str:
+    """FMI 3's platform folder of this machine (x86_64-linux, x86_64-windows, ...)."""
+    import platform as host
+    machine = host.machine().lower()
+    machine = {"amd64": "x86_64", "arm64": "aarch64"}.get(machine, machine)
+    return f"{machine}-" + {"win32": "windows", "darwin": "darwin"}.get(sys.platform, "linux")
 
 
 def _suffix() -> str:
@@ -144,7 +166,8 @@ class Participant(Protocol):
         """Instantiate if needed, set up, set the parameters and initialise: ready to step."""
 
     def stepper_functions(self) -> tuple[int, int, int, int]:
-        """(component, fmi2SetReal, fmi2GetReal, fmi2DoStep) addresses."""
+        """(component, fmi2SetReal, fmi2GetReal, fmi2DoStep) addresses (their FMI 3 counterparts where the
+        participant's ``stepper_abi`` is 3)."""
 
     def get_real(self, value_references) -> list[float]:
         """The Real values of ``value_references``."""
@@ -163,7 +186,7 @@ class Participant(Protocol):
 
 
 class FmuParticipant:
-    """One FMU instance, driven through the FMI 2.0 C functions, with FMPy's names for the life cycle.
+    """One FMU instance, driven through the FMI 2.0 or 3.0 C functions, with FMPy's names for the life cycle.
 
     Parameters
     ----------
@@ -189,8 +212,11 @@ class FmuParticipant:
             self.md = read_model_description(str(self.path))
         except Exception as err:
             raise ValueError(f"{self.path} is not a readable FMU ({type(err).__name__}: {err})") from None
-        if self.md.coSimulation is None:
-            raise ValueError(f"{self.path} is not a co-simulation FMU")
+        if self._interface() is None:
+            raise ValueError(f"{self.path} is not a {self.interface_name} FMU")
+        self.fmi_version = 3 if self.md.fmiVersion.startswith("3") else 2
+        #: which calls the compiled stepper makes (fmi2 or fmi3 shapes)
+        self.stepper_abi = self.fmi_version
         self.guid = self.md.guid
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.parameters = dict(parameters or {})
@@ -204,6 +230,19 @@ class FmuParticipant:
         self.fatal = False
         self.cache = Path(cache) if cache is not None else default_cache()
 
+    #: the FMI interface this participant drives (a subclass drives Model Exchange)
+    interface_name = "co-simulation"
+
+    def _interface(self):
+        return self.md.coSimulation
+
+    def _fmu_class(self):
+        if self.fmi_version == 3:
+            from fmpy.fmi3 import FMU3Slave
+            return FMU3Slave
+        from fmpy.fmi2 import FMU2Slave
+        return FMU2Slave
+
     # -- the participant protocol ---------------------------------------------------------
     def output_signals(self) -> list[Port]:
         """The Real outputs, in model-description order.
@@ -213,7 +252,7 @@ class FmuParticipant:
         list of Port
         """
         return [Port(v.name, v.valueReference, _unit(v), v.variability == "discrete")
-                for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+                for v in self.md.modelVariables if v.causality == "output" and kind_of(v) == "Real"]
 
     def input_signals(self) -> list[Port]:
         """The Real inputs, in model-description order.
@@ -223,7 +262,7 @@ class FmuParticipant:
         list of Port
         """
         return [Port(v.name, v.valueReference, _unit(v)) for v in self.md.modelVariables
-                if v.causality == "input" and v.type == "Real"]
+                if v.causality == "input" and kind_of(v) == "Real"]
 
     def describe(self) -> dict:
         """What the recording's metadata says of this participant.
@@ -244,8 +283,8 @@ class FmuParticipant:
         values = {}
         for v in self.md.modelVariables:
             if v.causality == "parameter" and v.start is not None:
-                values[v.name] = float(v.start) if v.type == "Real" else (
-                    int(v.start) if v.type in ("Integer", "Enumeration") else v.start)
+                values[v.name] = float(v.start) if kind_of(v) == "Real" else (
+                    int(v.start) if kind_of(v) in ("Integer", "Enumeration") else v.start)
         return values
 
     def start(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
@@ -279,22 +318,27 @@ class FmuParticipant:
         """
         dll = self.fmu.dll
         address = lambda f: ctypes.cast(getattr(dll, f), ctypes.c_void_p).value  # noqa: E731
+        if self.fmi_version == 3:
+            return self.component, address("fmi3SetFloat64"), address("fmi3GetFloat64"), address("fmi3DoStep")
         return self.component, address("fmi2SetReal"), address("fmi2GetReal"), address("fmi2DoStep")
 
     # -- life cycle -----------------------------------------------------------------------------
     def instantiate(self) -> None:
-        """fmi2Instantiate (the FMU extracted once per content into :attr:`cache`)."""
-        from fmpy.fmi2 import FMU2Slave
+        """fmi2Instantiate or fmi3InstantiateCoSimulation (the FMU extracted once per content into :attr:`cache`)."""
         unzipdir = extract_cached(self.path, self.cache)
-        folder = unzipdir / "binaries" / _platform()
-        binary = folder / f"{self.md.coSimulation.modelIdentifier}{_suffix()}"
+        folder = unzipdir / "binaries" / (_platform() if self.fmi_version == 2 else _platform_tuple())
+        identifier = self._interface().modelIdentifier
+        binary = folder / f"{identifier}{_suffix()}"
         # the FMU's binary and any library beside it that it may load (a pythonfmu FMU's export library)
         for library in [binary, *sorted(p for p in folder.glob(f"*{_suffix()}") if p != binary)]:
             problem = binary_problem(library)
             if problem:
                 raise CoSimulationError(self.name, 0.0, f"{self.path}: {problem}", status=4)
-        self.fmu = FMU2Slave(guid=self.guid, unzipDirectory=str(unzipdir),
-                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        if self.fmi_version == 3:
+            self._instantiate3(unzipdir)
+            return
+        self.fmu = self._fmu_class()(guid=self.guid, unzipDirectory=str(unzipdir), modelIdentifier=identifier,
+                                     instanceName=self.name)
         self._callbacks = _callbacks_for(self)
         try:
             self.fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
@@ -307,7 +351,7 @@ class FmuParticipant:
             "fmi2SetupExperiment": _raw(dll, "fmi2SetupExperiment", [p, i, d, d, i, d]),
             "fmi2EnterInitializationMode": _raw(dll, "fmi2EnterInitializationMode", [p]),
             "fmi2ExitInitializationMode": _raw(dll, "fmi2ExitInitializationMode", [p]),
-            "fmi2DoStep": _raw(dll, "fmi2DoStep", [p, d, d, i]),
+            "fmi2DoStep": _raw(dll, "fmi2DoStep", [p, d, d, i]) if hasattr(dll, "fmi2DoStep") else None,
             "fmi2Terminate": _raw(dll, "fmi2Terminate", [p]),
             "fmi2Reset": _raw(dll, "fmi2Reset", [p]),
             "Real": (_raw(dll, "fmi2SetReal", [p, p, n, p]), ctypes.c_double),
@@ -318,36 +362,84 @@ class FmuParticipant:
         }
         self._functions["Enumeration"] = self._functions["Integer"]
 
+    def _instantiate3(self, unzipdir: Path) -> None:
+        self.fmu = self._fmu_class()(guid=self.guid, unzipDirectory=str(unzipdir),
+                                     modelIdentifier=self._interface().modelIdentifier, instanceName=self.name)
+        me = weakref.ref(self)
+
+        def log_message(env, status, category, message):
+            participant = me()
+            if participant is not None:
+                participant.log(status, message.decode("utf-8", "replace") if message else "")
+        try:
+            self.fmu.instantiate(loggingOn=False, logMessage=log_message)
+        except Exception as err:
+            raise CoSimulationError(self.name, 0.0, self.last_error(f"fmi3Instantiate failed ({err})"), status=4)
+        self.component = self.fmu.component
+        p, d, n, i, b = ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t, ctypes.c_int, ctypes.c_bool
+        dll = self.fmu.dll
+        self._functions = {
+            "fmi3EnterInitializationMode": _raw(dll, "fmi3EnterInitializationMode", [p, b, d, d, b, d]),
+            "fmi3ExitInitializationMode": _raw(dll, "fmi3ExitInitializationMode", [p]),
+            "fmi3DoStep": _raw(dll, "fmi3DoStep", [p, d, d, b, p, p, p, p]) if hasattr(dll, "fmi3DoStep") else None,
+            "fmi3Terminate": _raw(dll, "fmi3Terminate", [p]),
+            "fmi3Reset": _raw(dll, "fmi3Reset", [p]),
+            "Real": (_raw(dll, "fmi3SetFloat64", [p, p, n, p, n]), ctypes.c_double),
+            "Integer": (_raw(dll, "fmi3SetInt32", [p, p, n, p, n]), ctypes.c_int32),
+            "Enumeration": (_raw(dll, "fmi3SetInt64", [p, p, n, p, n]), ctypes.c_int64),
+            "Boolean": (_raw(dll, "fmi3SetBoolean", [p, p, n, p, n]), ctypes.c_bool),
+            "String": (_raw(dll, "fmi3SetString", [p, p, n, p, n]), ctypes.c_char_p),
+            "fmi3GetFloat64": _raw(dll, "fmi3GetFloat64", [p, p, n, p, n]),
+        }
+        self._flags = (ctypes.c_bool * 3)()
+        self._last_time = ctypes.c_double()
+
     def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
-        """fmi2SetupExperiment."""
+        """fmi2SetupExperiment (FMI 3: kept for fmi3EnterInitializationMode, which takes the experiment)."""
+        if self.fmi_version == 3:
+            self._experiment = (start_time, stop_time)
+            return
         self._call("fmi2SetupExperiment", 0, 0.0, start_time, stop_time is not None,
                    0.0 if stop_time is None else stop_time, t=start_time)
 
     def enter_initialization_mode(self, t: float = 0.0) -> None:
-        """fmi2EnterInitializationMode."""
+        """fmi2EnterInitializationMode (fmi3EnterInitializationMode with the experiment)."""
+        if self.fmi_version == 3:
+            start, stop = getattr(self, "_experiment", (t, None))
+            self._call("fmi3EnterInitializationMode", False, 0.0, start, stop is not None,
+                       0.0 if stop is None else stop, t=t)
+            return
         self._call("fmi2EnterInitializationMode", t=t)
 
     def exit_initialization_mode(self, t: float = 0.0) -> None:
         """fmi2ExitInitializationMode."""
-        self._call("fmi2ExitInitializationMode", t=t)
+        self._call(f"fmi{self.fmi_version}ExitInitializationMode", t=t)
 
     def do_step(self, t: float, h: float) -> None:
         """fmi2DoStep from ``t`` over ``h``."""
+        if self.fmi_version == 3:
+            flags, last = self._flags, ctypes.byref(self._last_time)
+            self._call("fmi3DoStep", t, h, True, ctypes.byref(flags, 0), ctypes.byref(flags, 1),
+                       ctypes.byref(flags, 2), last, t=t)
+            return
         self._call("fmi2DoStep", t, h, 1, t=t)
 
     def terminate(self, t: float = 0.0) -> None:
         """fmi2Terminate."""
-        self._call("fmi2Terminate", t=t)
+        self._call(f"fmi{self.fmi_version}Terminate", t=t)
 
     def reset(self) -> None:
         """fmi2Reset: the instance is back at its start values, ready for :meth:`setup_experiment`."""
-        self._call("fmi2Reset", t=0.0)
+        self._call(f"fmi{self.fmi_version}Reset", t=0.0)
 
     def free_instance(self) -> None:
         """Terminate and free the instance; after fmi2Fatal the standard allows no further call."""
         if self.fmu is not None and not self.fatal:
             try:
-                self.fmu.fmi2Terminate(self.component)
+                if self.fmi_version == 3:
+                    self.fmu.fmi3Terminate(self.component)
+                else:
+                    self.fmu.fmi2Terminate(self.component)
                 self.fmu.freeInstance()
             except Exception:
                 pass
@@ -363,10 +455,12 @@ class FmuParticipant:
         var = self.variables.get(name)
         if var is None:
             raise ValueError(f"{self.name}: {self.path.name} has no variable {name!r}")
-        value = coerce(var.type, name, value, enumeration_items(var))
-        function, ctype = self._functions[var.type]
-        raw = value.encode() if var.type == "String" else value
-        status = function(self.component, (ctypes.c_uint32 * 1)(var.valueReference), 1, (ctype * 1)(raw))
+        kind = kind_of(var)
+        value = coerce(kind, name, value, enumeration_items(var))
+        function, ctype = self._functions[kind]
+        raw = value.encode() if kind == "String" else value
+        counts = (1,) if self.fmi_version == 3 else ()
+        status = function(self.component, (ctypes.c_uint32 * 1)(var.valueReference), 1, (ctype * 1)(raw), *counts)
         self._check(status, f"setting {name} = {value!r}", t)
 
     def get_real(self, value_references) -> list[float]:
@@ -378,8 +472,11 @@ class FmuParticipant:
         """
         n = len(value_references)
         out = (ctypes.c_double * n)()
-        self._check(self._functions["fmi2GetReal"](self.component, (ctypes.c_uint32 * n)(*value_references), n, out),
-                    "fmi2GetReal", 0.0)
+        vr = (ctypes.c_uint32 * n)(*value_references)
+        if self.fmi_version == 3:
+            self._check(self._functions["fmi3GetFloat64"](self.component, vr, n, out, n), "fmi3GetFloat64", 0.0)
+        else:
+            self._check(self._functions["fmi2GetReal"](self.component, vr, n, out), "fmi2GetReal", 0.0)
         return list(out)
 
     # -- errors -----------------------------------------------------------------------------------
@@ -406,7 +503,7 @@ class FmuParticipant:
         CoSimulationError
         """
         self.note_status(status)
-        return CoSimulationError(self.name, t, self.last_error(f"{what} returned fmi2{STATUS[status]}"),
+        return CoSimulationError(self.name, t, self.last_error(f"{what} returned fmi{self.fmi_version}{STATUS[status]}"),
                                  status=status)
 
     def last_error(self, fallback: str = "") -> str:

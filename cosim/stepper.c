@@ -1,10 +1,11 @@
 /*
  * The co-simulation master's stepping loop, compiled.
  *
- * It knows FMI 2.0 co-simulation functions and columns of a table, nothing of what the
- * participants model: each participant is a component pointer with its fmi2SetReal,
- * fmi2DoStep and fmi2GetReal (an FMU's, or anything with their shapes), the columns its
- * inputs read and the column where its outputs start.  cosim/master.py plans the columns
+ * It knows FMI 2.0 and 3.0 co-simulation functions and columns of a table, nothing of what
+ * the participants model: each participant is a component pointer with its fmi2SetReal,
+ * fmi2DoStep and fmi2GetReal (an FMU's, or anything with their shapes) or, where its abi is
+ * 3, its fmi3SetFloat64, fmi3DoStep and fmi3GetFloat64, the columns its inputs read and the
+ * column where its outputs start.  cosim/master.py plans the columns
  * and calls this function chunk by chunk.
  *
  * Row j of the table holds every output at the communication point t_(k0+j); the points
@@ -28,6 +29,11 @@
 typedef int (*cs_set_real)(void *c, const unsigned int *vr, size_t n, const double *value);
 typedef int (*cs_get_real)(void *c, const unsigned int *vr, size_t n, double *value);
 typedef int (*cs_do_step)(void *c, double t, double h, int no_set_state_prior);
+/* FMI 3.0's shapes: a count of values beside the value references, and doStep's out-arguments */
+typedef int (*cs_set_float64)(void *c, const unsigned int *vr, size_t n, const double *value, size_t n_values);
+typedef int (*cs_get_float64)(void *c, const unsigned int *vr, size_t n, double *value, size_t n_values);
+typedef int (*cs_do_step3)(void *c, double t, double h, _Bool no_set_state_prior, _Bool *event_handling_needed,
+                           _Bool *terminate, _Bool *early_return, double *last_successful_time);
 
 typedef struct {
     void *component;
@@ -42,7 +48,34 @@ typedef struct {
     int64_t output_column;        /* the outputs fill columns output_column ... + n_outputs - 1 */
     int64_t n_discrete;
     const int64_t *discrete_column;
+    int64_t abi;                  /* 2: the fmi2 functions' shapes, 3: fmi3's */
 } cs_participant;
+
+static int set_inputs(const cs_participant *q, const double *values)
+{
+    if (q->abi == 3)
+        return ((cs_set_float64)(void *)q->set_real)(q->component, q->input_vr, (size_t)q->n_inputs, values,
+                                                    (size_t)q->n_inputs);
+    return q->set_real(q->component, q->input_vr, (size_t)q->n_inputs, values);
+}
+
+static int do_step(const cs_participant *q, double t, double h)
+{
+    if (q->abi == 3) {
+        _Bool event, terminate, early;
+        double last;
+        return ((cs_do_step3)(void *)q->do_step)(q->component, t, h, 1, &event, &terminate, &early, &last);
+    }
+    return q->do_step(q->component, t, h, 1);
+}
+
+static int get_outputs(const cs_participant *q, double *values)
+{
+    if (q->abi == 3)
+        return ((cs_get_float64)(void *)q->get_real)(q->component, q->output_vr, (size_t)q->n_outputs, values,
+                                                    (size_t)q->n_outputs);
+    return q->get_real(q->component, q->output_vr, (size_t)q->n_outputs, values);
+}
 
 /* where a run stopped: the step, the participant, the call (0 fmi2SetReal, 1 fmi2DoStep, 2 fmi2GetReal) */
 typedef struct {
@@ -70,18 +103,18 @@ CS_EXPORT int64_t cs_run(const cs_participant *p, int64_t n_participants, int64_
             int status;
             if (q->n_inputs > 0) {
                 for (int64_t j = 0; j < q->n_inputs; j++) buffer[j] = now[q->input_column[j]];
-                status = q->set_real(q->component, q->input_vr, (size_t)q->n_inputs, buffer);
+                status = set_inputs(q, buffer);
                 if (status > 1) {
                     failure->step = k, failure->participant = i, failure->call = 0, failure->status = status;
                     return status;
                 }
             }
-            status = q->do_step(q->component, t, h, 1);
+            status = do_step(q, t, h);
             if (status > 1) {
                 failure->step = k, failure->participant = i, failure->call = 1, failure->status = status;
                 return status;
             }
-            status = q->get_real(q->component, q->output_vr, (size_t)q->n_outputs, next + q->output_column);
+            status = get_outputs(q, next + q->output_column);
             if (status > 1) {
                 failure->step = k, failure->participant = i, failure->call = 2, failure->status = status;
                 return status;

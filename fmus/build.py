@@ -44,13 +44,16 @@ from . import model_description as md
 
 HERE = Path(__file__).resolve().parent
 NATIVE_GLUE = HERE / "native" / "fmi2.c"
+FMI3_GLUE = HERE / "native" / "fmi3.c"
 SHIM = HERE / "python" / "status_shim.c"
 PYTHON_GLUE = HERE / "python" / "slave.py"
 BINDING = sources.HERE / "core.py"
 INNER = {"linux64": "pythonfmu-export.so", "win64": "pythonfmu-export.dll"}
 _BUILDER = threading.Lock()
 #: The folders of a build, by kind of FMU.
-SETS = {"python": "fmus", "native": "fmus-native"}
+SETS = {"python": "fmus", "native": "fmus-native", "fmi3": "fmus-fmi3"}
+#: FMI 3's platform folders (FMI 2's are linux64 and win64)
+FMI3_PLATFORMS = {"linux64": "x86_64-linux", "win64": "x86_64-windows"}
 #: Every file of a built FMU carries this time: the same sources, the same bytes.
 ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 STAMP = ".source-digest"
@@ -80,8 +83,8 @@ def pythonfmu_version() -> str:
     return pythonfmu.__version__
 
 
-def fmi_headers() -> list[Path]:
-    """The FMI 2.0 headers (those FMPy ships).
+def fmi_headers(fmi_version: int = 2) -> list[Path]:
+    """The FMI 2.0 or 3.0 headers (those FMPy ships).
 
     Returns
     -------
@@ -89,7 +92,9 @@ def fmi_headers() -> list[Path]:
     """
     import fmpy
     folder = Path(fmpy.__file__).parent / "c-code"
-    return [folder / name for name in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")]
+    names = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+             3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}[fmi_version]
+    return [folder / name for name in names]
 
 
 @dataclass(frozen=True)
@@ -155,7 +160,7 @@ def native_files(spec: ModelSpec) -> tuple[dict, bytes, list[str]]:
         files[header.name] = header
     c_files = sorted(n for n in files if n.endswith(".c"))
     root = md.model_description(spec, version(), f"hydroservo {version()} (native core)", False,
-                                source_files=c_files)
+                                source_files=c_files, model_exchange=spec.exchange is not None)
     files.update(sources.model_sources(spec, fmu_guid=root.get("guid")))
     return dict(sorted(files.items())), md.to_bytes(root), c_files
 
@@ -189,6 +194,62 @@ def build_native(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELE
                                                    NATIVE_FLAGS + _platform_flags(p, variant))
     entries = {"modelDescription.xml": description, "documentation/index.html": documentation_page(spec, "native")}
     entries.update({f"binaries/{p}/{path.name}": path.read_bytes() for p, path in binaries.items()})
+    entries.update({f"sources/{name}": sources.file_bytes(content) for name, content in files.items()})
+    return write_zip(out / f"{spec.name}.fmu", entries)
+
+
+def fmi3_files(spec: ModelSpec) -> tuple[dict, bytes, list[str]]:
+    """What the FMI 3.0 FMU of ``spec`` is made of: the native FMU's sources with the FMI 3 glue, its
+    modelDescription (instantiation token: the FMI 2 set's GUID), its C files.
+
+    Returns
+    -------
+    files : dict
+        ``sources/`` of the FMU, ``buildDescription.xml`` among them: name -> path or text.
+    description : bytes
+    c_files : list of str
+    """
+    _, native_description, _ = native_files(spec)
+    token = md.guid_of(native_description)
+    files = sources.model_sources(spec, fmu_guid=token)
+    files["fmi3.c"] = FMI3_GLUE
+    for header in fmi_headers(3):
+        files[header.name] = header
+    c_files = sorted(n for n in files if n.endswith(".c"))
+    files["buildDescription.xml"] = md.to_bytes(md.build_description(spec.name, c_files, NATIVE_FLAGS[0][2:].split()
+                                                                     )).decode()
+    root = md.model_description_fmi3(spec, version(), f"hydroservo {version()} (native core, FMI 3.0)", token)
+    return dict(sorted(files.items())), md.to_bytes(root), c_files
+
+
+def fmi3_digest(spec: ModelSpec, variant: Variant = RELEASE) -> str:
+    """The digest of everything the FMI 3.0 FMU of ``spec`` is built from.
+
+    Returns
+    -------
+    str
+    """
+    files, description, _ = fmi3_files(spec)
+    return sources.digest(files, description, documentation_page(spec, "fmi3"), sources.compiler_versions(),
+                          " ".join(NATIVE_FLAGS + variant.flags), "fmi3")
+
+
+def build_fmi3(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE) -> Path:
+    """The FMI 3.0 co-simulation FMU of ``spec`` in ``out`` (binaries x86_64-linux and x86_64-windows).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    files, description, c_files = fmi3_files(spec)
+    folder = work / "fmi3" / spec.name
+    sources.write_sources(folder / "sources", files)
+    entries = {"modelDescription.xml": description, "documentation/index.html": documentation_page(spec, "fmi3")}
+    for p in _platforms(variant):
+        binary = sources.compile_library(folder / "sources", c_files,
+                                         folder / "binaries" / p.name / f"{spec.name}{p.suffix}", p,
+                                         NATIVE_FLAGS + _platform_flags(p, variant))
+        entries[f"binaries/{FMI3_PLATFORMS[p.name]}/{binary.name}"] = binary.read_bytes()
     entries.update({f"sources/{name}": sources.file_bytes(content) for name, content in files.items()})
     return write_zip(out / f"{spec.name}.fmu", entries)
 
@@ -332,11 +393,12 @@ def validate(fmu: Path) -> None:
 
 # -- both sets, incrementally --------------------------------------------------------------------
 
-BUILDERS = {"native": (build_native, native_digest), "python": (build_python, python_digest)}
+BUILDERS = {"native": (build_native, native_digest), "python": (build_python, python_digest),
+            "fmi3": (build_fmi3, fmi3_digest)}
 
 
 def build(out: Path, force: bool = False, models=None, log=print, variant: Variant = RELEASE) -> dict:
-    """Build both FMU sets into ``out``, each model's FMUs only where what they are made from changed.
+    """Build the FMU sets into ``out``, each model's FMUs only where what they are made from changed.
 
     Parameters
     ----------
@@ -350,7 +412,7 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
     Returns
     -------
     dict
-        ``{"python": folder, "native": folder}``.
+        ``{"python": folder, "native": folder, "fmi3": folder}``.
     """
     from . import specs as all_specs
     out = Path(out)
@@ -380,7 +442,7 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
             validate(fmu)
             if log:
                 log(f"built {fmu}: valid")
-            kind = "native" if fmu.parent == folders["native"] else "python"
+            kind = next(k for k, folder in folders.items() if fmu.parent == folder)
             built[f"{kind}/{fmu.stem}"] = wanted[f"{kind}/{fmu.stem}"]
             stamp.write_text(json.dumps(dict(sorted(built.items())), indent=1))
     return folders

@@ -27,13 +27,19 @@ def _start(v) -> str:
     return escape(str(v.start))
 
 
+def _type(v, fmi3: bool) -> str:
+    if not fmi3:
+        return v.type
+    return {"Real": "Float64", "Integer": "Int32", "Enumeration": "Enumeration (Int64)"}.get(v.type, v.type)
+
+
 def index_html(spec: ModelSpec, version: str, kind: str, notes=()) -> str:
     """The FMU's documentation page.
 
     Parameters
     ----------
     kind : str
-        Which FMU set, said on the page (``native`` or ``pythonfmu``).
+        Which FMU set, said on the page (``native``, ``pythonfmu``, or ``fmi3``: the native FMI 3.0 set).
     notes : sequence of str
         Further paragraphs (plain text): how the model samples, what it needs.
 
@@ -42,11 +48,13 @@ def index_html(spec: ModelSpec, version: str, kind: str, notes=()) -> str:
     str
     """
     inputs = [v for v in spec.variables if v.causality == "input"]
+    fmi3 = kind == "fmi3"
+    standard, error, set_name = ("FMI 3.0", "fmi3Error", "native") if fmi3 else ("FMI 2.0", "fmi2Error", kind)
     rows = []
     for vr, v in enumerate(spec.variables):
         unit = v.unit if v.type == "Real" else ""
         shown = f" ({v.display_unit})" if v.type == "Real" and v.display_unit else ""
-        rows.append(f"<tr><td><code>{escape(v.name)}</code></td><td>{vr}</td><td>{v.causality}</td><td>{v.type}</td>"
+        rows.append(f"<tr><td><code>{escape(v.name)}</code></td><td>{vr}</td><td>{v.causality}</td><td>{_type(v, fmi3)}</td>"
                     f"<td>{escape(unit)}{escape(shown)}</td><td>{_start(v)}</td><td>{_range(v)}</td>"
                     f"<td>{escape(v.description)}</td></tr>")
     wiring = ("<p>Every input takes the output of the same name of another FMU of the loop: "
@@ -63,9 +71,9 @@ th {{ background: #eee; }}</style></head>
 <body>
 <h1>{escape(spec.name)}</h1>
 <p>{escape(spec.description)}.</p>
-<p>FMI 2.0 co-simulation FMU of hydroservo {escape(version)} ({escape(kind)} set).  Values are SI; a tool shows
+<p>{standard} co-simulation FMU of hydroservo {escape(version)} ({escape(set_name)} set).  Values are SI; a tool shows
 the display units in brackets.  Every value outside its physical range, a non-finite number, a call out of
-order and a parameter set after initialisation are refused with fmi2Error and a message naming the variable.</p>
+order and a parameter set after initialisation are refused with {error} and a message naming the variable.</p>
 <h2>Wiring</h2>
 {wiring}
 {paragraphs}

@@ -30,36 +30,10 @@ def _number(value) -> str:
     return repr(float(value))
 
 
-def model_description(spec: ModelSpec, version: str, generation_tool: str, needs_execution_tool: bool,
-                      source_files: list[str] | None = None, guid: str | None = None) -> Element:
-    """The modelDescription of ``spec`` as an XML element.
-
-    Parameters
-    ----------
-    guid : str, optional
-        Without it, a GUID is derived from the description's content (so that a changed
-        FMU gets a new one and an unchanged rebuild keeps it).
-
-    Returns
-    -------
-    xml.etree.ElementTree.Element
-    """
-    root = Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": spec.name, "guid": "{00000000-0000-0000-0000-000000000000}",
-        "description": spec.description, "author": AUTHOR, "version": version, "license": LICENSE,
-        "generationTool": generation_tool, "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
-    cs = SubElement(root, "CoSimulation", {
-        "modelIdentifier": spec.name, "needsExecutionTool": str(needs_execution_tool).lower(),
-        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
-        "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
-        "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
-    if source_files:
-        files = SubElement(cs, "SourceFiles")
-        for name in source_files:
-            SubElement(files, "File", {"name": name})
-
-    used = sorted({v.unit for v in spec.variables if v.type == "Real"})
+def _units(root: Element, spec: ModelSpec, extra: tuple[str, ...] = ()) -> None:
+    """The UnitDefinitions of the units ``spec`` uses (and ``extra``), with their SI base units and display units
+    (both FMI versions write them alike)."""
+    used = sorted({v.unit for v in spec.variables if v.type == "Real"} | set(extra))
     unit_definitions = SubElement(root, "UnitDefinitions")
     for name in used:
         unit = SubElement(unit_definitions, "Unit", {"name": name})
@@ -70,6 +44,62 @@ def model_description(spec: ModelSpec, version: str, generation_tool: str, needs
         if name in units.DISPLAY_UNITS:
             shown, factor = units.DISPLAY_UNITS[name]
             SubElement(unit, "DisplayUnit", {"name": shown, "factor": repr(factor)})
+
+
+def _known_names(spec: ModelSpec) -> dict:
+    """Each state derivative's and output's dependencies (Model Exchange), as variable positions (0-based)."""
+    position = {v.name: vr for vr, v in enumerate(spec.variables)}
+    return {name: [position[k] for k in known] for name, known in spec.exchange.dependencies.items()}
+
+
+def model_description(spec: ModelSpec, version: str, generation_tool: str, needs_execution_tool: bool,
+                      source_files: list[str] | None = None, guid: str | None = None,
+                      model_exchange: bool = False) -> Element:
+    """The modelDescription of ``spec`` as an XML element.
+
+    Parameters
+    ----------
+    guid : str, optional
+        Without it, a GUID is derived from the description's content (so that a changed
+        FMU gets a new one and an unchanged rebuild keeps it).
+    model_exchange : bool
+        Offer Model Exchange too (a model with ``spec.exchange``): its continuous states, their
+        derivatives, event indicators and the dependencies of derivatives and outputs on states
+        and inputs.  Directional derivatives are offered wherever the model has them (the Plant).
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+    """
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": spec.name, "guid": "{00000000-0000-0000-0000-000000000000}",
+        "description": spec.description, "author": AUTHOR, "version": version, "license": LICENSE,
+        "generationTool": generation_tool, "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
+    directional = str(spec.exchange is not None).lower()
+    if model_exchange:
+        root.set("numberOfEventIndicators", str(spec.exchange.n_event_indicators))
+        me = SubElement(root, "ModelExchange", {
+            "modelIdentifier": spec.name, "needsExecutionTool": str(needs_execution_tool).lower(),
+            "completedIntegratorStepNotNeeded": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true", "providesDirectionalDerivative": directional})
+        if source_files:
+            files = SubElement(me, "SourceFiles")
+            for name in source_files:
+                SubElement(files, "File", {"name": name})
+    cs = SubElement(root, "CoSimulation", {
+        "modelIdentifier": spec.name, "needsExecutionTool": str(needs_execution_tool).lower(),
+        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
+        "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": directional})
+    if source_files:
+        files = SubElement(cs, "SourceFiles")
+        for name in source_files:
+            SubElement(files, "File", {"name": name})
+
+    _units(root, spec)
 
     enumerations = spec.enumerations()
     if enumerations:
@@ -88,6 +118,10 @@ def model_description(spec: ModelSpec, version: str, generation_tool: str, needs
                                            "stepSize": _number(spec.step_size)})
 
     variables = SubElement(root, "ModelVariables")
+    derivative_of = {}
+    if model_exchange:
+        position = {v.name: vr for vr, v in enumerate(spec.variables)}
+        derivative_of = {derivative: position[state] for state, derivative in spec.exchange.states}
     for vr, v in enumerate(spec.variables):
         attributes = {"name": v.name, "valueReference": str(vr), "description": v.description,
                       "causality": v.causality}
@@ -103,8 +137,10 @@ def model_description(spec: ModelSpec, version: str, generation_tool: str, needs
             if v.display_unit:
                 typed["displayUnit"] = v.display_unit
             typed.update(min=repr(float(v.min)), max=repr(float(v.max)))
-            if v.causality != "output":
+            if v.causality not in ("output", "local"):
                 typed["start"] = repr(float(v.start))
+            if v.name in derivative_of:
+                typed["derivative"] = str(derivative_of[v.name] + 1)
             SubElement(sv, "Real", typed)
         elif v.type == "Enumeration":
             SubElement(sv, "Enumeration", {"declaredType": v.enumeration.name, "min": str(int(v.min)),
@@ -116,17 +152,170 @@ def model_description(spec: ModelSpec, version: str, generation_tool: str, needs
 
     structure = SubElement(root, "ModelStructure")
     outputs = [vr for vr, v in enumerate(spec.variables) if v.causality == "output"]
+    depends = _known_names(spec) if model_exchange else {}
+    index_list = lambda positions: " ".join(str(k + 1) for k in sorted(positions))  # noqa: E731
     if outputs:
-        # outputs are computed in doStep from the inputs held over the step: no direct feedthrough
+        # co-simulation alone: outputs are computed in doStep from the inputs held over the step, no direct
+        # feedthrough; with Model Exchange they are functions of the states (and of some inputs)
         out = SubElement(structure, "Outputs")
         for vr in outputs:
-            SubElement(out, "Unknown", {"index": str(vr + 1), "dependencies": ""})
+            SubElement(out, "Unknown", {"index": str(vr + 1),
+                                        "dependencies": index_list(depends.get(spec.variables[vr].name, ()))})
+    initial_unknowns = list(outputs)
+    if model_exchange:
+        derivatives = SubElement(structure, "Derivatives")
+        for _, derivative in spec.exchange.states:
+            vr = position[derivative]
+            SubElement(derivatives, "Unknown", {"index": str(vr + 1), "dependencies": index_list(depends[derivative])})
+        initial_unknowns += [position[name] for pair in spec.exchange.states for name in pair]
+    if initial_unknowns:
         initial = SubElement(structure, "InitialUnknowns")
-        for vr in outputs:
+        for vr in sorted(initial_unknowns):
             SubElement(initial, "Unknown", {"index": str(vr + 1)})
     if guid is None:
         guid = content_guid(root)
     root.set("guid", guid)
+    return root
+
+
+#: FMI 3's names of the FMI 2 types of the specs
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Enumeration", "String": "String"}
+
+
+def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, token: str) -> Element:
+    """The FMI 3.0 modelDescription of ``spec`` as an XML element: co-simulation, and Model Exchange for a model
+    with ``spec.exchange`` (then its event indicators are variables after ``time``).
+
+    The same variables, value references, units, display units, descriptions, start values
+    and ranges as :func:`model_description`, in FMI 3's typed elements (Float64, Int32,
+    Enumeration), with the independent variable ``time`` after the model's (value reference
+    ``len(spec.variables)``).  ``token`` is the instantiation token: the FMI 2 set's GUID, so
+    that one binary's list of models serves both.
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+    """
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": spec.name, "instantiationToken": token,
+        "description": spec.description, "author": AUTHOR, "version": version, "license": LICENSE,
+        "generationTool": generation_tool, "variableNamingConvention": "flat"})
+    exchange = spec.exchange
+    directional = str(exchange is not None).lower()
+    if exchange is not None:
+        SubElement(root, "ModelExchange", {
+            "modelIdentifier": spec.name, "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
+            "providesDirectionalDerivative": directional, "providesAdjointDerivatives": "false",
+            "providesPerElementDependencies": "false", "needsCompletedIntegratorStep": "true",
+            "providesEvaluateDiscreteStates": "false"})
+    SubElement(root, "CoSimulation", {
+        "modelIdentifier": spec.name, "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canGetAndSetFMUState": "true", "canSerializeFMUState": "true", "providesDirectionalDerivative": directional,
+        "providesAdjointDerivatives": "false", "providesPerElementDependencies": "false",
+        "canHandleVariableCommunicationStepSize": "true", "maxOutputDerivativeOrder": "0",
+        "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false",
+        "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false",
+        "providesEvaluateDiscreteStates": "false"})
+    _units(root, spec, ("s",))
+    enumerations = spec.enumerations()
+    if enumerations:
+        types = SubElement(root, "TypeDefinitions")
+        for enum in enumerations:
+            simple = SubElement(types, "EnumerationType", {"name": enum.name, "description": enum.description})
+            for value, (item, text) in enumerate(enum.items):
+                SubElement(simple, "Item", {"name": item, "value": str(value), "description": text})
+    categories = SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES.items():
+        SubElement(categories, "Category", {"name": name, "description": text.replace("fmi2", "fmi3")})
+    SubElement(root, "DefaultExperiment", {"startTime": "0", "stopTime": _number(spec.stop_time),
+                                           "stepSize": _number(spec.step_size)})
+    variables = SubElement(root, "ModelVariables")
+    position = {v.name: vr for vr, v in enumerate(spec.variables)}
+    derivative_of = {d: position[state] for state, d in exchange.states} if exchange is not None else {}
+    for vr, v in enumerate(spec.variables):
+        attributes = {"name": v.name, "valueReference": str(vr), "description": v.description,
+                      "causality": v.causality}
+        if v.causality == "parameter":
+            attributes.update(variability="fixed", initial="exact")
+        elif v.causality == "input":
+            attributes["variability"] = "discrete" if v.type != "Real" else "continuous"
+        else:
+            attributes.update(variability="discrete" if v.discrete else "continuous", initial="calculated")
+        if v.type == "Real":
+            attributes["unit"] = v.unit
+            if v.display_unit:
+                attributes["displayUnit"] = v.display_unit
+            attributes.update(min=repr(float(v.min)), max=repr(float(v.max)))
+            if v.causality not in ("output", "local"):
+                attributes["start"] = repr(float(v.start))
+            if v.name in derivative_of:
+                attributes["derivative"] = str(derivative_of[v.name])
+            SubElement(variables, "Float64", attributes)
+        elif v.type == "Enumeration":
+            attributes.update(declaredType=v.enumeration.name, min=str(int(v.min)), max=str(int(v.max)),
+                              start=str(int(v.start)))
+            SubElement(variables, "Enumeration", attributes)
+        elif v.type == "Integer":
+            attributes.update(min=str(int(v.min)), max=str(int(v.max)), start=str(int(v.start)))
+            SubElement(variables, "Int32", attributes)
+        else:
+            SubElement(SubElement(variables, "String", attributes), "Start", {"value": v.start})
+    time = len(spec.variables)
+    SubElement(variables, "Float64", {"name": "time", "valueReference": str(time),
+                                      "description": "simulation time", "causality": "independent",
+                                      "variability": "continuous", "unit": "s"})
+    indicators = range(time + 1, time + 1 + (exchange.n_event_indicators if exchange is not None else 0))
+    for k, vr in enumerate(indicators):
+        SubElement(variables, "Float64", {
+            "name": f"event_indicator[{k}]", "valueReference": str(vr), "causality": "local",
+            "variability": "continuous", "initial": "calculated",
+            "description": "Model Exchange event indicator: crosses zero where the right-hand side switches its form "
+                           "(docs/plant.md, 'Model Exchange'); 1 where unused by the model's variant"})
+    structure = SubElement(root, "ModelStructure")
+    outputs = [vr for vr, v in enumerate(spec.variables) if v.causality == "output"]
+    depends = _known_names(spec) if exchange is not None else {}
+    listed = lambda vrs: " ".join(str(k) for k in sorted(vrs))  # noqa: E731
+    # co-simulation alone: outputs are computed in fmi3DoStep from the inputs held over the step, no direct
+    # feedthrough; with Model Exchange they are functions of the states (and of some inputs)
+    for vr in outputs:
+        SubElement(structure, "Output", {"valueReference": str(vr),
+                                         "dependencies": listed(depends.get(spec.variables[vr].name, ()))})
+    initial = list(outputs)
+    if exchange is not None:
+        for _, derivative in exchange.states:
+            SubElement(structure, "ContinuousStateDerivative", {"valueReference": str(position[derivative]),
+                                                                "dependencies": listed(depends[derivative])})
+        initial += [position[name] for pair in exchange.states for name in pair]
+    for vr in sorted(initial):
+        SubElement(structure, "InitialUnknown", {"valueReference": str(vr)})
+    for vr in indicators:
+        SubElement(structure, "EventIndicator", {"valueReference": str(vr)})
+    return root
+
+
+def build_description(model_identifier: str, c_files: list[str], definitions: tuple[str, ...] = ()) -> Element:
+    """``sources/buildDescription.xml`` of an FMI 3 FMU: its C files, compiled together in ``sources/``.
+
+    Parameters
+    ----------
+    definitions : tuple of str
+        Preprocessor definitions (``NAME`` or ``NAME=value``).
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+    """
+    root = Element("fmiBuildDescription", {"fmiVersion": "3.0"})
+    configuration = SubElement(root, "BuildConfiguration", {"modelIdentifier": model_identifier})
+    files = SubElement(configuration, "SourceFileSet", {"language": "C99"})
+    for name in c_files:
+        SubElement(files, "SourceFile", {"name": name})
+    for definition in definitions:
+        name, _, value = definition.partition("=")
+        SubElement(files, "PreprocessorDefinition", {"name": name, **({"value": value} if value else {})})
+    SubElement(files, "IncludeDirectory", {"name": "."})
+    SubElement(configuration, "Library", {"name": "m"})
     return root
 
 

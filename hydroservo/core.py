@@ -32,7 +32,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal")
 TYPES = ("Real", "Integer", "Enumeration", "String")
-CAUSALITIES = ("parameter", "input", "output")
+CAUSALITIES = ("parameter", "input", "output", "local")
 MODES = ("instantiated", "initialization", "step", "terminated", "error")
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from . import units
 
-CAUSALITIES = ("parameter", "input", "output")
+CAUSALITIES = ("parameter", "input", "output", "local")
 TYPES = ("Real", "Integer", "Enumeration", "String")
 
 
@@ -49,8 +49,10 @@ class Variable:
     ----------
     name : str
         Name, the same on both sides of every connection.
-    causality : {"parameter", "input", "output"}
-        Parameters are FMI ``fixed``: they can be set only before initialisation ends.
+    causality : {"parameter", "input", "output", "local"}
+        Parameters are FMI ``fixed``: they can be set only before initialisation ends.  A local is
+        computed by the model and read on demand, never connected (the Plant's continuous states
+        and their derivatives, for Model Exchange).
     unit : str
         SI unit (``"1"`` for dimensionless, ``""`` for strings and enumerations).
     description : str
@@ -94,9 +96,10 @@ class Variable:
             if self.min is None or self.max is None or not (math.isfinite(self.min) and math.isfinite(self.max)
                                                             and self.min <= self.max):
                 raise ValueError(f"{self.name}: needs a finite physical range min <= max")
-            if self.causality != "output" and self.start is not None and not self.min <= self.start <= self.max:
+            if self.causality not in ("output", "local") and self.start is not None and not \
+                    self.min <= self.start <= self.max:
                 raise ValueError(f"{self.name}: start {self.start} lies outside [{self.min}, {self.max}]")
-        if self.causality != "output" and self.start is None:
+        if self.causality not in ("output", "local") and self.start is None:
             raise ValueError(f"{self.name}: a {self.causality} needs a start value")
 
     @property
@@ -121,6 +124,26 @@ class Variable:
 
 
 @dataclass(frozen=True)
+class Exchange:
+    """What the Model Exchange interface of a model declares (its C file implements it).
+
+    Parameters
+    ----------
+    states : tuple of (str, str)
+        Each continuous state's local variable and the local variable of its derivative, in the order of
+        the state vector.
+    n_event_indicators : int
+    dependencies : dict
+        Each derivative's and each output's variable name -> the names of the states (their local
+        variables) and inputs it depends on.
+    """
+
+    states: tuple[tuple[str, str], ...]
+    n_event_indicators: int
+    dependencies: dict
+
+
+@dataclass(frozen=True)
 class ModelSpec:
     """The interface of one model of the core, which is one FMU in each FMU set.
 
@@ -138,6 +161,8 @@ class ModelSpec:
         the shared core.
     stop_time, step_size : float
         The default experiment's stop time and communication step [s].
+    exchange : Exchange, optional
+        What Model Exchange declares of a model that offers it (the Plant).
     """
 
     name: str
@@ -146,6 +171,7 @@ class ModelSpec:
     sources: tuple[Path, ...]
     stop_time: float = 20.0
     step_size: float = 1e-3
+    exchange: "Exchange | None" = None
 
     def __post_init__(self):
         names = [v.name for v in self.variables]

@@ -23,7 +23,7 @@ BASE_UNITS = {
     "N.s/m": {"kg": 1, "s": -1}, "m3/(s.Pa)": {"kg": -1, "m": 4, "s": 1}, "m/A": {"m": 1, "A": -1},
     "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "1/s": {"s": -1}, "1/s2": {"s": -2}, "1/s3": {"s": -3},
     "A/m": {"A": 1, "m": -1}, "A/(m.s)": {"A": 1, "m": -1, "s": -1}, "1/m": {"m": -1},
-    "1/Pa": {"kg": -1, "m": 1, "s": 2},
+    "1/Pa": {"kg": -1, "m": 1, "s": 2}, "Pa/s": {"kg": 1, "m": -1, "s": -3},
 }
 #: Units with a fractional exponent (the orifice coefficient b of the backstepping design has
 #: Pa^-1/2): declared by name only, since FMI base units take integer exponents.
@@ -45,6 +45,7 @@ DISPLAY_UNITS = {
     "A/m": ("mA/mm", 1.0),
     "A/(m.s)": ("mA/(mm.s)", 1.0),
     "1/Pa": ("1/bar", BAR),
+    "Pa/s": ("bar/s", 1.0 / BAR),
 }
 
 

@@ -56,5 +56,5 @@ def test_a_moved_checkout_has_the_same_digests_and_one_changed_c_file_changes_it
     pi_c = moved / "fmus" / "controller" / "pi" / "pi.c"
     pi_c.write_text(pi_c.read_text() + "\n/* a change */\n")
     changed = digests_at(moved)
-    assert {k for k in here if changed[k] != here[k]} == {"native/PI", "python/PI"}
-    assert len(here) == 2 * len(fmus.specs())
+    assert {k for k in here if changed[k] != here[k]} == {"native/PI", "python/PI", "fmi3/PI"}
+    assert len(here) == len(fmu_build.SETS) * len(fmus.specs())

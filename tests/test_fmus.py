@@ -3,6 +3,8 @@ import math
 
 import numpy as np
 import pytest
+
+from fmus.plant import PLANT
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
@@ -35,8 +37,18 @@ def test_every_variable_is_declared_with_description_unit_display_unit_and_range
             assert v.declaredType is not None and len(v.declaredType.items) >= 2, v.name
     assert md.defaultExperiment is not None and float(md.defaultExperiment.stepSize) == 1e-3
     outputs = {v.name for v in md.modelVariables if v.causality == "output"}
-    assert {u.variable.name for u in md.initialUnknowns} == outputs
-    assert all(u.dependencies == [] for u in md.outputs)  # no direct feedthrough
+    if md.modelExchange is None:
+        assert {u.variable.name for u in md.initialUnknowns} == outputs
+        assert all(u.dependencies == [] for u in md.outputs)  # no direct feedthrough
+        return
+    # Model Exchange (the native Plant): the states and their derivatives are initial unknowns too, and the
+    # outputs depend on the states (and on some inputs) as the generated structure says
+    states = {u.variable.derivative.name for u in md.derivatives} | {u.variable.name for u in md.derivatives}
+    assert {u.variable.name for u in md.initialUnknowns} == outputs | states
+    declared = PLANT.exchange.dependencies
+    for u in md.outputs + md.derivatives:
+        assert sorted(d.name for d in u.dependencies) == sorted(declared[u.variable.name]), u.variable.name
+    assert {d.name for u in md.outputs for d in u.dependencies} <= states | {"i_v", "F_ext"}
 
 
 def test_the_mode_switches_are_enumerations_and_positions_show_in_mm(fmu_dir):

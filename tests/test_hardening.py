@@ -297,7 +297,7 @@ def test_the_ssp_packages_type_enumerations_as_enumerations(built, tmp_path):
     read_ssd(str(path), validate=True)
 
 
-@pytest.mark.parametrize("kind", ["native", "python"])
+@pytest.mark.parametrize("kind", ["native", "python", "fmi3"])
 def test_fmutool_finds_every_fmu_compliant(built, kind):
     """fmu-manipulation-toolbox's checker, independent of fmpy's validation."""
     fmutool = Path(sys.executable).parent / "fmutool"
@@ -305,5 +305,6 @@ def test_fmutool_finds_every_fmu_compliant(built, kind):
         out = subprocess.run([str(fmutool), "-input", str(built[kind] / f"{spec.name}.fmu"), "-check"],
                              capture_output=True, text=True, timeout=120)
         text = out.stdout + out.stderr
-        assert out.returncode == 0 and "seems to be compliant with FMI-2.0" in text, text
+        standard = "FMI-3.0" if kind == "fmi3" else "FMI-2.0"
+        assert out.returncode == 0 and f"seems to be compliant with {standard}" in text, text
         assert "No semantic error" in text and "ERROR" not in text and "WARNING" not in text, text

@@ -1,5 +1,5 @@
 /*
- * FMI 2.0 co-simulation glue of the native FMUs, shared by all of them (as in the
+ * FMI 2.0 glue of the native FMUs, co-simulation and (for a model that offers it) Model Exchange, shared by all of them (as in the
  * Modelica Association's Reference FMUs: each model a small file of the core, this glue
  * apart).  Each fmi2 function maps to the core's component layer (hs_component.h), which
  * has the same shapes and status codes; this file adds what is FMI's own: the callbacks,
@@ -73,7 +73,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     fmi2CallbackLogger logger = functions != NULL ? functions->logger : NULL;
     fmi2ComponentEnvironment env = functions != NULL ? functions->componentEnvironment : NULL;
     const char *name = instanceName != NULL ? instanceName : "";
-    if (fmuType != fmi2CoSimulation) {
+    const hs_model *model = hs_fmu_model();
+    if (fmuType != fmi2CoSimulation && !(fmuType == fmi2ModelExchange && model->exchange != NULL)) {
         log_text(logger, env, name, fmi2Error, "logStatusError", "%s: fmi2Instantiate: this FMU supports "
                  "co-simulation only (fmuType must be fmi2CoSimulation)", name);
         return NULL;
@@ -88,8 +89,13 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (f == NULL) return NULL;
     f->logger = logger;
     f->env = env;
-    f->core = hs_instantiate_model(hs_fmu_model(), name, forward, f, loggingOn == fmi2True);
+    f->core = hs_instantiate_model(model, name, forward, f, loggingOn == fmi2True);
     if (f->core == NULL) {
+        free(f);
+        return NULL;
+    }
+    if (fmuType == fmi2ModelExchange && hs_use_model_exchange(f->core) != HS_OK) {
+        hs_free_instance(f->core);
         free(f);
         return NULL;
     }
@@ -290,8 +296,88 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         fmi2Real dvUnknown[])
 {
     GUARD(c);
-    (void)vUnknown, (void)nUnknown, (void)vKnown, (void)nKnown, (void)dvKnown, (void)dvUnknown;
-    return unsupported(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
+    return (fmi2Status)hs_directional_derivative(CORE(c), vUnknown, nUnknown, vKnown, nKnown, dvKnown, dvUnknown);
+}
+
+/* -- Model Exchange (the models that offer it: hs_model.exchange) -------------------------------------- */
+
+fmi2Status fmi2EnterEventMode(fmi2Component c)
+{
+    GUARD(c);
+    return (fmi2Status)hs_me_enter_event_mode(CORE(c));
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
+{
+    GUARD(c);
+    if (info == NULL) return (fmi2Status)hs_error(CORE(c), "fmi2NewDiscreteStates refused: fmi2EventInfo is null");
+    int needs, terminate, nominals, values, defined;
+    double next;
+    const int status = hs_me_new_discrete_states(CORE(c), &needs, &terminate, &nominals, &values, &defined, &next);
+    if (status > HS_WARNING) return (fmi2Status)status;
+    info->newDiscreteStatesNeeded = needs ? fmi2True : fmi2False;
+    info->terminateSimulation = terminate ? fmi2True : fmi2False;
+    info->nominalsOfContinuousStatesChanged = nominals ? fmi2True : fmi2False;
+    info->valuesOfContinuousStatesChanged = values ? fmi2True : fmi2False;
+    info->nextEventTimeDefined = defined ? fmi2True : fmi2False;
+    info->nextEventTime = next;
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+{
+    GUARD(c);
+    return (fmi2Status)hs_me_enter_continuous_time_mode(CORE(c));
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+{
+    GUARD(c);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (enterEventMode == NULL || terminateSimulation == NULL)
+        return (fmi2Status)hs_error(CORE(c), "fmi2CompletedIntegratorStep refused: a null pointer for its flags");
+    int enter, terminate;
+    const int status = hs_me_completed_integrator_step(CORE(c), &enter, &terminate);
+    *enterEventMode = enter ? fmi2True : fmi2False;
+    *terminateSimulation = terminate ? fmi2True : fmi2False;
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
+{
+    GUARD(c);
+    return (fmi2Status)hs_me_set_time(CORE(c), time);
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    GUARD(c);
+    return (fmi2Status)hs_me_set_states(CORE(c), x, nx);
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+{
+    GUARD(c);
+    return (fmi2Status)hs_me_derivatives(CORE(c), derivatives, nx);
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
+{
+    GUARD(c);
+    return (fmi2Status)hs_me_event_indicators(CORE(c), eventIndicators, ni);
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    GUARD(c);
+    return (fmi2Status)hs_me_get_states(CORE(c), x, nx);
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
+{
+    GUARD(c);
+    return (fmi2Status)hs_me_nominals(CORE(c), x_nominal, nx);
 }
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,

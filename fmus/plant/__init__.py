@@ -13,11 +13,12 @@ obvious.
 """
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from hydroservo.parameters import UNCERTAINTY_FACTORS, table_1_si
 from hydroservo.sources import CSRC
-from hydroservo.spec import Enumeration, ModelSpec, enumeration, integer, real
+from hydroservo.spec import Enumeration, Exchange, ModelSpec, Variable, enumeration, integer, real
 
 HERE = Path(__file__).resolve().parent
 
@@ -105,6 +106,47 @@ MEASURED = {"y": "piston position", "v": "piston velocity", "p_L": "load pressur
             "v_v": "spool velocity"}
 MEASURED_SIGNALS = tuple(MEASURED)
 
+#: The continuous states of Model Exchange, in the order of the state vector (layout.STATES): unit, range,
+#: description; each has a local variable s_<name> and its derivative der(s_<name>).
+STATE_VARIABLES = {
+    "y": ("m", 10.0, "piston position"),
+    "v": ("m/s", 1e3, "piston velocity"),
+    "p_A": ("Pa", 1e9, "gauge pressure in chamber A (load-pressure model: the load pressure p_L)"),
+    "p_B": ("Pa", 1e9, "gauge pressure in chamber B (unused in the load-pressure model)"),
+    "x_v": ("m", 1.0, "valve spool position, before the limit x_v_max (unused for the proportional valve)"),
+    "v_v": ("m/s", 1e3, "valve spool velocity (unused for the proportional valve)"),
+    "z": ("m", 1.0, "LuGre bristle deflection (unused with linear friction)"),
+}
+#: Units of the states' time derivatives
+_PER_SECOND = {"m": "m/s", "m/s": "m/s2", "Pa": "Pa/s"}
+#: what plant_structure.json (generated with the equations) says of Model Exchange
+STRUCTURE = json.loads((HERE / "plant_structure.json").read_text())
+#: Event indicators beyond the equations' switches: both ends of the stroke, each chamber's vapour pressure
+DOMAIN_INDICATORS = 4
+
+
+def _state_locals() -> tuple[Variable, ...]:
+    states = []
+    for name, (unit, bound, text) in STATE_VARIABLES.items():
+        states.append(real(f"s_{name}", "local", unit, f"continuous state: {text}", None, -bound, bound))
+    derivatives = [real(f"der(s_{name})", "local", _PER_SECOND[unit], f"time derivative of s_{name}", None, -1e30,
+                        1e30) for name, (unit, _, _) in STATE_VARIABLES.items()]
+    return (*states, *derivatives)
+
+
+def _exchange() -> Exchange:
+    assert tuple(STRUCTURE["states"]) == tuple(STATE_VARIABLES)
+    local = {name: f"s_{name}" for name in STATE_VARIABLES}
+    dependencies = {}
+    for name, known in STRUCTURE["dependencies"].items():
+        target = f"der(s_{name[4:-1]})" if name.startswith("der(") else name
+        dependencies[target] = tuple(local.get(k, k) for k in known)
+    for name in MEASURED_SIGNALS:  # a measured output depends on what its physical output depends on
+        dependencies[f"{name}_m"] = dependencies[name]
+    return Exchange(tuple((f"s_{n}", f"der(s_{n})") for n in STATE_VARIABLES),
+                    STRUCTURE["n_switches"] + DOMAIN_INDICATORS, dependencies)
+
+
 PLANT = ModelSpec(
     name="Plant",
     description=("Hydraulic-mechanical system of the adaptive backstepping paper: servo valve, cylinder, "
@@ -155,9 +197,11 @@ PLANT = ModelSpec(
                "when sensors = ideal)", None, _OUTPUT[name].min, _OUTPUT[name].max)
           for name, text in MEASURED.items()),
         *_PHYSICAL_OUTPUTS[-2:],
+        *_state_locals(),
     ),
     sources=(HERE / "plant.c", CSRC / "src" / "rodas.c", HERE / "plant_equations.c"),
     stop_time=5.0,
+    exchange=_exchange(),
 )
 
 #: The realistic plant of section 5.1 is the default; the design model is that of eqs. (2)-(4).

@@ -6,14 +6,57 @@ symbolic model (:mod:`.model`), with :mod:`hydroservo.codegen`'s printer.
 from __future__ import annotations
 
 import functools
+import json
 
 from hydroservo.codegen import NOTICE, PlantPrinter, cse
 from hydroservo.tables import c_number, c_string
 
+import sympy as sp
+
 from . import HERE, MEASURED_SIGNALS, PLANT, layout, model
 
 #: The generated files of the Plant, in this folder.
-FILES = ("plant_equations.h", "plant_equations.c")
+FILES = ("plant_equations.h", "plant_equations.c", "plant_structure.json")
+#: The Plant's physical outputs, in the order of the output Jacobians' rows.
+PHYSICAL_OUTPUTS = tuple(o.name for o in PLANT.of("output") if not o.name.endswith("_m"))
+
+
+@functools.cache
+def _variants() -> list:
+    """Per variant: its name, right-hand side, outputs and switching functions."""
+    return [(layout.variant_name(*v), *model.equations(*v)) for v in layout.VARIANTS]
+
+
+@functools.cache
+def n_switches() -> int:
+    """The most switching functions of any variant (the generated switches() fill the rest with 1).
+
+    Returns
+    -------
+    int
+    """
+    return max(len(model.switches(rhs)) for _, rhs, _ in _variants())
+
+
+@functools.cache
+def plant_structure() -> str:
+    """``plant_structure.json``: what Model Exchange declares of the Plant, read at build time without sympy.
+
+    ``dependencies`` lists, for each state derivative and each physical output, the states and inputs it
+    depends on in any variant; ``n_switches`` is the number of switching functions the C reports.
+
+    Returns
+    -------
+    str
+    """
+    depends: dict[str, set] = {}
+    for _, rhs, outputs in _variants():
+        for name, known in model.dependencies(rhs, outputs).items():
+            depends.setdefault(name, set()).update(known)
+    return json.dumps({"notice": NOTICE.format(source="the symbolic plant in fmus/plant/model.py"),
+                       "states": list(layout.STATES), "inputs": list(model.INPUTS),
+                       "outputs": list(PHYSICAL_OUTPUTS), "n_switches": n_switches(),
+                       "dependencies": {name: sorted(known) for name, known in depends.items()}}, indent=1) + "\n"
 
 
 @functools.cache
@@ -42,39 +85,66 @@ def plant_equations() -> tuple[str, str]:
          f"enum {{ HS_PLANT_N_SENSED = {len(MEASURED_SIGNALS)} }};",
          "static const int hs_plant_sensed[HS_PLANT_N_SENSED][2] = {"
          + ", ".join(f"{{HS_PLANT_{n}, HS_PLANT_{n}_m}}" for n in MEASURED_SIGNALS) + "};",
+         "/* the inputs (columns of the input Jacobians), the physical outputs (rows of the output Jacobians) and",
+         "   the switching functions of the right-hand side (the generated switches(); the rest are 1) */",
+         f"enum {{ HS_PLANT_N_INPUTS = {len(model.INPUTS)}, HS_PLANT_N_OUTPUT_ROWS = {len(PHYSICAL_OUTPUTS)}, "
+         f"HS_PLANT_N_SWITCHES = {n_switches()} }};",
+         "static const int hs_plant_inputs[HS_PLANT_N_INPUTS] = {"
+         + ", ".join(f"HS_PLANT_{u}" for u in model.INPUTS) + "};",
+         "static const int hs_plant_output_rows[HS_PLANT_N_OUTPUT_ROWS] = {"
+         + ", ".join(f"HS_PLANT_{o}" for o in PHYSICAL_OUTPUTS) + "};",
          "",
          "typedef struct {",
          "    const char *name;",
          "    void (*rhs)(const double *s, const double *r, double *ds);      /* ds = f(s) */",
          "    void (*jacobian)(const double *s, const double *r, double *jac); /* row-major d f_i / d s_j */",
          "    void (*outputs)(const double *s, double *r);                     /* the Plant's outputs into r */",
+         "    /* for Model Exchange and the directional derivatives: d f / d u (n x HS_PLANT_N_INPUTS), the physical",
+         "       outputs' d / d (s, u) (HS_PLANT_N_OUTPUT_ROWS x (n + HS_PLANT_N_INPUTS)), the switching functions */",
+         "    void (*input_jacobian)(const double *s, const double *r, double *jac);",
+         "    void (*output_jacobian)(const double *s, const double *r, double *jac);",
+         "    void (*switches)(const double *s, const double *r, double *z);",
          "} hs_plant_equations;", "",
          "extern const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS];", "", "#endif", ""]
     c = [f"/* The plant's right-hand side, Jacobian and outputs, one set per variant.\n * {notice} */",
          '#include "hs_plant.h"', '#include "plant_vars.h"', '#include "plant_equations.h"', ""]
     table = []
-    for friction, hydraulics, valve in layout.VARIANTS:
+    width = n + len(model.INPUTS)
+    for (friction, hydraulics, valve), (name, rhs, outputs) in zip(layout.VARIANTS, _variants()):
         assert layout.variant_index(friction, hydraulics, valve) == len(table)
-        name = layout.variant_name(friction, hydraulics, valve)
-        rhs, outputs = model.equations(friction, hydraulics, valve)
         jac = model.jacobian(rhs)
+        jac_u = model.input_jacobian(rhs)
+        jac_y = model.output_jacobian(outputs, PHYSICAL_OUTPUTS)
+        switches = model.switches(rhs)
+        switches += [sp.Integer(1)] * (n_switches() - len(switches))
         for function, targets, exprs, signature in (
                 ("rhs", [f"ds[{i}]" for i in range(n)], [rhs[s] for s in layout.STATES],
                  "(const double *s, const double *r, double *ds)"),
                 ("jacobian", [f"jac[{i * n + j}]" for i in range(n) for j in range(n)],
                  [e for row in jac for e in row], "(const double *s, const double *r, double *jac)"),
                 ("outputs", [f"r[HS_PLANT_{o.name}]" for o in PLANT.of("output") if o.name in outputs],
-                 [outputs[o.name] for o in PLANT.of("output") if o.name in outputs], "(const double *s, double *r)")):
+                 [outputs[o.name] for o in PLANT.of("output") if o.name in outputs], "(const double *s, double *r)"),
+                ("input_jacobian", [f"jac[{i * len(model.INPUTS) + k}]" for i in range(n)
+                                    for k in range(len(model.INPUTS))],
+                 [e for row in jac_u for e in row], "(const double *s, const double *r, double *jac)"),
+                ("output_jacobian", [f"jac[{i * width + j}]" for i in range(len(PHYSICAL_OUTPUTS))
+                                     for j in range(width)],
+                 [e for row in jac_y for e in row], "(const double *s, const double *r, double *jac)"),
+                ("switches", [f"z[{i}]" for i in range(n_switches())], switches,
+                 "(const double *s, const double *r, double *z)")):
             replacements, reduced = cse(exprs)
             used = set().union(*(e.free_symbols for _, e in replacements), *(e.free_symbols for e in reduced))
             c.append(f"static void {function}_{name}{signature}")
             c.append("{")
             if function != "rhs" and not (used & states):
                 c.append("    (void)s;")
+            if function in ("input_jacobian", "output_jacobian", "switches") and not (used - states):
+                c.append("    (void)r;")
             c += [f"    const double {sym} = {printer.doprint(e)};" for sym, e in replacements]
             c += [f"    {target} = {printer.doprint(e)};" for target, e in zip(targets, reduced)]
             c += ["}", ""]
-        table.append(f"    {{{c_string(name)}, rhs_{name}, jacobian_{name}, outputs_{name}}},")
+        table.append(f"    {{{c_string(name)}, rhs_{name}, jacobian_{name}, outputs_{name}, input_jacobian_{name}, "
+                     f"output_jacobian_{name}, switches_{name}}},")
     c += ["const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS] = {", *table, "};", ""]
     return "\n".join(h), "\n".join(c)
 
@@ -86,4 +156,5 @@ def files() -> dict:
     -------
     dict
     """
-    return {HERE / FILES[0]: lambda: plant_equations()[0], HERE / FILES[1]: lambda: plant_equations()[1]}
+    return {HERE / FILES[0]: lambda: plant_equations()[0], HERE / FILES[1]: lambda: plant_equations()[1],
+            HERE / FILES[2]: plant_structure}

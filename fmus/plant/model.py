@@ -226,3 +226,85 @@ def jacobian(rhs: dict) -> list[list]:
     list of list of sympy.Expr
     """
     return [[sp.diff(rhs[i], STATE[j]) for j in STATES] for i in STATES]
+
+
+#: The Plant's Real inputs, in the order of the generated input Jacobians' columns.
+INPUTS = ("i_v", "F_ext")
+
+
+def input_jacobian(rhs: dict) -> list[list]:
+    """d rhs_i / d u_k for the inputs u of :data:`INPUTS`, row by row.
+
+    Returns
+    -------
+    list of list of sympy.Expr
+    """
+    return [[sp.diff(rhs[i], REAL[u]) for u in INPUTS] for i in STATES]
+
+
+def output_jacobian(outputs: dict, names) -> list[list]:
+    """d output / d (s, u) of the outputs ``names``: one row per output, the states then :data:`INPUTS`.
+
+    Returns
+    -------
+    list of list of sympy.Expr
+    """
+    knowns = [STATE[j] for j in STATES] + [REAL[u] for u in INPUTS]
+    return [[sp.diff(outputs[o], k) for k in knowns] for o in names]
+
+
+def switches(rhs: dict) -> list:
+    """The functions whose sign changes where the right-hand side switches its form (the event indicators of
+    Model Exchange): every Piecewise condition (the valve's flow direction, the leakage's direction, the air's
+    dissolution), both limits of every Clip (the spool's and the command's saturation), both ends of every
+    laminar region of a SignedSqrt, the argument of every Abs and sign (the LuGre bristles' direction).
+
+    Each is written as an expression that crosses zero there; duplicates are dropped.  A Clip inside a
+    condition is replaced by its argument (the same sign, and smooth).  The right-hand side is continuous across
+    every one of them (the forms meet), so crossing one is a kink, never a jump.
+
+    Returns
+    -------
+    list of sympy.Expr
+    """
+    found, seen = [], set()
+
+    def add(e):
+        e = sp.expand(e.replace(Clip, lambda a, limit: a))
+        key = sp.srepr(e)
+        if key not in seen and not e.is_number:
+            seen.add(key)
+            found.append(e)
+    for name in STATES:
+        for node in sp.preorder_traversal(rhs[name]):
+            if isinstance(node, sp.Piecewise):
+                for _, condition in node.args:
+                    if condition not in (True, sp.true):
+                        add(condition.lhs - condition.rhs)
+            elif isinstance(node, Clip):
+                argument, limit = node.args
+                add(argument - limit)
+                add(argument + limit)
+            elif isinstance(node, SignedSqrt):
+                drop, laminar = node.args
+                add(drop - laminar)
+                add(drop + laminar)
+            elif isinstance(node, (sp.Abs, sp.sign)):
+                add(node.args[0])
+    return found
+
+
+def dependencies(rhs: dict, outputs: dict) -> dict:
+    """Which states and inputs each state derivative and each output depends on, by name.
+
+    Returns
+    -------
+    dict
+        ``"der(<state>)"`` or output name -> sorted tuple of state and input names.
+    """
+    knowns = {STATE[j]: j for j in STATES}
+    knowns.update({REAL[u]: u for u in INPUTS})
+    depends = {f"der({name})": rhs[name] for name in STATES}
+    depends.update(outputs)
+    return {name: tuple(sorted(knowns[x] for x in e.free_symbols if x in knowns)) for name, e in depends.items()}
+

@@ -216,9 +216,199 @@ static int plant_check_state(hs_instance *c, hs_instance *fresh)
     return HS_OK;
 }
 
+/* -- the state as variables, Model Exchange and the directional derivatives ------------------------------
+
+   The equations' domain ends at the stroke (a chamber without volume) and, in the aerated chambers, at the
+   vapour pressure.  An integrator's trial state may lie beyond: there the equations are evaluated at the
+   nearest state inside (a continuous extension), and an accepted step that ends beyond is an error, as it is
+   in co-simulation.  The right-hand side is continuous across every switch of its form (plant_structure.json:
+   the generated switches), so the relations are evaluated, never frozen: the event indicators make a
+   variable-step solver stop at each kink and restart behind it. */
+
+static const int state_local[HS_N_STATES] = {HS_PLANT_s_y, HS_PLANT_s_v, HS_PLANT_s_p_A, HS_PLANT_s_p_B,
+                                             HS_PLANT_s_x_v, HS_PLANT_s_v_v, HS_PLANT_s_z};
+static const int derivative_local[HS_N_STATES] = {HS_PLANT_der_s_y, HS_PLANT_der_s_v, HS_PLANT_der_s_p_A,
+                                                  HS_PLANT_der_s_p_B, HS_PLANT_der_s_x_v, HS_PLANT_der_s_v_v,
+                                                  HS_PLANT_der_s_z};
+enum { N_INDICATORS = HS_PLANT_N_SWITCHES + 4 };
+
+/* the state inside the domain nearest to p's (the same state where it is inside) */
+static void inside(const plant_state *p, double *s)
+{
+    memcpy(s, p->s, sizeof p->s);
+    s[HS_S_Y] = hs_clip(s[HS_S_Y], p->stroke);
+    if (p->aerated) {
+        const double above = nextafter(p->floor, HUGE_VAL);
+        s[HS_S_P_A] = fmax(s[HS_S_P_A], above);
+        s[HS_S_P_B] = fmax(s[HS_S_P_B], above);
+    }
+}
+
+static int derivatives_at(hs_instance *c, const double *s, double *ds)
+{
+    const plant_state *p = (const plant_state *)hs_model_state(c);
+    hs_plant_variants[p->variant].rhs(s, hs_real(c), ds);
+    for (int i = 0; i < HS_N_STATES; i++)
+        if (!isfinite(ds[i]))
+            return hs_error(c, "the derivative of state %s is not a finite number at t = %.9g s (y = %g m, p_A = %g "
+                               "Pa, p_B = %g Pa)", state_names[i], hs_time(c), s[HS_S_Y], s[HS_S_P_A], s[HS_S_P_B]);
+    return HS_OK;
+}
+
+static int plant_refresh(hs_instance *c, int outputs_too)
+{
+    double *r = hs_real(c);
+    plant_state *p = (plant_state *)hs_model_state(c);
+    double s[HS_N_STATES], ds[HS_N_STATES];
+    inside(p, s);
+    if (outputs_too) {
+        hs_plant_variants[p->variant].outputs(s, r);
+        sense(r, &p->sensor, 0.0, 1);  /* Model Exchange: ideal sensors (plant_me_start) */
+    }
+    const int status = derivatives_at(c, s, ds);
+    if (status >= HS_ERROR) return status;
+    for (int i = 0; i < HS_N_STATES; i++) {
+        r[state_local[i]] = p->s[i];
+        r[derivative_local[i]] = ds[i];
+    }
+    return HS_OK;
+}
+
+static int plant_me_start(hs_instance *c)
+{
+    if (((const plant_state *)hs_model_state(c))->sensor.modelled)
+        return hs_error(c, "parameter sensors = modelled: the sensors' lag, quantisation and noise are sampled at "
+                           "communication points, which Model Exchange has none of; take sensors = ideal (or the "
+                           "co-simulation interface)");
+    return HS_OK;
+}
+
+static void plant_get_states(hs_instance *c, double *x)
+{
+    memcpy(x, ((const plant_state *)hs_model_state(c))->s, sizeof(double) * HS_N_STATES);
+}
+
+static void plant_set_states(hs_instance *c, const double *x)
+{
+    memcpy(((plant_state *)hs_model_state(c))->s, x, sizeof(double) * HS_N_STATES);
+}
+
+static void plant_nominals(hs_instance *c, double *x)
+{
+    (void)c;
+    memcpy(x, hs_state_scale, sizeof hs_state_scale);
+}
+
+static int plant_derivatives(hs_instance *c, double *dx)
+{
+    double s[HS_N_STATES];
+    inside((const plant_state *)hs_model_state(c), s);
+    return derivatives_at(c, s, dx);
+}
+
+/* the generated switches of the equations, then both ends of the stroke and each aerated chamber's floor */
+static int plant_event_indicators(hs_instance *c, double *z)
+{
+    const plant_state *p = (const plant_state *)hs_model_state(c);
+    hs_plant_variants[p->variant].switches(p->s, hs_real(c), z);
+    z[HS_PLANT_N_SWITCHES] = p->stroke - p->s[HS_S_Y];
+    z[HS_PLANT_N_SWITCHES + 1] = p->stroke + p->s[HS_S_Y];
+    z[HS_PLANT_N_SWITCHES + 2] = p->aerated ? p->s[HS_S_P_A] - p->floor : 1.0;
+    z[HS_PLANT_N_SWITCHES + 3] = p->aerated ? p->s[HS_S_P_B] - p->floor : 1.0;
+    return HS_OK;
+}
+
+static int plant_completed_step(hs_instance *c)
+{
+    const plant_state *p = (const plant_state *)hs_model_state(c);
+    if (!beyond_stroke(p->s, p)) {
+        const int chamber = outside_domain(p->s, p);
+        if (chamber == 0) return HS_OK;
+        return hs_error(c, "chamber %s reached the oil's vapour pressure at t = %.9g s (%s = %.6g Pa, the floor is "
+                           "p_vap - p_atm = %.6g Pa): the integrator stepped out of the equations' domain; take a "
+                           "tighter tolerance", chamber == 1 + HS_S_P_A ? "A" : "B", hs_time(c),
+                        chamber == 1 + HS_S_P_A ? "p_A" : "p_B", p->s[chamber - 1], p->floor);
+    }
+    return hs_error(c, "the piston reached the end of the stroke at y = %.6g m, t = %.9g s (a chamber kept less "
+                       "than 1 percent of its volume V_t/2 -+ A y)", p->s[HS_S_Y], hs_time(c));
+}
+
+/* What a value reference is to the equations: a state (0..n-1), an input (n..n+1), a physical output (its
+   row + 100), a state derivative (its state + 200); -1 otherwise. */
+static int role(hs_instance *c, unsigned int vr)
+{
+    const hs_variable *v = &hs_model_of(c)->variables[vr];
+    const plant_state *p = (const plant_state *)hs_model_state(c);
+    for (int i = 0; i < HS_N_STATES; i++) {
+        if (v->index == state_local[i]) return i;
+        if (v->index == derivative_local[i]) return 200 + i;
+    }
+    for (int k = 0; k < HS_PLANT_N_INPUTS; k++)
+        if (v->index == hs_plant_inputs[k]) return HS_N_STATES + k;
+    for (int j = 0; j < HS_PLANT_N_SENSED; j++)  /* a measured output is its physical one when sensors = ideal */
+        if (v->index == hs_plant_sensed[j][1] && !p->sensor.modelled) {
+            for (int row = 0; row < HS_PLANT_N_OUTPUT_ROWS; row++)
+                if (hs_plant_output_rows[row] == hs_plant_sensed[j][0]) return 100 + row;
+        }
+    for (int row = 0; row < HS_PLANT_N_OUTPUT_ROWS; row++)
+        if (v->index == hs_plant_output_rows[row]) return 100 + row;
+    return -1;
+}
+
+/* d unknown / d known at the current state (inside the domain): the generated Jacobians of the right-hand
+   side and of the outputs, with respect to the states and the inputs */
+static int plant_directional(hs_instance *c, const unsigned int *unknown, size_t n_unknown, const unsigned int *known,
+                             size_t n_known, const double *seed, double *out)
+{
+    enum { W = HS_N_STATES + HS_PLANT_N_INPUTS };
+    const plant_state *p = (const plant_state *)hs_model_state(c);
+    const hs_plant_equations *eq = &hs_plant_variants[p->variant];
+    const double *r = hs_real(c);
+    const hs_variable *vars = hs_model_of(c)->variables;
+    double s[HS_N_STATES], jx[HS_N_STATES * HS_N_STATES], ju[HS_N_STATES * HS_PLANT_N_INPUTS];
+    double jy[HS_PLANT_N_OUTPUT_ROWS * W];
+    int columns[64];
+    if (n_known > 64) return hs_error(c, "fmi2GetDirectionalDerivative refused: %zu knowns, at most 64", n_known);
+    for (size_t k = 0; k < n_known; k++) {
+        columns[k] = role(c, known[k]);
+        if (columns[k] < 0 || columns[k] >= W)
+            return hs_error(c, "fmi2GetDirectionalDerivative refused: %s is not a known of the equations (a state "
+                               "s_* or an input)", vars[known[k]].name);
+    }
+    inside(p, s);
+    eq->jacobian(s, r, jx);
+    eq->input_jacobian(s, r, ju);
+    eq->output_jacobian(s, r, jy);
+    for (size_t i = 0; i < n_unknown; i++) {
+        const int row = role(c, unknown[i]);
+        if (row < 0 || (row >= HS_N_STATES && row < 100))
+            return hs_error(c, "fmi2GetDirectionalDerivative refused: %s is not an unknown of the equations (a "
+                               "derivative der(s_*), an output%s or a state)", vars[unknown[i]].name,
+                            p->sensor.modelled ? " other than the sensors' *_m with sensors = modelled" : "");
+        double sum = 0.0;
+        for (size_t k = 0; k < n_known; k++) {
+            const int col = columns[k];
+            double d;
+            if (row < HS_N_STATES) d = row == col;
+            else if (row >= 200) d = col < HS_N_STATES ? jx[(row - 200) * HS_N_STATES + col]
+                                                       : ju[(row - 200) * HS_PLANT_N_INPUTS + col - HS_N_STATES];
+            else d = jy[(row - 100) * W + col];
+            sum += d * seed[k];
+        }
+        out[i] = sum;
+    }
+    return HS_OK;
+}
+
+static const hs_exchange plant_exchange = {
+    HS_N_STATES, N_INDICATORS, state_local, derivative_local, plant_me_start, plant_get_states, plant_set_states,
+    plant_nominals, plant_derivatives, plant_event_indicators, plant_completed_step,
+};
+
 const hs_model hs_model_plant = {
     "Plant", HS_PLANT_N_VARIABLES, hs_plant_variables, HS_PLANT_N_REAL, HS_PLANT_N_INTEGER, HS_PLANT_N_STRING,
-    sizeof(plant_state), plant_initialize, plant_step, NULL, plant_check_state,
+    sizeof(plant_state), plant_initialize, plant_step, NULL, plant_check_state, plant_refresh, plant_directional,
+    &plant_exchange,
 };
 
 /* -- direct access for the tests and the Python binding: the equations of a variant -------------------- */

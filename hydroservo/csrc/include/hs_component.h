@@ -41,7 +41,7 @@ extern "C" {
 /* status codes: those of fmi2Status */
 enum { HS_OK = 0, HS_WARNING = 1, HS_DISCARD = 2, HS_ERROR = 3, HS_FATAL = 4 };
 enum { HS_REAL = 0, HS_INTEGER = 1, HS_ENUMERATION = 2, HS_STRING = 3 };
-enum { HS_PARAMETER = 0, HS_INPUT = 1, HS_OUTPUT = 2 };
+enum { HS_PARAMETER = 0, HS_INPUT = 1, HS_OUTPUT = 2, HS_LOCAL = 3 };
 /* life cycle of an instance */
 enum { HS_MODE_INSTANTIATED = 0, HS_MODE_INITIALIZATION = 1, HS_MODE_STEP = 2, HS_MODE_TERMINATED = 3,
        HS_MODE_ERROR = 4 };
@@ -66,6 +66,26 @@ typedef struct {
 
 typedef struct hs_instance hs_instance;
 
+/* The Model Exchange interface of a model that offers it: its continuous states are n_states of its local
+   Real variables (state_index: their positions in the instance's Real array) with their derivatives
+   (derivative_index); the importer integrates them.  The component layer keeps the life cycle (event and
+   continuous-time modes) and checks every call; these functions are the model's own. */
+typedef struct {
+    int n_states;
+    int n_event_indicators;
+    const int *state_index;
+    const int *derivative_index;
+    /* at exit of initialisation of a Model Exchange instance: refuse what Model Exchange cannot do */
+    int (*start)(hs_instance *c);
+    void (*get_states)(hs_instance *c, double *x);
+    void (*set_states)(hs_instance *c, const double *x);
+    void (*nominals)(hs_instance *c, double *x);
+    int (*derivatives)(hs_instance *c, double *dx);
+    int (*event_indicators)(hs_instance *c, double *z);
+    /* after an integrator step was accepted: HS_ERROR where the states left the model's domain */
+    int (*completed_step)(hs_instance *c);
+} hs_exchange;
+
 typedef struct hs_model {
     const char *name;
     int n_variables;
@@ -83,6 +103,16 @@ typedef struct hs_model {
        every field as if it came from the user; fresh is an instance initialised from the state's parameters,
        whose derived fields the state's must equal.  NULL: the model keeps no state of its own. */
     int (*check_state)(hs_instance *c, hs_instance *fresh);
+    /* the local variables (and, with outputs_too, the outputs) from the model's state and the inputs: called
+       before a local is read, and in Model Exchange before any value is read after the states, the time or
+       an input changed.  NULL: the model has no locals. */
+    int (*refresh)(hs_instance *c, int outputs_too);
+    /* d unknown / d known of the model's equations at its current state, each of the n_unknown unknowns (state
+       derivatives, outputs, states) along the seed over the n_known knowns (states, inputs): value
+       references, validated by the caller to be Reals.  NULL: no directional derivatives. */
+    int (*directional)(hs_instance *c, const unsigned int *unknown, size_t n_unknown, const unsigned int *known,
+                       size_t n_known, const double *seed, double *out);
+    const hs_exchange *exchange;    /* NULL: co-simulation only */
 } hs_model;
 
 typedef void (*hs_logger)(void *env, const char *instance, int status, const char *category,
@@ -122,10 +152,32 @@ HS_EXPORT size_t hs_serialized_size(const hs_instance *c);
 HS_EXPORT int hs_serialize(hs_instance *c, const void *state, char *bytes, size_t size);
 HS_EXPORT int hs_deserialize(hs_instance *c, const char *bytes, size_t size, void *state);
 
+/* -- Model Exchange (a model with an exchange), and directional derivatives ---------------------
+   hs_use_model_exchange turns a just instantiated instance into a Model Exchange one (it is then never
+   stepped); after initialisation it is in event mode.  The functions have the shapes of their fmi2 namesakes
+   (fmi2NewDiscreteStates: the flags of fmi2EventInfo). */
+HS_EXPORT int hs_use_model_exchange(hs_instance *c);
+HS_EXPORT int hs_is_model_exchange(const hs_instance *c);
+HS_EXPORT int hs_me_enter_event_mode(hs_instance *c);
+HS_EXPORT int hs_me_new_discrete_states(hs_instance *c, int *needs_update, int *terminate, int *nominals_changed,
+                                        int *values_changed, int *next_time_defined, double *next_time);
+HS_EXPORT int hs_me_enter_continuous_time_mode(hs_instance *c);
+HS_EXPORT int hs_me_completed_integrator_step(hs_instance *c, int *enter_event_mode, int *terminate);
+HS_EXPORT int hs_me_set_time(hs_instance *c, double t);
+HS_EXPORT int hs_me_set_states(hs_instance *c, const double *x, size_t n);
+HS_EXPORT int hs_me_get_states(hs_instance *c, double *x, size_t n);
+HS_EXPORT int hs_me_nominals(hs_instance *c, double *x, size_t n);
+HS_EXPORT int hs_me_derivatives(hs_instance *c, double *dx, size_t n);
+HS_EXPORT int hs_me_event_indicators(hs_instance *c, double *z, size_t n);
+HS_EXPORT int hs_directional_derivative(hs_instance *c, const unsigned int *unknown, size_t n_unknown,
+                                        const unsigned int *known, size_t n_known, const double *seed,
+                                        double *out);
+
 /* -- introspection, for hosts that are not FMI tools (the Python binding) ----------------- */
 HS_EXPORT const hs_model *hs_model_of(const hs_instance *c);
 HS_EXPORT int hs_mode(const hs_instance *c);
 HS_EXPORT const char *hs_last_message(const hs_instance *c);
+HS_EXPORT double hs_time(const hs_instance *c);  /* where the next step starts (the start time before the first) */
 HS_EXPORT const hs_model *hs_model_at(int k);   /* NULL past the last */
 
 /* -- for the models' own C files ----------------------------------------------------------- */

@@ -47,6 +47,9 @@ struct hs_instance {
     const char *checking;     /* the call whose state the checks of a candidate state refer to */
     int n_outputs;            /* the Real outputs, in declaration order: what each step checks */
     const hs_variable **outputs;
+    int exchange;             /* a Model Exchange instance (hs_use_model_exchange): integrated by the importer */
+    int event_mode;           /* Model Exchange: in event mode (else continuous-time mode) */
+    int stale;                /* Model Exchange: the states, time or inputs changed since the values were computed */
     char message[1024];
 };
 
@@ -183,7 +186,8 @@ static int digits(double value, double bound)
 
 int hs_check_real(hs_instance *c, const hs_variable *v, double value)
 {
-    const char *kind = v->causality == HS_PARAMETER ? "parameter" : (v->causality == HS_INPUT ? "input" : "output");
+    static const char *const kinds[] = {"parameter", "input", "output", "local"};
+    const char *kind = kinds[v->causality];
     if (!isfinite(value))
         return hs_error(c, "%s %s = %g is not a finite number (%s)", kind, v->name, value, v->description);
     if (value < v->min || value > v->max) {
@@ -345,11 +349,17 @@ int hs_exit_initialization_mode(hs_instance *c)
         return refuse(c, "fmi2ExitInitializationMode", "it must follow fmi2EnterInitializationMode, once");
     int status = c->model->initialize(c);
     if (status >= HS_ERROR) return fail(c, status);
+    if (c->exchange) {
+        status = c->model->exchange->start(c);
+        if (status >= HS_ERROR) return fail(c, status);
+    }
     status = check_outputs(c, NAN);
     if (status >= HS_ERROR) return fail(c, status);
     c->common->mode = HS_MODE_STEP;
     c->common->t_next = c->common->t_start;
     c->common->started = 0;
+    c->event_mode = 1;  /* Model Exchange: initialisation ends in event mode */
+    c->stale = 1;
     return HS_OK;
 }
 
@@ -364,15 +374,23 @@ int hs_terminate(hs_instance *c)
 int hs_reset(hs_instance *c)
 {
     set_start_values(c);
+    c->event_mode = 0;
+    c->stale = 1;
     return HS_OK;
 }
 
 double hs_start_time(const hs_instance *c) { return c->common->t_start; }
 
+/* the instance's time: where the next step starts, the start time before the first */
+double hs_time(const hs_instance *c) { return c->common->started ? c->common->t_next : c->common->t_start; }
+
 int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
 {
     (void)no_set_state_prior;
     hs_common *k = c->common;
+    if (c->exchange)
+        return hs_error(c, "fmi2DoStep refused: the instance was instantiated for Model Exchange, which the importer "
+                           "integrates (fmi2SetContinuousStates, fmi2GetDerivatives)");
     if (k->mode != HS_MODE_STEP)
         return refuse(c, "fmi2DoStep", "stepping needs an initialised instance that is not terminated");
     if (!(isfinite(h) && h > 0.0)) {
@@ -439,6 +457,9 @@ static int settable(hs_instance *c, const char *function, const hs_variable *v)
 {
     const int mode = c->common->mode;
     if (v->causality == HS_OUTPUT) return hs_error(c, "%s refused: %s is an output", function, v->name);
+    if (v->causality == HS_LOCAL)
+        return hs_error(c, "%s refused: %s is a local variable, computed by the model (%s)", function, v->name,
+                        v->description);
     if (mode == HS_MODE_TERMINATED || mode == HS_MODE_ERROR)
         return refuse(c, function, "no variable can be set now");
     if (v->causality == HS_PARAMETER && mode == HS_MODE_STEP)
@@ -447,9 +468,26 @@ static int settable(hs_instance *c, const char *function, const hs_variable *v)
     return HS_OK;
 }
 
+/* The locals, and in Model Exchange the outputs, are computed when read: in co-simulation when a local is
+   asked for, in Model Exchange when anything is asked for after the states, the time or an input changed. */
+static int refreshed(hs_instance *c, const unsigned int *vr, size_t n)
+{
+    const hs_model *m = c->model;
+    if (m->refresh == NULL || c->common->mode != HS_MODE_STEP) return HS_OK;
+    int wanted = c->exchange && c->stale;
+    for (size_t i = 0; !wanted && !c->exchange && i < n; i++)
+        wanted = vr[i] < (unsigned int)m->n_variables && m->variables[vr[i]].causality == HS_LOCAL;
+    if (!wanted) return HS_OK;
+    const int status = m->refresh(c, c->exchange);
+    if (status >= HS_ERROR) return fail(c, status);
+    c->stale = 0;
+    return HS_OK;
+}
+
 int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
 {
     if (arrays_missing(c, "fmi2GetReal", n, vr, value)) return HS_ERROR;
+    if (refreshed(c, vr, n) != HS_OK) return HS_ERROR;
     for (size_t i = 0; i < n; i++) {
         const hs_variable *v = variable(c, "fmi2GetReal", vr[i], HS_REAL);
         if (v == NULL) return HS_ERROR;
@@ -468,6 +506,7 @@ int hs_set_real(hs_instance *c, const unsigned int *vr, size_t n, const double *
         if (hs_check_real(c, v, value[i]) != HS_OK) return fail(c, HS_ERROR);
         c->real[v->index] = value[i];
     }
+    c->stale = 1;
     return HS_OK;
 }
 
@@ -615,11 +654,13 @@ static int check_variables(hs_instance *view)
         }
         if (mode == HS_MODE_ERROR) continue;  /* after an error the values are what they were when it happened */
         if (v->type == HS_REAL) {
-            if (v->causality == HS_OUTPUT && mode != HS_MODE_STEP && mode != HS_MODE_TERMINATED) continue;
+            if ((v->causality == HS_OUTPUT || v->causality == HS_LOCAL) && mode != HS_MODE_STEP &&
+                mode != HS_MODE_TERMINATED)
+                continue;
             const double x = view->real[v->index];
             if (!(isfinite(x) && x >= v->min && x <= v->max))
                 return hs_error(view, "%s refused: the state's %s %s = %.17g is %s [%g, %g] (%s)", view->checking,
-                                v->causality == HS_OUTPUT ? "output" : (v->causality == HS_INPUT ? "input" : "parameter"),
+                                (const char *const[]){"parameter", "input", "output", "local"}[v->causality],
                                 v->name, x, isfinite(x) ? "outside its range" : "not a finite number in its range",
                                 v->min, v->max, v->description);
         } else {
@@ -698,6 +739,7 @@ int hs_set_state(hs_instance *c, const void *state)
     if (state == NULL) return hs_error(c, "fmi2SetFMUstate refused: the state is a null pointer");
     if (check_block(c, state, "fmi2SetFMUstate") != HS_OK) return HS_ERROR;
     memcpy(c->data, state, c->data_size);
+    c->stale = 1;
     return HS_OK;
 }
 
@@ -781,4 +823,191 @@ int hs_sampled_step(hs_instance *c, double t, double h)
         k->samples += 1;
     }
     return HS_OK;
+}
+
+/* -- Model Exchange ------------------------------------------------------------------------------ */
+
+/* the name of the local variable of state i */
+static const char *state_name(hs_instance *c, int i)
+{
+    const hs_model *m = c->model;
+    const int index = m->exchange->state_index[i];
+    for (int k = 0; k < m->n_variables; k++)
+        if (m->variables[k].type == HS_REAL && m->variables[k].index == index) return m->variables[k].name;
+    return "?";
+}
+
+int hs_use_model_exchange(hs_instance *c)
+{
+    if (c->model->exchange == NULL)
+        return hs_error(c, "%s offers co-simulation only: it has no Model Exchange interface", c->model->name);
+    if (c->common->mode != HS_MODE_INSTANTIATED)
+        return refuse(c, "Model Exchange", "an instance becomes one right after instantiation");
+    c->exchange = 1;
+    return HS_OK;
+}
+
+int hs_is_model_exchange(const hs_instance *c) { return c->exchange; }
+
+/* a Model Exchange call: the instance must be one, initialised, and (phase 1) in event mode, (phase 2) in
+   continuous-time mode, (0) in either */
+static int me_call(hs_instance *c, const char *function, int phase)
+{
+    if (!c->exchange)
+        return hs_error(c, "%s refused: the instance was instantiated for co-simulation (fmi2DoStep)", function);
+    if (c->common->mode != HS_MODE_STEP)
+        return refuse(c, function, "Model Exchange calls need an initialised instance that is not terminated");
+    if (phase == 1 && !c->event_mode)
+        return hs_error(c, "%s refused: it needs event mode (the instance is in continuous-time mode; call "
+                           "fmi2EnterEventMode first)", function);
+    if (phase == 2 && c->event_mode)
+        return hs_error(c, "%s refused: it needs continuous-time mode (the instance is in event mode; call "
+                           "fmi2EnterContinuousTimeMode first)", function);
+    return HS_OK;
+}
+
+/* the importer's array has as many elements as the model has states (or event indicators) */
+static int me_count(hs_instance *c, const char *function, const void *array, size_t n, int wanted, const char *what)
+{
+    if (n != (size_t)wanted)
+        return hs_error(c, "%s refused: %zu %s asked, %s has %d", function, n, what, c->model->name, wanted);
+    if (n > 0 && array == NULL) return hs_error(c, "%s refused: the array is a null pointer", function);
+    return HS_OK;
+}
+
+int hs_me_enter_event_mode(hs_instance *c)
+{
+    if (me_call(c, "fmi2EnterEventMode", 0) != HS_OK) return HS_ERROR;
+    c->event_mode = 1;
+    return HS_OK;
+}
+
+/* The model has no discrete states and no time events: an event changes no value.  It reports the states'
+   values changed all the same, so that the importer restarts its solver behind the event: an event is a kink
+   of the right-hand side or an input's step, across which a multistep solver's history is wrong (fmusim and
+   FMPy reset CVODE only when told). */
+int hs_me_new_discrete_states(hs_instance *c, int *needs_update, int *terminate, int *nominals_changed,
+                              int *values_changed, int *next_time_defined, double *next_time)
+{
+    if (me_call(c, "fmi2NewDiscreteStates", 1) != HS_OK) return HS_ERROR;
+    *needs_update = *terminate = *nominals_changed = *next_time_defined = 0;
+    *values_changed = 1;
+    *next_time = 0.0;
+    return HS_OK;
+}
+
+int hs_me_enter_continuous_time_mode(hs_instance *c)
+{
+    if (me_call(c, "fmi2EnterContinuousTimeMode", 1) != HS_OK) return HS_ERROR;
+    c->event_mode = 0;
+    return HS_OK;
+}
+
+int hs_me_completed_integrator_step(hs_instance *c, int *enter_event_mode, int *terminate)
+{
+    if (me_call(c, "fmi2CompletedIntegratorStep", 2) != HS_OK) return HS_ERROR;
+    *enter_event_mode = *terminate = 0;
+    int status = c->model->exchange->completed_step(c);
+    if (status >= HS_ERROR) return fail(c, status);
+    status = c->model->refresh(c, 1);
+    if (status >= HS_ERROR) return fail(c, status);
+    c->stale = 0;
+    status = check_outputs(c, hs_time(c));
+    return status >= HS_ERROR ? fail(c, status) : HS_OK;
+}
+
+int hs_me_set_time(hs_instance *c, double t)
+{
+    if (me_call(c, "fmi2SetTime", 0) != HS_OK) return HS_ERROR;
+    if (!isfinite(t) || t < c->common->t_start)
+        return hs_error(c, "fmi2SetTime refused: t = %.17g s is not a finite time at or after the start time %.17g s",
+                        t, c->common->t_start);
+    /* past the stop time is allowed: a variable-step solver's internal steps may overshoot the last output */
+    c->common->t_next = t;
+    c->common->started = 1;
+    c->stale = 1;
+    return HS_OK;
+}
+
+int hs_me_set_states(hs_instance *c, const double *x, size_t n)
+{
+    const hs_exchange *e = c->model->exchange;
+    if (me_call(c, "fmi2SetContinuousStates", 0) != HS_OK ||
+        me_count(c, "fmi2SetContinuousStates", x, n, e->n_states, "states") != HS_OK)
+        return HS_ERROR;
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(x[i]))
+            return hs_error(c, "fmi2SetContinuousStates refused: state %s = %g is not a finite number",
+                            state_name(c, (int)i), x[i]);
+    e->set_states(c, x);
+    c->stale = 1;
+    return HS_OK;
+}
+
+int hs_me_get_states(hs_instance *c, double *x, size_t n)
+{
+    const hs_exchange *e = c->model->exchange;
+    if (me_call(c, "fmi2GetContinuousStates", 0) != HS_OK ||
+        me_count(c, "fmi2GetContinuousStates", x, n, e->n_states, "states") != HS_OK)
+        return HS_ERROR;
+    e->get_states(c, x);
+    return HS_OK;
+}
+
+int hs_me_nominals(hs_instance *c, double *x, size_t n)
+{
+    if (!c->exchange)
+        return hs_error(c, "fmi2GetNominalsOfContinuousStates refused: the instance was instantiated for "
+                           "co-simulation");
+    const hs_exchange *e = c->model->exchange;
+    if (me_count(c, "fmi2GetNominalsOfContinuousStates", x, n, e->n_states, "states") != HS_OK) return HS_ERROR;
+    e->nominals(c, x);
+    return HS_OK;
+}
+
+int hs_me_derivatives(hs_instance *c, double *dx, size_t n)
+{
+    const hs_exchange *e = c->model->exchange;
+    if (me_call(c, "fmi2GetDerivatives", 0) != HS_OK ||
+        me_count(c, "fmi2GetDerivatives", dx, n, e->n_states, "derivatives") != HS_OK)
+        return HS_ERROR;
+    const int status = e->derivatives(c, dx);
+    return status >= HS_ERROR ? fail(c, status) : status;
+}
+
+int hs_me_event_indicators(hs_instance *c, double *z, size_t n)
+{
+    /* also of a co-simulation instance of such a model (FMI 3 declares event indicators as variables) */
+    const hs_exchange *e = c->model->exchange;
+    if (e == NULL)
+        return hs_error(c, "fmi2GetEventIndicators refused: %s has no event indicators (co-simulation only)",
+                        c->model->name);
+    if (c->common->mode != HS_MODE_STEP)
+        return refuse(c, "fmi2GetEventIndicators", "event indicators need an initialised instance that is not "
+                                                   "terminated");
+    if (me_count(c, "fmi2GetEventIndicators", z, n, e->n_event_indicators, "event indicators") != HS_OK)
+        return HS_ERROR;
+    const int status = e->event_indicators(c, z);
+    return status >= HS_ERROR ? fail(c, status) : status;
+}
+
+int hs_directional_derivative(hs_instance *c, const unsigned int *unknown, size_t n_unknown,
+                              const unsigned int *known, size_t n_known, const double *seed, double *out)
+{
+    const char *function = "fmi2GetDirectionalDerivative";
+    if (c->model->directional == NULL)
+        return hs_error(c, "%s is not supported: %s has no directional derivatives", function, c->model->name);
+    if (c->common->mode != HS_MODE_STEP)
+        return refuse(c, function, "directional derivatives need an initialised instance that is not terminated");
+    if (arrays_missing(c, function, n_unknown, unknown, out) || arrays_missing(c, function, n_known, known, seed))
+        return HS_ERROR;
+    for (size_t i = 0; i < n_unknown + n_known; i++) {
+        const unsigned int vr = i < n_unknown ? unknown[i] : known[i - n_unknown];
+        if (variable(c, function, vr, HS_REAL) == NULL) return HS_ERROR;
+    }
+    for (size_t k = 0; k < n_known; k++)
+        if (!isfinite(seed[k])) return hs_error(c, "%s refused: the seed of %s is not a finite number", function,
+                                                c->model->variables[known[k]].name);
+    const int status = c->model->directional(c, unknown, n_unknown, known, n_known, seed, out);
+    return status >= HS_ERROR ? HS_ERROR : status;
 }
