@@ -51,8 +51,9 @@ from .recording import Recording, Signal
 
 SCHEMES = ("gauss-seidel", "jacobi")
 CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
-#: the same calls of an FMI 3 participant (its ``stepper_abi`` is 3)
+#: the same calls of an FMI 3 participant (its ``stepper_abi`` is 3), and of one its clock drives (4)
 CALLS3 = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")
+CALLS_SCHEDULED = ("fmi3SetFloat64", "fmi3ActivateModelPartition", "fmi3GetFloat64")
 
 
 def connect_by_name(signatures):
@@ -90,7 +91,7 @@ class _Participant(ctypes.Structure):
                 ("do_step", ctypes.c_void_p), ("n_inputs", ctypes.c_int64), ("input_vr", ctypes.c_void_p),
                 ("input_column", ctypes.c_void_p), ("n_outputs", ctypes.c_int64), ("output_vr", ctypes.c_void_p),
                 ("output_column", ctypes.c_int64), ("n_discrete", ctypes.c_int64), ("discrete_column", ctypes.c_void_p),
-                ("abi", ctypes.c_int64)]
+                ("abi", ctypes.c_int64), ("clock", ctypes.c_int64)]
 
 
 #: Wall time the master aims at per chunk: short enough for progress and Ctrl-C, long enough to cost nothing.
@@ -221,6 +222,11 @@ class CoSimulation:
             if start:
                 for s in self.participants:
                     _start(s, t_start, t_end)
+            for s in self.participants:  # a participant a periodic clock drives ticks once per step
+                interval = getattr(s, "clock_interval", None)
+                if interval is not None and abs(interval - self.step_size) > 1e-9 * interval:
+                    raise CoSimulationError(s.name, t_start, f"its clock ticks every {interval:g} s; the master, which "
+                                                             f"ticks it once per step, steps {self.step_size:g} s")
             row0 = np.zeros(len(self.signals))
             for s in self.participants:
                 outputs = self._outputs[s.name]
@@ -283,7 +289,7 @@ class CoSimulation:
             stepped[j] = _Participant(component, set_real, get_real, do_step, len(in_vr),
                                            ctypes.addressof(a[0]), ctypes.addressof(a[1]), len(outputs),
                                            ctypes.addressof(a[2]), first, len(discrete), ctypes.addressof(a[3]),
-                                           getattr(s, "stepper_abi", 2))
+                                           getattr(s, "stepper_abi", 2), getattr(s, "stepper_clock", 0))
         largest = max([len(v[0]) for v in self._wiring.values()] + [1])
         buffer = np.zeros(largest)
         failure, completed = compiled.Failure(), ctypes.c_int64()
@@ -321,7 +327,7 @@ class CoSimulation:
                     rows[0] = rows[finished]
                 if status:
                     s = self.participants[failure.participant]
-                    calls = CALLS3 if getattr(s, "stepper_abi", 2) == 3 else CALLS
+                    calls = {3: CALLS3, 4: CALLS_SCHEDULED}.get(getattr(s, "stepper_abi", 2), CALLS)
                     raise _error_of(s, failure.status, calls[failure.call], (t0_ns + h_ns * failure.step) / 1e9)
                 if progress is not None:
                     progress(k, n_steps)

@@ -376,7 +376,11 @@ class FmuParticipant:
         except Exception as err:
             raise CoSimulationError(self.name, 0.0, self.last_error(f"fmi3Instantiate failed ({err})"), status=4)
         self.component = self.fmu.component
-        p, d, n, i, b = ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t, ctypes.c_int, ctypes.c_bool
+        self._bind3()
+
+    def _bind3(self) -> None:
+        """The FMI 3 functions the participant calls, with their argument types."""
+        p, d, n, b = ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t, ctypes.c_bool
         dll = self.fmu.dll
         self._functions = {
             "fmi3EnterInitializationMode": _raw(dll, "fmi3EnterInitializationMode", [p, b, d, d, b, d]),
@@ -390,6 +394,8 @@ class FmuParticipant:
             "Boolean": (_raw(dll, "fmi3SetBoolean", [p, p, n, p, n]), ctypes.c_bool),
             "String": (_raw(dll, "fmi3SetString", [p, p, n, p, n]), ctypes.c_char_p),
             "fmi3GetFloat64": _raw(dll, "fmi3GetFloat64", [p, p, n, p, n]),
+            "fmi3ActivateModelPartition": _raw(dll, "fmi3ActivateModelPartition", [p, ctypes.c_uint32, d])
+            if hasattr(dll, "fmi3ActivateModelPartition") else None,
         }
         self._flags = (ctypes.c_bool * 3)()
         self._last_time = ctypes.c_double()

@@ -4,8 +4,9 @@
  * It knows FMI 2.0 and 3.0 co-simulation functions and columns of a table, nothing of what
  * the participants model: each participant is a component pointer with its fmi2SetReal,
  * fmi2DoStep and fmi2GetReal (an FMU's, or anything with their shapes) or, where its abi is
- * 3, its fmi3SetFloat64, fmi3DoStep and fmi3GetFloat64, the columns its inputs read and the
- * column where its outputs start.  cosim/master.py plans the columns
+ * 3, its fmi3SetFloat64, fmi3DoStep and fmi3GetFloat64 (4: fmi3ActivateModelPartition of its
+ * clock in place of fmi3DoStep, a Scheduled Execution FMU ticked once per step), the columns its
+ * inputs read and the column where its outputs start.  cosim/master.py plans the columns
  * and calls this function chunk by chunk.
  *
  * Row j of the table holds every output at the communication point t_(k0+j); the points
@@ -34,6 +35,7 @@ typedef int (*cs_set_float64)(void *c, const unsigned int *vr, size_t n, const d
 typedef int (*cs_get_float64)(void *c, const unsigned int *vr, size_t n, double *value, size_t n_values);
 typedef int (*cs_do_step3)(void *c, double t, double h, _Bool no_set_state_prior, _Bool *event_handling_needed,
                            _Bool *terminate, _Bool *early_return, double *last_successful_time);
+typedef int (*cs_activate)(void *c, unsigned int clock, double t);
 
 typedef struct {
     void *component;
@@ -48,12 +50,13 @@ typedef struct {
     int64_t output_column;        /* the outputs fill columns output_column ... + n_outputs - 1 */
     int64_t n_discrete;
     const int64_t *discrete_column;
-    int64_t abi;                  /* 2: the fmi2 functions' shapes, 3: fmi3's */
+    int64_t abi;                  /* 2: the fmi2 functions' shapes, 3: fmi3's, 4: fmi3's with a clock's activation */
+    int64_t clock;                /* abi 4: the value reference of the clock do_step activates */
 } cs_participant;
 
 static int set_inputs(const cs_participant *q, const double *values)
 {
-    if (q->abi == 3)
+    if (q->abi >= 3)
         return ((cs_set_float64)(void *)q->set_real)(q->component, q->input_vr, (size_t)q->n_inputs, values,
                                                     (size_t)q->n_inputs);
     return q->set_real(q->component, q->input_vr, (size_t)q->n_inputs, values);
@@ -61,6 +64,7 @@ static int set_inputs(const cs_participant *q, const double *values)
 
 static int do_step(const cs_participant *q, double t, double h)
 {
+    if (q->abi == 4) return ((cs_activate)(void *)q->do_step)(q->component, (unsigned int)q->clock, t);
     if (q->abi == 3) {
         _Bool event, terminate, early;
         double last;
@@ -71,7 +75,7 @@ static int do_step(const cs_participant *q, double t, double h)
 
 static int get_outputs(const cs_participant *q, double *values)
 {
-    if (q->abi == 3)
+    if (q->abi >= 3)
         return ((cs_get_float64)(void *)q->get_real)(q->component, q->output_vr, (size_t)q->n_outputs, values,
                                                     (size_t)q->n_outputs);
     return q->get_real(q->component, q->output_vr, (size_t)q->n_outputs, values);

@@ -51,7 +51,7 @@ BINDING = sources.HERE / "core.py"
 INNER = {"linux64": "pythonfmu-export.so", "win64": "pythonfmu-export.dll"}
 _BUILDER = threading.Lock()
 #: The folders of a build, by kind of FMU.
-SETS = {"python": "fmus", "native": "fmus-native", "fmi3": "fmus-fmi3"}
+SETS = {"python": "fmus", "native": "fmus-native", "fmi3": "fmus-fmi3", "clocked": "fmus-fmi3-clocked"}
 #: FMI 3's platform folders (FMI 2's are linux64 and win64)
 FMI3_PLATFORMS = {"linux64": "x86_64-linux", "win64": "x86_64-windows"}
 #: Every file of a built FMU carries this time: the same sources, the same bytes.
@@ -198,7 +198,17 @@ def build_native(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELE
     return write_zip(out / f"{spec.name}.fmu", entries)
 
 
-def fmi3_files(spec: ModelSpec) -> tuple[dict, bytes, list[str]]:
+def sampled(spec: ModelSpec) -> bool:
+    """Whether ``spec`` is a sampled model (its first parameter the sample period ``T_s``): the controllers.
+
+    Returns
+    -------
+    bool
+    """
+    return bool(spec.variables) and spec.variables[0].name == "T_s"
+
+
+def fmi3_files(spec: ModelSpec, scheduled: bool = False) -> tuple[dict, bytes, list[str]]:
     """What the FMI 3.0 FMU of ``spec`` is made of: the native FMU's sources with the FMI 3 glue, its
     modelDescription (instantiation token: the FMI 2 set's GUID), its C files.
 
@@ -218,33 +228,37 @@ def fmi3_files(spec: ModelSpec) -> tuple[dict, bytes, list[str]]:
     c_files = sorted(n for n in files if n.endswith(".c"))
     files["buildDescription.xml"] = md.to_bytes(md.build_description(spec.name, c_files, NATIVE_FLAGS[0][2:].split()
                                                                      )).decode()
-    root = md.model_description_fmi3(spec, version(), f"hydroservo {version()} (native core, FMI 3.0)", token)
+    root = md.model_description_fmi3(spec, version(), f"hydroservo {version()} (native core, FMI 3.0)", token,
+                                     scheduled=scheduled)
     return dict(sorted(files.items())), md.to_bytes(root), c_files
 
 
-def fmi3_digest(spec: ModelSpec, variant: Variant = RELEASE) -> str:
+def fmi3_digest(spec: ModelSpec, variant: Variant = RELEASE, scheduled: bool = False) -> str:
     """The digest of everything the FMI 3.0 FMU of ``spec`` is built from.
 
     Returns
     -------
     str
     """
-    files, description, _ = fmi3_files(spec)
-    return sources.digest(files, description, documentation_page(spec, "fmi3"), sources.compiler_versions(),
-                          " ".join(NATIVE_FLAGS + variant.flags), "fmi3")
+    files, description, _ = fmi3_files(spec, scheduled)
+    kind = "clocked" if scheduled else "fmi3"
+    return sources.digest(files, description, documentation_page(spec, kind), sources.compiler_versions(),
+                          " ".join(NATIVE_FLAGS + variant.flags), kind)
 
 
-def build_fmi3(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE) -> Path:
-    """The FMI 3.0 co-simulation FMU of ``spec`` in ``out`` (binaries x86_64-linux and x86_64-windows).
+def build_fmi3(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE, scheduled: bool = False) -> Path:
+    """The FMI 3.0 co-simulation FMU of ``spec`` in ``out`` (binaries x86_64-linux and x86_64-windows); with
+    ``scheduled``, the Scheduled Execution FMU of a sampled model instead (the same binary).
 
     Returns
     -------
     pathlib.Path
     """
-    files, description, c_files = fmi3_files(spec)
-    folder = work / "fmi3" / spec.name
+    files, description, c_files = fmi3_files(spec, scheduled)
+    kind = "clocked" if scheduled else "fmi3"
+    folder = work / kind / spec.name
     sources.write_sources(folder / "sources", files)
-    entries = {"modelDescription.xml": description, "documentation/index.html": documentation_page(spec, "fmi3")}
+    entries = {"modelDescription.xml": description, "documentation/index.html": documentation_page(spec, kind)}
     for p in _platforms(variant):
         binary = sources.compile_library(folder / "sources", c_files,
                                          folder / "binaries" / p.name / f"{spec.name}{p.suffix}", p,
@@ -393,8 +407,29 @@ def validate(fmu: Path) -> None:
 
 # -- both sets, incrementally --------------------------------------------------------------------
 
-BUILDERS = {"native": (build_native, native_digest), "python": (build_python, python_digest),
-            "fmi3": (build_fmi3, fmi3_digest)}
+def build_clocked(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE) -> Path:
+    """The FMI 3.0 Scheduled Execution FMU of the sampled model ``spec``: its sample clock drives it.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return build_fmi3(spec, out, work, variant, scheduled=True)
+
+
+def clocked_digest(spec: ModelSpec, variant: Variant = RELEASE) -> str:
+    """The digest of everything the Scheduled Execution FMU of ``spec`` is built from.
+
+    Returns
+    -------
+    str
+    """
+    return fmi3_digest(spec, variant, scheduled=True)
+
+
+#: each set: its builder, its digest, which models it has
+BUILDERS = {"native": (build_native, native_digest, None), "python": (build_python, python_digest, None),
+            "fmi3": (build_fmi3, fmi3_digest, None), "clocked": (build_clocked, clocked_digest, sampled)}
 
 
 def build(out: Path, force: bool = False, models=None, log=print, variant: Variant = RELEASE) -> dict:
@@ -412,7 +447,8 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
     Returns
     -------
     dict
-        ``{"python": folder, "native": folder, "fmi3": folder}``.
+        ``{"python": folder, "native": folder, "fmi3": folder, "clocked": folder}`` (the last: the sampled
+        models' Scheduled Execution FMUs).
     """
     from . import specs as all_specs
     out = Path(out)
@@ -423,8 +459,9 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
         built = json.loads(stamp.read_text()) if stamp.exists() and not force else {}
     except ValueError:
         built = {}
-    wanted = {f"{kind}/{s.name}": BUILDERS[kind][1](s, variant) for kind in BUILDERS for s in models}
-    stale = [(kind, s) for kind in BUILDERS for s in models
+    jobs = [(kind, s) for kind, (_, _, which) in BUILDERS.items() for s in models if which is None or which(s)]
+    wanted = {f"{kind}/{s.name}": BUILDERS[kind][1](s, variant) for kind, s in jobs}
+    stale = [(kind, s) for kind, s in jobs
              if built.get(f"{kind}/{s.name}") != wanted[f"{kind}/{s.name}"]
              or not (folders[kind] / f"{s.name}.fmu").is_file()]
     if not stale:

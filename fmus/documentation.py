@@ -39,7 +39,8 @@ def index_html(spec: ModelSpec, version: str, kind: str, notes=()) -> str:
     Parameters
     ----------
     kind : str
-        Which FMU set, said on the page (``native``, ``pythonfmu``, or ``fmi3``: the native FMI 3.0 set).
+        Which FMU set, said on the page (``native``, ``pythonfmu``, ``fmi3``: the native FMI 3.0 set, or
+        ``clocked``: its Scheduled Execution FMUs).
     notes : sequence of str
         Further paragraphs (plain text): how the model samples, what it needs.
 
@@ -48,8 +49,9 @@ def index_html(spec: ModelSpec, version: str, kind: str, notes=()) -> str:
     str
     """
     inputs = [v for v in spec.variables if v.causality == "input"]
-    fmi3 = kind == "fmi3"
+    fmi3 = kind in ("fmi3", "clocked")
     standard, error, set_name = ("FMI 3.0", "fmi3Error", "native") if fmi3 else ("FMI 2.0", "fmi2Error", kind)
+    interface = "Scheduled Execution" if kind == "clocked" else "co-simulation"
     rows = []
     for vr, v in enumerate(spec.variables):
         unit = v.unit if v.type == "Real" else ""
@@ -71,7 +73,7 @@ th {{ background: #eee; }}</style></head>
 <body>
 <h1>{escape(spec.name)}</h1>
 <p>{escape(spec.description)}.</p>
-<p>{standard} co-simulation FMU of hydroservo {escape(version)} ({escape(set_name)} set).  Values are SI; a tool shows
+<p>{standard} {interface} FMU of hydroservo {escape(version)} ({escape(set_name)} set).  Values are SI; a tool shows
 the display units in brackets.  Every value outside its physical range, a non-finite number, a call out of
 order and a parameter set after initialisation are refused with {error} and a message naming the variable.</p>
 <h2>Wiring</h2>

@@ -182,9 +182,14 @@ def model_description(spec: ModelSpec, version: str, generation_tool: str, needs
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Enumeration", "String": "String"}
 
 
-def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, token: str) -> Element:
+def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, token: str,
+                           scheduled: bool = False) -> Element:
     """The FMI 3.0 modelDescription of ``spec`` as an XML element: co-simulation, and Model Exchange for a model
     with ``spec.exchange`` (then its event indicators are variables after ``time``).
+
+    With ``scheduled``, the Scheduled Execution interface of a sampled model instead (one with a sample
+    period ``T_s``, its first Real): its sample clock is an input clock after ``time`` whose interval
+    is fixed at initialisation (T_s), and its inputs and outputs are clocked by it.
 
     The same variables, value references, units, display units, descriptions, start values
     and ranges as :func:`model_description`, in FMI 3's typed elements (Float64, Int32,
@@ -200,8 +205,14 @@ def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, 
         "fmiVersion": "3.0", "modelName": spec.name, "instantiationToken": token,
         "description": spec.description, "author": AUTHOR, "version": version, "license": LICENSE,
         "generationTool": generation_tool, "variableNamingConvention": "flat"})
-    exchange = spec.exchange
+    exchange = None if scheduled else spec.exchange
     directional = str(exchange is not None).lower()
+    if scheduled:
+        assert spec.variables[0].name == "T_s", f"{spec.name} is not a sampled model"
+        SubElement(root, "ScheduledExecution", {
+            "modelIdentifier": spec.name, "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canGetAndSetFMUState": "true", "canSerializeFMUState": "true", "providesDirectionalDerivative": "false",
+            "providesAdjointDerivatives": "false", "providesPerElementDependencies": "false"})
     if exchange is not None:
         SubElement(root, "ModelExchange", {
             "modelIdentifier": spec.name, "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
@@ -209,14 +220,15 @@ def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, 
             "providesDirectionalDerivative": directional, "providesAdjointDerivatives": "false",
             "providesPerElementDependencies": "false", "needsCompletedIntegratorStep": "true",
             "providesEvaluateDiscreteStates": "false"})
-    SubElement(root, "CoSimulation", {
-        "modelIdentifier": spec.name, "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canGetAndSetFMUState": "true", "canSerializeFMUState": "true", "providesDirectionalDerivative": directional,
-        "providesAdjointDerivatives": "false", "providesPerElementDependencies": "false",
-        "canHandleVariableCommunicationStepSize": "true", "maxOutputDerivativeOrder": "0",
-        "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false",
-        "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false",
-        "providesEvaluateDiscreteStates": "false"})
+    if not scheduled:
+        SubElement(root, "CoSimulation", {
+            "modelIdentifier": spec.name, "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canGetAndSetFMUState": "true", "canSerializeFMUState": "true", "providesDirectionalDerivative": directional,
+            "providesAdjointDerivatives": "false", "providesPerElementDependencies": "false",
+            "canHandleVariableCommunicationStepSize": "true", "maxOutputDerivativeOrder": "0",
+            "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false",
+            "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false",
+            "providesEvaluateDiscreteStates": "false"})
     _units(root, spec, ("s",))
     enumerations = spec.enumerations()
     if enumerations:
@@ -233,15 +245,20 @@ def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, 
     variables = SubElement(root, "ModelVariables")
     position = {v.name: vr for vr, v in enumerate(spec.variables)}
     derivative_of = {d: position[state] for state, d in exchange.states} if exchange is not None else {}
+    time = len(spec.variables)
+    clock = str(time + 1)
     for vr, v in enumerate(spec.variables):
         attributes = {"name": v.name, "valueReference": str(vr), "description": v.description,
                       "causality": v.causality}
         if v.causality == "parameter":
             attributes.update(variability="fixed", initial="exact")
         elif v.causality == "input":
-            attributes["variability"] = "discrete" if v.type != "Real" else "continuous"
+            attributes["variability"] = "discrete" if v.type != "Real" or scheduled else "continuous"
         else:
-            attributes.update(variability="discrete" if v.discrete else "continuous", initial="calculated")
+            attributes.update(variability="discrete" if v.discrete or scheduled else "continuous",
+                              initial="calculated")
+        if scheduled and v.causality in ("input", "output"):
+            attributes["clocks"] = clock
         if v.type == "Real":
             attributes["unit"] = v.unit
             if v.display_unit:
@@ -261,10 +278,16 @@ def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, 
             SubElement(variables, "Int32", attributes)
         else:
             SubElement(SubElement(variables, "String", attributes), "Start", {"value": v.start})
-    time = len(spec.variables)
     SubElement(variables, "Float64", {"name": "time", "valueReference": str(time),
                                       "description": "simulation time", "causality": "independent",
                                       "variability": "continuous", "unit": "s"})
+    if scheduled:
+        SubElement(variables, "Clock", {
+            "name": "sample_clock", "valueReference": clock, "causality": "input", "variability": "discrete",
+            "intervalVariability": "fixed",
+            "description": "the sample clock: it ticks at the start time and every T_s after it "
+                           "(fmi3GetIntervalDecimal gives T_s after initialisation); each tick samples the inputs "
+                           "and computes the outputs held until the next"})
     indicators = range(time + 1, time + 1 + (exchange.n_event_indicators if exchange is not None else 0))
     for k, vr in enumerate(indicators):
         SubElement(variables, "Float64", {
@@ -281,7 +304,7 @@ def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, 
     for vr in outputs:
         SubElement(structure, "Output", {"valueReference": str(vr),
                                          "dependencies": listed(depends.get(spec.variables[vr].name, ()))})
-    initial = list(outputs)
+    initial = [] if scheduled else list(outputs)  # a clocked output is computed at the clock's ticks only
     if exchange is not None:
         for _, derivative in exchange.states:
             SubElement(structure, "ContinuousStateDerivative", {"valueReference": str(position[derivative]),

@@ -77,6 +77,19 @@ def main(argv=None) -> int:
             if result.returncode != 0 or findings:
                 print(result.stdout[-3000:], result.stderr[-3000:])
                 wrong += 1
+        # the FMI 3 set in co-simulation, the Plant in Model Exchange (FMI 2 and 3) with its directional
+        # derivatives and event indicators, the controllers in Scheduled Execution
+        script = ("import sys; sys.path[:0] = [%r, %r]; import sanitized; sanitized.exercise(sys.argv[1], sys.argv[2])"
+                  % (str(ROOT), str(HERE)))
+        result = subprocess.run([sys.executable, "-c", script, str(folders["fmi3"]), str(folders["native"])], env=env,
+                                capture_output=True, text=True, timeout=1800)
+        findings = [line for line in result.stderr.splitlines() if "ERROR: AddressSanitizer" in line
+                    or "runtime error:" in line]
+        print(f"[{time.perf_counter() - started:.0f} s] FMI 3 set and Model Exchange: "
+              f"{result.stdout.strip().splitlines()[-1] if result.stdout.strip() else '?'}; {len(findings)} sanitizer findings")
+        if result.returncode != 0 or findings:
+            print(result.stdout[-3000:], result.stderr[-3000:])
+            wrong += 1
         # the forged-state fuzz, the host sanitized too
         fuzz = native_hosts.state_fuzz(tmp, flags=fmu_build.SANITIZED.flags)
         for kind, flips, words in (("native", 5000, 1), ("python", 400, 0)):
@@ -101,6 +114,47 @@ def main(argv=None) -> int:
                     wrong += 1
     print("sanitizers: " + ("no findings" if not wrong else f"{wrong} runs went wrong"))
     return 1 if wrong else 0
+
+
+def exercise(fmi3_dir: str, native_dir: str) -> None:
+    """Every FMI 3 FMU for 1 s in FMPy's co-simulation, the Plant in Model Exchange with CVode (FMI 2 and 3) under
+    the example input, and its directional derivatives along each state and input (run under the sanitizers)."""
+    import ctypes
+
+    import numpy as np
+    from fmpy import simulate_fmu
+    runs = 0
+    for spec in fmus.specs():
+        simulate_fmu(str(Path(fmi3_dir) / f"{spec.name}.fmu"), stop_time=1.0, output_interval=1e-3)
+        runs += 1
+    table = np.genfromtxt(ROOT / "examples" / "plant_input.csv", delimiter=",", names=True)
+    inputs = np.array([tuple(r) for r in table], dtype=[("time", float), ("i_v", float), ("F_ext", float)])
+    for folder in (native_dir, fmi3_dir):
+        simulate_fmu(str(Path(folder) / "Plant.fmu"), fmi_type="ModelExchange", stop_time=2.4, output_interval=1e-3,
+                     relative_tolerance=1e-8, input=inputs)
+        runs += 1
+    from cosim.exchange import ExchangeParticipant
+    plant = ExchangeParticipant("Plant", Path(native_dir) / "Plant.fmu")
+    plant.start(0.0, None)
+    plant.set("i_v", 3e-4)
+    for k in range(20):
+        plant.do_step(k * 1e-3, 1e-3)
+    jac = plant._jacobian(0.02, plant._x)
+    assert np.all(np.isfinite(jac))
+    plant.free_instance()
+    from cosim.master import CoSimulation
+    from cosim.participant import FmuParticipant
+    from cosim.scheduled import ScheduledParticipant
+    clocked = Path(fmi3_dir).parent / "fmus-fmi3-clocked"
+    for spec in fmus.specs():
+        if fmu_build.sampled(spec):
+            CoSimulation([FmuParticipant("Reference", Path(fmi3_dir) / "Reference.fmu"),
+                          ScheduledParticipant(spec.name, clocked / f"{spec.name}.fmu"),
+                          FmuParticipant("Plant", Path(fmi3_dir) / "Plant.fmu")], 1e-3).run(0.5)
+            runs += 1
+    del ctypes
+    print(f"{runs} runs (FMI 3 co-simulation, Model Exchange, Scheduled Execution loops) and a Model Exchange loop "
+          "with its Jacobian: done")
 
 
 if __name__ == "__main__":

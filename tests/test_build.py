@@ -18,7 +18,8 @@ from fmus.controller import CONTROLLERS
 
 ROOT = Path(__file__).resolve().parents[1]
 DIGESTS = ("import json, fmus; from fmus import build as b; "
-           "print(json.dumps({f'{k}/{s.name}': b.BUILDERS[k][1](s) for k in b.BUILDERS for s in fmus.specs()}))")
+           "print(json.dumps({f'{k}/{s.name}': b.BUILDERS[k][1](s) for k in b.BUILDERS for s in fmus.specs() "
+           "if b.BUILDERS[k][2] is None or b.BUILDERS[k][2](s)}))")
 
 
 def digests_at(root: Path) -> dict:
@@ -31,7 +32,7 @@ def test_the_same_sources_give_byte_identical_fmus_wherever_they_are_built(tmp_p
     spec = CONTROLLERS["pi"].spec
     first = fmu_build.build(tmp_path / "a", models=[spec], log=None)
     second = fmu_build.build(tmp_path / "deep" / "elsewhere", models=[spec], log=None)
-    for kind in ("python", "native"):
+    for kind in ("python", "native", "fmi3", "clocked"):
         a, b = (f[kind] / "PI.fmu" for f in (first, second))
         assert a.read_bytes() == b.read_bytes(), kind
         with zipfile.ZipFile(a) as zf:
@@ -56,5 +57,5 @@ def test_a_moved_checkout_has_the_same_digests_and_one_changed_c_file_changes_it
     pi_c = moved / "fmus" / "controller" / "pi" / "pi.c"
     pi_c.write_text(pi_c.read_text() + "\n/* a change */\n")
     changed = digests_at(moved)
-    assert {k for k in here if changed[k] != here[k]} == {"native/PI", "python/PI", "fmi3/PI"}
-    assert len(here) == len(fmu_build.SETS) * len(fmus.specs())
+    assert {k for k in here if changed[k] != here[k]} == {"native/PI", "python/PI", "fmi3/PI", "clocked/PI"}
+    assert len(here) == (len(fmu_build.SETS) - 1) * len(fmus.specs()) + len([s for s in fmus.specs() if fmu_build.sampled(s)])

@@ -160,17 +160,20 @@ def test_an_enumeration_refused_lists_its_names():
 # -- exports ------------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("model", [s.name for s in specs()])
-def test_a_native_binary_exports_its_fmi2_functions_only(built, tmp_path, model):
-    with zipfile.ZipFile(built["native"] / f"{model}.fmu") as zf:
+@pytest.mark.parametrize("kind", ["native", "fmi3"])
+def test_a_native_binary_exports_its_fmi_functions_only(built, tmp_path, model, kind):
+    prefix, (linux, windows) = {"native": ("fmi2", ("linux64", "win64")),
+                                "fmi3": ("fmi3", ("x86_64-linux", "x86_64-windows"))}[kind]
+    with zipfile.ZipFile(built[kind] / f"{model}.fmu") as zf:
         zf.extractall(tmp_path)
-    exported = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "binaries" / "linux64" / f"{model}.so")],
+    exported = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "binaries" / linux / f"{model}.so")],
                               capture_output=True, text=True, check=True).stdout.split()[2::3]
-    assert exported and all(name.startswith("fmi2") for name in exported), exported
-    table = subprocess.run(["x86_64-w64-mingw32-objdump", "-p", str(tmp_path / "binaries" / "win64" / f"{model}.dll")],
+    assert exported and all(name.startswith(prefix) for name in exported), exported
+    table = subprocess.run(["x86_64-w64-mingw32-objdump", "-p", str(tmp_path / "binaries" / windows / f"{model}.dll")],
                            capture_output=True, text=True, check=True).stdout
     names = table.split("[Ordinal/Name Pointer] Table")[1].split("\n\n")[0].split()[2::3] if \
         "[Ordinal/Name Pointer] Table" in table else []
-    assert names and all(n.startswith("fmi2") for n in names), names
+    assert names and all(n.startswith(prefix) for n in names), names
 
 
 def test_two_builds_loaded_globally_each_run_their_own_core(built, other_build, tmp_path):

@@ -99,7 +99,7 @@ def test_a_new_controller_builds_its_own_fmus_and_nothing_else(recipe):
     folders = recipe["folders"]
     assert {f.name: f.stat().st_mtime_ns for f in folders["native"].glob("*.fmu") if f.name != "P.fmu"} == \
         recipe["mtimes"]
-    assert set(recipe["after"]) == set(recipe["stamp"]) | {"native/P", "python/P", "fmi3/P"}
+    assert set(recipe["after"]) == set(recipe["stamp"]) | {"native/P", "python/P", "fmi3/P", "clocked/P"}
     assert {k: v for k, v in recipe["after"].items() if not k.endswith("/P")} == recipe["stamp"]
     for kind in ("python", "native"):
         assert (folders[kind] / "P.fmu").exists()

@@ -18,6 +18,7 @@
  *
  * The FMU's list of models (models.c) names its one model and its instantiation token.
  */
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,6 +34,8 @@ typedef struct {
     hs_instance *core;
     fmi3LogMessageCallback logger;
     fmi3InstanceEnvironment env;
+    int scheduled;            /* instantiated for Scheduled Execution: activated by its sample clock */
+    int interval_reported;    /* fmi3GetIntervalDecimal has told the clock's interval since initialisation */
 } fmu;
 
 #define CORE(c) (((fmu *)(c))->core)
@@ -43,6 +46,8 @@ typedef struct {
 /* the value reference of the independent variable time: after every variable of the model; then the event
    indicators of a model with Model Exchange */
 #define TIME_VR(c) ((fmi3ValueReference)hs_model_of(CORE(c))->n_variables)
+/* a sampled model's clock (Scheduled Execution): after time; it ticks every T_s from the start time */
+#define CLOCK_VR(c) ((fmi3ValueReference)hs_model_of(CORE(c))->n_variables + 1)
 #define N_INDICATORS(c) (hs_model_of(CORE(c))->exchange != NULL ? hs_model_of(CORE(c))->exchange->n_event_indicators : 0)
 /* variables no bigger than this many event indicators */
 #define MAX_INDICATORS 64
@@ -66,10 +71,12 @@ static const char *const renamed[][2] = {
     {"fmi2", "fmi3"},
 };
 
-/* the core's message (every '%' written "%%") as FMI 3 takes it: plain text, FMI 3's names */
+/* the core's message (every '%' written "%%") as FMI 3 takes it: plain text, FMI 3's names (a Scheduled
+   Execution instance's steps are its activations) */
 static void forward(void *env, const char *instance, int status, const char *category, const char *message)
 {
     const fmu *f = (const fmu *)env;
+    static const char *const activation[2] = {"fmi2DoStep", "fmi3ActivateModelPartition"};
     char text[4096];
     size_t j = 0;
     (void)instance;
@@ -81,6 +88,11 @@ static void forward(void *env, const char *instance, int status, const char *cat
             continue;
         }
         size_t k = 0;
+        if (f->scheduled && strncmp(p, activation[0], strlen(activation[0])) == 0) {
+            for (const char *to = activation[1]; *to != '\0' && j + 1 < sizeof text;) text[j++] = *to++;
+            p += strlen(activation[0]);
+            continue;
+        }
         if (p[0] == 'f' && strncmp(p, "fmi2", 4) == 0)
             while (strncmp(p, renamed[k][0], strlen(renamed[k][0])) != 0) k++;
         if (p[0] == 'f' && strncmp(p, "fmi2", 4) == 0) {
@@ -114,6 +126,7 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean loggingOn, size_t nCa
     return (fmi3Status)hs_set_debug_logging(CORE(c), loggingOn);
 }
 
+/* exchange: 1 Model Exchange, 2 Scheduled Execution, 0 co-simulation */
 static fmi3Instance instantiate(fmi3String instanceName, fmi3String token, fmi3Boolean loggingOn,
                                 fmi3InstanceEnvironment env, fmi3LogMessageCallback logger, int exchange)
 {
@@ -128,12 +141,13 @@ static fmi3Instance instantiate(fmi3String instanceName, fmi3String token, fmi3B
     if (f == NULL) return NULL;
     f->logger = logger;
     f->env = env;
+    f->scheduled = exchange == 2;
     f->core = hs_instantiate_model(hs_fmu_model(), name, forward, f, loggingOn);
     if (f->core == NULL) {
         free(f);
         return NULL;
     }
-    if (exchange && hs_use_model_exchange(f->core) != HS_OK) {
+    if (exchange == 1 && hs_use_model_exchange(f->core) != HS_OK) {
         hs_free_instance(f->core);
         free(f);
         return NULL;
@@ -187,11 +201,14 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
                                                fmi3LockPreemptionCallback lockPreemption,
                                                fmi3UnlockPreemptionCallback unlockPreemption)
 {
-    (void)instantiationToken, (void)resourcePath, (void)visible, (void)loggingOn, (void)clockUpdate;
-    (void)lockPreemption, (void)unlockPreemption;
-    log_text(logMessage, instanceEnvironment, fmi3Error, "logStatusError", "%s: fmi3InstantiateScheduledExecution: "
-             "this FMU supports co-simulation only%s%s", instanceName ? instanceName : "", "", "");
-    return NULL;
+    (void)resourcePath, (void)visible, (void)clockUpdate, (void)lockPreemption, (void)unlockPreemption;
+    if (hs_fmu_model()->sample == NULL) {
+        log_text(logMessage, instanceEnvironment, fmi3Error, "logStatusError", "%s: fmi3InstantiateScheduledExecution: "
+                 "this model has no sample clock: it is not a Scheduled Execution FMU%s%s",
+                 instanceName ? instanceName : "", "", "");
+        return NULL;
+    }
+    return instantiate(instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage, 2);
 }
 
 void fmi3FreeInstance(fmi3Instance c)
@@ -213,6 +230,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefi
 fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
 {
     GUARD(c);
+    ((fmu *)c)->interval_reported = 0;
     return (fmi3Status)hs_exit_initialization_mode(CORE(c));
 }
 
@@ -618,12 +636,38 @@ NOT_HERE(fmi3EnterConfigurationMode, NO_STRUCTURE)
 NOT_HERE(fmi3ExitConfigurationMode, NO_STRUCTURE)
 NOT_HERE(fmi3EvaluateDiscreteStates, "providesEvaluateDiscreteStates is false")
 
+/* the sample period T_s: the first Real of a sampled model (hs_sampled_step) */
+static double period_of(fmi3Instance c)
+{
+    double value = 0.0;
+    const unsigned int vr = 0;
+    hs_get_real(CORE(c), &vr, 1, &value);
+    return value;
+}
+
+/* the clock of a Scheduled Execution instance, its interval T_s (fixed: known after initialisation) */
 fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 intervals[],
                                   fmi3IntervalQualifier qualifiers[])
 {
-    (void)vr, (void)nvr, (void)intervals, (void)qualifiers;
-    return unsupported(c, "fmi3GetIntervalDecimal", NO_CLOCKS);
+    GUARD(c);
+    fmu *f = (fmu *)c;
+    if (!f->scheduled) return unsupported(c, "fmi3GetIntervalDecimal", NO_CLOCKS);
+    if (nvr > 0 && (vr == NULL || intervals == NULL || qualifiers == NULL))
+        return (fmi3Status)hs_error(CORE(c), "fmi3GetIntervalDecimal refused: a null array");
+    for (size_t i = 0; i < nvr; i++)
+        if (vr[i] != CLOCK_VR(c))
+            return (fmi3Status)hs_error(CORE(c), "fmi3GetIntervalDecimal refused: value reference %u is not the sample "
+                                                 "clock (%u)", vr[i], CLOCK_VR(c));
+    const int known = hs_mode(CORE(c)) == HS_MODE_STEP;
+    for (size_t i = 0; i < nvr; i++) {
+        intervals[i] = known ? period_of(c) : 0.0;
+        qualifiers[i] = !known ? fmi3IntervalNotYetKnown
+                        : f->interval_reported ? fmi3IntervalUnchanged : fmi3IntervalChanged;
+    }
+    if (known && nvr > 0) f->interval_reported = 1;
+    return fmi3OK;
 }
+
 fmi3Status fmi3GetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3UInt64 counters[],
                                    fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[])
 {
@@ -770,10 +814,26 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance c, const fmi3ValueReference vr[
     return unsupported(c, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder is 0");
 }
 
+/* One tick of the sample clock: the model samples its inputs at activationTime and holds its outputs until
+   the next tick (the co-simulation step over T_s from the same point, to the bit).  The clock ticks at the
+   start time and every T_s after it; each tick must follow the last. */
 fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference clockReference, fmi3Float64 activationTime)
 {
-    (void)clockReference, (void)activationTime;
-    return unsupported(c, "fmi3ActivateModelPartition", "this FMU is not a Scheduled Execution FMU");
+    GUARD(c);
+    if (!((fmu *)c)->scheduled)
+        return unsupported(c, "fmi3ActivateModelPartition", "the instance was not instantiated for Scheduled "
+                                                            "Execution");
+    if (clockReference != CLOCK_VR(c))
+        return (fmi3Status)hs_error(CORE(c), "fmi3ActivateModelPartition refused: value reference %u is not the "
+                                             "sample clock (%u)", clockReference, CLOCK_VR(c));
+    if (hs_mode(CORE(c)) == HS_MODE_STEP && activationTime != hs_time(CORE(c))) {
+        const double next = hs_time(CORE(c)), period = period_of(c);
+        if (fabs(activationTime - next) > 1e-6 * period + 1e-12 * fabs(next))
+            return (fmi3Status)hs_error(CORE(c), "fmi3ActivateModelPartition refused: the sample clock ticks every "
+                                                 "T_s = %g s from the start time; its next tick is at t = %.17g s, "
+                                                 "not %.17g s", period, next, activationTime);
+    }
+    return (fmi3Status)hs_do_step(CORE(c), activationTime, period_of(c), 1);
 }
 
 /* -- stepping --------------------------------------------------------------------------------------------- */
@@ -783,6 +843,9 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoint, fmi
                       fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
 {
     GUARD(c);
+    if (((fmu *)c)->scheduled)
+        return (fmi3Status)hs_error(CORE(c), "fmi3DoStep refused: the instance was instantiated for Scheduled "
+                                             "Execution, which its sample clock drives (fmi3ActivateModelPartition)");
     const int status = hs_do_step(CORE(c), currentCommunicationPoint, communicationStepSize,
                                   noSetFMUStatePriorToCurrentPoint);
     if (eventHandlingNeeded != NULL) *eventHandlingNeeded = fmi3False;
