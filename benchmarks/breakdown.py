@@ -19,7 +19,9 @@ Beside them, best-of-REPEAT wall times.  One run prints:
   that add one thing at a time): the master's Python around the stepper, recording every signal
   in memory, writing the CSV, the summary sink, and the paper's criteria on the recording;
 * a study's CPU per run: ``cosim robustness --engine core`` on a local Dask cluster and in
-  process (``--scheduler none``), the difference being Dask's scheduling.
+  process (``--scheduler none``), the difference being Dask's scheduling; and that difference
+  split by process: the same batches of runs on a local cluster, each process's CPU read while it
+  lives (the workers', the scheduler's and client's), beside the batches run in this process.
 
 The baseline, commit 5d3711e before issue 23 (``--baseline``), is checked out in a git worktree,
 built, and counted and timed beside this tree in the same run.  The issue's figures on a quiet machine:
@@ -272,6 +274,56 @@ def study_cpu(samples: int, tmp: Path, scheduler: str | None) -> tuple[float, in
     return cpu, runs
 
 
+def dask_split(samples: tuple[int, int] = (10, 30)) -> dict:
+    """What a local Dask cluster of 2 workers spends per run, by process, as the marginal of two study sizes.
+
+    Returns
+    -------
+    dict
+        ``workers``, ``scheduler_and_client`` (ms of CPU per run) and ``in_process`` (the same batches here).
+    """
+    import psutil
+    from distributed import Client, LocalCluster
+
+    from hydrostudies.robustness import Spec, Study, draw, run_batch
+    spec = Spec.read(None)
+
+    def batches(n):
+        tasks = Study(spec, n, 0).tasks(draw(spec, n, 0, "lhs"))
+        return tasks, sum(len(t["samples"]) * len(t["controllers"]) * len(t["references"]) for t in tasks)
+
+    def cpu_by_process():
+        out = {}
+        for p in [psutil.Process()] + psutil.Process().children(recursive=True):
+            try:
+                times = p.cpu_times()
+                out[p.pid] = times.user + times.system
+            except psutil.Error:
+                pass
+        return out
+    per = {}
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        workers = set(client.run(os.getpid).values())
+        for n in samples:
+            tasks, runs = batches(n)
+            before = cpu_by_process()
+            client.gather(client.map(run_batch, tasks, pure=False))
+            after = cpu_by_process()
+            spent = {pid: after[pid] - before.get(pid, 0.0) for pid in after}
+            per[n] = (runs, sum(v for pid, v in spent.items() if pid in workers),
+                      sum(v for pid, v in spent.items() if pid not in workers))
+    (r1, w1, o1), (r2, w2, o2) = per[samples[0]], per[samples[1]]
+    tasks, runs = batches(samples[0])
+    run_batch(tasks[0])  # warm: the library loaded, as in a worker
+    t0 = time.process_time()
+    for task in tasks:
+        run_batch(task)
+    here = (time.process_time() - t0) / runs
+    return {"workers": 1e3 * (w2 - w1) / (r2 - r1), "scheduler_and_client": 1e3 * (o2 - o1) / (r2 - r1),
+            "in_process": 1e3 * here}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=20000, help="communication steps of each counted run")
@@ -378,6 +430,10 @@ def main() -> None:
                   f"{1e3 * marginal:.1f} ms of CPU per run ({args.samples} plants more, {large[1] - small[1]} runs more); "
                   f"{1e3 * large[0] / large[1]:.1f} ms per run with the start-up of {2 * args.samples} plants "
                   "(target 30 ms; baseline 64 ms)")
+        split = dask_split()
+        print(f"  Dask's part, by process (the same batches of runs, marginal of 10 and 30 plants): its 2 workers "
+              f"{split['workers']:.1f} ms of CPU per run, its scheduler and the client {split['scheduler_and_client']:.1f}"
+              f" ms; the same batches in this process {split['in_process']:.1f} ms per run")
 
 
 if __name__ == "__main__":

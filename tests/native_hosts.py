@@ -14,6 +14,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 HOST_SOURCE = ROOT / "tests" / "hosts" / "fmu_host.c"
+#: the FMI 3.0 host, its twin
+HOST3_SOURCE = ROOT / "tests" / "hosts" / "fmu3_host.c"
 FUZZ_SOURCE = ROOT / "tests" / "hosts" / "state_fuzz.c"
 CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
 
@@ -52,32 +54,34 @@ def wine() -> Path:
 
 
 @functools.cache
-def host(platform: str, folder: Path) -> Path:
-    """The test host compiled for ``platform`` ("linux64" or "win64") into ``folder``.
+def host(platform: str, folder: Path, fmi_version: int = 2) -> Path:
+    """The test host (the FMI 2.0 one, or the FMI 3.0 one) compiled for ``platform`` ("linux64" or "win64")
+    into ``folder``.
 
     Returns
     -------
     pathlib.Path
     """
+    source, stem = (HOST3_SOURCE, "fmu3_host") if fmi_version == 3 else (HOST_SOURCE, "fmu_host")
     if platform == "linux64":
-        out = folder / "fmu_host"
-        command = ["cc", "-O2", f"-I{_fmi_headers()}", str(HOST_SOURCE), "-o", str(out), "-ldl", "-lm"]
+        out = folder / stem
+        command = ["cc", "-O2", f"-I{_fmi_headers()}", str(source), "-o", str(out), "-ldl", "-lm"]
     else:
-        out = folder / "fmu_host.exe"
-        command = ["x86_64-w64-mingw32-gcc", "-O2", f"-I{_fmi_headers()}", str(HOST_SOURCE), "-o", str(out)]
+        out = folder / f"{stem}.exe"
+        command = ["x86_64-w64-mingw32-gcc", "-O2", f"-I{_fmi_headers()}", str(source), "-o", str(out)]
     subprocess.run(command, check=True)
     return out
 
 
 def run_host(platform: str, folder: Path, binary: Path, guid: str, steps: int, h: float, input_vr: int,
-             amplitude: float, frequency: float, output_vrs: list[int]) -> np.ndarray:
+             amplitude: float, frequency: float, output_vrs: list[int], fmi_version: int = 2) -> np.ndarray:
     """Step an FMU binary with the test host; return the printed rows (t, outputs).
 
     Returns
     -------
     numpy.ndarray
     """
-    command = [str(host(platform, folder)), str(binary), guid, str(steps), repr(h), str(input_vr), repr(amplitude),
+    command = [str(host(platform, folder, fmi_version)), str(binary), guid, str(steps), repr(h), str(input_vr), repr(amplitude),
                repr(frequency), *map(str, output_vrs)]
     env = dict(os.environ)
     if platform == "win64":

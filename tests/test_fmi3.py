@@ -220,3 +220,22 @@ def test_fmi3_misuse_is_refused_by_name_and_the_state_round_trips(fmi3_dir, tmp_
 def test_an_fmi3_fmu_with_a_foreign_token_is_not_instantiated(fmi3_dir, tmp_path):
     with pytest.raises(Exception, match="Failed to instantiate"):
         _Instance(fmi3_dir, "BS2", tmp_path, token="{00000000-0000-0000-0000-000000000000}")
+
+
+def test_the_win64_binary_under_wine_runs_as_the_fmi2_one_does(fmi3_dir, native_dir, tmp_path):
+    """x86_64-windows: the FMI 3 DLL in a native FMI 3 host under wine64, to the bit of the FMI 2 DLL in the FMI 2
+    host (the same core, the same C library), and to 1e-9 of linux (mingw-w64's libm differs in last bits)."""
+    md = read_model_description(str(fmi3_dir / "Plant.fmu"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    args = (md.guid, 500, H, vr["i_v"], 1e-3, 2.0, [vr["y"], vr["p_L"], vr["p_A"], vr["x_v"]])
+    with zipfile.ZipFile(fmi3_dir / "Plant.fmu") as zf:
+        zf.extractall(tmp_path / "fmi3")
+    with zipfile.ZipFile(native_dir / "Plant.fmu") as zf:
+        zf.extractall(tmp_path / "fmi2")
+    binaries = tmp_path / "fmi3" / "binaries"
+    windows = native_hosts.run_host("win64", tmp_path, binaries / "x86_64-windows" / "Plant.dll", *args, fmi_version=3)
+    linux = native_hosts.run_host("linux64", tmp_path, binaries / "x86_64-linux" / "Plant.so", *args, fmi_version=3)
+    windows2 = native_hosts.run_host("win64", tmp_path, tmp_path / "fmi2" / "binaries" / "win64" / "Plant.dll", *args)
+    assert windows.shape == (501, 5) and np.ptp(windows[:, 1]) > 1e-4
+    assert np.array_equal(windows, windows2)
+    np.testing.assert_allclose(windows, linux, rtol=1e-9, atol=0.0)

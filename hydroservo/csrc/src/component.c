@@ -50,6 +50,7 @@ struct hs_instance {
     int exchange;             /* a Model Exchange instance (hs_use_model_exchange): integrated by the importer */
     int event_mode;           /* Model Exchange: in event mode (else continuous-time mode) */
     int stale;                /* Model Exchange: the states, time or inputs changed since the values were computed */
+    unsigned int first_local; /* the lowest value reference of a local variable (n_variables: none) */
     char message[1024];
 };
 
@@ -266,6 +267,9 @@ hs_instance *hs_instantiate_model(const hs_model *m, const char *instance_name, 
     }
     for (int i = 0, k = 0; i < m->n_variables; i++)
         if (m->variables[i].causality == HS_OUTPUT && m->variables[i].type == HS_REAL) c->outputs[k++] = &m->variables[i];
+    c->first_local = (unsigned int)m->n_variables;
+    for (int i = m->n_variables - 1; i >= 0; i--)
+        if (m->variables[i].causality == HS_LOCAL) c->first_local = (unsigned int)i;
     c->common = (hs_common *)c->data;
     c->real = (double *)(c->data + real_at);
     c->integer = (int32_t *)(c->data + integer_at);
@@ -469,16 +473,11 @@ static int settable(hs_instance *c, const char *function, const hs_variable *v)
 }
 
 /* The locals, and in Model Exchange the outputs, are computed when read: in co-simulation when a local is
-   asked for, in Model Exchange when anything is asked for after the states, the time or an input changed. */
-static int refreshed(hs_instance *c, const unsigned int *vr, size_t n)
+   asked for (the outputs before it in the list are the step's, which refreshing leaves alone), in Model
+   Exchange when anything is asked for after the states, the time or an input changed. */
+static int refresh(hs_instance *c, int outputs_too)
 {
-    const hs_model *m = c->model;
-    if (m->refresh == NULL || c->common->mode != HS_MODE_STEP) return HS_OK;
-    int wanted = c->exchange && c->stale;
-    for (size_t i = 0; !wanted && !c->exchange && i < n; i++)
-        wanted = vr[i] < (unsigned int)m->n_variables && m->variables[vr[i]].causality == HS_LOCAL;
-    if (!wanted) return HS_OK;
-    const int status = m->refresh(c, c->exchange);
+    const int status = c->model->refresh(c, outputs_too);
     if (status >= HS_ERROR) return fail(c, status);
     c->stale = 0;
     return HS_OK;
@@ -487,10 +486,16 @@ static int refreshed(hs_instance *c, const unsigned int *vr, size_t n)
 int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
 {
     if (arrays_missing(c, "fmi2GetReal", n, vr, value)) return HS_ERROR;
-    if (refreshed(c, vr, n) != HS_OK) return HS_ERROR;
+    const int ready = c->common->mode == HS_MODE_STEP && c->model->refresh != NULL;
+    if (ready && c->exchange && c->stale && refresh(c, 1) != HS_OK) return HS_ERROR;
+    int fresh = !ready || c->exchange;
     for (size_t i = 0; i < n; i++) {
         const hs_variable *v = variable(c, "fmi2GetReal", vr[i], HS_REAL);
         if (v == NULL) return HS_ERROR;
+        if (vr[i] >= c->first_local && !fresh && v->causality == HS_LOCAL) {
+            if (refresh(c, 0) != HS_OK) return HS_ERROR;
+            fresh = 1;
+        }
         value[i] = c->real[v->index];
     }
     return HS_OK;
