@@ -317,10 +317,18 @@ class FmuParticipant:
         tuple of int
         """
         dll = self.fmu.dll
-        address = lambda f: ctypes.cast(getattr(dll, f), ctypes.c_void_p).value  # noqa: E731
+        return (self.component, *(ctypes.cast(getattr(dll, f), ctypes.c_void_p).value for f in self.stepper_calls()))
+
+    def stepper_calls(self) -> tuple[str, str, str]:
+        """The names of the functions the compiled stepper calls: set the inputs, get the outputs, step.
+
+        Returns
+        -------
+        tuple of str
+        """
         if self.fmi_version == 3:
-            return self.component, address("fmi3SetFloat64"), address("fmi3GetFloat64"), address("fmi3DoStep")
-        return self.component, address("fmi2SetReal"), address("fmi2GetReal"), address("fmi2DoStep")
+            return "fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"
+        return "fmi2SetReal", "fmi2GetReal", "fmi2DoStep"
 
     # -- life cycle -----------------------------------------------------------------------------
     def instantiate(self) -> None:
@@ -365,18 +373,22 @@ class FmuParticipant:
     def _instantiate3(self, unzipdir: Path) -> None:
         self.fmu = self._fmu_class()(guid=self.guid, unzipDirectory=str(unzipdir),
                                      modelIdentifier=self._interface().modelIdentifier, instanceName=self.name)
+        try:
+            self.fmu.instantiate(loggingOn=False, logMessage=self._log_message())
+        except Exception as err:
+            raise CoSimulationError(self.name, 0.0, self.last_error(f"fmi3Instantiate failed ({err})"), status=4)
+        self.component = self.fmu.component
+        self._bind3()
+
+    def _log_message(self):
+        """An FMI 3 log callback that keeps the FMU's messages here (the participant held weakly)."""
         me = weakref.ref(self)
 
         def log_message(env, status, category, message):
             participant = me()
             if participant is not None:
                 participant.log(status, message.decode("utf-8", "replace") if message else "")
-        try:
-            self.fmu.instantiate(loggingOn=False, logMessage=log_message)
-        except Exception as err:
-            raise CoSimulationError(self.name, 0.0, self.last_error(f"fmi3Instantiate failed ({err})"), status=4)
-        self.component = self.fmu.component
-        self._bind3()
+        return log_message
 
     def _bind3(self) -> None:
         """The FMI 3 functions the participant calls, with their argument types."""

@@ -14,7 +14,6 @@ before and reading the clocked outputs after each activation.
 from __future__ import annotations
 
 import ctypes
-import weakref
 from pathlib import Path
 
 from .participant import CoSimulationError, FmuParticipant, _raw
@@ -55,14 +54,8 @@ class ScheduledParticipant(FmuParticipant):
             fmi3UnlockPreemptionCallback
         self.fmu = self._fmu_class()(guid=self.guid, unzipDirectory=str(unzipdir),
                                      modelIdentifier=self._interface().modelIdentifier, instanceName=self.name)
-        me = weakref.ref(self)
-
-        def log_message(env, status, category, message):
-            participant = me()
-            if participant is not None:
-                participant.log(status, message.decode("utf-8", "replace") if message else "")
         # the callbacks live as long as the participant: the FMU may call them at any time
-        self._kept = (fmi3LogMessageCallback(log_message), fmi3ClockUpdateCallback(lambda env: None),
+        self._kept = (fmi3LogMessageCallback(self._log_message()), fmi3ClockUpdateCallback(lambda env: None),
                       fmi3LockPreemptionCallback(lambda: None), fmi3UnlockPreemptionCallback(lambda: None))
         resources = (str(Path(unzipdir) / "resources") + "/").encode()
         component = self.fmu.fmi3InstantiateScheduledExecution(
@@ -92,14 +85,11 @@ class ScheduledParticipant(FmuParticipant):
             raise CoSimulationError(self.name, t, f"its clock ticks every {self.clock_interval:g} s, not {h:g} s")
         self._call("fmi3ActivateModelPartition", self.clock.valueReference, t, t=t)
 
-    def stepper_functions(self) -> tuple[int, int, int, int]:
-        """(component, fmi3SetFloat64, fmi3GetFloat64, fmi3ActivateModelPartition) addresses.
+    def stepper_calls(self) -> tuple[str, str, str]:
+        """The compiled stepper activates the clock in place of fmi3DoStep.
 
         Returns
         -------
-        tuple of int
+        tuple of str
         """
-        dll = self.fmu.dll
-        address = lambda f: ctypes.cast(getattr(dll, f), ctypes.c_void_p).value  # noqa: E731
-        return self.component, address("fmi3SetFloat64"), address("fmi3GetFloat64"), \
-            address("fmi3ActivateModelPartition")
+        return "fmi3SetFloat64", "fmi3GetFloat64", "fmi3ActivateModelPartition"

@@ -45,6 +45,8 @@ from . import model_description as md
 HERE = Path(__file__).resolve().parent
 NATIVE_GLUE = HERE / "native" / "fmi2.c"
 FMI3_GLUE = HERE / "native" / "fmi3.c"
+#: what both glues share: the FMU states
+STATE_GLUE = HERE / "native" / "hs_fmu_state.h"
 SHIM = HERE / "python" / "status_shim.c"
 PYTHON_GLUE = HERE / "python" / "slave.py"
 BINDING = sources.HERE / "core.py"
@@ -156,6 +158,7 @@ def native_files(spec: ModelSpec) -> tuple[dict, bytes, list[str]]:
     """
     files = sources.model_sources(spec)  # the list of models is written once the GUID is known
     files["fmi2.c"] = NATIVE_GLUE
+    files[STATE_GLUE.name] = STATE_GLUE
     for header in fmi_headers():
         files[header.name] = header
     c_files = sorted(n for n in files if n.endswith(".c"))
@@ -223,6 +226,7 @@ def fmi3_files(spec: ModelSpec, scheduled: bool = False) -> tuple[dict, bytes, l
     token = md.guid_of(native_description)
     files = sources.model_sources(spec, fmu_guid=token)
     files["fmi3.c"] = FMI3_GLUE
+    files[STATE_GLUE.name] = STATE_GLUE
     for header in fmi_headers(3):
         files[header.name] = header
     c_files = sorted(n for n in files if n.endswith(".c"))
@@ -432,7 +436,7 @@ BUILDERS = {"native": (build_native, native_digest, None), "python": (build_pyth
             "fmi3": (build_fmi3, fmi3_digest, None), "clocked": (build_clocked, clocked_digest, sampled)}
 
 
-def build(out: Path, force: bool = False, models=None, log=print, variant: Variant = RELEASE) -> dict:
+def build(out: Path, force: bool = False, models=None, log=print, variant: Variant = RELEASE, kinds=None) -> dict:
     """Build the FMU sets into ``out``, each model's FMUs only where what they are made from changed.
 
     Parameters
@@ -443,6 +447,8 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
         Where a line per FMU built goes.
     variant : Variant
         :data:`RELEASE`, or :data:`SANITIZED` for the sanitizers' runs of the tests (in a folder of its own).
+    kinds : sequence of str, optional
+        The sets to build (:data:`SETS`' keys; all by default).
 
     Returns
     -------
@@ -459,7 +465,8 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
         built = json.loads(stamp.read_text()) if stamp.exists() and not force else {}
     except ValueError:
         built = {}
-    jobs = [(kind, s) for kind, (_, _, which) in BUILDERS.items() for s in models if which is None or which(s)]
+    jobs = [(kind, s) for kind, (_, _, which) in BUILDERS.items() for s in models
+            if (which is None or which(s)) and (kinds is None or kind in kinds)]
     wanted = {f"{kind}/{s.name}": BUILDERS[kind][1](s, variant) for kind, s in jobs}
     stale = [(kind, s) for kind, s in jobs
              if built.get(f"{kind}/{s.name}") != wanted[f"{kind}/{s.name}"]

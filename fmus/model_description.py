@@ -52,6 +52,23 @@ def _known_names(spec: ModelSpec) -> dict:
     return {name: [position[k] for k in known] for name, known in spec.exchange.dependencies.items()}
 
 
+def _attributes(vr: int, v, clocked: bool = False) -> dict:
+    """A variable's name, value reference, description, causality, variability and initial (both FMI versions).
+
+    A parameter is fixed and exact; an input continuous (a Real) or discrete; an output or a local
+    calculated, discrete where it changes at sample instants only; every input and output of a clocked
+    model (Scheduled Execution) is discrete.
+    """
+    attributes = {"name": v.name, "valueReference": str(vr), "description": v.description, "causality": v.causality}
+    if v.causality == "parameter":
+        attributes.update(variability="fixed", initial="exact")
+    elif v.causality == "input":
+        attributes["variability"] = "discrete" if v.type != "Real" or clocked else "continuous"
+    else:
+        attributes.update(variability="discrete" if v.discrete or clocked else "continuous", initial="calculated")
+    return attributes
+
+
 def model_description(spec: ModelSpec, version: str, generation_tool: str, needs_execution_tool: bool,
                       source_files: list[str] | None = None, guid: str | None = None,
                       model_exchange: bool = False) -> Element:
@@ -123,15 +140,7 @@ def model_description(spec: ModelSpec, version: str, generation_tool: str, needs
         position = {v.name: vr for vr, v in enumerate(spec.variables)}
         derivative_of = {derivative: position[state] for state, derivative in spec.exchange.states}
     for vr, v in enumerate(spec.variables):
-        attributes = {"name": v.name, "valueReference": str(vr), "description": v.description,
-                      "causality": v.causality}
-        if v.causality == "parameter":
-            attributes.update(variability="fixed", initial="exact")
-        elif v.causality == "input":
-            attributes["variability"] = "discrete" if v.type != "Real" else "continuous"
-        else:
-            attributes.update(variability="discrete" if v.discrete else "continuous", initial="calculated")
-        sv = SubElement(variables, "ScalarVariable", attributes)
+        sv = SubElement(variables, "ScalarVariable", _attributes(vr, v))
         if v.type == "Real":
             typed = {"unit": v.unit}
             if v.display_unit:
@@ -229,7 +238,7 @@ def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, 
             "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false",
             "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false",
             "providesEvaluateDiscreteStates": "false"})
-    _units(root, spec, ("s",))
+    _units(root, spec, ("s", "1") if spec.exchange is not None and not scheduled else ("s",))
     enumerations = spec.enumerations()
     if enumerations:
         types = SubElement(root, "TypeDefinitions")
@@ -248,15 +257,7 @@ def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, 
     time = len(spec.variables)
     clock = str(time + 1)
     for vr, v in enumerate(spec.variables):
-        attributes = {"name": v.name, "valueReference": str(vr), "description": v.description,
-                      "causality": v.causality}
-        if v.causality == "parameter":
-            attributes.update(variability="fixed", initial="exact")
-        elif v.causality == "input":
-            attributes["variability"] = "discrete" if v.type != "Real" or scheduled else "continuous"
-        else:
-            attributes.update(variability="discrete" if v.discrete or scheduled else "continuous",
-                              initial="calculated")
+        attributes = _attributes(vr, v, clocked=scheduled)
         if scheduled and v.causality in ("input", "output"):
             attributes["clocks"] = clock
         if v.type == "Real":
@@ -292,9 +293,10 @@ def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, 
     for k, vr in enumerate(indicators):
         SubElement(variables, "Float64", {
             "name": f"event_indicator[{k}]", "valueReference": str(vr), "causality": "local",
-            "variability": "continuous", "initial": "calculated",
+            "variability": "continuous", "initial": "calculated", "unit": "1", "min": "-1e+30", "max": "1e+30",
             "description": "Model Exchange event indicator: crosses zero where the right-hand side switches its form "
-                           "(docs/plant.md, 'Model Exchange'); 1 where unused by the model's variant"})
+                           "(docs/fmi.md), dimensionless (a pressure in MPa, a position in mm, a velocity in dm/s); "
+                           "1 where unused by the model's variant"})
     structure = SubElement(root, "ModelStructure")
     outputs = [vr for vr, v in enumerate(spec.variables) if v.causality == "output"]
     depends = _known_names(spec) if exchange is not None else {}

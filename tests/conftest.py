@@ -44,7 +44,8 @@ def other_build(built) -> dict:
     from fmus import build as fmu_build
     from fmus.plant import PLANT
     heavier = replace(PLANT, variables=tuple(v.with_start(OTHER_MASS) if v.name == "M" else v for v in PLANT.variables))
-    return _locked(lambda: fmu_build.build(ROOT / "build" / "other-plant", models=[heavier], log=None))
+    return _locked(lambda: fmu_build.build(ROOT / "build" / "other-plant", models=[heavier], log=None,
+                                           kinds=("python", "native")))
 
 
 @pytest.fixture(scope="session")

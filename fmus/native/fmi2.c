@@ -16,6 +16,7 @@
 
 #include "fmi2Functions.h"
 #include "hs_component.h"
+#include "hs_fmu_state.h"
 
 extern const char hs_fmu_guid[];
 extern const hs_model *hs_fmu_model(void);
@@ -187,102 +188,42 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return (fmi2Status)hs_set_string(CORE(c), vr, nvr, value);
 }
 
-/* FMU states: an allocated copy of the instance's values behind a tag (what it is, of which model, how long),
-   so that a pointer that is not such a copy, or one of another model, is refused before it is read */
-#define STATE_TAG 0x74735348u /* "HSst" */
-typedef struct {
-    uint32_t tag;
-    uint32_t pad;
-    const hs_model *model;
-    size_t size;
-    double data[];            /* hs_state_size bytes, aligned for the doubles they hold */
-} fmu_state;
-
-static fmu_state *state_of(fmi2Component c, fmi2FMUstate state, const char *function)
-{
-    fmu_state *s = (fmu_state *)state;
-    if (s == NULL) {
-        hs_error(CORE(c), "%s refused: the state is a null pointer", function);
-        return NULL;
-    }
-    if (s->tag != STATE_TAG || s->model != hs_model_of(CORE(c)) || s->size != hs_state_size(CORE(c))) {
-        hs_error(CORE(c), "%s refused: the pointer is not an FMU state of %s (of another model, freed, or not a "
-                          "state at all)", function, hs_model_of(CORE(c))->name);
-        return NULL;
-    }
-    return s;
-}
-
-static fmu_state *new_state(fmi2Component c)
-{
-    fmu_state *s = (fmu_state *)malloc(sizeof(fmu_state) + hs_state_size(CORE(c)));
-    if (s == NULL) return NULL;
-    s->tag = STATE_TAG;
-    s->pad = 0;
-    s->model = hs_model_of(CORE(c));
-    s->size = hs_state_size(CORE(c));
-    return s;
-}
+/* FMU states (hs_fmu_state.h: allocated copies of the instance's values, tagged) */
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     GUARD(c);
-    if (state == NULL) return (fmi2Status)hs_error(CORE(c), "fmi2GetFMUstate refused: the state's address is null");
-    fmu_state *s = *state != NULL ? state_of(c, *state, "fmi2GetFMUstate") : new_state(c);
-    if (s == NULL) return fmi2Error;
-    *state = s;
-    return (fmi2Status)hs_get_state(CORE(c), s->data);
+    return (fmi2Status)hs_fmu_get_state(CORE(c), state, "fmi2GetFMUstate");
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
     GUARD(c);
-    fmu_state *s = state_of(c, state, "fmi2SetFMUstate");
-    return s == NULL ? fmi2Error : (fmi2Status)hs_set_state(CORE(c), s->data);
+    return (fmi2Status)hs_fmu_set_state(CORE(c), state, "fmi2SetFMUstate");
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     GUARD(c);
-    if (state == NULL || *state == NULL) return fmi2OK;
-    fmu_state *s = state_of(c, *state, "fmi2FreeFMUstate");
-    if (s == NULL) return fmi2Error;
-    s->tag = 0;
-    free(s);
-    *state = NULL;
-    return fmi2OK;
+    return (fmi2Status)hs_fmu_free_state(CORE(c), state, "fmi2FreeFMUstate");
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
     GUARD(c);
-    if (state_of(c, state, "fmi2SerializedFMUstateSize") == NULL) return fmi2Error;
-    if (size == NULL) return (fmi2Status)hs_error(CORE(c), "fmi2SerializedFMUstateSize refused: size is a null pointer");
-    *size = hs_serialized_size(CORE(c));
-    return fmi2OK;
+    return (fmi2Status)hs_fmu_serialized_size(CORE(c), state, size, "fmi2SerializedFMUstateSize");
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
     GUARD(c);
-    fmu_state *s = state_of(c, state, "fmi2SerializeFMUstate");
-    return s == NULL ? fmi2Error : (fmi2Status)hs_serialize(CORE(c), s->data, bytes, size);
+    return (fmi2Status)hs_fmu_serialize(CORE(c), state, (char *)bytes, size, "fmi2SerializeFMUstate");
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
 {
     GUARD(c);
-    if (state == NULL)
-        return (fmi2Status)hs_error(CORE(c), "fmi2DeSerializeFMUstate refused: the state's address is null");
-    fmu_state *s = new_state(c);
-    if (s == NULL) return fmi2Error;
-    const int status = hs_deserialize(CORE(c), bytes, size, s->data);
-    if (status != HS_OK) {
-        free(s);
-        return (fmi2Status)status;
-    }
-    *state = s;
-    return fmi2OK;
+    return (fmi2Status)hs_fmu_deserialize(CORE(c), (const char *)bytes, size, state, "fmi2DeSerializeFMUstate");
 }
 
 static fmi2Status unsupported(fmi2Component c, const char *function, const char *why)

@@ -26,6 +26,7 @@
 
 #include "fmi3Functions.h"
 #include "hs_component.h"
+#include "hs_fmu_state.h"
 
 extern const char hs_fmu_guid[];
 extern const hs_model *hs_fmu_model(void);
@@ -503,102 +504,42 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference depend
                                                          "modelDescription's ModelStructure has them)");
 }
 
-/* -- FMU states: an allocated copy of the instance's values behind a tag (as in fmi2.c) ------------------ */
-
-#define STATE_TAG 0x33735348u /* "HSs3" */
-typedef struct {
-    uint32_t tag;
-    uint32_t pad;
-    const hs_model *model;
-    size_t size;
-    double data[];
-} fmu_state;
-
-static fmu_state *state_of(fmi3Instance c, fmi3FMUState state, const char *function)
-{
-    fmu_state *s = (fmu_state *)state;
-    if (s == NULL) {
-        hs_error(CORE(c), "%s refused: the state is a null pointer", function);
-        return NULL;
-    }
-    if (s->tag != STATE_TAG || s->model != hs_model_of(CORE(c)) || s->size != hs_state_size(CORE(c))) {
-        hs_error(CORE(c), "%s refused: the pointer is not an FMU state of %s (of another model, freed, or not a "
-                          "state at all)", function, hs_model_of(CORE(c))->name);
-        return NULL;
-    }
-    return s;
-}
-
-static fmu_state *new_state(fmi3Instance c)
-{
-    fmu_state *s = (fmu_state *)malloc(sizeof(fmu_state) + hs_state_size(CORE(c)));
-    if (s == NULL) return NULL;
-    s->tag = STATE_TAG;
-    s->pad = 0;
-    s->model = hs_model_of(CORE(c));
-    s->size = hs_state_size(CORE(c));
-    return s;
-}
+/* FMU states (hs_fmu_state.h: allocated copies of the instance's values, tagged) */
 
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state)
 {
     GUARD(c);
-    if (state == NULL) return (fmi3Status)hs_error(CORE(c), "fmi3GetFMUState refused: the state's address is null");
-    fmu_state *s = *state != NULL ? state_of(c, *state, "fmi3GetFMUState") : new_state(c);
-    if (s == NULL) return fmi3Error;
-    *state = s;
-    return (fmi3Status)hs_get_state(CORE(c), s->data);
+    return (fmi3Status)hs_fmu_get_state(CORE(c), state, "fmi3GetFMUState");
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
 {
     GUARD(c);
-    fmu_state *s = state_of(c, state, "fmi3SetFMUState");
-    return s == NULL ? fmi3Error : (fmi3Status)hs_set_state(CORE(c), s->data);
+    return (fmi3Status)hs_fmu_set_state(CORE(c), state, "fmi3SetFMUState");
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state)
 {
     GUARD(c);
-    if (state == NULL || *state == NULL) return fmi3OK;
-    fmu_state *s = state_of(c, *state, "fmi3FreeFMUState");
-    if (s == NULL) return fmi3Error;
-    s->tag = 0;
-    free(s);
-    *state = NULL;
-    return fmi3OK;
+    return (fmi3Status)hs_fmu_free_state(CORE(c), state, "fmi3FreeFMUState");
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState state, size_t *size)
 {
     GUARD(c);
-    if (state_of(c, state, "fmi3SerializedFMUStateSize") == NULL) return fmi3Error;
-    if (size == NULL) return (fmi3Status)hs_error(CORE(c), "fmi3SerializedFMUStateSize refused: size is a null pointer");
-    *size = hs_serialized_size(CORE(c));
-    return fmi3OK;
+    return (fmi3Status)hs_fmu_serialized_size(CORE(c), state, size, "fmi3SerializedFMUStateSize");
 }
 
-fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState state, fmi3Byte serializedState[], size_t size)
+fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState state, fmi3Byte bytes[], size_t size)
 {
     GUARD(c);
-    fmu_state *s = state_of(c, state, "fmi3SerializeFMUState");
-    return s == NULL ? fmi3Error : (fmi3Status)hs_serialize(CORE(c), s->data, (char *)serializedState, size);
+    return (fmi3Status)hs_fmu_serialize(CORE(c), state, (char *)bytes, size, "fmi3SerializeFMUState");
 }
 
-fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[], size_t size, fmi3FMUState *state)
+fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte bytes[], size_t size, fmi3FMUState *state)
 {
     GUARD(c);
-    if (state == NULL)
-        return (fmi3Status)hs_error(CORE(c), "fmi3DeserializeFMUState refused: the state's address is null");
-    fmu_state *s = new_state(c);
-    if (s == NULL) return fmi3Error;
-    const int status = hs_deserialize(CORE(c), (const char *)serializedState, size, s->data);
-    if (status != HS_OK) {
-        free(s);
-        return (fmi3Status)status;
-    }
-    *state = s;
-    return fmi3OK;
+    return (fmi3Status)hs_fmu_deserialize(CORE(c), (const char *)bytes, size, state, "fmi3DeserializeFMUState");
 }
 
 /* -- what this co-simulation FMU does not do ---------------------------------------------------------- */

@@ -86,7 +86,8 @@ def plant_equations() -> tuple[str, str]:
          "static const int hs_plant_sensed[HS_PLANT_N_SENSED][2] = {"
          + ", ".join(f"{{HS_PLANT_{n}, HS_PLANT_{n}_m}}" for n in MEASURED_SIGNALS) + "};",
          "/* the inputs (columns of the input Jacobians), the physical outputs (rows of the output Jacobians) and",
-         "   the switching functions of the right-hand side (the generated switches(); the rest are 1) */",
+         "   the switching functions of the right-hand side, dimensionless (model.SWITCH_SCALES; the generated",
+         "   switches(), the rest 1) */",
          f"enum {{ HS_PLANT_N_INPUTS = {len(model.INPUTS)}, HS_PLANT_N_OUTPUT_ROWS = {len(PHYSICAL_OUTPUTS)}, "
          f"HS_PLANT_N_SWITCHES = {n_switches()} }};",
          "static const int hs_plant_inputs[HS_PLANT_N_INPUTS] = {"
@@ -115,7 +116,7 @@ def plant_equations() -> tuple[str, str]:
         jac = model.jacobian(rhs)
         jac_u = model.input_jacobian(rhs)
         jac_y = model.output_jacobian(outputs, PHYSICAL_OUTPUTS)
-        switches = model.switches(rhs)
+        switches = [e / sp.Float(model.switch_scale(e)) for e in model.switches(rhs)]
         switches += [sp.Integer(1)] * (n_switches() - len(switches))
         for function, targets, exprs, signature in (
                 ("rhs", [f"ds[{i}]" for i in range(n)], [rhs[s] for s in layout.STATES],

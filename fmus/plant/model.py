@@ -294,6 +294,26 @@ def switches(rhs: dict) -> list:
     return found
 
 
+#: What a switch is measured in, by the quantities it compares, and the magnitude it is divided by so that
+#: every event indicator is dimensionless (a pressure in MPa, a position in mm, a velocity in dm/s): the sign
+#: and the zero crossing are the switch's own.
+SWITCH_SCALES = ((("p_A", "p_B"), 1e6), (("x_v", "i_v"), 1e-3), (("v",), 0.1))
+
+
+def switch_scale(expression) -> float:
+    """The magnitude :data:`SWITCH_SCALES` gives a switch, from the quantities it compares.
+
+    Returns
+    -------
+    float
+    """
+    names = {x.name for x in expression.free_symbols}
+    for quantities, scale in SWITCH_SCALES:
+        if names & set(quantities):
+            return scale
+    raise ValueError(f"no scale for the switch {expression}")
+
+
 def dependencies(rhs: dict, outputs: dict) -> dict:
     """Which states and inputs each state derivative and each output depends on, by name.
 

@@ -306,15 +306,16 @@ static int plant_derivatives(hs_instance *c, double *dx)
     return derivatives_at(c, s, dx);
 }
 
-/* the generated switches of the equations, then both ends of the stroke and each aerated chamber's floor */
+/* the generated switches of the equations, then both ends of the stroke (in mm) and each aerated chamber's
+   floor (in MPa): dimensionless, as the generated ones are */
 static int plant_event_indicators(hs_instance *c, double *z)
 {
     const plant_state *p = (const plant_state *)hs_model_state(c);
     hs_plant_variants[p->variant].switches(p->s, hs_real(c), z);
-    z[HS_PLANT_N_SWITCHES] = p->stroke - p->s[HS_S_Y];
-    z[HS_PLANT_N_SWITCHES + 1] = p->stroke + p->s[HS_S_Y];
-    z[HS_PLANT_N_SWITCHES + 2] = p->aerated ? p->s[HS_S_P_A] - p->floor : 1.0;
-    z[HS_PLANT_N_SWITCHES + 3] = p->aerated ? p->s[HS_S_P_B] - p->floor : 1.0;
+    z[HS_PLANT_N_SWITCHES] = (p->stroke - p->s[HS_S_Y]) * 1e3;
+    z[HS_PLANT_N_SWITCHES + 1] = (p->stroke + p->s[HS_S_Y]) * 1e3;
+    z[HS_PLANT_N_SWITCHES + 2] = p->aerated ? (p->s[HS_S_P_A] - p->floor) * 1e-6 : 1.0;
+    z[HS_PLANT_N_SWITCHES + 3] = p->aerated ? (p->s[HS_S_P_B] - p->floor) * 1e-6 : 1.0;
     return HS_OK;
 }
 

@@ -15,7 +15,8 @@ static const double hs_state_scale[HS_N_STATES] = {0.01, 0.1, 1000000.0, 1000000
 enum { HS_PLANT_N_SENSED = 7 };
 static const int hs_plant_sensed[HS_PLANT_N_SENSED][2] = {{HS_PLANT_y, HS_PLANT_y_m}, {HS_PLANT_v, HS_PLANT_v_m}, {HS_PLANT_p_L, HS_PLANT_p_L_m}, {HS_PLANT_p_A, HS_PLANT_p_A_m}, {HS_PLANT_p_B, HS_PLANT_p_B_m}, {HS_PLANT_x_v, HS_PLANT_x_v_m}, {HS_PLANT_v_v, HS_PLANT_v_v_m}};
 /* the inputs (columns of the input Jacobians), the physical outputs (rows of the output Jacobians) and
-   the switching functions of the right-hand side (the generated switches(); the rest are 1) */
+   the switching functions of the right-hand side, dimensionless (model.SWITCH_SCALES; the generated
+   switches(), the rest 1) */
 enum { HS_PLANT_N_INPUTS = 2, HS_PLANT_N_OUTPUT_ROWS = 12, HS_PLANT_N_SWITCHES = 19 };
 static const int hs_plant_inputs[HS_PLANT_N_INPUTS] = {HS_PLANT_i_v, HS_PLANT_F_ext};
 static const int hs_plant_output_rows[HS_PLANT_N_OUTPUT_ROWS] = {HS_PLANT_y, HS_PLANT_v, HS_PLANT_p_L, HS_PLANT_x_v, HS_PLANT_v_v, HS_PLANT_p_A, HS_PLANT_p_B, HS_PLANT_beta_A, HS_PLANT_beta_B, HS_PLANT_F_fric, HS_PLANT_Q_A, HS_PLANT_Q_B};

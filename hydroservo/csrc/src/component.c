@@ -3,6 +3,7 @@
  * validator, errors, and the instance's state as one copyable block.
  */
 #include <float.h>
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -429,7 +430,9 @@ int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
 
 /* -- variables --------------------------------------------------------------------------------- */
 
-static const hs_variable *variable(hs_instance *c, const char *function, unsigned int vr, int type)
+/* inlined where it is called: it is most of fmi2GetReal's work per value */
+static inline __attribute__((always_inline)) const hs_variable *variable(hs_instance *c, const char *function,
+                                                                      unsigned int vr, int type)
 {
     const hs_model *m = c->model;
     if (vr >= (unsigned int)m->n_variables) {
@@ -486,15 +489,25 @@ static int refresh(hs_instance *c, int outputs_too)
 int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
 {
     if (arrays_missing(c, "fmi2GetReal", n, vr, value)) return HS_ERROR;
-    const int ready = c->common->mode == HS_MODE_STEP && c->model->refresh != NULL;
-    if (ready && c->exchange && c->stale && refresh(c, 1) != HS_OK) return HS_ERROR;
-    int fresh = !ready || c->exchange;
+    unsigned int first_local = UINT_MAX;  /* co-simulation: a local at or past it is refreshed before it is read */
+    if (c->model->refresh != NULL && c->common->mode == HS_MODE_STEP) {
+        if (!c->exchange) first_local = c->first_local;
+        else if (c->stale && refresh(c, 1) != HS_OK) return HS_ERROR;
+    }
+    if (first_local == UINT_MAX) {  /* nothing to refresh: the loop of every step */
+        for (size_t i = 0; i < n; i++) {
+            const hs_variable *v = variable(c, "fmi2GetReal", vr[i], HS_REAL);
+            if (v == NULL) return HS_ERROR;
+            value[i] = c->real[v->index];
+        }
+        return HS_OK;
+    }
     for (size_t i = 0; i < n; i++) {
         const hs_variable *v = variable(c, "fmi2GetReal", vr[i], HS_REAL);
         if (v == NULL) return HS_ERROR;
-        if (vr[i] >= c->first_local && !fresh && v->causality == HS_LOCAL) {
+        if (vr[i] >= first_local && v->causality == HS_LOCAL) {
             if (refresh(c, 0) != HS_OK) return HS_ERROR;
-            fresh = 1;
+            first_local = UINT_MAX;
         }
         value[i] = c->real[v->index];
     }
