@@ -91,7 +91,7 @@ def test_our_master_runs_the_model_exchange_plant_in_the_closed_loop(sets, contr
     me2 = loop(ExchangeParticipant("Plant", sets[2] / "Plant.fmu", rtol=1e-8))
     me3 = loop(ExchangeParticipant("Plant", sets[3] / "Plant.fmu", rtol=1e-8))
     assert np.array_equal(me2.data, me3.data)  # one core behind both versions
-    # the loop feeds the plant's error back: 2.3e-6 of the spool's excursion measured, the others below 1e-6
+    # the loop feeds the plant's error back: up to 3.0e-6 measured (BS2OF's command; BS2's spool opening 2.3e-6)
     for name in ("y", "p_L", "x_v", "i_v"):
         scale = np.max(np.abs(cs[name]))
         assert scale > 0 and np.max(np.abs(me2[name] - cs[name])) < 5 * AGREEMENT * scale, name
