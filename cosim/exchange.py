@@ -68,13 +68,13 @@ class ExchangeParticipant(FmuParticipant):
         self.n_indicators = (len(self.md.eventIndicators) if self.fmi_version == 3
                              else int(self.md.numberOfEventIndicators or 0))
         v = 3 if self.fmi_version == 3 else 2
-        names = {"derivatives": "fmi3GetContinuousStateDerivatives" if v == 3 else "fmi2GetDerivatives"}
         self._me = {
             "set_time": _raw(dll, f"fmi{v}SetTime", [p, ctypes.c_double]),
             "set_states": _raw(dll, f"fmi{v}SetContinuousStates", [p, p, n]),
             "get_states": _raw(dll, f"fmi{v}GetContinuousStates", [p, p, n]),
             "nominals": _raw(dll, f"fmi{v}GetNominalsOfContinuousStates", [p, p, n]),
-            "derivatives": _raw(dll, names["derivatives"], [p, p, n]),
+            "derivatives": _raw(dll, "fmi3GetContinuousStateDerivatives" if v == 3 else "fmi2GetDerivatives",
+                                [p, p, n]),
             "indicators": _raw(dll, f"fmi{v}GetEventIndicators", [p, p, n]),
             "enter_event": _raw(dll, f"fmi{v}EnterEventMode", [p]),
             "enter_continuous": _raw(dll, f"fmi{v}EnterContinuousTimeMode", [p]),
@@ -83,8 +83,10 @@ class ExchangeParticipant(FmuParticipant):
         }
         if v == 3:
             self._me["directional"] = _raw(dll, "fmi3GetDirectionalDerivative", [p, p, n, p, n, p, n, p, n])
+            self._me["discrete"] = _raw(dll, "fmi3UpdateDiscreteStates", [p] * 7)
         else:
             self._me["directional"] = _raw(dll, "fmi2GetDirectionalDerivative", [p, p, n, p, n, p, p])
+            self._me["discrete"] = _raw(dll, "fmi2NewDiscreteStates", [p, p])
         self._x = np.zeros(self.n_states)
         self._dx = np.zeros(self.n_states)
         self._z = np.zeros(max(self.n_indicators, 1))
@@ -124,16 +126,14 @@ class ExchangeParticipant(FmuParticipant):
         if self.fmi_version == 3:
             flags = [ctypes.c_bool() for _ in range(5)]
             when = ctypes.c_double()
-            f = _raw(self.fmu.dll, "fmi3UpdateDiscreteStates", [ctypes.c_void_p] * 7)
-            self._check(f(self.component, *[ctypes.byref(b) for b in flags], ctypes.byref(when)),
+            self._check(self._me["discrete"](self.component, *[ctypes.byref(b) for b in flags], ctypes.byref(when)),
                         "fmi3UpdateDiscreteStates", t)
             if flags[1].value:
                 raise CoSimulationError(self.name, t, "the FMU asked to terminate the simulation")
             return flags[0].value
         from fmpy.fmi2 import fmi2EventInfo
         info = fmi2EventInfo()
-        f = _raw(self.fmu.dll, "fmi2NewDiscreteStates", [ctypes.c_void_p, ctypes.c_void_p])
-        self._check(f(self.component, ctypes.byref(info)), "fmi2NewDiscreteStates", t)
+        self._check(self._me["discrete"](self.component, ctypes.byref(info)), "fmi2NewDiscreteStates", t)
         if info.terminateSimulation:
             raise CoSimulationError(self.name, t, "the FMU asked to terminate the simulation")
         return bool(info.newDiscreteStatesNeeded)
@@ -162,7 +162,6 @@ class ExchangeParticipant(FmuParticipant):
         unknown = (ctypes.c_uint32 * n)(*self._derivative_vr)
         known = (ctypes.c_uint32 * n)(*self._state_vr)
         seed, out = np.zeros(n), np.zeros(n)
-        counts = (n,) if self.fmi_version == 3 else ()
         for j in range(n):
             seed[:] = 0.0
             seed[j] = 1.0
@@ -174,7 +173,6 @@ class ExchangeParticipant(FmuParticipant):
                                                  out.ctypes.data)
             self._check(status, "GetDirectionalDerivative", t)
             jac[:, j] = out
-        del counts
         return jac
 
     def _indicators(self, t: float, x: np.ndarray) -> np.ndarray:
@@ -224,9 +222,8 @@ class ExchangeParticipant(FmuParticipant):
 
     def _complete(self, t: float) -> None:
         self._at(t, self._x)
-        enter, terminate = ctypes.c_bool(), ctypes.c_bool()
-        if self.fmi_version == 2:
-            enter, terminate = ctypes.c_int(), ctypes.c_int()
+        flag = ctypes.c_bool if self.fmi_version == 3 else ctypes.c_int
+        enter, terminate = flag(), flag()
         self._check(self._me["completed"](self.component, True, ctypes.byref(enter), ctypes.byref(terminate)),
                     "CompletedIntegratorStep", t)
         if terminate.value:

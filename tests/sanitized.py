@@ -40,6 +40,17 @@ def runtime() -> str:
     return " ".join(names)
 
 
+def judged(result, label: str, summary: str, started: float) -> int:
+    """Print a run's line with its sanitizer findings; 1 if it went wrong (a non-zero exit or any finding)."""
+    findings = [line for line in result.stderr.splitlines() if "ERROR: AddressSanitizer" in line
+                or "runtime error:" in line]
+    print(f"[{time.perf_counter() - started:.0f} s] {label}: {summary or '?'}; {len(findings)} sanitizer findings")
+    if result.returncode != 0 or findings:
+        print(result.stdout[-3000:], result.stderr[-3000:])
+        return 1
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "sanitized")
@@ -70,26 +81,16 @@ def main(argv=None) -> int:
             (tmp / "cases.pkl").write_bytes(pickle.dumps(cases))
             result = subprocess.run([sys.executable, "-c", script, str(tmp / "cases.pkl")], env=env,
                                     capture_output=True, text=True, timeout=1800)
-            findings = [line for line in result.stderr.splitlines() if "ERROR: AddressSanitizer" in line
-                        or "runtime error:" in line]
-            print(f"[{time.perf_counter() - started:.0f} s] catalogue, {kind} set: {result.stdout.strip().splitlines()[0] if result.stdout else '?'}; "
-                  f"{len(findings)} sanitizer findings")
-            if result.returncode != 0 or findings:
-                print(result.stdout[-3000:], result.stderr[-3000:])
-                wrong += 1
+            wrong += judged(result, f"catalogue, {kind} set",
+                            result.stdout.strip().splitlines()[0] if result.stdout.strip() else "", started)
         # the FMI 3 set in co-simulation, the Plant in Model Exchange (FMI 2 and 3) with its directional
         # derivatives and event indicators, the controllers in Scheduled Execution
         script = ("import sys; sys.path[:0] = [%r, %r]; import sanitized; sanitized.exercise(sys.argv[1], sys.argv[2])"
                   % (str(ROOT), str(HERE)))
         result = subprocess.run([sys.executable, "-c", script, str(folders["fmi3"]), str(folders["native"])], env=env,
                                 capture_output=True, text=True, timeout=1800)
-        findings = [line for line in result.stderr.splitlines() if "ERROR: AddressSanitizer" in line
-                    or "runtime error:" in line]
-        print(f"[{time.perf_counter() - started:.0f} s] FMI 3 set and Model Exchange: "
-              f"{result.stdout.strip().splitlines()[-1] if result.stdout.strip() else '?'}; {len(findings)} sanitizer findings")
-        if result.returncode != 0 or findings:
-            print(result.stdout[-3000:], result.stderr[-3000:])
-            wrong += 1
+        wrong += judged(result, "FMI 3 set and Model Exchange",
+                        result.stdout.strip().splitlines()[-1] if result.stdout.strip() else "", started)
         # the forged-state fuzz, the host sanitized too
         fuzz = native_hosts.state_fuzz(tmp, flags=fmu_build.SANITIZED.flags)
         for kind, flips, words in (("native", 5000, 1), ("python", 400, 0)):
@@ -105,13 +106,8 @@ def main(argv=None) -> int:
                                          spec.name, read_model_description(str(fmu)).guid, str(flips), str(words)],
                                         env=dict(os.environ, **RUNTIME, **extra), capture_output=True, text=True,
                                         timeout=1800)
-                findings = [line for line in result.stderr.splitlines() if "ERROR: AddressSanitizer" in line
-                            or "runtime error:" in line]
-                print(f"[{time.perf_counter() - started:.0f} s] state fuzz, {kind} set: {result.stdout.strip() or spec.name + ': no summary'}; "
-                      f"{len(findings)} sanitizer findings")
-                if result.returncode != 0 or findings:
-                    print(result.stderr[-3000:])
-                    wrong += 1
+                wrong += judged(result, f"state fuzz, {kind} set",
+                                result.stdout.strip() or spec.name + ": no summary", started)
     print("sanitizers: " + ("no findings" if not wrong else f"{wrong} runs went wrong"))
     return 1 if wrong else 0
 

@@ -19,6 +19,7 @@
  * The FMU's list of models (models.c) names its one model and its instantiation token.
  */
 #include <math.h>
+#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -88,33 +89,31 @@ static void forward(void *env, const char *instance, int status, const char *cat
             p += 2;
             continue;
         }
-        size_t k = 0;
-        if (f->scheduled && strncmp(p, activation[0], strlen(activation[0])) == 0) {
-            for (const char *to = activation[1]; *to != '\0' && j + 1 < sizeof text;) text[j++] = *to++;
-            p += strlen(activation[0]);
+        if (strncmp(p, "fmi2", 4) != 0) {
+            text[j++] = *p++;
             continue;
         }
-        if (p[0] == 'f' && strncmp(p, "fmi2", 4) == 0)
-            while (strncmp(p, renamed[k][0], strlen(renamed[k][0])) != 0) k++;
-        if (p[0] == 'f' && strncmp(p, "fmi2", 4) == 0) {
-            const char *to = renamed[k][1];
-            while (*to != '\0' && j + 1 < sizeof text) text[j++] = *to++;
-            p += strlen(renamed[k][0]);
-        } else {
-            text[j++] = *p++;
-        }
+        const char *const *pair = renamed[0];
+        if (f->scheduled && strncmp(p, activation[0], strlen(activation[0])) == 0) pair = activation;
+        else
+            for (size_t k = 0; strncmp(p, renamed[k][0], strlen(renamed[k][0])) != 0; k++) pair = renamed[k + 1];
+        for (const char *to = pair[1]; *to != '\0' && j + 1 < sizeof text;) text[j++] = *to++;
+        p += strlen(pair[0]);
     }
     text[j] = '\0';
     f->logger(f->env, (fmi3Status)status, category, text);
 }
 
-static void log_text(fmi3LogMessageCallback logger, fmi3InstanceEnvironment env, fmi3Status status,
-                     const char *category, const char *format, const char *a, const char *b, const char *c)
+/* a message before there is an instance to log it: formatted text to the host's callback */
+static void log_text(fmi3LogMessageCallback logger, fmi3InstanceEnvironment env, const char *format, ...)
 {
     char text[2048];
+    va_list args;
     if (logger == NULL) return;
-    snprintf(text, sizeof text, format, a, b, c);
-    logger(env, status, category, text);
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    logger(env, fmi3Error, "logStatusError", text);
 }
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
@@ -133,7 +132,7 @@ static fmi3Instance instantiate(fmi3String instanceName, fmi3String token, fmi3B
 {
     const char *name = instanceName != NULL ? instanceName : "";
     if (token == NULL || strcmp(token, hs_fmu_guid) != 0) {
-        log_text(logger, env, fmi3Error, "logStatusError", "%s: fmi3Instantiate: the instantiation token %s is not "
+        log_text(logger, env, "%s: fmi3Instantiate: the instantiation token %s is not "
                  "this FMU's (%s): the modelDescription.xml and the binary come from different builds", name,
                  token ? token : "(null)", hs_fmu_guid);
         return NULL;
@@ -169,13 +168,13 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     (void)resourcePath, (void)visible, (void)earlyReturnAllowed, (void)requiredIntermediateVariables;
     (void)intermediateUpdate;
     if (eventModeUsed) {
-        log_text(logMessage, instanceEnvironment, fmi3Error, "logStatusError", "%s: fmi3InstantiateCoSimulation: "
-                 "eventModeUsed must be false (hasEventMode is false: this FMU has no events)%s%s", name, "", "");
+        log_text(logMessage, instanceEnvironment, "%s: fmi3InstantiateCoSimulation: "
+                 "eventModeUsed must be false (hasEventMode is false: this FMU has no events)", name);
         return NULL;
     }
     if (nRequiredIntermediateVariables > 0) {
-        log_text(logMessage, instanceEnvironment, fmi3Error, "logStatusError", "%s: fmi3InstantiateCoSimulation: "
-                 "no intermediate variables can be required (providesIntermediateUpdate is false)%s%s", name, "", "");
+        log_text(logMessage, instanceEnvironment, "%s: fmi3InstantiateCoSimulation: "
+                 "no intermediate variables can be required (providesIntermediateUpdate is false)", name);
         return NULL;
     }
     return instantiate(instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage, 0);
@@ -188,8 +187,8 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String in
 {
     (void)resourcePath, (void)visible;
     if (hs_fmu_model()->exchange == NULL) {
-        log_text(logMessage, instanceEnvironment, fmi3Error, "logStatusError", "%s: fmi3InstantiateModelExchange: "
-                 "this FMU supports co-simulation only%s%s", instanceName ? instanceName : "", "", "");
+        log_text(logMessage, instanceEnvironment, "%s: fmi3InstantiateModelExchange: "
+                 "this FMU supports co-simulation only", instanceName ? instanceName : "");
         return NULL;
     }
     return instantiate(instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage, 1);
@@ -204,9 +203,9 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
 {
     (void)resourcePath, (void)visible, (void)clockUpdate, (void)lockPreemption, (void)unlockPreemption;
     if (hs_fmu_model()->sample == NULL) {
-        log_text(logMessage, instanceEnvironment, fmi3Error, "logStatusError", "%s: fmi3InstantiateScheduledExecution: "
-                 "this model has no sample clock: it is not a Scheduled Execution FMU%s%s",
-                 instanceName ? instanceName : "", "", "");
+        log_text(logMessage, instanceEnvironment, "%s: fmi3InstantiateScheduledExecution: "
+                 "this model has no sample clock: it is not a Scheduled Execution FMU",
+                 instanceName ? instanceName : "");
         return NULL;
     }
     return instantiate(instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage, 2);
