@@ -138,3 +138,21 @@ def test_fmpy_simulate_with_no_options_runs_every_fmu(built, tmp_path, kind):
                                  str(out)], capture_output=True, text=True, timeout=300)
         assert result.returncode == 0, (spec.name, result.stderr[-1000:])
         assert len(out.read_text().splitlines()) > 100
+
+
+def test_a_bare_python_host_runs_the_fmi3_set_and_the_model_exchange_plant(built):
+    """fmpy and numpy only: every FMI 3 FMU with fmpy's defaults, and the Plant as Model Exchange (FMI 2 and 3) under
+    CVode with the example input, as fmpy in this process runs them."""
+    from fmpy import simulate_fmu
+    script = HERE / "hosts" / "python_host_fmi3.py"
+    python = host_environment("3.12")
+    result = subprocess.run([str(python), str(script), str(built["fmi3"]), str(built["native"]),
+                             str(HERE.parent / "examples" / "plant_input.csv")],
+                            capture_output=True, text=True, timeout=600, cwd=str(CACHE))
+    assert result.returncode == 0, result.stderr[-3000:]
+    out = json.loads(result.stdout.splitlines()[-1])
+    assert not out["project_importable"]
+    assert set(out["fmi3"]) == {"Plant", "Reference", *(c.fmu for c in CONTROLLERS.values())}
+    ours = simulate_fmu(str(built["fmi3"] / "Plant.fmu"))
+    assert out["fmi3"]["Plant"] == float(ours["y"][-1])
+    assert out["me"]["fmi2"] == out["me"]["fmi3"] and out["me"]["fmi3"] > 0.05
