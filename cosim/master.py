@@ -91,7 +91,7 @@ class _Participant(ctypes.Structure):
                 ("do_step", ctypes.c_void_p), ("n_inputs", ctypes.c_int64), ("input_vr", ctypes.c_void_p),
                 ("input_column", ctypes.c_void_p), ("n_outputs", ctypes.c_int64), ("output_vr", ctypes.c_void_p),
                 ("output_column", ctypes.c_int64), ("n_discrete", ctypes.c_int64), ("discrete_column", ctypes.c_void_p),
-                ("abi", ctypes.c_int64), ("clock", ctypes.c_int64)]
+                ("abi", ctypes.c_int64), ("clock", ctypes.c_int64), ("output_columns", ctypes.c_void_p)]
 
 
 #: Wall time the master aims at per chunk: short enough for progress and Ctrl-C, long enough to cost nothing.
@@ -168,12 +168,17 @@ class CoSimulation:
         record : list of str, optional
             The signals (names or "FMU.name") the returned recording keeps; all by default,
             none with ``()``: then it keeps no rows at all, only the metadata (the sinks still
-            get every row of every signal).
+            get every row of every signal).  Each step reads from the participants only what
+            is kept, what is connected to an input and what the sinks read: the other outputs
+            are left unread, which costs nothing to a run that needs them not.
         sinks : sequence
             Objects with ``open(signals, metadata)``, ``write(times, rows)`` and
             ``close(metadata, error)`` that receive the rows as the run goes.  A sink whose
             ``write`` returns True ends the run there (a monitor that has seen enough): the
             recording then ends early, its metadata's ``stopped`` names the sink's class.
+            A sink with an attribute ``reads`` (signal names, or "FMU.name") is given rows
+            whose other columns are NaN (unless another sink or the recording needs them); a
+            sink without one gets every signal.
         progress : callable, optional
             ``progress(steps done, steps)`` between chunks.
         start : bool
@@ -265,6 +270,24 @@ class CoSimulation:
             out.append(matches[0])
         return out
 
+    def _read_columns(self, keep, sinks) -> set | None:
+        """The columns each step must read: those kept, those connected to an input, and those the sinks read
+        (a sink's ``reads``, signal names); None (every column) where a sink does not say what it reads.
+
+        Returns
+        -------
+        set of int or None
+        """
+        read = set(keep)
+        column = {(s.fmu, s.name): j for j, s in enumerate(self.signals)}
+        read.update(column[(source, output)] for source, output, _, _ in self.connections)
+        for sink in sinks:
+            names = getattr(sink, "reads", None)
+            if names is None:
+                return None
+            read.update(j for j, s in enumerate(self.signals) if s.name in names or f"{s.fmu}.{s.name}" in names)
+        return None if len(read) == len(self.signals) else read
+
     def _loop(self, n_steps, t0_ns, h_ns, row0, keep, kept, sinks, progress, interrupt) -> None:
         """Step in chunks with the compiled stepper, handing the final rows to ``kept`` and the sinks.
 
@@ -276,21 +299,26 @@ class CoSimulation:
         gauss_seidel = self.scheme == "gauss-seidel"
         stepped = (_Participant * len(self.participants))()
         arrays = []  # keep the ctypes arrays alive while the stepper reads them
+        read = self._read_columns(keep, sinks)
+        largest = max([len(v[0]) for v in self._wiring.values()] + [1])
         for j, s in enumerate(self.participants):
             component, set_real, get_real, do_step = s.stepper_functions()
             in_vr, in_col = self._wiring[s.name]
-            outputs = self._outputs[s.name]
             first = self._first_column[s.name]
-            discrete = [first + k for k, p in enumerate(outputs) if p.discrete] if gauss_seidel else []
+            outputs = [(first + k, p) for k, p in enumerate(self._outputs[s.name]) if read is None or first + k in read]
+            discrete = [column for column, p in outputs if p.discrete] if gauss_seidel else []
+            every = len(outputs) == len(self._outputs[s.name])
             a = ((ctypes.c_uint * max(len(in_vr), 1))(*in_vr), (ctypes.c_int64 * max(len(in_col), 1))(*in_col),
-                 (ctypes.c_uint * max(len(outputs), 1))(*[p.value_reference for p in outputs]),
-                 (ctypes.c_int64 * max(len(discrete), 1))(*discrete))
+                 (ctypes.c_uint * max(len(outputs), 1))(*[p.value_reference for _, p in outputs]),
+                 (ctypes.c_int64 * max(len(discrete), 1))(*discrete),
+                 (ctypes.c_int64 * max(len(outputs), 1))(*[column for column, _ in outputs]))
             arrays.append(a)
+            largest = max(largest, 0 if every else len(outputs))
             stepped[j] = _Participant(component, set_real, get_real, do_step, len(in_vr),
                                            ctypes.addressof(a[0]), ctypes.addressof(a[1]), len(outputs),
                                            ctypes.addressof(a[2]), first, len(discrete), ctypes.addressof(a[3]),
-                                           getattr(s, "stepper_abi", 2), getattr(s, "stepper_clock", 0))
-        largest = max([len(v[0]) for v in self._wiring.values()] + [1])
+                                           getattr(s, "stepper_abi", 2), getattr(s, "stepper_clock", 0),
+                                           None if every else ctypes.addressof(a[4]))
         buffer = np.zeros(largest)
         failure, completed = compiled.Failure(), ctypes.c_int64()
         stepper = compiled.run_function()
@@ -306,14 +334,16 @@ class CoSimulation:
         largest_chunk = min([MAX_CHUNK] + [int(getattr(sink, "max_chunk", MAX_CHUNK)) for sink in sinks])
         chunk = min(64, largest_chunk)
         k = 0
-        rows = np.zeros((chunk + 1, n_columns))
+        rows = np.full((chunk + 1, n_columns), np.nan)  # a column no step reads stays NaN
         rows[0] = row0
+        if read is not None:
+            rows[0, [j for j in range(n_columns) if j not in read]] = np.nan
         try:
             while k < n_steps:
                 m = min(chunk, n_steps - k)
                 if rows.shape[0] < m + 1:
                     carry = rows[0].copy()
-                    rows = np.zeros((m + 1, n_columns))
+                    rows = np.full((m + 1, n_columns), np.nan)
                     rows[0] = carry
                 wall = time.perf_counter()
                 status = stepper(ctypes.addressof(stepped), len(self.participants), int(gauss_seidel), t0_ns, h_ns,

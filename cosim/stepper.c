@@ -52,6 +52,8 @@ typedef struct {
     const int64_t *discrete_column;
     int64_t abi;                  /* 2: the fmi2 functions' shapes, 3: fmi3's, 4: fmi3's with a clock's activation */
     int64_t clock;                /* abi 4: the value reference of the clock do_step activates */
+    const int64_t *output_columns; /* the column of each output read, where the master reads only some of them
+                                      (nothing records or consumes the others); NULL: all, from output_column on */
 } cs_participant;
 
 static int set_inputs(const cs_participant *q, const double *values)
@@ -90,7 +92,8 @@ typedef struct {
 } cs_failure;
 
 /* Step k0 ... k1 - 1.  rows holds k1 - k0 + 1 rows of n_columns; row 0 (the point k0) must be filled.
-   buffer has room for the largest participant's inputs.  Returns 0, or the status (> fmi2Warning) of
+   buffer has room for the largest participant's inputs and for the outputs it reads of any participant whose
+   output_columns are given.  Returns 0, or the status (> fmi2Warning) of
    the call that failed, described in failure; *done counts the completed steps. */
 CS_EXPORT int64_t cs_run(const cs_participant *p, int64_t n_participants, int64_t gauss_seidel, int64_t t0_ns,
                          int64_t h_ns, int64_t k0, int64_t k1, double *rows, int64_t n_columns, double *buffer,
@@ -118,7 +121,12 @@ CS_EXPORT int64_t cs_run(const cs_participant *p, int64_t n_participants, int64_
                 failure->step = k, failure->participant = i, failure->call = 1, failure->status = status;
                 return status;
             }
-            status = get_outputs(q, next + q->output_column);
+            if (q->output_columns == NULL) {
+                status = get_outputs(q, next + q->output_column);
+            } else {
+                status = get_outputs(q, buffer);
+                for (int64_t j = 0; j < q->n_outputs; j++) next[q->output_columns[j]] = buffer[j];
+            }
             if (status > 1) {
                 failure->step = k, failure->participant = i, failure->call = 2, failure->status = status;
                 return status;

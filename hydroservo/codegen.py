@@ -249,6 +249,9 @@ class PlantPrinter(C99CodePrinter):
     def _print_ClipSlope(self, expr):
         return f"hs_clip_slope({self._print(expr.args[0])}, {self._print(expr.args[1])})"
 
+    def _print_FreeAirExpansion(self, expr):
+        return f"hs_free_air_expansion({', '.join(self._print(a) for a in expr.args)})"
+
     def _print_sign(self, expr):
         return f"hs_sign({self._print(expr.args[0])})"
 

@@ -237,6 +237,9 @@ class TrackingMonitor:
     def __init__(self, apa: float):
         self.apa, self.worst, self.at = apa, 0.0, math.nan
 
+    #: what it reads of the rows (the master reads nothing else for it)
+    reads = ("y_r", "y")
+
     def open(self, signals, meta) -> None:
         """Find the reference's and the position's columns."""
         names = [s.name for s in signals]

@@ -240,6 +240,9 @@ class SummarySink:
     tracking error, the spool's largest opening and how long it sat at its limit, and the wall time.
     """
 
+    #: what it reads of the rows (the master reads nothing else for it)
+    reads = SUMMARY_SIGNALS
+
     def open(self, signals, meta) -> None:
         """Find the columns of y_r, y and x_v and the spool limit the run uses."""
         names = [s.name for s in signals]

@@ -83,6 +83,46 @@ def test_the_kept_columns_are_those_of_the_whole_recording(fmu_dir):
     assert np.array_equal(some.time, whole.time)
 
 
+class _Reader:
+    """A sink that keeps the rows it is given; ``reads``, where given, declares what it reads of them."""
+
+    def __init__(self, reads=None):
+        if reads is not None:
+            self.reads = reads
+        self.rows = []
+
+    def open(self, signals, meta):
+        self.names = [s.name for s in signals]
+
+    def write(self, times, rows):
+        self.rows.append(np.array(rows))
+
+    def close(self, meta, error):
+        pass
+
+
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
+def test_a_step_reads_only_what_is_kept_connected_or_read_and_that_changes_nothing(fmu_dir, scheme):
+    """With a recording of two signals and a sink that reads a third, the loop leaves the other outputs unread
+    (their columns are NaN), and what is read is the whole run's to the bit."""
+    whole_sink = _Reader()
+    whole = pi_loop(fmu_dir, scheme, sinks=[whole_sink])
+    some_sink = _Reader(reads=("p_L",))
+    some = pi_loop(fmu_dir, scheme, record=("y", "x_v"), sinks=[some_sink])
+    assert np.array_equal(some.data, np.column_stack([whole["y"], whole["x_v"]]))
+    full, partial = np.concatenate(whole_sink.rows), np.concatenate(some_sink.rows)
+    names = whole_sink.names
+    for name in ("y", "x_v", "p_L", "y_m", "i_v", "y_r"):  # kept, read by the sink, connected
+        assert np.array_equal(partial[:, names.index(name)], full[:, names.index(name)]), name
+    unread = [j for j, name in enumerate(names) if name in ("v", "p_A", "Q_A")]
+    assert len(unread) == 3
+    assert np.all(np.isnan(partial[:, unread])) and np.all(np.isfinite(full))
+    # a sink that does not say what it reads gets every signal
+    every = _Reader()
+    pi_loop(fmu_dir, scheme, record=("y",), sinks=[some_sink, every])
+    assert np.array_equal(np.concatenate(every.rows), full)
+
+
 def test_a_failing_run_keeps_what_it_recorded(fmu_dir, tmp_path):
     sink = rec_io.CsvSink(tmp_path / "failed.csv", {"what": "a plant reaching the end of its stroke"})
     with pytest.raises(CoSimulationError) as err:

@@ -27,15 +27,26 @@ static inline double hs_ssqrt_slope(double dp, double dp_lam)
     return dp != 0.0 ? 0.5 / sqrt(fabs(dp)) : HUGE_VAL;
 }
 
+/* fmin(fmax(x, -limit), limit) for every x but NaN (which the inputs' checks refuse), without libm's calls */
 static inline double hs_clip(double x, double limit)
 {
-    return fmin(fmax(x, -limit), limit);
+    return x < -limit ? -limit : (x > limit ? limit : x);
 }
 
 /* d hs_clip / dx: 1 strictly inside the limits */
 static inline double hs_clip_slope(double x, double limit)
 {
     return fabs(x) < limit ? 1.0 : 0.0;
+}
+
+/* the free air's polytropic expansion ((p_atm - p_vap) / (p + p_atm - p_vap))^(1/n) where some air is undissolved,
+   0 where it is all dissolved (model.FreeAirExpansion): the pow only where it counts */
+static inline double hs_free_air_expansion(double p, double p_atm, double p_vap, double p_crit, double n)
+{
+    if (!(p <= 0.0 || p + p_atm < p_crit))
+        return 0.0;
+    const double above_vapour = p_atm - p_vap;
+    return pow(above_vapour * (1.0 / (p + above_vapour)), 1.0 / n);
 }
 
 static inline double hs_sign(double x)

@@ -73,6 +73,31 @@ class ClipSlope(sp.Function):
     nargs = 2
 
 
+class FreeAirExpansion(sp.Function):
+    """The free air's polytropic expansion ``((p_atm - p_vap) / (p + p_atm - p_vap)) ** (1 / n)`` where any air is
+    undissolved (``p <= 0`` or ``p + p_atm < p_crit``), 0 where all of it is dissolved and the expansion is multiplied
+    by zero anyway: ``hs_free_air_expansion(p, p_atm, p_vap, p_crit, n)`` in C.
+
+    A function of its own so that the generated code's common subexpressions cannot hoist its ``pow`` out of the
+    branch that needs it: the chambers work above ``p_crit``, where the ``pow`` was computed and multiplied by zero
+    (two a right-hand side, about 13 % of the closed-loop step's instructions).  Its derivative is itself over
+    ``-n (p + p_atm - p_vap)``, so the Jacobian's is gated too.
+    """
+
+    nargs = 5
+
+    def fdiff(self, argindex=1):
+        if argindex == 1:
+            p, p_atm, p_vap, _, n = self.args
+            return -self / (n * (p + (p_atm - p_vap)))
+        raise ValueError("p_atm, p_vap, p_crit and the index are parameters: no derivative with respect to them "
+                         "is needed")
+
+    def _eval_rewrite_as_Piecewise(self, p, p_atm, p_vap, p_crit, n, **kwargs):
+        return sp.Piecewise((((p_atm - p_vap) / (p + (p_atm - p_vap))) ** (1 / n), sp.Or(p <= 0, p + p_atm < p_crit)),
+                            (sp.Integer(0), True))
+
+
 #: One symbol per state and per Real variable of the Plant (parameters, inputs, outputs).
 STATE = {name: sp.Symbol(name, real=True) for name in STATES}
 _POSITIVE = {"M", "A", "beta", "rho", "V_t", "C_d", "w", "p_s", "K_v", "omega_v", "D", "x_v_max", "sigma_0",
@@ -96,9 +121,8 @@ def entrained_air(p, r):
     undissolved = sp.Piecewise((sp.Integer(1), p <= 0),
                                ((r["p_crit"] - absolute) / (r["p_crit"] - r["p_atm"]), absolute < r["p_crit"]),
                                (sp.Integer(0), True))
-    partial = absolute - r["p_vap"]
     ratio = r["air_fraction"] / (1 - r["air_fraction"])
-    return ratio * undissolved * ((r["p_atm"] - r["p_vap"]) / partial) ** (1 / r["polytropic_index"])
+    return ratio * undissolved * FreeAirExpansion(p, r["p_atm"], r["p_vap"], r["p_crit"], r["polytropic_index"])
 
 
 def mixture_volume(p, r):

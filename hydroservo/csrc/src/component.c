@@ -32,6 +32,21 @@ typedef struct {
     int64_t steps;            /* completed doSteps */
 } hs_common;
 
+/* A Real variable's place and range where fmi2GetReal and fmi2SetReal look them up at every step (a
+   variable that is not Real has real = -1; every other case takes the slow path, which checks everything and
+   names the culprit). */
+typedef struct {
+    int32_t real;             /* its position in the Real array, -1 if it is not a Real */
+    int32_t input;            /* a Real input: settable in step mode */
+    double min, max;          /* its range, within +-DBL_MAX */
+} hs_access;
+
+/* a Real output's range, within +-DBL_MAX, and its position in the Real array */
+typedef struct {
+    double min, max;
+    int64_t index;
+} hs_bounds;
+
 struct hs_instance {
     const hs_model *model;
     char name[128];
@@ -48,6 +63,8 @@ struct hs_instance {
     const char *checking;     /* the call whose state the checks of a candidate state refer to */
     int n_outputs;            /* the Real outputs, in declaration order: what each step checks */
     const hs_variable **outputs;
+    hs_bounds *output_bounds; /* theirs, packed for that check */
+    hs_access *access;        /* per value reference: what fmi2GetReal/SetReal's fast paths need of it */
     int exchange;             /* a Model Exchange instance (hs_use_model_exchange): integrated by the importer */
     int event_mode;           /* Model Exchange: in event mode (else continuous-time mode) */
     int stale;                /* Model Exchange: the states, time or inputs changed since the values were computed */
@@ -266,8 +283,27 @@ hs_instance *hs_instantiate_model(const hs_model *m, const char *instance_name, 
         free(c);
         return NULL;
     }
-    for (int i = 0, k = 0; i < m->n_variables; i++)
-        if (m->variables[i].causality == HS_OUTPUT && m->variables[i].type == HS_REAL) c->outputs[k++] = &m->variables[i];
+    c->output_bounds = (hs_bounds *)calloc((size_t)(c->n_outputs > 0 ? c->n_outputs : 1), sizeof *c->output_bounds);
+    c->access = (hs_access *)calloc((size_t)(m->n_variables > 0 ? m->n_variables : 1), sizeof *c->access);
+    if (c->output_bounds == NULL || c->access == NULL) {
+        free(c->output_bounds);
+        free(c->access);
+        free(c->outputs);
+        free(c->data);
+        free(c);
+        return NULL;
+    }
+    for (int i = 0, k = 0; i < m->n_variables; i++) {
+        const hs_variable *v = &m->variables[i];
+        const int real = v->type == HS_REAL;
+        /* finite bounds, so that one comparison each also refuses NaN and infinity */
+        const double lo = fmax(v->min, -DBL_MAX), hi = fmin(v->max, DBL_MAX);
+        c->access[i] = (hs_access){real ? v->index : -1, real && v->causality == HS_INPUT, lo, hi};
+        if (v->causality == HS_OUTPUT && real) {
+            c->output_bounds[k] = (hs_bounds){lo, hi, v->index};
+            c->outputs[k++] = v;
+        }
+    }
     c->first_local = (unsigned int)m->n_variables;
     for (int i = m->n_variables - 1; i >= 0; i--)
         if (m->variables[i].causality == HS_LOCAL) c->first_local = (unsigned int)i;
@@ -290,6 +326,8 @@ void hs_free_instance(hs_instance *c)
 {
     if (c == NULL) return;
     free(c->outputs);
+    free(c->output_bounds);
+    free(c->access);
     free(c->data);
     free(c);
 }
@@ -333,7 +371,16 @@ int hs_enter_initialization_mode(hs_instance *c)
    (when_t NaN) or at t = when_t (the message is formatted only then: it is most of a step's glue). */
 static int check_outputs(hs_instance *c, double when_t)
 {
-    for (int i = 0; i < c->n_outputs; i++) {
+    /* a pass that only compares (the packed bounds are finite, so that NaN and infinity fail them), the message
+       only where one fails */
+    int i = 0;
+    for (; i < c->n_outputs; i++) {
+        const hs_bounds *b = &c->output_bounds[i];
+        const double value = c->real[b->index];
+        if (!(value >= b->min && value <= b->max)) break;
+    }
+    if (i == c->n_outputs) return HS_OK;
+    for (i = 0; i < c->n_outputs; i++) {
         const hs_variable *v = c->outputs[i];
         const double value = c->real[v->index];
         if (!isfinite(value) || value < v->min || value > v->max) {
@@ -494,15 +541,18 @@ int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
         if (!c->exchange) first_local = c->first_local;
         else if (c->stale && refresh(c, 1) != HS_OK) return HS_ERROR;
     }
-    if (first_local == UINT_MAX) {  /* nothing to refresh: the loop of every step */
-        for (size_t i = 0; i < n; i++) {
-            const hs_variable *v = variable(c, "fmi2GetReal", vr[i], HS_REAL);
-            if (v == NULL) return HS_ERROR;
-            value[i] = c->real[v->index];
-        }
-        return HS_OK;
+    /* the loop of every step: Reals below the first local (nothing to refresh), by the packed table */
+    const unsigned int fast = first_local < (unsigned int)c->model->n_variables ? first_local
+                                                                                : (unsigned int)c->model->n_variables;
+    size_t i = 0;
+    for (; i < n; i++) {
+        const unsigned int r = vr[i];
+        if (r >= fast || c->access[r].real < 0) break;
+        value[i] = c->real[c->access[r].real];
     }
-    for (size_t i = 0; i < n; i++) {
+    if (i == n) return HS_OK;
+    /* the rest one by one: a local refreshed before it is read, an error named */
+    for (; i < n; i++) {
         const hs_variable *v = variable(c, "fmi2GetReal", vr[i], HS_REAL);
         if (v == NULL) return HS_ERROR;
         if (vr[i] >= first_local && v->causality == HS_LOCAL) {
@@ -517,7 +567,19 @@ int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
 int hs_set_real(hs_instance *c, const unsigned int *vr, size_t n, const double *value)
 {
     if (arrays_missing(c, "fmi2SetReal", n, vr, value)) return HS_ERROR;
-    for (size_t i = 0; i < n; i++) {
+    size_t i = 0;
+    if (c->common->mode == HS_MODE_STEP) {  /* the inputs of every step, in range, by the packed table */
+        for (; i < n; i++) {
+            const unsigned int r = vr[i];
+            if (r >= (unsigned int)c->model->n_variables) break;
+            const hs_access *a = &c->access[r];
+            const double x = value[i];
+            if (!(a->input && x >= a->min && x <= a->max)) break;
+            c->real[a->real] = x;
+        }
+    }
+    /* the rest one by one, checked, the culprit named */
+    for (; i < n; i++) {
         const hs_variable *v = variable(c, "fmi2SetReal", vr[i], HS_REAL);
         if (v == NULL) return HS_ERROR;
         if (settable(c, "fmi2SetReal", v) != HS_OK) return HS_ERROR;

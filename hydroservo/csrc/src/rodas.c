@@ -36,6 +36,15 @@ static const double C_ROS[6][5] = {
 #define HS_STEP_PART static inline __attribute__((always_inline))
 #endif
 
+/* The step-size factor after a step of error norm enorm (finite, > 0): 0.9 enorm^(-1/4) within [0.2, 6], the
+   fourth root as two square roots (a tenth of pow's instructions; the factor is a heuristic, its last bits
+   matter to no accuracy). */
+static inline double growth(double enorm)
+{
+    const double fac = 0.9 / sqrt(sqrt(enorm));
+    return fac < 0.2 ? 0.2 : (fac > 6.0 ? 6.0 : fac);
+}
+
 /* LU decomposition with partial pivoting, in place; 0 if singular. */
 HS_STEP_PART int lu_factor(double *a, int32_t *piv, int n)
 {
@@ -105,7 +114,8 @@ HS_STEP_PART double error_norm(const double *e, const double *s_old, const doubl
     double acc = 0.0, largest = -1.0;
     HS_UNROLL
     for (int j = 0; j < n; j++) {
-        const double w = atol[j] + rtol * fmax(fabs(s_old[j]), fabs(s_new[j]));
+        const double a = fabs(s_old[j]), b = fabs(s_new[j]);  /* both finite here: fmax without its call */
+        const double w = atol[j] + rtol * (a > b ? a : b);
         const double q = (e[j] / w) * (e[j] / w);
         acc += q;
         if (q > largest) {
@@ -206,7 +216,7 @@ static inline __attribute__((always_inline)) int advance(hs_rodas *w, double *s,
                 w->h = h;
                 return HS_RODAS_STOPPED;
             }
-            const double fac = enorm == 0.0 ? 6.0 : fmin(6.0, fmax(0.2, 0.9 * pow(enorm, -0.25)));
+            const double fac = enorm == 0.0 ? 6.0 : growth(enorm);
             /* a step shortened to land on the end of the interval keeps the longer proposal, unless even the
                short step was too coarse; a step below 1e-12 s (a tiny communication step, or the rounding a host
                leaves) leaves the proposal as it was, so that the next step does not start below the underflow */
@@ -214,7 +224,7 @@ static inline __attribute__((always_inline)) int advance(hs_rodas *w, double *s,
         } else {
             w->rejected += 1;
             w->worst = worst;
-            h = hs * (!finite ? 0.2 : fmax(0.2, 0.9 * pow(enorm, -0.25)));
+            h = hs * (!finite ? 0.2 : growth(enorm));
         }
     }
     w->h = h;
