@@ -6,7 +6,8 @@ The runs are those of ``cosim compare`` (every controller on every reference: no
 supply pressure, with the sensor models), on the in-process core.  The reference solution of each is
 the same closed loop with the Plant at rtol 1e-10, computed in this tree.  Each run's error is
 max |run - reference| / max |reference| of y, p_L, x_v and i_v; a change to how the plant integrates
-keeps every default run's error within the baseline's (issue 23), beside which this prints it.
+keeps every default run's error within the baseline's (issue 23), beside which this prints it; changes
+in the last bits move an error by parts in a billion, so an error counts as grown beyond 1 % of itself.
 
 Closed loops whose command chatters between its limits (BS2 at half the supply) are chaotic: rounding
 differences grow there to percents of y within seconds, at any tolerance, so their errors measure the
@@ -32,6 +33,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 #: The signals whose error is measured: the position, the load pressure, the spool, the command.
 SIGNALS = ("y", "p_L", "x_v", "i_v")
+#: An error that grew by more than this fraction of itself grew (below it, the change is the last bits' drift).
+GROWN = 0.01
 #: The commit measured beside this tree by default: main before the free air's pow was gated.
 BASELINE = "83e97fa"
 
@@ -72,7 +75,8 @@ def errors(run: dict, reference: dict) -> dict:
 
 
 def _child(root: Path, out: Path, rtol: float | None) -> dict:
-    command = [sys.executable, __file__, "--child", str(out)] + (["--rtol", repr(rtol)] if rtol else [])
+    command = [sys.executable, __file__, "--child", str(out), "--root", str(root)] + (["--rtol", repr(rtol)] if rtol
+                                                                                       else [])
     env = dict(os.environ, PYTHONPATH=str(root), OMP_NUM_THREADS="1")
     subprocess.run(command, cwd=root, env=env, check=True)
     with np.load(out) as data:
@@ -85,8 +89,12 @@ def main() -> None:
                                                              f"{BASELINE}; 'none' to skip)")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     parser.add_argument("--rtol", type=float, help=argparse.SUPPRESS)
+    parser.add_argument("--root", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
+        sys.path.insert(0, args.root)  # the tree measured, before this one
+        for name in [m for m in sys.modules if m.split(".")[0] in ("hydroservo", "hydrostudies", "cosim", "fmus")]:
+            del sys.modules[name]
         runs(Path(args.child), args.rtol)
         return
     from breakdown import baseline_tree
@@ -106,17 +114,21 @@ def main() -> None:
     print(f"error of each default run against the Plant at rtol 1e-10, max over {', '.join(SIGNALS)} of "
           "max |run - reference| / max |reference|")
     print(f"{'run':36} {'this tree':>10} {args.baseline if base else '':>10}  {'at 1e-8':>9}  signal")
-    worse = []
+    worse, growth = [], {}
     for name in now:
         e, signal = now[name]
         chaotic = tight[name][0] > 0.1 * e
         b = base.get(name, (float("nan"), ""))[0]
         mark = "  (not the integrator's: the loop is chaotic)" if chaotic else ""
-        if base and e > b and not chaotic:
-            worse.append(name)
+        if base and not chaotic:
+            growth[name] = e / b - 1.0
+            if e > (1.0 + GROWN) * b:
+                worse.append(name)
         print(f"{name:36} {e:10.2e} {b:10.2e}  {tight[name][0]:9.2e}  {signal}{mark}")
     if base:
-        print(f"runs whose error grew beyond the baseline's, chaotic runs apart: {worse or 'none'}")
+        largest = max(growth, key=growth.get)
+        print(f"chaotic runs apart, the largest change of a run's error: {100 * growth[largest]:+.2g} % ({largest}); "
+              f"runs whose error grew by more than {100 * GROWN:g} %: {worse or 'none'}")
     print(json.dumps({"now": now, "baseline": base, "tight": tight}))
 
 

@@ -254,8 +254,9 @@ def walls_beside(steps: int, tmp: Path, base: Path, rounds: int = 3) -> tuple[fl
     return out[ROOT], out[base]
 
 
-def study_cpu(samples: int, tmp: Path, scheduler: str | None) -> tuple[float, int]:
-    """CPU seconds (this process's children, workers included) and runs of a robustness study.
+def study_cpu(samples: int, tmp: Path, scheduler: str | None) -> tuple[float, int, float]:
+    """CPU seconds (this process's children, workers included), runs, and the system's part of the CPU seconds
+    of a robustness study.
 
     Returns
     -------
@@ -268,10 +269,11 @@ def study_cpu(samples: int, tmp: Path, scheduler: str | None) -> tuple[float, in
                "--out", str(out), "--workers", "2"] + (["--scheduler", scheduler] if scheduler else [])
     subprocess.run(command, check=True, capture_output=True, cwd=ROOT)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    system = after.ru_stime - before.ru_stime
+    cpu = (after.ru_utime - before.ru_utime) + system
     with open(out / "samples.csv") as f:
         runs = sum(1 for _ in f) - 1
-    return cpu, runs
+    return cpu, runs, system
 
 
 def dask_split(samples: tuple[int, int] = (10, 30)) -> dict:
@@ -281,10 +283,11 @@ def dask_split(samples: tuple[int, int] = (10, 30)) -> dict:
     -------
     dict
         ``workers``, ``scheduler_and_client`` (ms of CPU per run) and ``in_process`` (the same batches here).
+        The cluster is :class:`hydrostudies.cluster.Cluster`'s, as the command line starts it.
     """
     import psutil
-    from distributed import Client, LocalCluster
 
+    from hydrostudies.cluster import Cluster
     from hydrostudies.robustness import Spec, Study, draw, run_batch
     spec = Spec.read(None)
 
@@ -302,8 +305,8 @@ def dask_split(samples: tuple[int, int] = (10, 30)) -> dict:
                 pass
         return out
     per = {}
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-            Client(cluster) as client:
+    with Cluster("local", 2) as cluster:  # the command line's cluster, configured as it is
+        client = cluster.client
         workers = set(client.run(os.getpid).values())
         for n in samples:
             tasks, runs = batches(n)
@@ -426,10 +429,25 @@ def main() -> None:
         for scheduler in (None, "none"):
             small, large = study_cpu(args.samples, tmp, scheduler), study_cpu(2 * args.samples, tmp, scheduler)
             marginal = (large[0] - small[0]) / (large[1] - small[1])
+            system = (large[2] - small[2]) / (large[1] - small[1])
             print(f"study, {'local Dask cluster of 2 workers' if scheduler is None else 'in process (--scheduler none)'}: "
-                  f"{1e3 * marginal:.1f} ms of CPU per run ({args.samples} plants more, {large[1] - small[1]} runs more); "
+                  f"{1e3 * marginal:.1f} ms of CPU per run, {1e3 * system:.1f} of it the system's ({args.samples} plants "
+                  f"more, {large[1] - small[1]} runs more); "
                   f"{1e3 * large[0] / large[1]:.1f} ms per run with the start-up of {2 * args.samples} plants "
                   "(target 30 ms; baseline 64 ms)")
+        study_counts = {}
+        for n in (1, 2):  # a study's instructions in process: the marginal of two sizes, per run
+            out = tmp / f"counted-study-{n}"
+            command = [sys.executable, "-m", "hydrostudies", "robustness", "--samples", str(n), "--engine", "core",
+                       "--out", str(out), "--scheduler", "none"]
+            env = dict(os.environ, PYTHONHASHSEED="0", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+            profile = _callgrind(command, tmp / f"study-{n}.out", env=env)
+            with open(out / "samples.csv") as f:
+                study_counts[n] = (total(profile), sum(1 for _ in f) - 1)
+        (c1, r1), (c3, r3) = study_counts[1], study_counts[2]
+        per_run = (c3 - c1) / (r3 - r1)
+        print(f"  a study's instructions per run in process (callgrind, the marginal of 1 and 2 plants): {per_run:,.0f}, "
+              f"{per_run / 20000:,.0f} per step of its 20 s runs, beside the loop's {production:,.0f}")
         split = dask_split()
         print(f"  Dask's part, by process (the same batches of runs, marginal of 10 and 30 plants): its 2 workers "
               f"{split['workers']:.1f} ms of CPU per run, its scheduler and the client {split['scheduler_and_client']:.1f}"

@@ -21,6 +21,7 @@ here: :mod:`hydroservo.tables` writes them at build time, without sympy.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 from dataclasses import dataclass
 
@@ -159,6 +160,31 @@ def optimise(outputs: dict, constants: set):
     return dict(zip(names, pull_common_factors(exprs))), definitions
 
 
+@contextlib.contextmanager
+def memoized_free_symbols():
+    """sympy's ``free_symbols`` of every expression that takes it from its arguments, memoized while the block runs.
+
+    sympy computes it anew down the whole tree at every call, and its ``diff`` and the hoisting above ask for it
+    at every node of expressions thousands of nodes deep: three quarters of the BS2OF derivation's time went to
+    it.  Expressions are immutable, so the memo (by value, a copy handed out each time) gives what sympy would
+    compute; the derivations and the generated code are the same.  A decorator too.
+    """
+    inherited = sp.Basic.__dict__["free_symbols"]
+    memo = {}
+
+    def free_symbols(self):
+        found = memo.get(self)
+        if found is None:
+            found = memo[self] = inherited.fget(self)
+        return set(found)
+
+    sp.Basic.free_symbols = property(free_symbols, doc=inherited.__doc__)
+    try:
+        yield
+    finally:
+        sp.Basic.free_symbols = inherited
+
+
 # -- printers -----------------------------------------------------------------------------
 
 class LawPrinter(StrPrinter):
@@ -284,6 +310,7 @@ class Law:
     publish: dict = None
 
     @functools.cached_property
+    @memoized_free_symbols()
     def _prepared(self):
         every = dict(self.outputs)
         for key, more in self.extra.items():

@@ -34,10 +34,17 @@ class Cluster:
         if self.scheduler == "local":
             # processes, one thread each: a pythonfmu FMU holds the interpreter's lock while it steps.  No
             # dashboard: Dask starts its scheduler's HTTP server whatever it is told (dask/distributed #8136),
-            # on a free loopback port, and it is stopped at once
-            self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                         dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
-                                         silence_logs=logging.ERROR)
+            # on a free loopback port, and it is stopped at once.  The workers' malloc keeps its own
+            # thresholds: Dask's MALLOC_TRIM_THRESHOLD_ (65536) fixes them, so that every array above 128 kB
+            # (a run's signals of 20,000 samples) is mapped and unmapped anew, 13 ms of system CPU a run
+            # (docs/studies.md); a run's memory is small and given back when the worker ends
+            import dask
+            environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+                       if k != "MALLOC_TRIM_THRESHOLD_"}
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                             dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
+                                             silence_logs=logging.ERROR)
             server = getattr(self._cluster.scheduler, "http_server", None)
             if server is not None:
                 server.stop()

@@ -250,12 +250,17 @@ def test_progress_without_a_terminal_is_a_line_every_few_seconds():
     assert quiet.getvalue() == ""  # a study shorter than a line's interval shows none
 
 
-def test_a_dashboard_that_is_off_is_off():
+def test_the_local_cluster_serves_no_dashboard_and_leaves_malloc_its_thresholds():
+    """No dashboard; and the workers' malloc keeps its dynamic thresholds (Dask's MALLOC_TRIM_THRESHOLD_ made every
+    run's arrays above 128 kB be mapped anew: 13 ms of system CPU a run), Dask's other settings kept."""
     with Cluster("local", 1) as cluster:
         scheduler = cluster._cluster.scheduler
         assert "dashboard" not in scheduler.services
         server = getattr(scheduler, "http_server", None)
         assert server is None or all(s.fileno() == -1 for s in server._sockets.values())  # closed
+        environ = list(cluster.client.run(lambda: dict(os.environ)).values())[0]
+        assert environ.get("MALLOC_TRIM_THRESHOLD_") == os.environ.get("MALLOC_TRIM_THRESHOLD_")
+        assert environ["OMP_NUM_THREADS"] == "1"
 
 
 def test_ctrl_c_on_the_command_line_says_where_the_rows_are(tmp_path):

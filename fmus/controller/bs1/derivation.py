@@ -9,7 +9,7 @@ import functools
 
 import sympy as sp
 
-from hydroservo.codegen import Law
+from hydroservo.codegen import Law, memoized_free_symbols
 
 from ..backstepping.derivation import STATE, Design, dot, first_three_steps, published
 
@@ -85,6 +85,7 @@ def paper_bs1(d: Design) -> dict:
 
 
 @functools.cache
+@memoized_free_symbols()
 def law() -> Law:
     """BS1's law to generate, from the derivation.
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import functools
 
-from hydroservo.codegen import Law
+from hydroservo.codegen import Law, memoized_free_symbols
 
 from ..backstepping.derivation import STATE, Design, published, valve_design
 
@@ -28,6 +28,7 @@ def derive_bs2() -> Design:
 
 
 @functools.cache
+@memoized_free_symbols()
 def law() -> Law:
     """BS2's law to generate, with the branch function that picks the branch of f before f is known.
 

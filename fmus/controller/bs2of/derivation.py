@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import functools
 
-from hydroservo.codegen import Law
+from hydroservo.codegen import Law, memoized_free_symbols
 
 from ..backstepping.derivation import STATE, Design, published, valve_design
 
@@ -35,6 +35,7 @@ def derive_bs2of() -> Design:
 
 
 @functools.cache
+@memoized_free_symbols()
 def law() -> Law:
     """BS2OF's law: BS2's design with the observer's disturbance estimate delta and a smooth branch S of f.
 
