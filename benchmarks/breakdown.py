@@ -21,7 +21,10 @@ Beside them, best-of-REPEAT wall times.  One run prints:
 * a study's CPU per run: ``cosim robustness --engine core`` on a local Dask cluster and in
   process (``--scheduler none``), the difference being Dask's scheduling; and that difference
   split by process: the same batches of runs on a local cluster, each process's CPU read while it
-  lives (the workers', the scheduler's and client's), beside the batches run in this process.
+  lives (the workers', the scheduler's and client's), beside the batches run in this process; the
+  system's part of each (Dask's MALLOC_TRIM_THRESHOLD_ made it 13 ms a run); and a study's
+  instructions per run in process, counted by callgrind (the marginal of 1 and 2 plants: about
+  4 minutes under valgrind), beside the loop's.
 
 The baseline, commit 5d3711e before issue 23 (``--baseline``), is checked out in a git worktree,
 built, and counted and timed beside this tree in the same run.  The issue's figures on a quiet machine:
@@ -444,8 +447,8 @@ def main() -> None:
             profile = _callgrind(command, tmp / f"study-{n}.out", env=env)
             with open(out / "samples.csv") as f:
                 study_counts[n] = (total(profile), sum(1 for _ in f) - 1)
-        (c1, r1), (c3, r3) = study_counts[1], study_counts[2]
-        per_run = (c3 - c1) / (r3 - r1)
+        (c1, r1), (c2, r2) = study_counts[1], study_counts[2]
+        per_run = (c2 - c1) / (r2 - r1)
         print(f"  a study's instructions per run in process (callgrind, the marginal of 1 and 2 plants): {per_run:,.0f}, "
               f"{per_run / 20000:,.0f} per step of its 20 s runs, beside the loop's {production:,.0f}")
         split = dask_split()
