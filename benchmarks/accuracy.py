@@ -92,9 +92,7 @@ def main() -> None:
     parser.add_argument("--root", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        sys.path.insert(0, args.root)  # the tree measured, before this one
-        for name in [m for m in sys.modules if m.split(".")[0] in ("hydroservo", "hydrostudies", "cosim", "fmus")]:
-            del sys.modules[name]
+        sys.path.insert(0, args.root)  # the tree measured, before this one (nothing of either is imported yet)
         runs(Path(args.child), args.rtol)
         return
     from breakdown import baseline_tree

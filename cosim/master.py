@@ -259,12 +259,16 @@ class CoSimulation:
         _close(opened, result.metadata, None)
         return result
 
+    def _named(self, name: str) -> list[int]:
+        """The columns of the signals ``name`` names, as "name" or "FMU.name"."""
+        return [j for j, s in enumerate(self.signals) if name in (s.name, f"{s.fmu}.{s.name}")]
+
     def _kept_columns(self, record) -> list[int]:
         if record is None:
             return list(range(len(self.signals)))
         out = []
         for name in record:
-            matches = [j for j, s in enumerate(self.signals) if name in (s.name, f"{s.fmu}.{s.name}")]
+            matches = self._named(name)
             if len(matches) != 1:
                 raise KeyError(f"{name!r} names {len(matches)} signals of the co-simulation")
             out.append(matches[0])
@@ -279,13 +283,13 @@ class CoSimulation:
         set of int or None
         """
         read = set(keep)
-        column = {(s.fmu, s.name): j for j, s in enumerate(self.signals)}
-        read.update(column[(source, output)] for source, output, _, _ in self.connections)
+        for _, source_columns in self._wiring.values():
+            read.update(source_columns)
         for sink in sinks:
             names = getattr(sink, "reads", None)
             if names is None:
                 return None
-            read.update(j for j, s in enumerate(self.signals) if s.name in names or f"{s.fmu}.{s.name}" in names)
+            read.update(j for name in names for j in self._named(name))
         return None if len(read) == len(self.signals) else read
 
     def _loop(self, n_steps, t0_ns, h_ns, row0, keep, kept, sinks, progress, interrupt) -> None:

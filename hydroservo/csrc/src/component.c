@@ -33,19 +33,21 @@ typedef struct {
 } hs_common;
 
 /* A Real variable's place and range where fmi2GetReal and fmi2SetReal look them up at every step (a
-   variable that is not Real has real = -1; every other case takes the slow path, which checks everything and
-   names the culprit). */
+   variable that is not Real has real = -1; every other case takes the slow path, which checks everything
+   and names the culprit). */
 typedef struct {
     int32_t real;             /* its position in the Real array, -1 if it is not a Real */
     int32_t input;            /* a Real input: settable in step mode */
     double min, max;          /* its range, within +-DBL_MAX */
 } hs_access;
 
-/* a Real output's range, within +-DBL_MAX, and its position in the Real array */
+/* A Real output as each step checks it: its range (as in hs_access), its place, its value reference (for the
+   message); packed apart from hs_access so that the check reads the outputs in order, one entry each. */
 typedef struct {
     double min, max;
-    int64_t index;
-} hs_bounds;
+    int32_t real;
+    uint32_t vr;
+} hs_output_check;
 
 struct hs_instance {
     const hs_model *model;
@@ -62,8 +64,7 @@ struct hs_instance {
     void *state;
     const char *checking;     /* the call whose state the checks of a candidate state refer to */
     int n_outputs;            /* the Real outputs, in declaration order: what each step checks */
-    const hs_variable **outputs;
-    hs_bounds *output_bounds; /* theirs, packed for that check */
+    hs_output_check *output_check; /* theirs */
     hs_access *access;        /* per value reference: what fmi2GetReal/SetReal's fast paths need of it */
     int exchange;             /* a Model Exchange instance (hs_use_model_exchange): integrated by the importer */
     int event_mode;           /* Model Exchange: in event mode (else continuous-time mode) */
@@ -277,18 +278,12 @@ hs_instance *hs_instantiate_model(const hs_model *m, const char *instance_name, 
     }
     for (int i = 0; i < m->n_variables; i++)
         c->n_outputs += m->variables[i].causality == HS_OUTPUT && m->variables[i].type == HS_REAL;
-    c->outputs = (const hs_variable **)calloc((size_t)(c->n_outputs > 0 ? c->n_outputs : 1), sizeof *c->outputs);
-    if (c->outputs == NULL) {
-        free(c->data);
-        free(c);
-        return NULL;
-    }
-    c->output_bounds = (hs_bounds *)calloc((size_t)(c->n_outputs > 0 ? c->n_outputs : 1), sizeof *c->output_bounds);
+    c->output_check = (hs_output_check *)calloc((size_t)(c->n_outputs > 0 ? c->n_outputs : 1),
+                                                sizeof *c->output_check);
     c->access = (hs_access *)calloc((size_t)(m->n_variables > 0 ? m->n_variables : 1), sizeof *c->access);
-    if (c->output_bounds == NULL || c->access == NULL) {
-        free(c->output_bounds);
+    if (c->output_check == NULL || c->access == NULL) {
+        free(c->output_check);
         free(c->access);
-        free(c->outputs);
         free(c->data);
         free(c);
         return NULL;
@@ -297,12 +292,10 @@ hs_instance *hs_instantiate_model(const hs_model *m, const char *instance_name, 
         const hs_variable *v = &m->variables[i];
         const int real = v->type == HS_REAL;
         /* finite bounds, so that one comparison each also refuses NaN and infinity */
-        const double lo = fmax(v->min, -DBL_MAX), hi = fmin(v->max, DBL_MAX);
-        c->access[i] = (hs_access){real ? v->index : -1, real && v->causality == HS_INPUT, lo, hi};
-        if (v->causality == HS_OUTPUT && real) {
-            c->output_bounds[k] = (hs_bounds){lo, hi, v->index};
-            c->outputs[k++] = v;
-        }
+        c->access[i] = (hs_access){real ? v->index : -1, real && v->causality == HS_INPUT, fmax(v->min, -DBL_MAX),
+                                   fmin(v->max, DBL_MAX)};
+        if (v->causality == HS_OUTPUT && real)
+            c->output_check[k++] = (hs_output_check){c->access[i].min, c->access[i].max, v->index, (uint32_t)i};
     }
     c->first_local = (unsigned int)m->n_variables;
     for (int i = m->n_variables - 1; i >= 0; i--)
@@ -325,8 +318,7 @@ hs_instance *hs_instantiate(const char *model, const char *instance_name, hs_log
 void hs_free_instance(hs_instance *c)
 {
     if (c == NULL) return;
-    free(c->outputs);
-    free(c->output_bounds);
+    free(c->output_check);
     free(c->access);
     free(c->data);
     free(c);
@@ -371,17 +363,17 @@ int hs_enter_initialization_mode(hs_instance *c)
    (when_t NaN) or at t = when_t (the message is formatted only then: it is most of a step's glue). */
 static int check_outputs(hs_instance *c, double when_t)
 {
-    /* a pass that only compares (the packed bounds are finite, so that NaN and infinity fail them), the message
+    /* a pass that only compares (the packed ranges are finite, so that NaN and infinity fail them), the message
        only where one fails */
     int i = 0;
     for (; i < c->n_outputs; i++) {
-        const hs_bounds *b = &c->output_bounds[i];
-        const double value = c->real[b->index];
-        if (!(value >= b->min && value <= b->max)) break;
+        const hs_output_check *o = &c->output_check[i];
+        const double value = c->real[o->real];
+        if (!(value >= o->min && value <= o->max)) break;
     }
     if (i == c->n_outputs) return HS_OK;
     for (i = 0; i < c->n_outputs; i++) {
-        const hs_variable *v = c->outputs[i];
+        const hs_variable *v = &c->model->variables[c->output_check[i].vr];
         const double value = c->real[v->index];
         if (!isfinite(value) || value < v->min || value > v->max) {
             char when[96] = "at initialisation";
@@ -542,8 +534,7 @@ int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
         else if (c->stale && refresh(c, 1) != HS_OK) return HS_ERROR;
     }
     /* the loop of every step: Reals below the first local (nothing to refresh), by the packed table */
-    const unsigned int fast = first_local < (unsigned int)c->model->n_variables ? first_local
-                                                                                : (unsigned int)c->model->n_variables;
+    const unsigned int fast = first_local == UINT_MAX ? (unsigned int)c->model->n_variables : first_local;
     size_t i = 0;
     for (; i < n; i++) {
         const unsigned int r = vr[i];
