@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from fmus.controller import CONTROLLERS
-from hydrostudies.scenarios import Scenario
+from hydrostudies import criteria
+from hydrostudies.scenarios import Scenario, spool_limit
 
 HERE = Path(__file__).resolve().parent
 VERSIONS = ("3.11", "3.12", "3.13")
@@ -105,11 +106,23 @@ def test_a_loop_with_communication_steps_longer_than_the_sample_period_runs_and_
 
 def test_bs2_needs_its_measurements_faster_than_every_5_ms(fmu_dir):
     """BS2's valve loop (L4 = L5 = 350 /s behind the spool's 100 rad/s) does not hold with the measurements of every
-    5 ms (with T_s = 5 ms too); it ends with an error that names it, never a hang or a NaN (docs/derivation.md)."""
+    5 ms (with T_s = 5 ms too) (docs/derivation.md).  The loop that does not hold is chaotic, so whether its
+    adaptation reaches a NaN before the end moves with the trajectories' last bits: it ends either with an error
+    that names BS2, or at its end with its tracking lost by the studies' own criterion; never a hang or a NaN."""
     from cosim.participant import CoSimulationError
-    with pytest.raises(CoSimulationError) as err:
-        Scenario("bs2", "step", step_size=5e-3, fmu_dir=fmu_dir, parameters={"BS2": {"T_s": 1e-3}}).run()
-    assert err.value.fmu == "BS2" and err.value.status == 3
+    from hydrostudies import failures
+    from hydrostudies.robustness import reference_period
+    try:
+        rec = Scenario("bs2", "step", step_size=5e-3, fmu_dir=fmu_dir, parameters={"BS2": {"T_s": 1e-3}}).run()
+    except CoSimulationError as err:
+        assert err.fmu == "BS2" and err.status == 3 and "diverged" in str(err)
+        return
+    assert all(np.all(np.isfinite(rec[name])) for name in ("y", "x_v", "i_v"))
+    c = criteria.run_criteria(criteria.Run(rec.time, rec["y_r"] - rec["y"], rec["x_v"], spool_limit(rec)), 0.0)
+    oscillation = failures.oscillation(rec.time, rec["v"], rec["y_r_d1"], failures.Criteria(),
+                                       reference_period({}, "step"))
+    status, _ = failures.judge({"APA": c["APA"], "SAT": c["SAT"], "oscillation": oscillation}, failures.Criteria())
+    assert status == "tracking_lost", (status, c)
 
 
 def test_a_sampled_controller_samples_at_its_own_clock_inside_a_long_step(fmu_dir):

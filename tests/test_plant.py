@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 from fmus.plant import layout
 from hydroservo import core
 from hydroservo.core import CoreError
-from fmus.plant import REALISTIC
+from fmus.plant import REALISTIC, VALVE
 from fmus.plant.equations import Equations, Plant
 from hydroservo.units import BAR
 
@@ -46,6 +46,36 @@ def test_jacobian_matches_central_differences(plant_values, modes):
     for _ in range(100):
         s, i_v = random_state(rng, modes[1]), rng.uniform(-4e-3, 4e-3)
         assert jacobian_error(eq, s, i_v) < 1e-5
+
+
+@pytest.mark.parametrize("modes", layout.VARIANTS)
+def test_the_valve_leads_the_integrators_block_triangular_solve(plant_values, modes):
+    """RODAS decomposes its matrix block by block in the generated order: the leading states' derivatives must
+    not move with any other state (central differences of the right-hand side, in every variant), and they
+    do drive the others (else the order would buy nothing)."""
+    from fmus.plant.generate import solve_order
+    order, n_lead = solve_order()
+    assert order == ("x_v", "v_v", "y", "v", "p_A", "p_B", "z") and n_lead == 2
+    lead = [layout.INDEX[name] for name in order[:n_lead]]
+    rest = [layout.INDEX[name] for name in order[n_lead:]]
+    eq = Equations(plant_values, *modes)
+    rng = np.random.default_rng(5)
+    coupled = 0.0
+    for _ in range(50):
+        s, i_v = random_state(rng, modes[1]), rng.uniform(-4e-3, 4e-3)
+        for j in range(7):
+            d = 1e-4 * max(abs(s[j]), layout.STATE_SCALE[j])
+            sp, sm = s.copy(), s.copy()
+            sp[j] += d
+            sm[j] -= d
+            change = (eq.rhs(sp, i_v) - eq.rhs(sm, i_v)) / (2 * d) * layout.STATE_SCALE[j]
+            if j in rest:
+                assert np.all(change[lead] == 0.0), (layout.STATES[j], change[lead])
+            else:
+                coupled = max(coupled, float(np.max(np.abs(change[rest]) / np.array(layout.STATE_SCALE)[rest])))
+    # the spool drives the chambers, at a rate of 1/s or more in the states' scales (a proportional valve's
+    # opening is the current's, and its states stay still)
+    assert coupled > 1.0 or modes[2] != VALVE.value("second_order")
 
 
 def test_two_chamber_model_reduces_to_load_pressure_model(plant_values):

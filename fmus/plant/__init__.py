@@ -17,7 +17,6 @@ import json
 from pathlib import Path
 
 from hydroservo.parameters import UNCERTAINTY_FACTORS, table_1_si
-from hydroservo.sources import CSRC
 from hydroservo.spec import Enumeration, Exchange, ModelSpec, Variable, enumeration, integer, real
 
 HERE = Path(__file__).resolve().parent
@@ -199,7 +198,7 @@ PLANT = ModelSpec(
         *_PHYSICAL_OUTPUTS[-2:],
         *_state_locals(),
     ),
-    sources=(HERE / "plant.c", CSRC / "src" / "rodas.c", HERE / "plant_equations.c"),
+    sources=(HERE / "plant.c", HERE / "plant_equations.c"),
     stop_time=5.0,
     exchange=_exchange(),
 )

@@ -60,6 +60,39 @@ def plant_structure() -> str:
 
 
 @functools.cache
+def solve_order() -> tuple[tuple[str, ...], int]:
+    """The integrator's order of the states for its LU decomposition, and how many of them lead.
+
+    The leading states are the largest set, short of all, whose derivatives depend on no state outside it in
+    any variant (the valve's: driven by the current alone).  Their rows of the Jacobian vanish outside their
+    own columns, so the iteration matrix in this order is block lower triangular and RODAS decomposes each
+    diagonal block alone (hs_rodas.h).
+
+    Returns
+    -------
+    order : tuple of str
+        The leading states, then the others, each in the states' order.
+    n_lead : int
+    """
+    drives = {name: set() for name in layout.STATES}  # state -> the states its derivative depends on
+    for _, rhs, _ in _variants():
+        for name, row in zip(layout.STATES, model.jacobian(rhs)):
+            drives[name].update(other for other, entry in zip(layout.STATES, row) if entry != 0)
+
+    def closure(name):
+        seen, todo = {name}, [name]
+        while todo:
+            for other in drives[todo.pop()] - seen:
+                seen.add(other)
+                todo.append(other)
+        return seen
+    closed = [c for c in map(closure, layout.STATES) if len(c) < len(layout.STATES)]
+    lead = max(closed, key=len, default=set())
+    order = tuple(n for n in layout.STATES if n in lead) + tuple(n for n in layout.STATES if n not in lead)
+    return order, len(lead)
+
+
+@functools.cache
 def plant_equations() -> tuple[str, str]:
     """``plant_equations.h`` and ``plant_equations.c``.
 
@@ -81,6 +114,12 @@ def plant_equations() -> tuple[str, str]:
          f"    (((friction) * {len(model.HYDRAULICS.items)} + (hydraulics)) * {len(model.VALVE.items)}"
          " + (valve))",
          f"static const double hs_state_scale[HS_N_STATES] = {{{', '.join(c_number(x) for x in layout.STATE_SCALE)}}};",
+         "/* the integrator's order of the states for its LU decomposition: first the states no other state drives",
+         "   (their derivatives depend on themselves and the inputs only, in every variant), then the rest; the",
+         "   iteration matrix is block lower triangular in this order (hs_rodas.h) */",
+         f"enum {{ HS_PLANT_N_LEAD = {solve_order()[1]} }};",
+         "static const int32_t hs_plant_solve_order[HS_N_STATES] = {"
+         + ", ".join(f"HS_S_{name.upper()}" for name in solve_order()[0]) + "};",
          "/* each measured signal: its physical output and the output its sensor reports */",
          f"enum {{ HS_PLANT_N_SENSED = {len(MEASURED_SIGNALS)} }};",
          "static const int hs_plant_sensed[HS_PLANT_N_SENSED][2] = {"

@@ -158,14 +158,23 @@ static int plant_initialize(hs_instance *c)
     return HS_OK;
 }
 
+/* RODAS compiled for the Plant's states and the structure of its Jacobian (plant_equations.h: the valve's
+   states lead), unrolled for them; a function of its own, so that benchmarks/breakdown.py can count it */
+static __attribute__((noinline)) int plant_integrate(hs_rodas *w, double *s, double duration, const double *r,
+                                                     const hs_plant_equations *eq, const double *atol,
+                                                     int64_t budget, const plant_state *p)
+{
+    return hs_rodas_advance(w, s, duration, r, eq->rhs, eq->jacobian, r[HS_PLANT_rtol], atol, budget, outside_domain,
+                            beyond_stroke, p, HS_N_STATES, HS_PLANT_N_LEAD, hs_plant_solve_order);
+}
+
 static int plant_step(hs_instance *c, double t, double h)
 {
     double *r = hs_real(c);
     plant_state *p = (plant_state *)hs_model_state(c);
     const hs_plant_equations *eq = &hs_plant_variants[p->variant];
     const int64_t budget = (int64_t)fmin(WORK_BUDGET_FIXED + WORK_BUDGET_PER_SECOND * h, WORK_BUDGET_MAX);
-    const int status = hs_rodas_advance(&p->rodas, p->s, h, r, eq->rhs, eq->jacobian, r[HS_PLANT_rtol], p->atol,
-                                        budget, outside_domain, beyond_stroke, p);
+    const int status = plant_integrate(&p->rodas, p->s, h, r, eq, p->atol, budget, p);
     eq->outputs(p->s, r);
     sense(r, &p->sensor, h, 0);
     switch (status) {

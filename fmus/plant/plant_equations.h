@@ -11,6 +11,11 @@ enum { HS_PLANT_N_VARIANTS = 12 };
 #define HS_PLANT_VARIANT(friction, hydraulics, valve) \
     (((friction) * 3 + (hydraulics)) * 2 + (valve))
 static const double hs_state_scale[HS_N_STATES] = {0.01, 0.1, 1000000.0, 1000000.0, 0.001, 0.1, 1e-05};
+/* the integrator's order of the states for its LU decomposition: first the states no other state drives
+   (their derivatives depend on themselves and the inputs only, in every variant), then the rest; the
+   iteration matrix is block lower triangular in this order (hs_rodas.h) */
+enum { HS_PLANT_N_LEAD = 2 };
+static const int32_t hs_plant_solve_order[HS_N_STATES] = {HS_S_X_V, HS_S_V_V, HS_S_Y, HS_S_V, HS_S_P_A, HS_S_P_B, HS_S_Z};
 /* each measured signal: its physical output and the output its sensor reports */
 enum { HS_PLANT_N_SENSED = 7 };
 static const int hs_plant_sensed[HS_PLANT_N_SENSED][2] = {{HS_PLANT_y, HS_PLANT_y_m}, {HS_PLANT_v, HS_PLANT_v_m}, {HS_PLANT_p_L, HS_PLANT_p_L_m}, {HS_PLANT_p_A, HS_PLANT_p_A_m}, {HS_PLANT_p_B, HS_PLANT_p_B_m}, {HS_PLANT_x_v, HS_PLANT_x_v_m}, {HS_PLANT_v_v, HS_PLANT_v_v_m}};

@@ -13,8 +13,6 @@
 #include <stdint.h>
 
 #define HS_RODAS_MAX_N 8
-/* the number of states the integrator is compiled for apart, unrolled (the Plant's) */
-#define HS_RODAS_FAST_N 7
 
 enum { HS_RODAS_OK = 0, HS_RODAS_STEP_UNDERFLOW = 1, HS_RODAS_STOPPED = 2, HS_RODAS_WORK_BUDGET = 3 };
 
@@ -35,13 +33,280 @@ typedef struct {
     int32_t n;
     double k[6][HS_RODAS_MAX_N], f[HS_RODAS_MAX_N], y1[HS_RODAS_MAX_N], arg[HS_RODAS_MAX_N];
     double jac[HS_RODAS_MAX_N * HS_RODAS_MAX_N], mat[HS_RODAS_MAX_N * HS_RODAS_MAX_N];
-    int32_t piv[HS_RODAS_MAX_N];
+    double inv_pivot[HS_RODAS_MAX_N];  /* the decomposition's pivots, as reciprocals */
+    int32_t gather[HS_RODAS_MAX_N];    /* the state of each row of the decomposition (its order and exchanges) */
 } hs_rodas;
 
 /* Integrate s (n states) in place over duration with r held; at most budget steps (accepted and
-   rejected).  On a status other than HS_RODAS_OK, s holds the last accepted state. */
-int hs_rodas_advance(hs_rodas *w, double *s, double duration, const double *r, hs_rhs_fn rhs,
-                     hs_jacobian_fn jacobian, double rtol, const double *atol, int64_t budget,
-                     hs_domain_fn domain, hs_accept_fn accept, const void *context);
+   rejected).  On a status other than HS_RODAS_OK, s holds the last accepted state.
+
+   order and n_lead give the Jacobian's structure: the derivatives of states order[0], ..., order[n_lead - 1]
+   depend on no other state (n_lead = 0, order = 0, ..., n - 1: no structure, a dense decomposition).
+
+   The step is written once, here, and compiled by its user for its own n, n_lead and order: given as
+   constants (the Plant's), the decomposition, the solves and the stage sums unroll completely.  Built with
+   HS_PROFILE_PARTS (benchmarks/breakdown.py), the decomposition, the solves and the error norm are kept apart
+   as functions, so that their share can be counted. */
+#include <math.h>
+#include <stddef.h>
+
+/* a loop over the states unrolled (completely for a constant n; the same operations in the same order) */
+#define HS_UNROLL _Pragma("GCC unroll 8")
+
+#ifdef HS_PROFILE_PARTS
+#define HS_RODAS_PART static __attribute__((noinline))
+#else
+#define HS_RODAS_PART static inline __attribute__((always_inline))
+#endif
+
+static const double HS_RODAS_GAMMA = 0.25;
+static const double HS_RODAS_A[6][5] = {
+    {0.0, 0.0, 0.0, 0.0, 0.0},
+    {1.544, 0.0, 0.0, 0.0, 0.0},
+    {0.9466785280815826, 0.2557011698983284, 0.0, 0.0, 0.0},
+    {3.314825187068521, 2.896124015972201, 0.9986419139977817, 0.0, 0.0},
+    {1.221224509226641, 6.019134481288629, 12.53708332932087, -0.687886036105895, 0.0},
+    {1.221224509226641, 6.019134481288629, 12.53708332932087, -0.687886036105895, 1.0},
+};
+static const double HS_RODAS_C[6][5] = {
+    {0.0, 0.0, 0.0, 0.0, 0.0},
+    {-5.6688, 0.0, 0.0, 0.0, 0.0},
+    {-2.430093356833875, -0.2063599157091915, 0.0, 0.0, 0.0},
+    {-0.1073529058151375, -9.594562251023355, -20.47028614809616, 0.0, 0.0},
+    {7.496443313967647, -10.24680431464352, -33.99990352819905, 11.7089089320616, 0.0},
+    {8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136, -6.058818238834054},
+};
+
+/* The step-size factor after a step of error norm enorm (finite, > 0): 0.9 enorm^(-1/4) within [0.2, 6], the
+   fourth root as two square roots (a tenth of pow's instructions; the factor is a heuristic, its last bits
+   matter to no accuracy). */
+static inline double hs_rodas_growth(double enorm)
+{
+    const double fac = 0.9 / sqrt(sqrt(enorm));
+    return fac < 0.2 ? 0.2 : (fac > 6.0 ? 6.0 : fac);
+}
+
+/* The iteration matrix M = I/(h gamma) - J in the solve's order, M'[p][q] = M[order[p]][order[q]], decomposed
+   in w->mat; 0 if singular.
+
+   In that order M' is block lower triangular, [[M_LL, 0], [M_RL, M_RR]], M_LL of the n_lead leading states
+   (their derivatives depend on no other state).  Each diagonal block is decomposed with partial pivoting
+   within it; M_RL is kept, its rows exchanged with M_RR's, for the solves.  M is singular exactly when a
+   block is, so nothing is lost by pivoting within blocks.  What is gained: no work on M_LR's zeros, and the
+   leading block's structure kept (a pivot from the chambers' rows, larger by their units alone, would fill it).
+   Each block's pivots are kept as reciprocals, and the rows' exchanges composed with the order into one
+   gather for the solves. */
+HS_RODAS_PART int hs_rodas_lu_factor(hs_rodas *w, const int n, const int n_lead, const int32_t *order)
+{
+    double *a = w->mat;
+    int32_t row[HS_RODAS_MAX_N];
+    HS_UNROLL
+    for (int p = 0; p < n; p++) row[p] = p;
+    HS_UNROLL
+    for (int k = 0; k < n; k++) {
+        const int hi = k < n_lead ? n_lead : n;  /* the end of k's block */
+        int m = k;
+        double big = fabs(a[k * n + k]);
+        HS_UNROLL
+        for (int i = k + 1; i < hi; i++) {
+            if (fabs(a[i * n + k]) > big) {
+                big = fabs(a[i * n + k]);
+                m = i;
+            }
+        }
+        if (big == 0.0) return 0;
+        if (m != k) {
+            /* the whole rows within [0, hi): the leading block's rows vanish beyond it, the others carry M_RL */
+            HS_UNROLL
+            for (int j = 0; j < hi; j++) {
+                const double t = a[k * n + j];
+                a[k * n + j] = a[m * n + j];
+                a[m * n + j] = t;
+            }
+            const int32_t t = row[k];
+            row[k] = row[m];
+            row[m] = t;
+        }
+        const double inv = 1.0 / a[k * n + k];
+        w->inv_pivot[k] = inv;
+        HS_UNROLL
+        for (int i = k + 1; i < hi; i++) {
+            const double f = a[i * n + k] * inv;
+            a[i * n + k] = f;
+            if (f != 0.0)
+                HS_UNROLL
+                for (int j = k + 1; j < hi; j++) a[i * n + j] -= f * a[k * n + j];
+        }
+    }
+    HS_UNROLL
+    for (int p = 0; p < n; p++) w->gather[p] = order[row[p]];
+    return 1;
+}
+
+/* b = M^-1 b, b in the states' order: gathered into the solve's order with the rows' exchanges, the leading
+   block solved, its coupling M_RL x_L taken from the rest, the rest solved, scattered back by the order */
+HS_RODAS_PART void hs_rodas_lu_solve(const hs_rodas *w, double *b, const int n, const int n_lead,
+                                     const int32_t *order)
+{
+    const double *lu = w->mat;
+    double x[HS_RODAS_MAX_N];
+    HS_UNROLL
+    for (int p = 0; p < n; p++) x[p] = b[w->gather[p]];
+    /* the leading block: forward with L's unit diagonal, back with U */
+    HS_UNROLL
+    for (int i = 0; i < n_lead; i++) {
+        double acc = x[i];
+        HS_UNROLL
+        for (int j = 0; j < i; j++) acc -= lu[i * n + j] * x[j];
+        x[i] = acc;
+    }
+    HS_UNROLL
+    for (int i = n_lead - 1; i >= 0; i--) {
+        double acc = x[i];
+        HS_UNROLL
+        for (int j = i + 1; j < n_lead; j++) acc -= lu[i * n + j] * x[j];
+        x[i] = acc * w->inv_pivot[i];
+    }
+    /* the rest: forward, the columns before n_lead holding M_RL (the coupling to the solved x_L), then back */
+    HS_UNROLL
+    for (int i = n_lead; i < n; i++) {
+        double acc = x[i];
+        HS_UNROLL
+        for (int j = 0; j < i; j++) acc -= lu[i * n + j] * x[j];
+        x[i] = acc;
+    }
+    HS_UNROLL
+    for (int i = n - 1; i >= n_lead; i--) {
+        double acc = x[i];
+        HS_UNROLL
+        for (int j = i + 1; j < n; j++) acc -= lu[i * n + j] * x[j];
+        x[i] = acc * w->inv_pivot[i];
+    }
+    HS_UNROLL
+    for (int p = 0; p < n; p++) b[order[p]] = x[p];
+}
+
+HS_RODAS_PART double hs_rodas_error_norm(const double *e, const double *s_old, const double *s_new, double rtol,
+                                        const double *atol, int n, int32_t *worst)
+{
+    double acc = 0.0, largest = -1.0;
+    HS_UNROLL
+    for (int j = 0; j < n; j++) {
+        const double a = fabs(s_old[j]), b = fabs(s_new[j]);  /* both finite here: fmax without its call */
+        const double w = atol[j] + rtol * (a > b ? a : b);
+        const double q = (e[j] / w) * (e[j] / w);
+        acc += q;
+        if (q > largest) {
+            largest = q;
+            *worst = j;
+        }
+    }
+    return sqrt(acc / n);
+}
+
+static inline __attribute__((always_inline)) int hs_rodas_advance(
+    hs_rodas *w, double *s, double duration, const double *r, hs_rhs_fn rhs, hs_jacobian_fn jacobian, double rtol,
+    const double *atol, int64_t budget, hs_domain_fn domain, hs_accept_fn accept, const void *context, const int n,
+    const int n_lead, const int32_t *order)
+{
+    double t = 0.0;
+    double h = w->h;
+    int jac_current = 0;
+    int64_t work = 0;
+    /* the step-size proposal of an earlier call: finite and positive, or started anew */
+    if (!(isfinite(h) && h > 0.0)) h = fmin(duration, 1e-4);
+    while (duration - t > 1e-12 * duration) {
+        /* error control failing: the step needed is below 1e-14 s while more than that remains to go (a short
+           step that ends the interval is not a failure, whatever its size) */
+        if (h < 1e-14 && duration - t > h) {
+            w->h = h;
+            return HS_RODAS_STEP_UNDERFLOW;
+        }
+        if (++work > budget) {
+            w->h = h;
+            return HS_RODAS_WORK_BUDGET;
+        }
+        double hs = h;
+        if (t + hs > duration || duration - (t + hs) < 1e-3 * hs) hs = duration - t;
+        if (!jac_current) {
+            jacobian(s, r, w->jac);
+            jac_current = 1;
+        }
+        const double inv_hg = 1.0 / (hs * HS_RODAS_GAMMA);
+        HS_UNROLL
+        for (int i = 0; i < n; i++) {
+            HS_UNROLL
+            for (int j = 0; j < n; j++) w->mat[i * n + j] = -w->jac[order[i] * n + order[j]];
+            w->mat[i * n + i] += inv_hg;
+        }
+        if (!hs_rodas_lu_factor(w, n, n_lead, order)) {
+            h = 0.25 * hs;
+            w->rejected += 1;
+            continue;
+        }
+        const double inv_h = 1.0 / hs;
+        for (int st = 0; st < 6; st++) {
+            HS_UNROLL
+            for (int i = 0; i < n; i++) {
+                double acc = s[i];
+                HS_UNROLL
+                for (int j = 0; j < st; j++) acc += HS_RODAS_A[st][j] * w->k[j][i];
+                w->arg[i] = acc;
+            }
+            rhs(w->arg, r, w->f);
+            double c[5] = {0.0};  /* HS_RODAS_C[st][j] / hs, as (HS_RODAS_C[st][j] * inv_h) * k was computed before: the same bits */
+            HS_UNROLL
+            for (int j = 0; j < st; j++) c[j] = HS_RODAS_C[st][j] * inv_h;
+            HS_UNROLL
+            for (int i = 0; i < n; i++) {
+                double acc = w->f[i];
+                HS_UNROLL
+                for (int j = 0; j < st; j++) acc += c[j] * w->k[j][i];
+                w->k[st][i] = acc;
+            }
+            hs_rodas_lu_solve(w, w->k[st], n, n_lead, order);
+        }
+        int finite = 1;
+        int32_t worst = 0;
+        HS_UNROLL
+        for (int i = 0; i < n; i++) {
+            w->y1[i] = w->arg[i] + w->k[5][i];
+            if (finite && !isfinite(w->y1[i])) {
+                finite = 0;
+                worst = i;
+            }
+        }
+        if (finite && domain != NULL) {
+            const int outside = domain(w->y1, context);
+            if (outside) {
+                finite = 0;
+                worst = outside - 1;
+            }
+        }
+        const double enorm = finite ? hs_rodas_error_norm(w->k[5], s, w->y1, rtol, atol, n, &worst) : HUGE_VAL;
+        if (enorm <= 1.0) {
+            t += hs;
+            HS_UNROLL
+            for (int i = 0; i < n; i++) s[i] = w->y1[i];
+            w->accepted += 1;
+            jac_current = 0;
+            if (accept != NULL && accept(s, context)) {
+                w->h = h;
+                return HS_RODAS_STOPPED;
+            }
+            const double fac = enorm == 0.0 ? 6.0 : hs_rodas_growth(enorm);
+            /* a step shortened to land on the end of the interval keeps the longer proposal, unless even the
+               short step was too coarse; a step below 1e-12 s (a tiny communication step, or the rounding a host
+               leaves) leaves the proposal as it was, so that the next step does not start below the underflow */
+            h = hs < h ? (hs < 1e-12 && fac >= 1.0 ? h : fmin(h, hs * fac)) : hs * fac;
+        } else {
+            w->rejected += 1;
+            w->worst = worst;
+            h = hs * (!finite ? 0.2 : hs_rodas_growth(enorm));
+        }
+    }
+    w->h = h;
+    return HS_RODAS_OK;
+}
 
 #endif
