@@ -112,7 +112,8 @@ def inclusive(profile: Path) -> dict:
         # the function list only (its lines name their object; the annotated sources' call lines do not)
         if not m or not m.group(3) or ":" not in m.group(2) or re.search(r"\(\S+x\)$", m.group(2)):
             continue
-        name = m.group(2).rsplit(":", 1)[1].strip()
+        # a function's clones and split parts (GCC's .isra.0, .constprop.0, .part.0, .cold) count as the function
+        name = re.sub(r"\.(isra|constprop|part|cold)(\.\d+)*$", "", m.group(2).rsplit(":", 1)[1].strip())
         key = (name, Path(m.group(3) or "").name)
         out[key] = out.get(key, 0) + int(m.group(1).replace(",", ""))
     return out

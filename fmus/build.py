@@ -180,8 +180,10 @@ def native_digest(spec: ModelSpec, variant: Variant = RELEASE) -> str:
                           " ".join(NATIVE_FLAGS + variant.flags), "native")
 
 
-def build_native(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE) -> Path:
-    """The native FMU of ``spec`` in ``out``.
+def build_native(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE,
+                 objects: Path | None = None) -> Path:
+    """The native FMU of ``spec`` in ``out`` (``objects``: the build's compiled objects, shared between models and
+    sets: :func:`hydroservo.sources.compile_library`).
 
     Returns
     -------
@@ -194,7 +196,7 @@ def build_native(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELE
     for p in _platforms(variant):
         binaries[p.name] = sources.compile_library(folder / "sources", c_files,
                                                    folder / "binaries" / p.name / f"{spec.name}{p.suffix}", p,
-                                                   NATIVE_FLAGS + _platform_flags(p, variant))
+                                                   NATIVE_FLAGS + _platform_flags(p, variant), objects)
     entries = {"modelDescription.xml": description, "documentation/index.html": documentation_page(spec, "native")}
     entries.update({f"binaries/{p}/{path.name}": path.read_bytes() for p, path in binaries.items()})
     entries.update({f"sources/{name}": sources.file_bytes(content) for name, content in files.items()})
@@ -250,7 +252,8 @@ def fmi3_digest(spec: ModelSpec, variant: Variant = RELEASE, scheduled: bool = F
                           " ".join(NATIVE_FLAGS + variant.flags), kind)
 
 
-def build_fmi3(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE, scheduled: bool = False) -> Path:
+def build_fmi3(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE, scheduled: bool = False,
+               objects: Path | None = None) -> Path:
     """The FMI 3.0 co-simulation FMU of ``spec`` in ``out`` (binaries x86_64-linux and x86_64-windows); with
     ``scheduled``, the Scheduled Execution FMU of a sampled model instead (the same binary).
 
@@ -266,7 +269,7 @@ def build_fmi3(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEAS
     for p in _platforms(variant):
         binary = sources.compile_library(folder / "sources", c_files,
                                          folder / "binaries" / p.name / f"{spec.name}{p.suffix}", p,
-                                         NATIVE_FLAGS + _platform_flags(p, variant))
+                                         NATIVE_FLAGS + _platform_flags(p, variant), objects)
         entries[f"binaries/{FMI3_PLATFORMS[p.name]}/{binary.name}"] = binary.read_bytes()
     entries.update({f"sources/{name}": sources.file_bytes(content) for name, content in files.items()})
     return write_zip(out / f"{spec.name}.fmu", entries)
@@ -303,7 +306,8 @@ def python_digest(spec: ModelSpec, variant: Variant = RELEASE) -> str:
     return python_bundle(spec, variant)[2]
 
 
-def build_python(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE) -> Path:
+def build_python(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE,
+                 objects: Path | None = None) -> Path:
     """The pythonfmu FMU of ``spec`` in ``out``.
 
     Returns
@@ -319,7 +323,7 @@ def build_python(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELE
     for p in _platforms(variant):
         library = "hscore.dll" if p.name == "win64" else "libhscore.so"
         sources.compile_library(work / "python-sources" / spec.name, c_files, bundle / p.name / library, p,
-                                _platform_flags(p, variant))
+                                _platform_flags(p, variant), objects)
     (bundle / "__init__.py").write_text(f'"""The code the {spec.name} FMU runs (build {build})."""\n')
     shutil.copyfile(PYTHON_GLUE, bundle / "slave.py")
     shutil.copyfile(BINDING, bundle / "core.py")
@@ -411,14 +415,15 @@ def validate(fmu: Path) -> None:
 
 # -- both sets, incrementally --------------------------------------------------------------------
 
-def build_clocked(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE) -> Path:
+def build_clocked(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE,
+                  objects: Path | None = None) -> Path:
     """The FMI 3.0 Scheduled Execution FMU of the sampled model ``spec``: its sample clock drives it.
 
     Returns
     -------
     pathlib.Path
     """
-    return build_fmi3(spec, out, work, variant, scheduled=True)
+    return build_fmi3(spec, out, work, variant, scheduled=True, objects=objects)
 
 
 def clocked_digest(spec: ModelSpec, variant: Variant = RELEASE) -> str:
@@ -478,7 +483,7 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
 
         def one(job):
             kind, spec = job
-            return BUILDERS[kind][0](spec, folders[kind], work / kind, variant)
+            return BUILDERS[kind][0](spec, folders[kind], work / kind, variant, objects=work / "objects")
         # the compilers run in parallel: a thread waits for each
         with ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 1)) as pool:
             fmus = list(pool.map(one, stale))

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 import re
 import shutil
 import subprocess
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -212,8 +214,16 @@ def write_sources(folder: Path, files: dict) -> list[str]:
 
 
 def compile_library(sources: Path, c_files: list[str], output: Path, platform: Platform,
-                    flags: tuple[str, ...] = ()) -> Path:
+                    flags: tuple[str, ...] = (), objects: Path | None = None) -> Path:
     """Compile ``c_files`` of the folder ``sources`` into the shared library ``output``.
+
+    Parameters
+    ----------
+    objects : pathlib.Path, optional
+        A folder of compiled objects to take each file's object from, and to put it in, named by what makes
+        it: the compiler, the flags, and the bytes of the file and of every header of the folder it includes
+        (:func:`object_key`).  One build of many models and sets compiles the shared files (the component
+        layer, the FMI glue) once per platform so.  Without it the files are compiled and linked in one call.
 
     Returns
     -------
@@ -221,12 +231,51 @@ def compile_library(sources: Path, c_files: list[str], output: Path, platform: P
     """
     output.parent.mkdir(parents=True, exist_ok=True)
     # compiled in the sources' folder under their bare names: no path of this machine enters the binary
-    command = [platform.compiler, *FLAGS, *VISIBILITY, *platform.flags, *flags, "-shared", "-I.", *c_files,
-               "-o", str(Path(output).resolve()), *platform.libraries]
-    result = subprocess.run(command, capture_output=True, text=True, cwd=sources)
+    head = [platform.compiler, *FLAGS, *VISIBILITY, *platform.flags, *flags]
+    if objects is None:
+        _run(head + ["-shared", "-I.", *c_files, "-o", str(Path(output).resolve()), *platform.libraries], sources,
+             output, platform)
+        return output
+    objects.mkdir(parents=True, exist_ok=True)
+    compiled = []
+    for c_file in c_files:
+        obj = objects / f"{object_key(sources, c_file, head)}.o"
+        if not obj.is_file():
+            part = objects / f"{obj.stem}.{os.getpid()}.{threading.get_ident()}.part"
+            _run(head + ["-I.", "-c", c_file, "-o", str(part.resolve())], sources, output, platform)
+            os.replace(part, obj)  # whole or absent, whoever compiles the same object beside
+        compiled.append(str(obj.resolve()))
+    _run(head + ["-shared", *compiled, "-o", str(Path(output).resolve()), *platform.libraries], sources, output,
+         platform)
+    return output
+
+
+def object_key(sources: Path, c_file: str, command: list[str]) -> str:
+    """What an object compiled from ``c_file`` of the folder ``sources`` by ``command`` is made of, as a digest:
+    the command, and the bytes of the file and of each header of the folder it includes, transitively (system
+    headers come with the compiler, whose version the command's name stands for within one build).
+
+    Returns
+    -------
+    str
+    """
+    digest = hashlib.sha256("\0".join(command).encode())
+    seen, todo = set(), [c_file]
+    while todo:
+        name = todo.pop()
+        if name in seen or not (sources / name).is_file():
+            continue
+        seen.add(name)
+        data = (sources / name).read_bytes()
+        digest.update(f"\0{name}\0{len(data)}\0".encode() + data)
+        todo.extend(_includes(data.decode("utf-8", "replace")))
+    return digest.hexdigest()[:32]
+
+
+def _run(command: list[str], cwd: Path, output: Path, platform: Platform) -> None:
+    result = subprocess.run(command, capture_output=True, text=True, cwd=cwd)
     if result.returncode != 0:
         raise RuntimeError(f"compiling {output.name} for {platform.name} failed:\n{result.stderr}")
-    return output
 
 
 @functools.cache

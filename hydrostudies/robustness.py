@@ -771,8 +771,10 @@ def _short(value) -> str:
 def study(spec: Spec, out: Path, samples: int, seed: int = 0, engine: str = "core", fmu_dir: Path = DEFAULT_FMU_DIR,
           scheduler: str | None = None, workers: int | None = None, resume: bool = False, t_end: float = T_END,
           batch: int = BATCH, progress=None, controllers=(), design: str = "lhs", references=None,
-          parameters: dict | None = None) -> dict:
-    """Run the study, write samples.csv, summary.json and report.md into ``out``.
+          parameters: dict | None = None, figures: bool = True) -> dict:
+    """Run the study, write samples.csv, summary.json and report.md into ``out`` (with its figures in
+    ``out/figures`` unless ``figures`` is false: some 2 s of matplotlib, which the tests of rows and
+    tables skip).
 
     Returns
     -------
@@ -810,7 +812,7 @@ def study(spec: Spec, out: Path, samples: int, seed: int = 0, engine: str = "cor
     summary["wall_time"] = time.perf_counter() - wall
     summary["resumed_samples"] = len(done)
     (Path(out) / "summary.json").write_text(json.dumps(_clean(summary), indent=2, allow_nan=False))
-    report(s, rows, summary, Path(out))
+    report(s, rows, summary, Path(out), draw=figures)
     return summary
 
 

@@ -259,14 +259,14 @@ def first_screen(study, summary: dict) -> list[str]:
     return lines
 
 
-def report(study, rows: list[dict], summary: dict, out: Path) -> Path:
-    """report.md of the study, with its figures in ``out/figures``.
+def report(study, rows: list[dict], summary: dict, out: Path, draw: bool = True) -> Path:
+    """report.md of the study, with its figures in ``out/figures`` (``draw=False``: the tables alone).
 
     Returns
     -------
     pathlib.Path
     """
-    paths = figures(study, rows, summary, out / "figures")
+    paths = figures(study, rows, summary, out / "figures") if draw else []
     controllers, refs = list(study.controllers), list(study.references)
     label = lambda r: REFERENCE_LABELS.get(r, r)  # noqa: E731
     design = (f"a Latin hypercube (seed {study.seed})" if study.design == "lhs" else
@@ -374,9 +374,10 @@ def report(study, rows: list[dict], summary: dict, out: Path) -> Path:
             what = f"ok; APA {_mm(worst['APA'])} mm, MPA {_mm(worst['MPA'])} mm"
         lines += [f"* {CONTROLLERS[c].label}, sample {worst['sample']}, {label(worst['reference'])}: {what}", "",
                   "  ```sh", f"  {worst['command']}", "  ```", ""]
-    lines += ["## Figures", ""]
-    lines += [f"![{p.stem}](figures/{p.name})" for p in paths]
-    lines.append("")
+    if paths:
+        lines += ["## Figures", ""]
+        lines += [f"![{p.stem}](figures/{p.name})" for p in paths]
+        lines.append("")
     path = out / "report.md"
     path.write_text("\n".join(lines))
     return path

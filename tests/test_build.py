@@ -1,6 +1,7 @@
 """Builds per model and by content: what a model's FMUs are made from decides, not where the checkout lives.
 
-The same sources give byte-identical FMUs (both sets) wherever they are built; a change in one
+The same sources give byte-identical FMUs (both sets) wherever they are built, and a build compiles an object
+shared between models once; a change in one
 controller's C file changes that controller's digests only; a checkout moved elsewhere has the same
 digests, so nothing is rebuilt.
 """
@@ -38,6 +39,33 @@ def test_the_same_sources_give_byte_identical_fmus_wherever_they_are_built(tmp_p
         with zipfile.ZipFile(a) as zf:
             assert {i.date_time for i in zf.infolist()} == {fmu_build.ZIP_TIME}
             assert [i.filename for i in zf.infolist()] == sorted(i.filename for i in zf.infolist())
+
+
+def test_a_build_takes_each_shared_object_from_its_store_and_the_library_is_the_same(tmp_path):
+    """The objects a build shares between models and sets (the component layer, the glue) are named by what makes
+    them: a library linked from the store is the library compiled in one call, to the byte; an object is
+    compiled once; a change in a header a file includes renames its object, a header it does not include
+    does not."""
+    from hydroservo import sources
+    spec = CONTROLLERS["pi"].spec
+    c_files = sources.write_sources(tmp_path / "src", sources.model_sources([spec]))
+    linux = sources.PLATFORMS["linux64"]
+    one_call = sources.compile_library(tmp_path / "src", c_files, tmp_path / "one" / "libpi.so", linux)
+    store = tmp_path / "objects"
+    stored = sources.compile_library(tmp_path / "src", c_files, tmp_path / "two" / "libpi.so", linux, objects=store)
+    assert stored.read_bytes() == one_call.read_bytes()
+    made = {p.name: p.stat().st_mtime_ns for p in store.iterdir()}
+    assert sorted(p.suffix for p in store.iterdir()) == [".o"] * len(c_files)  # nothing half-written left
+    again = sources.compile_library(tmp_path / "src", c_files, tmp_path / "three" / "libpi.so", linux, objects=store)
+    assert again.read_bytes() == one_call.read_bytes()
+    assert {p.name: p.stat().st_mtime_ns for p in store.iterdir()} == made  # every object taken, none compiled
+    head = [linux.compiler, "-O2"]
+    key = sources.object_key(tmp_path / "src", "component.c", head)
+    assert sources.object_key(tmp_path / "src", "component.c", head + ["-DX"]) != key
+    (tmp_path / "src" / "pi_vars.h").write_text((tmp_path / "src" / "pi_vars.h").read_text() + "\n")
+    assert sources.object_key(tmp_path / "src", "component.c", head) == key  # not one of component.c's headers
+    (tmp_path / "src" / "hs_component.h").write_text((tmp_path / "src" / "hs_component.h").read_text() + "\n")
+    assert sources.object_key(tmp_path / "src", "component.c", head) != key
 
 
 def test_a_pythonfmu_bundle_is_named_by_its_contents(tmp_path):

@@ -113,7 +113,7 @@ def test_bad_command_lines_get_one_line_naming_the_option(tmp_path, capsys, monk
 
 
 def test_rows_are_the_same_to_the_bit_serially_on_two_workers_and_in_any_batch(tmp_path):
-    kwargs = dict(spec=Spec.read(None), samples=7, seed=3, t_end=SHORT)
+    kwargs = dict(spec=Spec.read(None), samples=7, seed=3, t_end=SHORT, figures=False)
     study(out=tmp_path / "serial", scheduler="none", batch=3, **kwargs)
     study(out=tmp_path / "dask", workers=2, batch=2, **kwargs)
     study(out=tmp_path / "one", scheduler="none", batch=1, **kwargs)
@@ -123,10 +123,13 @@ def test_rows_are_the_same_to_the_bit_serially_on_two_workers_and_in_any_batch(t
     assert len(rows) == 7 * len(CONTROLLERS) * 2 and len({r["entire_MPA"] for r in rows}) == len(rows)
     assert all(r["steady_MPA"] == "nan" for r in rows)  # 2 s runs: no steady window
     assert {r["status"] for r in rows} <= set(failures.STATUSES)
+    # figures=False: the tables alone (the report's figures are drawn by default, and checked below)
+    assert not (tmp_path / "serial" / "figures").exists()
+    assert "## Figures" not in (tmp_path / "serial" / "report.md").read_text()
 
 
 def test_the_fmu_engine_gives_the_core_engines_rows_resetting_its_fmus_between_plants(native_dir, fmu_dir, tmp_path):
-    kwargs = dict(spec=Spec.read(None), samples=3, seed=1, t_end=SHORT, scheduler="none")
+    kwargs = dict(spec=Spec.read(None), samples=3, seed=1, t_end=SHORT, scheduler="none", figures=False)
     study(out=tmp_path / "core", **kwargs)
     study(out=tmp_path / "native", engine="fmu", fmu_dir=native_dir, **kwargs)
     study(out=tmp_path / "python", engine="fmu", fmu_dir=fmu_dir, controllers=("bs2",), **kwargs)
@@ -172,7 +175,8 @@ def test_failures_count_in_every_statistic_and_the_first_screen_says_so(tmp_path
 def test_the_worst_case_command_reproduces_the_worst_run_and_prints_its_apa_and_mpa(tmp_path, monkeypatch, capsys):
     spec = Spec.from_dict({"parameters": {"M": {"low": 0.8, "high": 1.2}, "omega_v": {"low": 0.8, "high": 1.2}},
                            "sensors": {"on": 0.5}, "reference": {"amplitude": {"low": 0.8, "high": 1.2}}})
-    summary = study(spec, tmp_path / "study", samples=5, seed=2, t_end=3.0, scheduler="none", controllers=("bs1",))
+    summary = study(spec, tmp_path / "study", samples=5, seed=2, t_end=3.0, scheduler="none", controllers=("bs1",),
+                    figures=False)
     worst = summary["worst"]["bs1"]
     assert worst["command"].startswith("cosim run --controller bs1 --reference")
     row = next(r for r in _rows(tmp_path / "study") if int(r["sample"]) == worst["sample"]
@@ -205,7 +209,7 @@ def _corrupt(path: Path) -> None:
 
 def test_resume_checks_every_row_and_reruns_the_torn_and_foreign_ones(tmp_path):
     spec = Spec.read(None)
-    whole = study(spec, tmp_path / "whole", samples=6, seed=4, t_end=SHORT, scheduler="none", batch=2)
+    whole = study(spec, tmp_path / "whole", samples=6, seed=4, t_end=SHORT, scheduler="none", batch=2, figures=False)
 
     def interrupt(done, total):
         if done >= 4:
@@ -220,7 +224,8 @@ def test_resume_checks_every_row_and_reruns_the_torn_and_foreign_ones(tmp_path):
         study(spec, tmp_path / "cut", samples=6, seed=4, t_end=SHORT, scheduler="none")
     with pytest.raises(StudyError, match="holds a different study .seed: 4 there, 5 here"):
         study(spec, tmp_path / "cut", samples=6, seed=5, t_end=SHORT, scheduler="none", resume=True)
-    resumed = study(spec, tmp_path / "cut", samples=6, seed=4, t_end=SHORT, scheduler="none", resume=True)
+    resumed = study(spec, tmp_path / "cut", samples=6, seed=4, t_end=SHORT, scheduler="none", resume=True,
+                    figures=False)
     assert resumed["resumed_samples"] == 3  # sample 0 lost its rows: it is run again
     assert (tmp_path / "cut" / "samples.csv").read_bytes() == (tmp_path / "whole" / "samples.csv").read_bytes()
     assert json.dumps(resumed["controllers"]) == json.dumps(whole["controllers"])  # NaN != NaN: compare text
@@ -296,7 +301,9 @@ def test_a_sobol_study_runs_on_a_real_dask_scheduler_and_worker_processes(tmp_pa
             break
         except OSError:
             time.sleep(0.1)
-    workers = [subprocess.Popen([str(dask), "worker", address, "--nthreads", "1", "--no-dashboard",
+    # workers without a nanny: one process each, killed at the end (a graceful close of nanny, worker and
+    # scheduler takes some 8 s, and is not what this test is about)
+    workers = [subprocess.Popen([str(dask), "worker", address, "--nthreads", "1", "--no-dashboard", "--no-nanny",
                                  "--name", f"w{k}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                 cwd=tmp_path) for k in range(2)]
     try:
@@ -304,10 +311,10 @@ def test_a_sobol_study_runs_on_a_real_dask_scheduler_and_worker_processes(tmp_pa
         status = cli.main(["robustness", "--scheduler", address, "--samples", "2", "--seed", "9", "--t-end", "0.5",
                            "--design", "sobol", "--out", str(tmp_path / "cluster"), "--batch", "4"])
         assert status == 0
-        summary = study(out=tmp_path / "serial", scheduler="none", **kwargs)
+        summary = study(out=tmp_path / "serial", scheduler="none", figures=False, **kwargs)
     finally:
         for p in (*workers, scheduler):
-            p.terminate()
+            p.kill()
         for p in (*workers, scheduler):
             p.wait(timeout=30)
     assert plants("sobol", 2, kwargs["spec"]) == 1 + 2 * (FACTORS + 2) == summary["plants"]
@@ -333,9 +340,9 @@ def test_a_study_survives_a_worker_killed_in_the_middle(tmp_path):
                 killed.append(pids[0])
 
         summary = study(spec, tmp_path / "cluster", samples=12, seed=7, t_end=SHORT,
-                        scheduler=cluster.scheduler_address, batch=1, progress=kill_one)
+                        scheduler=cluster.scheduler_address, batch=1, progress=kill_one, figures=False)
     finally:
         cluster.close()
     assert killed and summary["runs"] == 12 * 2 * len(CONTROLLERS)
-    study(spec, tmp_path / "serial", samples=12, seed=7, t_end=SHORT, scheduler="none")
+    study(spec, tmp_path / "serial", samples=12, seed=7, t_end=SHORT, scheduler="none", figures=False)
     assert (tmp_path / "cluster" / "samples.csv").read_bytes() == (tmp_path / "serial" / "samples.csv").read_bytes()

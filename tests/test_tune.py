@@ -119,7 +119,7 @@ def test_parameter_files_are_applied_and_checked_by_every_command(tmp_path, caps
 def test_a_robustness_study_runs_the_controllers_of_a_parameter_file(tmp_path):
     from hydrostudies.robustness import Spec, study
     spec = Spec.from_dict({"parameters": {"M": {"low": 0.9, "high": 1.1}}})
-    kwargs = dict(samples=2, seed=1, t_end=SHORT, scheduler="none", controllers=("pi",))
+    kwargs = dict(samples=2, seed=1, t_end=SHORT, scheduler="none", controllers=("pi",), figures=False)
     plain = study(spec, tmp_path / "plain", **kwargs)
     tuned = study(spec, tmp_path / "tuned", parameters={"PI": {"K_p": 0.2, "K_i": 0.5}}, **kwargs)
     assert plain["controllers"]["pi"]["step"]["windows"]["entire"]["MPA"]["median"] != \
