@@ -246,12 +246,19 @@ static inline __attribute__((always_inline)) int hs_rodas_advance(
         }
         const double inv_h = 1.0 / hs;
         for (int st = 0; st < 6; st++) {
-            HS_UNROLL
-            for (int i = 0; i < n; i++) {
-                double acc = s[i];
+            if (st == 5) {
+                /* the last stage's a_6j are the fifth's and a_65 = 1: its argument is the fifth's, summed in the
+                   same order, plus k5 (1.0 * k5 is k5), so this is that sum to the bit, four terms shorter */
                 HS_UNROLL
-                for (int j = 0; j < st; j++) acc += HS_RODAS_A[st][j] * w->k[j][i];
-                w->arg[i] = acc;
+                for (int i = 0; i < n; i++) w->arg[i] += w->k[4][i];
+            } else {
+                HS_UNROLL
+                for (int i = 0; i < n; i++) {
+                    double acc = s[i];
+                    HS_UNROLL
+                    for (int j = 0; j < st; j++) acc += HS_RODAS_A[st][j] * w->k[j][i];
+                    w->arg[i] = acc;
+                }
             }
             rhs(w->arg, r, w->f);
             double c[5] = {0.0};  /* HS_RODAS_C[st][j] / hs, as (HS_RODAS_C[st][j] * inv_h) * k was computed before: the same bits */
