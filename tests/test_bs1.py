@@ -84,9 +84,10 @@ def test_lyapunov_identity_holds_at_300_random_points():
 def test_a_flipped_sign_breaks_the_identity():
     rng = random.Random(12)
     points = []
+    fns = laws.load(_source(), "bs1_law")
     while len(points) < 20:
         p = random_point(rng)
-        if identity_residual(laws.load(_source(), "bs1_law"), *p) is not None:
+        if identity_residual(fns, *p) is not None:
             points.append(p)
     mutants = [m for m in lyapunov.mutants(_source()) if not any(f"z{k}" in m[0] for k in range(1, 4))]
     assert len(mutants) >= 6  # v, four theta_hat rates, lambda_hat rate

@@ -49,6 +49,11 @@ def random_point(rng: random.Random):
     return state, gains, plant
 
 
+def _defined(state, plant) -> bool:
+    """Where the identity is checked: f's radicand at least 5 % of p on either branch of f."""
+    return not plant["p"] - plant["m_over_a"] * abs(state["x3"]) < 0.05 * plant["p"]
+
+
 def identity_residual(fns, state, gains, plant):
     constants_fn, law, branch = fns
     consts = constants_fn(*(gains[f"L{k}"] for k in range(1, 6)), *(gains[f"Gamma{j}"] for j in range(1, 7)),
@@ -61,7 +66,7 @@ def identity_residual(fns, state, gains, plant):
     def f_of(st):
         return mp.sqrt(plant["p"] - smooth_of(st) * plant["m_over_a"] * st["x3"])
 
-    if plant["p"] - plant["m_over_a"] * abs(state["x3"]) < 0.05 * plant["p"]:
+    if not _defined(state, plant):
         return None
     run = lambda st: law(*(st[k] for k in VARS), f_of(st), smooth_of(st), *consts)  # noqa: E731
     return lyapunov.valve_design_residual(run, state, gains, plant["theta"], plant["b"], f_of(state), delta=state["delta"],
@@ -69,12 +74,12 @@ def identity_residual(fns, state, gains, plant):
 
 
 def _points(n, seed):
-    fns = laws.load(_source(), "bs2of_law")
+    """The first n random points where the identity is checked (each residual is computed once, by the test)."""
     rng = random.Random(seed)
     chosen = []
     while len(chosen) < n:
         p = random_point(rng)
-        if identity_residual(fns, *p) is not None:
+        if _defined(p[0], p[2]):
             chosen.append(p)
     return chosen
 
