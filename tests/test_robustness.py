@@ -142,8 +142,13 @@ def test_failures_count_in_every_statistic_and_the_first_screen_says_so(tmp_path
     summary = study(LOW_SUPPLY, tmp_path, samples=12, seed=3, t_end=SHORT, scheduler="none",
                     controllers=("bs1", "bs2"))
     rows = _rows(tmp_path)
+    # BS2 fails on samples 1-11 (the nominal plant, sample 0, has the full supply), on both references, and nearly
+    # always by diverging within the 2 s; a run at the edge whose adaptation has not overflowed by its end (which
+    # the trajectories' last bits decide) fails by its tracking instead
+    low = [r for r in rows if r["controller"] == "bs2" and r["sample"] != "0"]
+    assert len(low) == 22 and all(r["status"] != "ok" for r in low)
     diverged = [r for r in rows if r["status"] == "diverged"]
-    assert {r["controller"] for r in diverged} == {"bs2"} and len(diverged) == 22  # samples 1-11, both references
+    assert {r["controller"] for r in diverged} == {"bs2"} and len(diverged) >= 20
     assert all(r["message"].startswith("BS2 at t = ") and r["entire_MPA"] == "" and r["figure"] == "" for r in diverged)
     for (c, ref), cell in ((k, summary["controllers"][k[0]][k[1]]) for k in
                            [(c, ref) for c in ("bs1", "bs2") for ref in ("sine", "step")]):
@@ -155,7 +160,8 @@ def test_failures_count_in_every_statistic_and_the_first_screen_says_so(tmp_path
         assert cell["windows"]["entire"]["MPA"]["median"] == statistics.censored_quantile(x, 0.5)
         assert cell["windows"]["entire"]["MPA"]["p95"] == statistics.censored_quantile(x, 0.95)
     bs2 = summary["controllers"]["bs2"]["step"]
-    assert bs2["kinds"]["diverged"] == 11 and bs2["windows"]["entire"]["MPA"]["median"] == math.inf
+    assert bs2["failures"] == 11 and bs2["kinds"]["diverged"] >= 10 and bs2["windows"]["entire"]["MPA"]["median"] == \
+        math.inf
     assert summary["best_fraction"]["bs2"]["step"]["entire"]["MPA"] <= 1 / 12  # a failed run is never best
     loaded = json.loads((tmp_path / "summary.json").read_text())  # strict JSON: NaN and inf written as null
     assert loaded["controllers"]["bs2"]["step"]["windows"]["entire"]["MPA"]["median"] is None

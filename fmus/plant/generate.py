@@ -138,6 +138,9 @@ def plant_equations() -> tuple[str, str]:
          "    const char *name;",
          "    void (*rhs)(const double *s, const double *r, double *ds);      /* ds = f(s) */",
          "    void (*jacobian)(const double *s, const double *r, double *jac); /* row-major d f_i / d s_j */",
+         "    /* both at one state, what they share computed once (the integrator's first stage is at the state where",
+         "       it takes the Jacobian) */",
+         "    void (*jacobian_and_rhs)(const double *s, const double *r, double *jac, double *ds);",
          "    void (*outputs)(const double *s, double *r);                     /* the Plant's outputs into r */",
          "    /* for Model Exchange and the directional derivatives: d f / d u (n x HS_PLANT_N_INPUTS), the physical",
          "       outputs' d / d (s, u) (HS_PLANT_N_OUTPUT_ROWS x (n + HS_PLANT_N_INPUTS)), the switching functions */",
@@ -162,6 +165,9 @@ def plant_equations() -> tuple[str, str]:
                  "(const double *s, const double *r, double *ds)"),
                 ("jacobian", [f"jac[{i * n + j}]" for i in range(n) for j in range(n)],
                  [e for row in jac for e in row], "(const double *s, const double *r, double *jac)"),
+                ("jacobian_and_rhs", [f"jac[{i * n + j}]" for i in range(n) for j in range(n)]
+                 + [f"ds[{i}]" for i in range(n)], [e for row in jac for e in row] + [rhs[s] for s in layout.STATES],
+                 "(const double *s, const double *r, double *jac, double *ds)"),
                 ("outputs", [f"r[HS_PLANT_{o.name}]" for o in PLANT.of("output") if o.name in outputs],
                  [outputs[o.name] for o in PLANT.of("output") if o.name in outputs], "(const double *s, double *r)"),
                 ("input_jacobian", [f"jac[{i * len(model.INPUTS) + k}]" for i in range(n)
@@ -183,8 +189,8 @@ def plant_equations() -> tuple[str, str]:
             c += [f"    const double {sym} = {printer.doprint(e)};" for sym, e in replacements]
             c += [f"    {target} = {printer.doprint(e)};" for target, e in zip(targets, reduced)]
             c += ["}", ""]
-        table.append(f"    {{{c_string(name)}, rhs_{name}, jacobian_{name}, outputs_{name}, input_jacobian_{name}, "
-                     f"output_jacobian_{name}, switches_{name}}},")
+        table.append(f"    {{{c_string(name)}, rhs_{name}, jacobian_{name}, jacobian_and_rhs_{name}, outputs_{name}, "
+                     f"input_jacobian_{name}, output_jacobian_{name}, switches_{name}}},")
     c += ["const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS] = {", *table, "};", ""]
     return "\n".join(h), "\n".join(c)
 

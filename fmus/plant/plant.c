@@ -164,8 +164,8 @@ static __attribute__((noinline)) int plant_integrate(hs_rodas *w, double *s, dou
                                                      const hs_plant_equations *eq, const double *atol,
                                                      int64_t budget, const plant_state *p)
 {
-    return hs_rodas_advance(w, s, duration, r, eq->rhs, eq->jacobian, r[HS_PLANT_rtol], atol, budget, outside_domain,
-                            beyond_stroke, p, HS_N_STATES, HS_PLANT_N_LEAD, hs_plant_solve_order);
+    return hs_rodas_advance(w, s, duration, r, eq->rhs, eq->jacobian_and_rhs, r[HS_PLANT_rtol], atol, budget,
+                            outside_domain, beyond_stroke, p, HS_N_STATES, HS_PLANT_N_LEAD, hs_plant_solve_order);
 }
 
 static int plant_step(hs_instance *c, double t, double h)

@@ -17,7 +17,8 @@
 enum { HS_RODAS_OK = 0, HS_RODAS_STEP_UNDERFLOW = 1, HS_RODAS_STOPPED = 2, HS_RODAS_WORK_BUDGET = 3 };
 
 typedef void (*hs_rhs_fn)(const double *s, const double *r, double *ds);
-typedef void (*hs_jacobian_fn)(const double *s, const double *r, double *jac);
+/* the Jacobian and the right-hand side at one state, what they share computed once */
+typedef void (*hs_jacobian_and_rhs_fn)(const double *s, const double *r, double *jac, double *ds);
 /* after each accepted step: nonzero stops the integration (HS_RODAS_STOPPED) */
 typedef int (*hs_accept_fn)(const double *s, const void *context);
 /* the model's domain: 0 if s is inside it, else 1 + the index of a state outside it.  A step that
@@ -32,6 +33,7 @@ typedef struct {
                                  the state that left the domain */
     int32_t n;
     double k[6][HS_RODAS_MAX_N], f[HS_RODAS_MAX_N], y1[HS_RODAS_MAX_N], arg[HS_RODAS_MAX_N];
+    double f0[HS_RODAS_MAX_N];         /* the right-hand side at the step's start, beside its Jacobian */
     double jac[HS_RODAS_MAX_N * HS_RODAS_MAX_N], mat[HS_RODAS_MAX_N * HS_RODAS_MAX_N];
     double inv_pivot[HS_RODAS_MAX_N];  /* the decomposition's pivots, as reciprocals */
     int32_t gather[HS_RODAS_MAX_N];    /* the state of each row of the decomposition (its order and exchanges) */
@@ -205,7 +207,8 @@ HS_RODAS_PART double hs_rodas_error_norm(const double *e, const double *s_old, c
 }
 
 static inline __attribute__((always_inline)) int hs_rodas_advance(
-    hs_rodas *w, double *s, double duration, const double *r, hs_rhs_fn rhs, hs_jacobian_fn jacobian, double rtol,
+    hs_rodas *w, double *s, double duration, const double *r, hs_rhs_fn rhs, hs_jacobian_and_rhs_fn jacobian_and_rhs,
+    double rtol,
     const double *atol, int64_t budget, hs_domain_fn domain, hs_accept_fn accept, const void *context, const int n,
     const int n_lead, const int32_t *order)
 {
@@ -229,7 +232,8 @@ static inline __attribute__((always_inline)) int hs_rodas_advance(
         double hs = h;
         if (t + hs > duration || duration - (t + hs) < 1e-3 * hs) hs = duration - t;
         if (!jac_current) {
-            jacobian(s, r, w->jac);
+            /* the first stage's right-hand side is at s too: it stays good while the step is retried from s */
+            jacobian_and_rhs(s, r, w->jac, w->f0);
             jac_current = 1;
         }
         const double inv_hg = 1.0 / (hs * HS_RODAS_GAMMA);
@@ -246,7 +250,10 @@ static inline __attribute__((always_inline)) int hs_rodas_advance(
         }
         const double inv_h = 1.0 / hs;
         for (int st = 0; st < 6; st++) {
-            if (st == 5) {
+            const double *f = w->f;
+            if (st == 0) {
+                f = w->f0;  /* at s itself: computed beside the Jacobian */
+            } else if (st == 5) {
                 /* the last stage's a_6j are the fifth's and a_65 = 1: its argument is the fifth's, summed in the
                    same order, plus k5 (1.0 * k5 is k5), so this is that sum to the bit, four terms shorter */
                 HS_UNROLL
@@ -260,13 +267,13 @@ static inline __attribute__((always_inline)) int hs_rodas_advance(
                     w->arg[i] = acc;
                 }
             }
-            rhs(w->arg, r, w->f);
+            if (st > 0) rhs(w->arg, r, w->f);
             double c[5] = {0.0};  /* HS_RODAS_C[st][j] / hs, as (HS_RODAS_C[st][j] * inv_h) * k was computed before: the same bits */
             HS_UNROLL
             for (int j = 0; j < st; j++) c[j] = HS_RODAS_C[st][j] * inv_h;
             HS_UNROLL
             for (int i = 0; i < n; i++) {
-                double acc = w->f[i];
+                double acc = f[i];
                 HS_UNROLL
                 for (int j = 0; j < st; j++) acc += c[j] * w->k[j][i];
                 w->k[st][i] = acc;
