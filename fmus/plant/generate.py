@@ -137,9 +137,8 @@ def plant_equations() -> tuple[str, str]:
          "typedef struct {",
          "    const char *name;",
          "    void (*rhs)(const double *s, const double *r, double *ds);      /* ds = f(s) */",
-         "    void (*jacobian)(const double *s, const double *r, double *jac); /* row-major d f_i / d s_j */",
-         "    /* both at one state, what they share computed once (the integrator's first stage is at the state where",
-         "       it takes the Jacobian) */",
+         "    /* the Jacobian (row-major d f_i / d s_j) and ds = f(s) at one state, what they share computed once:",
+         "       the integrator's first stage is at the state where it takes the Jacobian */",
          "    void (*jacobian_and_rhs)(const double *s, const double *r, double *jac, double *ds);",
          "    void (*outputs)(const double *s, double *r);                     /* the Plant's outputs into r */",
          "    /* for Model Exchange and the directional derivatives: d f / d u (n x HS_PLANT_N_INPUTS), the physical",
@@ -163,8 +162,6 @@ def plant_equations() -> tuple[str, str]:
         for function, targets, exprs, signature in (
                 ("rhs", [f"ds[{i}]" for i in range(n)], [rhs[s] for s in layout.STATES],
                  "(const double *s, const double *r, double *ds)"),
-                ("jacobian", [f"jac[{i * n + j}]" for i in range(n) for j in range(n)],
-                 [e for row in jac for e in row], "(const double *s, const double *r, double *jac)"),
                 ("jacobian_and_rhs", [f"jac[{i * n + j}]" for i in range(n) for j in range(n)]
                  + [f"ds[{i}]" for i in range(n)], [e for row in jac for e in row] + [rhs[s] for s in layout.STATES],
                  "(const double *s, const double *r, double *jac, double *ds)"),
@@ -189,7 +186,7 @@ def plant_equations() -> tuple[str, str]:
             c += [f"    const double {sym} = {printer.doprint(e)};" for sym, e in replacements]
             c += [f"    {target} = {printer.doprint(e)};" for target, e in zip(targets, reduced)]
             c += ["}", ""]
-        table.append(f"    {{{c_string(name)}, rhs_{name}, jacobian_{name}, jacobian_and_rhs_{name}, outputs_{name}, "
+        table.append(f"    {{{c_string(name)}, rhs_{name}, jacobian_and_rhs_{name}, outputs_{name}, "
                      f"input_jacobian_{name}, output_jacobian_{name}, switches_{name}}},")
     c += ["const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS] = {", *table, "};", ""]
     return "\n".join(h), "\n".join(c)

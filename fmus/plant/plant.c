@@ -375,7 +375,7 @@ static int plant_directional(hs_instance *c, const unsigned int *unknown, size_t
     const hs_plant_equations *eq = &hs_plant_variants[p->variant];
     const double *r = hs_real(c);
     const hs_variable *vars = hs_model_of(c)->variables;
-    double s[HS_N_STATES], jx[HS_N_STATES * HS_N_STATES], ju[HS_N_STATES * HS_PLANT_N_INPUTS];
+    double s[HS_N_STATES], ds[HS_N_STATES], jx[HS_N_STATES * HS_N_STATES], ju[HS_N_STATES * HS_PLANT_N_INPUTS];
     double jy[HS_PLANT_N_OUTPUT_ROWS * W];
     int columns[64];
     if (n_known > 64) return hs_error(c, "fmi2GetDirectionalDerivative refused: %zu knowns, at most 64", n_known);
@@ -386,7 +386,7 @@ static int plant_directional(hs_instance *c, const unsigned int *unknown, size_t
                                "s_* or an input)", vars[known[k]].name);
     }
     inside(p, s);
-    eq->jacobian(s, r, jx);
+    eq->jacobian_and_rhs(s, r, jx, ds);
     eq->input_jacobian(s, r, ju);
     eq->output_jacobian(s, r, jy);
     for (size_t i = 0; i < n_unknown; i++) {
@@ -436,7 +436,8 @@ HS_EXPORT void hs_plant_rhs(int variant, const double *s, const double *r, doubl
 
 HS_EXPORT void hs_plant_jacobian(int variant, const double *s, const double *r, double *jac)
 {
-    hs_plant_variants[variant].jacobian(s, r, jac);
+    double ds[HS_N_STATES];
+    hs_plant_variants[variant].jacobian_and_rhs(s, r, jac, ds);
 }
 
 HS_EXPORT void hs_plant_outputs(int variant, const double *s, double *r)

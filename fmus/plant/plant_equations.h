@@ -29,9 +29,8 @@ static const int hs_plant_output_rows[HS_PLANT_N_OUTPUT_ROWS] = {HS_PLANT_y, HS_
 typedef struct {
     const char *name;
     void (*rhs)(const double *s, const double *r, double *ds);      /* ds = f(s) */
-    void (*jacobian)(const double *s, const double *r, double *jac); /* row-major d f_i / d s_j */
-    /* both at one state, what they share computed once (the integrator's first stage is at the state where
-       it takes the Jacobian) */
+    /* the Jacobian (row-major d f_i / d s_j) and ds = f(s) at one state, what they share computed once:
+       the integrator's first stage is at the state where it takes the Jacobian */
     void (*jacobian_and_rhs)(const double *s, const double *r, double *jac, double *ds);
     void (*outputs)(const double *s, double *r);                     /* the Plant's outputs into r */
     /* for Model Exchange and the directional derivatives: d f / d u (n x HS_PLANT_N_INPUTS), the physical
