@@ -329,17 +329,37 @@ class Instance:
         self.messages: list[tuple[int, str]] = []
         self._logger = logger
         self._callback = LOGGER(self._log)
-        self.handle = None
+        self._handle = None
         self.outputs = [v for v in self.info.variables if v.causality == "output" and v.type == "Real"]
         self.inputs = [v for v in self.info.variables if v.causality == "input" and v.type == "Real"]
         self._out_vr = (ctypes.c_uint * len(self.outputs))(*[v.value_reference for v in self.outputs])
         self._out = np.zeros(len(self.outputs))
 
+    @property
+    def handle(self) -> int:
+        """The instance's address in the core; a :class:`CoreError` naming the instance before
+        :meth:`instantiate` and after :meth:`free_instance` (the core would be handed a null pointer).
+
+        Returns
+        -------
+        int
+        """
+        if not self._handle:
+            raise CoreError(f"{self.name}: the {self.info.name} instance does not exist in the core (not instantiated "
+                            "yet, or freed): call instantiate() or start() first")
+        return self._handle
+
+    @property
+    def instantiated(self) -> bool:
+        """Whether the instance exists in the core (instantiated and not freed)."""
+        return bool(self._handle)
+
     # -- life cycle (FMPy's names) -------------------------------------------------------
     def instantiate(self) -> None:
         """Create the instance in the core."""
-        self.handle = self.lib.dll.hs_instantiate(self.info.name.encode(), self.name.encode(), self._callback, None, 0)
-        if not self.handle:
+        self._handle = self.lib.dll.hs_instantiate(self.info.name.encode(), self.name.encode(), self._callback, None,
+                                                   0)
+        if not self._handle:
             raise CoreError(f"{self.name}: the core could not create an instance of {self.info.name}", 4)
 
     def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
@@ -369,9 +389,9 @@ class Instance:
 
     def free_instance(self) -> None:
         """fmi2FreeInstance."""
-        if self.handle:
-            self.lib.dll.hs_free_instance(self.handle)
-        self.handle = None
+        if self._handle:
+            self.lib.dll.hs_free_instance(self._handle)
+        self._handle = None
 
     def __del__(self):
         try:
@@ -387,7 +407,7 @@ class Instance:
         parameters : dict, optional
             Values beyond those given at construction.
         """
-        if not self.handle:
+        if not self._handle:
             self.instantiate()
         self.setup_experiment(start_time, stop_time)
         self.enter_initialization_mode()
