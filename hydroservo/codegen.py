@@ -26,6 +26,7 @@ import functools
 from dataclasses import dataclass
 
 import sympy as sp
+from sympy.functions.elementary.piecewise import ExprCondPair
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.str import StrPrinter
 
@@ -49,10 +50,12 @@ def cse(exprs):
     return sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations=None, order="none")
 
 
-def hoist(exprs, constants: set):
+def hoist(exprs, constants: set, atoms: bool = True):
     """Move the subexpressions that depend on ``constants`` only (gains, model ratios) out of the law.
 
-    Partial products and partial sums of constants are hoisted too.
+    Partial products and partial sums of constants are hoisted too; a constant on its own only with
+    ``atoms`` (a law then takes only c0, c1, ...; a plant's parameters stay where they are).  Conditions
+    are not values: a Piecewise's branches are hoisted within, never a branch or a relation itself.
 
     Returns
     -------
@@ -64,7 +67,7 @@ def hoist(exprs, constants: set):
     names, order, memo, known = {}, [], {}, set(constants)
 
     def pure(e):
-        return e.free_symbols <= known
+        return isinstance(e, sp.Expr) and not isinstance(e, ExprCondPair) and e.free_symbols <= known
 
     def name(e):
         if e not in names:
@@ -79,8 +82,8 @@ def hoist(exprs, constants: set):
             return memo[e]
         if e.is_Number:
             result = e
-        elif pure(e):
-            result = name(e)  # a gain on its own too: the law then takes only c0, c1, ...
+        elif pure(e) and (atoms or not e.is_Atom):
+            result = name(e)
         elif e.is_Atom:
             result = e
         else:
@@ -234,6 +237,8 @@ class PlantPrinter(C99CodePrinter):
         # no math macros (M_SQRT2 ...): strict C does not define them
         super().__init__({"strict": False, "math_macros": {}})
         self._states, self._reals, self._prefix = set(states), set(reals), f"HS_{model.upper()}_"
+        #: symbol -> its index in the constants k[] (hoisted from the parameters once, :func:`hoist`)
+        self.constants: dict = {}
 
     def _print_Piecewise(self, expr):
         if expr.args[-1].cond != True:  # noqa: E712 (sympy's true)
@@ -247,6 +252,8 @@ class PlantPrinter(C99CodePrinter):
         return f"{int(expr)}.0"
 
     def _print_Symbol(self, expr):
+        if expr in self.constants:
+            return f"k[{self.constants[expr]}]"
         if expr in self._states:
             return f"s[HS_S_{expr.name.upper()}]"
         if expr in self._reals:
@@ -274,6 +281,9 @@ class PlantPrinter(C99CodePrinter):
 
     def _print_ClipSlope(self, expr):
         return f"hs_clip_slope({self._print(expr.args[0])}, {self._print(expr.args[1])})"
+
+    def _print_exp(self, expr):
+        return f"hs_exp({self._print(expr.args[0])})"
 
     def _print_FreeAirExpansion(self, expr):
         return f"hs_free_air_expansion({', '.join(self._print(a) for a in expr.args)})"

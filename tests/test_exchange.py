@@ -25,6 +25,11 @@ SIGNALS = ("y", "v", "p_L", "x_v", "p_A", "p_B")
 #: to each signal's largest magnitude (measured: 3.4e-7 under the example input; the default co-simulation run,
 #: rtol 1e-6, is 2.5e-6 from it)
 AGREEMENT = 1e-6
+#: fmusim's CVODE at a tolerance where its run is the equations' solution: at 1e-8 and 1e-9 its path through the kink
+#: near 1.41 s (after the input's step at 1.2 s) is off the reference by 3e-7 to 4e-6 and 3e-5, and moves with the
+#: last bits of the right-hand side (measured 2026-12-20 on two builds that differ in those bits only); at 1e-11 it is
+#: 1e-9 and 8e-9 from it, at 1e-12 3e-10
+FMUSIM_TOLERANCE, FMUSIM_AGREEMENT = "1e-11", 1e-7
 
 
 @pytest.fixture(scope="module")
@@ -57,10 +62,11 @@ def _deviation(run, reference) -> dict:
 @pytest.mark.parametrize("version", [2, 3])
 def test_fmusim_cvode_runs_the_model_exchange_plant_as_the_co_simulation_plant_runs(sets, reference, tmp_path,
                                                                                     version):
-    me = _fmusim(sets[version] / "Plant.fmu", tmp_path / "me.csv", "me", "--solver", "cvode", "--tolerance", "1e-8")
+    me = _fmusim(sets[version] / "Plant.fmu", tmp_path / "me.csv", "me", "--solver", "cvode", "--tolerance",
+                 FMUSIM_TOLERANCE)
     assert np.ptp(me["y"]) > 0.05  # the staircase moves the piston by centimetres
     deviation = _deviation(me, reference)
-    assert max(deviation.values()) < AGREEMENT, deviation
+    assert max(deviation.values()) < FMUSIM_AGREEMENT, deviation
     # closer than the default co-simulation run (rtol 1e-6)
     cs = _fmusim(sets[version] / "Plant.fmu", tmp_path / "cs.csv", "cs")
     assert max(deviation.values()) < max(_deviation(cs, reference).values()) < 5e-6

@@ -224,3 +224,25 @@ def test_bad_tolerance_and_model_codes_are_named():
         Plant({"rtol": 0.0})
     with pytest.raises(CoreError, match="friction = 7 is not one of 0 = linear, 1 = lugre"):
         Plant({}, 7, 1, 1)
+
+
+@pytest.mark.parametrize("variant", range(len(layout.VARIANTS)))
+def test_the_constants_hoisted_from_the_equations_depend_on_the_parameters_alone_and_give_them_back(variant):
+    """The generated functions take what depends on the parameters alone from k[], computed once at initialisation
+    (fmus/plant/generate.py): each constant is a function of the parameters (and of the constants before it), and
+    putting the constants back gives the variant's equations, term for term."""
+    from fmus.plant import generate, model
+    rhs_h, jac_h, out_h, constants = generate._hoisted(variant)
+    _, rhs, outputs = generate._variants()[variant]
+    back = {}
+    for symbol, definition in constants:
+        assert definition.free_symbols <= set(generate.PARAMETERS) | set(back), symbol
+        back[symbol] = definition.xreplace(back)
+    assert not any(model.REAL[u] in back[c].free_symbols for c in back for u in model.INPUTS)
+    equations = [rhs[s] for s in layout.STATES]
+    jacobian = [e for row in model.jacobian(rhs) for e in row] + equations
+    named = [outputs[o.name] for o in generate.PLANT.of("output") if o.name in outputs]
+    for hoisted, original in ((rhs_h, equations), (jac_h, jacobian), (out_h, named)):
+        assert len(hoisted) == len(original)
+        assert [e.xreplace(back) for e in hoisted] == original
+    assert len(constants) <= generate.n_constants()

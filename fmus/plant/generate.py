@@ -8,7 +8,7 @@ from __future__ import annotations
 import functools
 import json
 
-from hydroservo.codegen import NOTICE, PlantPrinter, cse
+from hydroservo.codegen import NOTICE, PlantPrinter, cse, hoist
 from hydroservo.tables import c_number, c_string
 
 import sympy as sp
@@ -19,6 +19,39 @@ from . import HERE, MEASURED_SIGNALS, PLANT, layout, model
 FILES = ("plant_equations.h", "plant_equations.c", "plant_structure.json")
 #: The Plant's physical outputs, in the order of the output Jacobians' rows.
 PHYSICAL_OUTPUTS = tuple(o.name for o in PLANT.of("output") if not o.name.endswith("_m"))
+#: The Plant's Real parameters: fixed from initialisation on, so that what depends on them alone is computed once.
+PARAMETERS = frozenset(model.REAL[v.name] for v in PLANT.variables if v.type == "Real" and v.causality == "parameter")
+
+
+@functools.cache
+def _hoisted(index: int) -> tuple:
+    """The integrator's functions of variant ``index`` with their parameter-only parts hoisted into constants.
+
+    Returns
+    -------
+    rhs, jacobian_and_rhs, outputs : list of Expr
+        Their expressions, the hoisted parts replaced by the symbols of ``constants``.
+    constants : list of (Symbol, Expr)
+        The constants' definitions in order (each in the parameters and the constants before it).
+    """
+    _, rhs, outputs = _variants()[index]
+    rhs_exprs = [rhs[s] for s in layout.STATES]
+    jac_exprs = [e for row in model.jacobian(rhs) for e in row] + rhs_exprs
+    out_exprs = [outputs[o.name] for o in PLANT.of("output") if o.name in outputs]
+    hoisted, constants = hoist(rhs_exprs + jac_exprs + out_exprs, PARAMETERS, atoms=False)
+    a, b = len(rhs_exprs), len(rhs_exprs) + len(jac_exprs)
+    return hoisted[:a], hoisted[a:b], hoisted[b:], constants
+
+
+@functools.cache
+def n_constants() -> int:
+    """The most constants of any variant (the size of the Plant's k[]).
+
+    Returns
+    -------
+    int
+    """
+    return max(len(_hoisted(i)[3]) for i in range(len(layout.VARIANTS)))
 
 
 @functools.cache
@@ -129,6 +162,9 @@ def plant_equations() -> tuple[str, str]:
          "   switches(), the rest 1) */",
          f"enum {{ HS_PLANT_N_INPUTS = {len(model.INPUTS)}, HS_PLANT_N_OUTPUT_ROWS = {len(PHYSICAL_OUTPUTS)}, "
          f"HS_PLANT_N_SWITCHES = {n_switches()} }};",
+         "/* the constants k[] of the integrator's functions: what depends on the parameters alone (1/beta, sqrt(rho),",
+         "   the orifices' and the air's factors), computed once at initialisation by constants() */",
+         f"enum {{ HS_PLANT_N_CONSTANTS = {n_constants()} }};",
          "static const int hs_plant_inputs[HS_PLANT_N_INPUTS] = {"
          + ", ".join(f"HS_PLANT_{u}" for u in model.INPUTS) + "};",
          "static const int hs_plant_output_rows[HS_PLANT_N_OUTPUT_ROWS] = {"
@@ -136,11 +172,13 @@ def plant_equations() -> tuple[str, str]:
          "",
          "typedef struct {",
          "    const char *name;",
-         "    void (*rhs)(const double *s, const double *r, double *ds);      /* ds = f(s) */",
+         "    /* k = the constants of the parameters in r (HS_PLANT_N_CONSTANTS), for the next three */",
+         "    void (*constants)(const double *r, double *k);",
+         "    void (*rhs)(const double *s, const double *r, const double *k, double *ds);  /* ds = f(s) */",
          "    /* the Jacobian (row-major d f_i / d s_j) and ds = f(s) at one state, what they share computed once:",
          "       the integrator's first stage is at the state where it takes the Jacobian */",
-         "    void (*jacobian_and_rhs)(const double *s, const double *r, double *jac, double *ds);",
-         "    void (*outputs)(const double *s, double *r);                     /* the Plant's outputs into r */",
+         "    void (*jacobian_and_rhs)(const double *s, const double *r, const double *k, double *jac, double *ds);",
+         "    void (*outputs)(const double *s, const double *k, double *r);  /* the Plant's outputs into r */",
          "    /* for Model Exchange and the directional derivatives: d f / d u (n x HS_PLANT_N_INPUTS), the physical",
          "       outputs' d / d (s, u) (HS_PLANT_N_OUTPUT_ROWS x (n + HS_PLANT_N_INPUTS)), the switching functions */",
          "    void (*input_jacobian)(const double *s, const double *r, double *jac);",
@@ -154,19 +192,28 @@ def plant_equations() -> tuple[str, str]:
     width = n + len(model.INPUTS)
     for (friction, hydraulics, valve), (name, rhs, outputs) in zip(layout.VARIANTS, _variants()):
         assert layout.variant_index(friction, hydraulics, valve) == len(table)
-        jac = model.jacobian(rhs)
+        hoisted_rhs, hoisted_jac, hoisted_outputs, constants = _hoisted(len(table))
+        printer.constants = {}
+        c.append(f"static void constants_{name}(const double *r, double *k)")
+        c.append("{")
+        if not constants:
+            c += ["    (void)r;", "    (void)k;"]
+        for symbol, e in constants:
+            c.append(f"    k[{len(printer.constants)}] = {printer.doprint(e)};")
+            printer.constants[symbol] = len(printer.constants)
+        c += ["}", ""]
         jac_u = model.input_jacobian(rhs)
         jac_y = model.output_jacobian(outputs, PHYSICAL_OUTPUTS)
         switches = [e / sp.Float(model.switch_scale(e)) for e in model.switches(rhs)]
         switches += [sp.Integer(1)] * (n_switches() - len(switches))
         for function, targets, exprs, signature in (
-                ("rhs", [f"ds[{i}]" for i in range(n)], [rhs[s] for s in layout.STATES],
-                 "(const double *s, const double *r, double *ds)"),
+                ("rhs", [f"ds[{i}]" for i in range(n)], hoisted_rhs,
+                 "(const double *s, const double *r, const double *k, double *ds)"),
                 ("jacobian_and_rhs", [f"jac[{i * n + j}]" for i in range(n) for j in range(n)]
-                 + [f"ds[{i}]" for i in range(n)], [e for row in jac for e in row] + [rhs[s] for s in layout.STATES],
-                 "(const double *s, const double *r, double *jac, double *ds)"),
+                 + [f"ds[{i}]" for i in range(n)], hoisted_jac,
+                 "(const double *s, const double *r, const double *k, double *jac, double *ds)"),
                 ("outputs", [f"r[HS_PLANT_{o.name}]" for o in PLANT.of("output") if o.name in outputs],
-                 [outputs[o.name] for o in PLANT.of("output") if o.name in outputs], "(const double *s, double *r)"),
+                 hoisted_outputs, "(const double *s, const double *k, double *r)"),
                 ("input_jacobian", [f"jac[{i * len(model.INPUTS) + k}]" for i in range(n)
                                     for k in range(len(model.INPUTS))],
                  [e for row in jac_u for e in row], "(const double *s, const double *r, double *jac)"),
@@ -183,10 +230,17 @@ def plant_equations() -> tuple[str, str]:
                 c.append("    (void)s;")
             if function in ("input_jacobian", "output_jacobian", "switches") and not (used - states):
                 c.append("    (void)r;")
+            if function in ("rhs", "jacobian_and_rhs", "outputs"):
+                if function != "outputs" and not (used & set(model.REAL.values())):
+                    c.append("    (void)r;")
+                if not (used & set(printer.constants)):
+                    c.append("    (void)k;")
+            if function == "input_jacobian":
+                printer.constants = {}  # the functions that follow (Model Exchange's) take the parameters from r
             c += [f"    const double {sym} = {printer.doprint(e)};" for sym, e in replacements]
             c += [f"    {target} = {printer.doprint(e)};" for target, e in zip(targets, reduced)]
             c += ["}", ""]
-        table.append(f"    {{{c_string(name)}, rhs_{name}, jacobian_and_rhs_{name}, outputs_{name}, "
+        table.append(f"    {{{c_string(name)}, constants_{name}, rhs_{name}, jacobian_and_rhs_{name}, outputs_{name}, "
                      f"input_jacobian_{name}, output_jacobian_{name}, switches_{name}}},")
     c += ["const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS] = {", *table, "};", ""]
     return "\n".join(h), "\n".join(c)

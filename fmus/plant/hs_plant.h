@@ -49,6 +49,14 @@ static inline double hs_free_air_expansion(double p, double p_atm, double p_vap,
     return pow(above_vapour * (1.0 / (p + above_vapour)), 1.0 / n);
 }
 
+/* exp(x) to the bit, without libm's underflow path where the result is +0: exp(x) < 2^-1075 rounds to +0
+   below x = -745.14, where libm's exp goes through its error handling (errno and the underflow flag, three
+   calls).  LuGre's Stribeck curve exp(-(v / v_s)^2) is there whenever |v| > 27 v_s, most steps of a run. */
+static inline double hs_exp(double x)
+{
+    return x < -746.0 ? 0.0 : exp(x);
+}
+
 static inline double hs_sign(double x)
 {
     return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0);

@@ -35,6 +35,7 @@ typedef struct {
     sensor_state sensor;
     double s[HS_N_STATES];
     double atol[HS_N_STATES];
+    double k[HS_PLANT_N_CONSTANTS];  /* the equations' constants, from the parameters (plant_equations.h) */
     double stroke;            /* |y| at which a chamber keeps 1 % of its mid-stroke volume */
     double floor;             /* gauge pressure at the vapour pressure (aerated chambers) */
     int32_t variant;
@@ -136,6 +137,7 @@ static int plant_initialize(hs_instance *c)
                            "below V_t/(2A) = %.4g m)", r[HS_PLANT_y0], half_stroke);
     memset(p, 0, sizeof *p);
     p->variant = HS_PLANT_VARIANT(k[HS_PLANT_friction], k[HS_PLANT_hydraulics], k[HS_PLANT_valve]);
+    hs_plant_variants[p->variant].constants(r, p->k);
     p->stroke = 0.99 * half_stroke;
     p->aerated = k[HS_PLANT_hydraulics] == HS_HYDRAULICSMODEL_TWO_CHAMBER_AERATED;
     p->floor = r[HS_PLANT_p_vap] - r[HS_PLANT_p_atm];
@@ -151,7 +153,7 @@ static int plant_initialize(hs_instance *c)
     for (int i = 0; i < HS_N_STATES; i++) p->atol[i] = hs_state_scale[i] * r[HS_PLANT_rtol];
     p->rodas.n = HS_N_STATES;
     p->rodas.h = 1e-4;
-    hs_plant_variants[p->variant].outputs(p->s, r);
+    hs_plant_variants[p->variant].outputs(p->s, p->k, r);
     p->sensor.modelled = k[HS_PLANT_sensors] == HS_SENSORMODEL_MODELLED;
     p->sensor.rng = (uint64_t)k[HS_PLANT_noise_seed] * 0x2545F4914F6CDD1DULL + 1u;
     sense(r, &p->sensor, 0.0, 1);
@@ -164,7 +166,7 @@ static __attribute__((noinline)) int plant_integrate(hs_rodas *w, double *s, dou
                                                      const hs_plant_equations *eq, const double *atol,
                                                      int64_t budget, const plant_state *p)
 {
-    return hs_rodas_advance(w, s, duration, r, eq->rhs, eq->jacobian_and_rhs, r[HS_PLANT_rtol], atol, budget,
+    return hs_rodas_advance(w, s, duration, r, p->k, eq->rhs, eq->jacobian_and_rhs, r[HS_PLANT_rtol], atol, budget,
                             outside_domain, beyond_stroke, p, HS_N_STATES, HS_PLANT_N_LEAD, hs_plant_solve_order);
 }
 
@@ -175,7 +177,7 @@ static int plant_step(hs_instance *c, double t, double h)
     const hs_plant_equations *eq = &hs_plant_variants[p->variant];
     const int64_t budget = (int64_t)fmin(WORK_BUDGET_FIXED + WORK_BUDGET_PER_SECOND * h, WORK_BUDGET_MAX);
     const int status = plant_integrate(&p->rodas, p->s, h, r, eq, p->atol, budget, p);
-    eq->outputs(p->s, r);
+    eq->outputs(p->s, p->k, r);
     sense(r, &p->sensor, h, 0);
     switch (status) {
     case HS_RODAS_OK: return HS_OK;
@@ -203,6 +205,7 @@ static int plant_check_state(hs_instance *c, hs_instance *fresh)
 {
     const plant_state *p = (const plant_state *)hs_model_state(c), *f = (const plant_state *)hs_model_state(fresh);
     if (hs_check_derived(c, fresh, "atol", p->atol, sizeof p->atol) ||
+        hs_check_derived(c, fresh, "k", p->k, sizeof p->k) ||
         hs_check_derived(c, fresh, "stroke", &p->stroke, sizeof p->stroke) ||
         hs_check_derived(c, fresh, "floor", &p->floor, sizeof p->floor) ||
         hs_check_derived(c, fresh, "variant", &p->variant, sizeof p->variant) ||
@@ -256,7 +259,7 @@ static void inside(const plant_state *p, double *s)
 static int derivatives_at(hs_instance *c, const double *s, double *ds)
 {
     const plant_state *p = (const plant_state *)hs_model_state(c);
-    hs_plant_variants[p->variant].rhs(s, hs_real(c), ds);
+    hs_plant_variants[p->variant].rhs(s, hs_real(c), p->k, ds);
     for (int i = 0; i < HS_N_STATES; i++)
         if (!isfinite(ds[i]))
             return hs_error(c, "the derivative of state %s is not a finite number at t = %.9g s (y = %g m, p_A = %g "
@@ -271,7 +274,7 @@ static int plant_refresh(hs_instance *c, int outputs_too)
     double s[HS_N_STATES], ds[HS_N_STATES];
     inside(p, s);
     if (outputs_too) {
-        hs_plant_variants[p->variant].outputs(s, r);
+        hs_plant_variants[p->variant].outputs(s, p->k, r);
         sense(r, &p->sensor, 0.0, 1);  /* Model Exchange: ideal sensors (plant_me_start) */
     }
     const int status = derivatives_at(c, s, ds);
@@ -386,7 +389,7 @@ static int plant_directional(hs_instance *c, const unsigned int *unknown, size_t
                                "s_* or an input)", vars[known[k]].name);
     }
     inside(p, s);
-    eq->jacobian_and_rhs(s, r, jx, ds);
+    eq->jacobian_and_rhs(s, r, p->k, jx, ds);
     eq->input_jacobian(s, r, ju);
     eq->output_jacobian(s, r, jy);
     for (size_t i = 0; i < n_unknown; i++) {
@@ -429,20 +432,26 @@ HS_EXPORT int hs_plant_n_variants(void) { return HS_PLANT_N_VARIANTS; }
 
 HS_EXPORT const char *hs_plant_variant_name(int variant) { return hs_plant_variants[variant].name; }
 
+/* (each with its constants from the parameters in r, as initialisation computes them) */
 HS_EXPORT void hs_plant_rhs(int variant, const double *s, const double *r, double *ds)
 {
-    hs_plant_variants[variant].rhs(s, r, ds);
+    double k[HS_PLANT_N_CONSTANTS];
+    hs_plant_variants[variant].constants(r, k);
+    hs_plant_variants[variant].rhs(s, r, k, ds);
 }
 
 HS_EXPORT void hs_plant_jacobian(int variant, const double *s, const double *r, double *jac)
 {
-    double ds[HS_N_STATES];
-    hs_plant_variants[variant].jacobian_and_rhs(s, r, jac, ds);
+    double k[HS_PLANT_N_CONSTANTS], ds[HS_N_STATES];
+    hs_plant_variants[variant].constants(r, k);
+    hs_plant_variants[variant].jacobian_and_rhs(s, r, k, jac, ds);
 }
 
 HS_EXPORT void hs_plant_outputs(int variant, const double *s, double *r)
 {
-    hs_plant_variants[variant].outputs(s, r);
+    double k[HS_PLANT_N_CONSTANTS];
+    hs_plant_variants[variant].constants(r, k);
+    hs_plant_variants[variant].outputs(s, k, r);
 }
 
 /* the state of an instance (for tests that check the integrator against a reference solver) */

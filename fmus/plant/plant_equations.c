@@ -4,29 +4,50 @@
 #include "plant_vars.h"
 #include "plant_equations.h"
 
-static void rhs_linear_load_pressure_proportional(const double *s, const double *r, double *ds)
+static void constants_linear_load_pressure_proportional(const double *r, double *k)
+{
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_sigma_2];
+    k[4] = (1.0/(r[HS_PLANT_V_t]));
+    k[5] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[6] = -r[HS_PLANT_p_T];
+    k[7] = k[6] + r[HS_PLANT_p_s];
+    k[8] = r[HS_PLANT_C_d]*r[HS_PLANT_w];
+    k[9] = -r[HS_PLANT_c_L];
+    k[10] = -r[HS_PLANT_A];
+    k[11] = 4.0*r[HS_PLANT_beta]*k[4];
+    k[12] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[13] = (-r[HS_PLANT_d] - r[HS_PLANT_sigma_2])/r[HS_PLANT_M];
+    k[14] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[15] = -4.0*r[HS_PLANT_A]*r[HS_PLANT_beta]/r[HS_PLANT_V_t];
+    k[16] = -r[HS_PLANT_C_d]*r[HS_PLANT_w];
+    k[17] = (1.0/2.0)*r[HS_PLANT_p_T];
+    k[18] = (1.0/2.0)*r[HS_PLANT_p_s];
+    k[19] = k[17] + k[18];
+}
+
+static void rhs_linear_load_pressure_proportional(const double *s, const double *r, const double *k, double *ds)
 {
     const double t0 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t1 = r[HS_PLANT_C_d]*t0*r[HS_PLANT_w];
+    const double t1 = k[8]*t0;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V])/r[HS_PLANT_M];
-    ds[2] = 4.0*r[HS_PLANT_beta]*(-r[HS_PLANT_A]*s[HS_S_V] - r[HS_PLANT_c_L]*s[HS_S_P_A] + ((t0 >= 0.0) ? (t1*hs_ssqrt(-s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])) : (t1*hs_ssqrt(s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])))/sqrt(r[HS_PLANT_rho]))/r[HS_PLANT_V_t];
+    ds[1] = k[0]*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = k[11]*(k[10]*s[HS_S_V] + k[5]*((t0 >= 0.0) ? (t1*hs_ssqrt(k[7] - s[HS_S_P_A], r[HS_PLANT_dp_lam])) : (t1*hs_ssqrt(k[7] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))) + k[9]*s[HS_S_P_A]);
     ds[3] = 0.0;
     ds[4] = 0.0;
     ds[5] = 0.0;
     ds[6] = 0.0;
 }
 
-static void jacobian_and_rhs_linear_load_pressure_proportional(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_linear_load_pressure_proportional(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = 4.0*r[HS_PLANT_beta]/r[HS_PLANT_V_t];
-    const double t2 = pow(r[HS_PLANT_rho], -1.0/2.0);
-    const double t3 = -s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s];
-    const double t4 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t5 = r[HS_PLANT_C_d]*t4*r[HS_PLANT_w];
-    const double t6 = t4 >= 0.0;
-    const double t7 = s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s];
+    const double t0 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
+    const double t1 = k[7] - s[HS_S_P_A];
+    const double t2 = t0 >= 0.0;
+    const double t3 = k[7] + s[HS_S_P_A];
+    const double t4 = k[8]*t0;
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -34,16 +55,16 @@ static void jacobian_and_rhs_linear_load_pressure_proportional(const double *s, 
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_2]);
-    jac[9] = r[HS_PLANT_A]*t0;
+    jac[7] = k[12];
+    jac[8] = k[13];
+    jac[9] = k[14];
     jac[10] = 0.0;
     jac[11] = 0.0;
     jac[12] = 0.0;
     jac[13] = 0.0;
     jac[14] = 0.0;
-    jac[15] = -r[HS_PLANT_A]*t1;
-    jac[16] = t1*(-r[HS_PLANT_c_L] + t2*((t6) ? (-t5*hs_ssqrt_slope(t3, r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt_slope(t7, r[HS_PLANT_dp_lam]))));
+    jac[15] = k[15];
+    jac[16] = k[11]*(k[5]*((t2) ? (k[16]*t0*hs_ssqrt_slope(t1, r[HS_PLANT_dp_lam])) : (t4*hs_ssqrt_slope(t3, r[HS_PLANT_dp_lam]))) + k[9]);
     jac[17] = 0.0;
     jac[18] = 0.0;
     jac[19] = 0.0;
@@ -77,33 +98,32 @@ static void jacobian_and_rhs_linear_load_pressure_proportional(const double *s, 
     jac[47] = 0.0;
     jac[48] = 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V]);
-    ds[2] = t1*(-r[HS_PLANT_A]*s[HS_S_V] - r[HS_PLANT_c_L]*s[HS_S_P_A] + t2*((t6) ? (t5*hs_ssqrt(t3, r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt(t7, r[HS_PLANT_dp_lam]))));
+    ds[1] = k[0]*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = k[11]*(k[10]*s[HS_S_V] + k[5]*((t2) ? (t4*hs_ssqrt(t1, r[HS_PLANT_dp_lam])) : (t4*hs_ssqrt(t3, r[HS_PLANT_dp_lam]))) + k[9]*s[HS_S_P_A]);
     ds[3] = 0.0;
     ds[4] = 0.0;
     ds[5] = 0.0;
     ds[6] = 0.0;
 }
 
-static void outputs_linear_load_pressure_proportional(const double *s, double *r)
+static void outputs_linear_load_pressure_proportional(const double *s, const double *k, double *r)
 {
     const double t0 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
     const double t1 = (1.0/2.0)*s[HS_S_P_A];
-    const double t2 = (1.0/2.0)*r[HS_PLANT_p_T] + (1.0/2.0)*r[HS_PLANT_p_s];
-    const double t3 = r[HS_PLANT_C_d]*t0*r[HS_PLANT_w];
-    const double t4 = ((t0 >= 0.0) ? (t3*hs_ssqrt(-s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])))/sqrt(r[HS_PLANT_rho]);
+    const double t2 = k[8]*t0;
+    const double t3 = k[5]*((t0 >= 0.0) ? (t2*hs_ssqrt(k[7] - s[HS_S_P_A], r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(k[7] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
     r[HS_PLANT_p_L] = s[HS_S_P_A];
     r[HS_PLANT_x_v] = t0;
     r[HS_PLANT_v_v] = 0.0;
-    r[HS_PLANT_p_A] = t1 + t2;
-    r[HS_PLANT_p_B] = -t1 + t2;
+    r[HS_PLANT_p_A] = k[19] + t1;
+    r[HS_PLANT_p_B] = k[19] - t1;
     r[HS_PLANT_beta_A] = r[HS_PLANT_beta];
     r[HS_PLANT_beta_B] = r[HS_PLANT_beta];
     r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_2]*s[HS_S_V];
-    r[HS_PLANT_Q_A] = t4;
-    r[HS_PLANT_Q_B] = t4;
+    r[HS_PLANT_Q_A] = t3;
+    r[HS_PLANT_Q_B] = t3;
 }
 
 static void input_jacobian_linear_load_pressure_proportional(const double *s, const double *r, double *jac)
@@ -282,35 +302,57 @@ static void switches_linear_load_pressure_proportional(const double *s, const do
     z[18] = 1.0;
 }
 
-static void rhs_linear_load_pressure_second_order(const double *s, const double *r, double *ds)
+static void constants_linear_load_pressure_second_order(const double *r, double *k)
+{
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_sigma_2];
+    k[4] = (1.0/(r[HS_PLANT_V_t]));
+    k[5] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[6] = -r[HS_PLANT_p_T];
+    k[7] = k[6] + r[HS_PLANT_p_s];
+    k[8] = r[HS_PLANT_C_d]*r[HS_PLANT_w];
+    k[9] = -r[HS_PLANT_c_L];
+    k[10] = -r[HS_PLANT_A];
+    k[11] = 4.0*r[HS_PLANT_beta]*k[4];
+    k[12] = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+    k[13] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
+    k[14] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[15] = (-r[HS_PLANT_d] - r[HS_PLANT_sigma_2])/r[HS_PLANT_M];
+    k[16] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[17] = -4.0*r[HS_PLANT_A]*r[HS_PLANT_beta]/r[HS_PLANT_V_t];
+    k[18] = -r[HS_PLANT_C_d]*r[HS_PLANT_w];
+    k[19] = 4.0*r[HS_PLANT_beta]*k[4]*k[5];
+    k[20] = -(r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+    k[21] = (1.0/2.0)*r[HS_PLANT_p_T];
+    k[22] = (1.0/2.0)*r[HS_PLANT_p_s];
+    k[23] = k[21] + k[22];
+}
+
+static void rhs_linear_load_pressure_second_order(const double *s, const double *r, const double *k, double *ds)
 {
     const double t0 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t1 = r[HS_PLANT_C_d]*t0*r[HS_PLANT_w];
+    const double t1 = k[8]*t0;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V])/r[HS_PLANT_M];
-    ds[2] = 4.0*r[HS_PLANT_beta]*(-r[HS_PLANT_A]*s[HS_S_V] - r[HS_PLANT_c_L]*s[HS_S_P_A] + ((t0 >= 0.0) ? (t1*hs_ssqrt(-s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])) : (t1*hs_ssqrt(s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])))/sqrt(r[HS_PLANT_rho]))/r[HS_PLANT_V_t];
+    ds[1] = k[0]*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = k[11]*(k[10]*s[HS_S_V] + k[5]*((t0 >= 0.0) ? (t1*hs_ssqrt(k[7] - s[HS_S_P_A], r[HS_PLANT_dp_lam])) : (t1*hs_ssqrt(k[7] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))) + k[9]*s[HS_S_P_A]);
     ds[3] = 0.0;
     ds[4] = s[HS_S_V_V];
-    ds[5] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v]*s[HS_S_V_V] + (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v])*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]));
+    ds[5] = k[12]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[13]*s[HS_S_V_V];
     ds[6] = 0.0;
 }
 
-static void jacobian_and_rhs_linear_load_pressure_second_order(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_linear_load_pressure_second_order(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = 4.0*r[HS_PLANT_beta]/r[HS_PLANT_V_t];
-    const double t2 = pow(r[HS_PLANT_rho], -1.0/2.0);
-    const double t3 = -s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s];
-    const double t4 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t5 = r[HS_PLANT_C_d]*r[HS_PLANT_w];
-    const double t6 = t4*t5;
-    const double t7 = t4 >= 0.0;
-    const double t8 = s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s];
-    const double t9 = hs_ssqrt(t3, r[HS_PLANT_dp_lam]);
-    const double t10 = t5*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t11 = hs_ssqrt(t8, r[HS_PLANT_dp_lam]);
-    const double t12 = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
-    const double t13 = 2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
+    const double t0 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t1 = k[7] - s[HS_S_P_A];
+    const double t2 = t0 >= 0.0;
+    const double t3 = k[7] + s[HS_S_P_A];
+    const double t4 = k[8]*t0;
+    const double t5 = hs_ssqrt(t1, r[HS_PLANT_dp_lam]);
+    const double t6 = k[8]*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t7 = hs_ssqrt(t3, r[HS_PLANT_dp_lam]);
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -318,18 +360,18 @@ static void jacobian_and_rhs_linear_load_pressure_second_order(const double *s, 
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_2]);
-    jac[9] = r[HS_PLANT_A]*t0;
+    jac[7] = k[14];
+    jac[8] = k[15];
+    jac[9] = k[16];
     jac[10] = 0.0;
     jac[11] = 0.0;
     jac[12] = 0.0;
     jac[13] = 0.0;
     jac[14] = 0.0;
-    jac[15] = -r[HS_PLANT_A]*t1;
-    jac[16] = t1*(-r[HS_PLANT_c_L] + t2*((t7) ? (-t6*hs_ssqrt_slope(t3, r[HS_PLANT_dp_lam])) : (t6*hs_ssqrt_slope(t8, r[HS_PLANT_dp_lam]))));
+    jac[15] = k[17];
+    jac[16] = k[11]*(k[5]*((t2) ? (k[18]*t0*hs_ssqrt_slope(t1, r[HS_PLANT_dp_lam])) : (t4*hs_ssqrt_slope(t3, r[HS_PLANT_dp_lam]))) + k[9]);
     jac[17] = 0.0;
-    jac[18] = t1*t2*((t7) ? (t10*t9) : (t10*t11));
+    jac[18] = k[19]*((t2) ? (t5*t6) : (t6*t7));
     jac[19] = 0.0;
     jac[20] = 0.0;
     jac[21] = 0.0;
@@ -350,8 +392,8 @@ static void jacobian_and_rhs_linear_load_pressure_second_order(const double *s, 
     jac[36] = 0.0;
     jac[37] = 0.0;
     jac[38] = 0.0;
-    jac[39] = -t12;
-    jac[40] = -t13;
+    jac[39] = k[20];
+    jac[40] = k[13];
     jac[41] = 0.0;
     jac[42] = 0.0;
     jac[43] = 0.0;
@@ -361,33 +403,32 @@ static void jacobian_and_rhs_linear_load_pressure_second_order(const double *s, 
     jac[47] = 0.0;
     jac[48] = 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V]);
-    ds[2] = t1*(-r[HS_PLANT_A]*s[HS_S_V] - r[HS_PLANT_c_L]*s[HS_S_P_A] + t2*((t7) ? (t6*t9) : (t11*t6)));
+    ds[1] = k[0]*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = k[11]*(k[10]*s[HS_S_V] + k[5]*((t2) ? (t4*t5) : (t4*t7)) + k[9]*s[HS_S_P_A]);
     ds[3] = 0.0;
     ds[4] = s[HS_S_V_V];
-    ds[5] = t12*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) - t13*s[HS_S_V_V];
+    ds[5] = k[12]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[13]*s[HS_S_V_V];
     ds[6] = 0.0;
 }
 
-static void outputs_linear_load_pressure_second_order(const double *s, double *r)
+static void outputs_linear_load_pressure_second_order(const double *s, const double *k, double *r)
 {
     const double t0 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
     const double t1 = (1.0/2.0)*s[HS_S_P_A];
-    const double t2 = (1.0/2.0)*r[HS_PLANT_p_T] + (1.0/2.0)*r[HS_PLANT_p_s];
-    const double t3 = r[HS_PLANT_C_d]*t0*r[HS_PLANT_w];
-    const double t4 = ((t0 >= 0.0) ? (t3*hs_ssqrt(-s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])))/sqrt(r[HS_PLANT_rho]);
+    const double t2 = k[8]*t0;
+    const double t3 = k[5]*((t0 >= 0.0) ? (t2*hs_ssqrt(k[7] - s[HS_S_P_A], r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(k[7] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
     r[HS_PLANT_p_L] = s[HS_S_P_A];
     r[HS_PLANT_x_v] = t0;
     r[HS_PLANT_v_v] = s[HS_S_V_V];
-    r[HS_PLANT_p_A] = t1 + t2;
-    r[HS_PLANT_p_B] = -t1 + t2;
+    r[HS_PLANT_p_A] = k[23] + t1;
+    r[HS_PLANT_p_B] = k[23] - t1;
     r[HS_PLANT_beta_A] = r[HS_PLANT_beta];
     r[HS_PLANT_beta_B] = r[HS_PLANT_beta];
     r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_2]*s[HS_S_V];
-    r[HS_PLANT_Q_A] = t4;
-    r[HS_PLANT_Q_B] = t4;
+    r[HS_PLANT_Q_A] = t3;
+    r[HS_PLANT_Q_B] = t3;
 }
 
 static void input_jacobian_linear_load_pressure_second_order(const double *s, const double *r, double *jac)
@@ -566,48 +607,65 @@ static void switches_linear_load_pressure_second_order(const double *s, const do
     z[18] = 1.0;
 }
 
-static void rhs_linear_two_chamber_proportional(const double *s, const double *r, double *ds)
+static void constants_linear_two_chamber_proportional(const double *r, double *k)
+{
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_sigma_2];
+    k[4] = (1.0/2.0)*r[HS_PLANT_V_t];
+    k[5] = -r[HS_PLANT_c_L];
+    k[6] = -r[HS_PLANT_A];
+    k[7] = sqrt(2.0);
+    k[8] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[9] = r[HS_PLANT_C_d]*k[7]*k[8]*r[HS_PLANT_w];
+    k[10] = -r[HS_PLANT_p_T];
+    k[11] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[12] = (-r[HS_PLANT_d] - r[HS_PLANT_sigma_2])/r[HS_PLANT_M];
+    k[13] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[14] = -r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[15] = -r[HS_PLANT_A]*r[HS_PLANT_beta];
+    k[16] = -r[HS_PLANT_C_d]*k[7]*k[8]*r[HS_PLANT_w];
+    k[17] = r[HS_PLANT_beta]*r[HS_PLANT_c_L];
+    k[18] = r[HS_PLANT_A]*r[HS_PLANT_beta];
+}
+
+static void rhs_linear_two_chamber_proportional(const double *s, const double *r, const double *k, double *ds)
 {
     const double t0 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t1 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t2 = -r[HS_PLANT_p_s];
-    const double t3 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t4 = sqrt(2.0)*r[HS_PLANT_C_d]*t3*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t5 = t3 >= 0.0;
-    const double t6 = -r[HS_PLANT_p_T];
-    const double t7 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t0;
+    const double t1 = -r[HS_PLANT_p_s];
+    const double t2 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
+    const double t3 = k[9]*t2;
+    const double t4 = t2 >= 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*t0 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V])/r[HS_PLANT_M];
-    ds[2] = r[HS_PLANT_beta]*(-t7 + ((t5) ? (t4*hs_ssqrt(-s[HS_S_P_A] - t2, r[HS_PLANT_dp_lam])) : (t4*hs_ssqrt(s[HS_S_P_A] + t6, r[HS_PLANT_dp_lam]))))/((1.0/2.0)*r[HS_PLANT_V_t] + t1);
-    ds[3] = r[HS_PLANT_beta]*(t7 - ((t5) ? (t4*hs_ssqrt(s[HS_S_P_B] + t6, r[HS_PLANT_dp_lam])) : (t4*hs_ssqrt(-s[HS_S_P_B] - t2, r[HS_PLANT_dp_lam]))))/((1.0/2.0)*r[HS_PLANT_V_t] - t1);
+    ds[1] = k[0]*(r[HS_PLANT_A]*t0 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = r[HS_PLANT_beta]*(k[5]*t0 + k[6]*s[HS_S_V] + ((t4) ? (t3*hs_ssqrt(-s[HS_S_P_A] - t1, r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(k[10] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))))/(r[HS_PLANT_A]*s[HS_S_Y] + k[4]);
+    ds[3] = r[HS_PLANT_beta]*(r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t0 - ((t4) ? (t3*hs_ssqrt(k[10] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(-s[HS_S_P_B] - t1, r[HS_PLANT_dp_lam]))))/(k[4] + k[6]*s[HS_S_Y]);
     ds[4] = 0.0;
     ds[5] = 0.0;
     ds[6] = 0.0;
 }
 
-static void jacobian_and_rhs_linear_two_chamber_proportional(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_linear_two_chamber_proportional(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = r[HS_PLANT_A]*t0;
+    const double t0 = r[HS_PLANT_A]*s[HS_S_Y] + k[4];
+    const double t1 = s[HS_S_P_A] - s[HS_S_P_B];
     const double t2 = -r[HS_PLANT_p_s];
     const double t3 = -s[HS_S_P_A] - t2;
     const double t4 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t5 = sqrt(2.0)*r[HS_PLANT_C_d]*t4*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
+    const double t5 = k[9]*t4;
     const double t6 = t4 >= 0.0;
-    const double t7 = -r[HS_PLANT_p_T];
-    const double t8 = s[HS_S_P_A] + t7;
-    const double t9 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t10 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t9;
-    const double t11 = -t10 + ((t6) ? (t5*hs_ssqrt(t3, r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt(t8, r[HS_PLANT_dp_lam])));
-    const double t12 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t13 = (1.0/2.0)*r[HS_PLANT_V_t] + t12;
-    const double t14 = r[HS_PLANT_A]*r[HS_PLANT_beta];
-    const double t15 = r[HS_PLANT_beta]/t13;
-    const double t16 = s[HS_S_P_B] + t7;
-    const double t17 = -s[HS_S_P_B] - t2;
-    const double t18 = t10 - ((t6) ? (t5*hs_ssqrt(t16, r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt(t17, r[HS_PLANT_dp_lam])));
-    const double t19 = (1.0/2.0)*r[HS_PLANT_V_t] - t12;
-    const double t20 = r[HS_PLANT_beta]/t19;
+    const double t7 = k[10] + s[HS_S_P_A];
+    const double t8 = k[5]*t1 + k[6]*s[HS_S_V] + ((t6) ? (t5*hs_ssqrt(t3, r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt(t7, r[HS_PLANT_dp_lam])));
+    const double t9 = (1.0/(t0));
+    const double t10 = k[16]*t4;
+    const double t11 = r[HS_PLANT_beta]*t9;
+    const double t12 = k[4] + k[6]*s[HS_S_Y];
+    const double t13 = k[10] + s[HS_S_P_B];
+    const double t14 = -s[HS_S_P_B] - t2;
+    const double t15 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t1 - ((t6) ? (t5*hs_ssqrt(t13, r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt(t14, r[HS_PLANT_dp_lam])));
+    const double t16 = (1.0/(t12));
+    const double t17 = r[HS_PLANT_beta]*t16;
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -615,24 +673,24 @@ static void jacobian_and_rhs_linear_two_chamber_proportional(const double *s, co
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_2]);
-    jac[9] = t1;
-    jac[10] = -t1;
+    jac[7] = k[11];
+    jac[8] = k[12];
+    jac[9] = k[13];
+    jac[10] = k[14];
     jac[11] = 0.0;
     jac[12] = 0.0;
     jac[13] = 0.0;
-    jac[14] = -t11*t14/(t13*t13);
-    jac[15] = -r[HS_PLANT_A]*t15;
-    jac[16] = t15*(-r[HS_PLANT_c_L] + ((t6) ? (-t5*hs_ssqrt_slope(t3, r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt_slope(t8, r[HS_PLANT_dp_lam]))));
-    jac[17] = r[HS_PLANT_c_L]*t15;
+    jac[14] = k[15]*t8/(t0*t0);
+    jac[15] = k[15]*t9;
+    jac[16] = t11*(k[5] + ((t6) ? (t10*hs_ssqrt_slope(t3, r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt_slope(t7, r[HS_PLANT_dp_lam]))));
+    jac[17] = k[17]*t9;
     jac[18] = 0.0;
     jac[19] = 0.0;
     jac[20] = 0.0;
-    jac[21] = t14*t18/(t19*t19);
-    jac[22] = r[HS_PLANT_A]*t20;
-    jac[23] = r[HS_PLANT_c_L]*t20;
-    jac[24] = t20*(-r[HS_PLANT_c_L] - ((t6) ? (t5*hs_ssqrt_slope(t16, r[HS_PLANT_dp_lam])) : (-t5*hs_ssqrt_slope(t17, r[HS_PLANT_dp_lam]))));
+    jac[21] = k[18]*t15/(t12*t12);
+    jac[22] = k[18]*t16;
+    jac[23] = k[17]*t16;
+    jac[24] = t17*(k[5] - ((t6) ? (t5*hs_ssqrt_slope(t13, r[HS_PLANT_dp_lam])) : (t10*hs_ssqrt_slope(t14, r[HS_PLANT_dp_lam]))));
     jac[25] = 0.0;
     jac[26] = 0.0;
     jac[27] = 0.0;
@@ -658,21 +716,20 @@ static void jacobian_and_rhs_linear_two_chamber_proportional(const double *s, co
     jac[47] = 0.0;
     jac[48] = 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*t9 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V]);
-    ds[2] = t11*t15;
-    ds[3] = t18*t20;
+    ds[1] = k[0]*(r[HS_PLANT_A]*t1 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = t11*t8;
+    ds[3] = t15*t17;
     ds[4] = 0.0;
     ds[5] = 0.0;
     ds[6] = 0.0;
 }
 
-static void outputs_linear_two_chamber_proportional(const double *s, double *r)
+static void outputs_linear_two_chamber_proportional(const double *s, const double *k, double *r)
 {
     const double t0 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
     const double t1 = -r[HS_PLANT_p_s];
-    const double t2 = sqrt(2.0)*r[HS_PLANT_C_d]*t0*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
+    const double t2 = k[9]*t0;
     const double t3 = t0 >= 0.0;
-    const double t4 = -r[HS_PLANT_p_T];
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
     r[HS_PLANT_p_L] = s[HS_S_P_A] - s[HS_S_P_B];
@@ -683,8 +740,8 @@ static void outputs_linear_two_chamber_proportional(const double *s, double *r)
     r[HS_PLANT_beta_A] = r[HS_PLANT_beta];
     r[HS_PLANT_beta_B] = r[HS_PLANT_beta];
     r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_2]*s[HS_S_V];
-    r[HS_PLANT_Q_A] = ((t3) ? (t2*hs_ssqrt(-s[HS_S_P_A] - t1, r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(s[HS_S_P_A] + t4, r[HS_PLANT_dp_lam])));
-    r[HS_PLANT_Q_B] = ((t3) ? (t2*hs_ssqrt(s[HS_S_P_B] + t4, r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(-s[HS_S_P_B] - t1, r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_A] = ((t3) ? (t2*hs_ssqrt(-s[HS_S_P_A] - t1, r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(k[10] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_B] = ((t3) ? (t2*hs_ssqrt(k[10] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(-s[HS_S_P_B] - t1, r[HS_PLANT_dp_lam])));
 }
 
 static void input_jacobian_linear_two_chamber_proportional(const double *s, const double *r, double *jac)
@@ -872,56 +929,74 @@ static void switches_linear_two_chamber_proportional(const double *s, const doub
     z[18] = 1.0;
 }
 
-static void rhs_linear_two_chamber_second_order(const double *s, const double *r, double *ds)
+static void constants_linear_two_chamber_second_order(const double *r, double *k)
+{
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_sigma_2];
+    k[4] = (1.0/2.0)*r[HS_PLANT_V_t];
+    k[5] = -r[HS_PLANT_c_L];
+    k[6] = -r[HS_PLANT_A];
+    k[7] = sqrt(2.0);
+    k[8] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[9] = r[HS_PLANT_C_d]*k[7]*k[8]*r[HS_PLANT_w];
+    k[10] = -r[HS_PLANT_p_T];
+    k[11] = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+    k[12] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
+    k[13] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[14] = (-r[HS_PLANT_d] - r[HS_PLANT_sigma_2])/r[HS_PLANT_M];
+    k[15] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[16] = -r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[17] = -r[HS_PLANT_A]*r[HS_PLANT_beta];
+    k[18] = -r[HS_PLANT_C_d]*k[7]*k[8]*r[HS_PLANT_w];
+    k[19] = r[HS_PLANT_beta]*r[HS_PLANT_c_L];
+    k[20] = r[HS_PLANT_A]*r[HS_PLANT_beta];
+    k[21] = -r[HS_PLANT_beta];
+    k[22] = -(r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+}
+
+static void rhs_linear_two_chamber_second_order(const double *s, const double *r, const double *k, double *ds)
 {
     const double t0 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t1 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t2 = -r[HS_PLANT_p_s];
-    const double t3 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t4 = sqrt(2.0)*r[HS_PLANT_C_d]*t3*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t5 = t3 >= 0.0;
-    const double t6 = -r[HS_PLANT_p_T];
-    const double t7 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t0;
+    const double t1 = -r[HS_PLANT_p_s];
+    const double t2 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t3 = k[9]*t2;
+    const double t4 = t2 >= 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*t0 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V])/r[HS_PLANT_M];
-    ds[2] = r[HS_PLANT_beta]*(-t7 + ((t5) ? (t4*hs_ssqrt(-s[HS_S_P_A] - t2, r[HS_PLANT_dp_lam])) : (t4*hs_ssqrt(s[HS_S_P_A] + t6, r[HS_PLANT_dp_lam]))))/((1.0/2.0)*r[HS_PLANT_V_t] + t1);
-    ds[3] = r[HS_PLANT_beta]*(t7 - ((t5) ? (t4*hs_ssqrt(s[HS_S_P_B] + t6, r[HS_PLANT_dp_lam])) : (t4*hs_ssqrt(-s[HS_S_P_B] - t2, r[HS_PLANT_dp_lam]))))/((1.0/2.0)*r[HS_PLANT_V_t] - t1);
+    ds[1] = k[0]*(r[HS_PLANT_A]*t0 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = r[HS_PLANT_beta]*(k[5]*t0 + k[6]*s[HS_S_V] + ((t4) ? (t3*hs_ssqrt(-s[HS_S_P_A] - t1, r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(k[10] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))))/(r[HS_PLANT_A]*s[HS_S_Y] + k[4]);
+    ds[3] = r[HS_PLANT_beta]*(r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t0 - ((t4) ? (t3*hs_ssqrt(k[10] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(-s[HS_S_P_B] - t1, r[HS_PLANT_dp_lam]))))/(k[4] + k[6]*s[HS_S_Y]);
     ds[4] = s[HS_S_V_V];
-    ds[5] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v]*s[HS_S_V_V] + (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v])*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]));
+    ds[5] = k[11]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[12]*s[HS_S_V_V];
     ds[6] = 0.0;
 }
 
-static void jacobian_and_rhs_linear_two_chamber_second_order(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_linear_two_chamber_second_order(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = r[HS_PLANT_A]*t0;
+    const double t0 = r[HS_PLANT_A]*s[HS_S_Y] + k[4];
+    const double t1 = s[HS_S_P_A] - s[HS_S_P_B];
     const double t2 = -r[HS_PLANT_p_s];
     const double t3 = -s[HS_S_P_A] - t2;
     const double t4 = hs_ssqrt(t3, r[HS_PLANT_dp_lam]);
     const double t5 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t6 = sqrt(2.0)*r[HS_PLANT_C_d]*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t7 = t5*t6;
-    const double t8 = t5 >= 0.0;
-    const double t9 = -r[HS_PLANT_p_T];
-    const double t10 = s[HS_S_P_A] + t9;
-    const double t11 = hs_ssqrt(t10, r[HS_PLANT_dp_lam]);
-    const double t12 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t13 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t12;
-    const double t14 = -t13 + ((t8) ? (t4*t7) : (t11*t7));
-    const double t15 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t16 = (1.0/2.0)*r[HS_PLANT_V_t] + t15;
-    const double t17 = r[HS_PLANT_A]*r[HS_PLANT_beta];
-    const double t18 = r[HS_PLANT_beta]/t16;
-    const double t19 = t6*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t20 = s[HS_S_P_B] + t9;
-    const double t21 = hs_ssqrt(t20, r[HS_PLANT_dp_lam]);
-    const double t22 = -s[HS_S_P_B] - t2;
-    const double t23 = hs_ssqrt(t22, r[HS_PLANT_dp_lam]);
-    const double t24 = t13 - ((t8) ? (t21*t7) : (t23*t7));
-    const double t25 = (1.0/2.0)*r[HS_PLANT_V_t] - t15;
-    const double t26 = r[HS_PLANT_beta]/t25;
-    const double t27 = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
-    const double t28 = 2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
+    const double t6 = k[9]*t5;
+    const double t7 = t5 >= 0.0;
+    const double t8 = k[10] + s[HS_S_P_A];
+    const double t9 = hs_ssqrt(t8, r[HS_PLANT_dp_lam]);
+    const double t10 = k[5]*t1 + k[6]*s[HS_S_V] + ((t7) ? (t4*t6) : (t6*t9));
+    const double t11 = (1.0/(t0));
+    const double t12 = k[18]*t5;
+    const double t13 = r[HS_PLANT_beta]*t11;
+    const double t14 = k[9]*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t15 = k[4] + k[6]*s[HS_S_Y];
+    const double t16 = k[10] + s[HS_S_P_B];
+    const double t17 = hs_ssqrt(t16, r[HS_PLANT_dp_lam]);
+    const double t18 = -s[HS_S_P_B] - t2;
+    const double t19 = hs_ssqrt(t18, r[HS_PLANT_dp_lam]);
+    const double t20 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t1 - ((t7) ? (t17*t6) : (t19*t6));
+    const double t21 = (1.0/(t15));
+    const double t22 = r[HS_PLANT_beta]*t21;
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -929,25 +1004,25 @@ static void jacobian_and_rhs_linear_two_chamber_second_order(const double *s, co
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_2]);
-    jac[9] = t1;
-    jac[10] = -t1;
+    jac[7] = k[13];
+    jac[8] = k[14];
+    jac[9] = k[15];
+    jac[10] = k[16];
     jac[11] = 0.0;
     jac[12] = 0.0;
     jac[13] = 0.0;
-    jac[14] = -t14*t17/(t16*t16);
-    jac[15] = -r[HS_PLANT_A]*t18;
-    jac[16] = t18*(-r[HS_PLANT_c_L] + ((t8) ? (-t7*hs_ssqrt_slope(t3, r[HS_PLANT_dp_lam])) : (t7*hs_ssqrt_slope(t10, r[HS_PLANT_dp_lam]))));
-    jac[17] = r[HS_PLANT_c_L]*t18;
-    jac[18] = t18*((t8) ? (t19*t4) : (t11*t19));
+    jac[14] = k[17]*t10/(t0*t0);
+    jac[15] = k[17]*t11;
+    jac[16] = t13*(k[5] + ((t7) ? (t12*hs_ssqrt_slope(t3, r[HS_PLANT_dp_lam])) : (t6*hs_ssqrt_slope(t8, r[HS_PLANT_dp_lam]))));
+    jac[17] = k[19]*t11;
+    jac[18] = t13*((t7) ? (t14*t4) : (t14*t9));
     jac[19] = 0.0;
     jac[20] = 0.0;
-    jac[21] = t17*t24/(t25*t25);
-    jac[22] = r[HS_PLANT_A]*t26;
-    jac[23] = r[HS_PLANT_c_L]*t26;
-    jac[24] = t26*(-r[HS_PLANT_c_L] - ((t8) ? (t7*hs_ssqrt_slope(t20, r[HS_PLANT_dp_lam])) : (-t7*hs_ssqrt_slope(t22, r[HS_PLANT_dp_lam]))));
-    jac[25] = -t26*((t8) ? (t19*t21) : (t19*t23));
+    jac[21] = k[20]*t20/(t15*t15);
+    jac[22] = k[20]*t21;
+    jac[23] = k[19]*t21;
+    jac[24] = t22*(k[5] - ((t7) ? (t6*hs_ssqrt_slope(t16, r[HS_PLANT_dp_lam])) : (t12*hs_ssqrt_slope(t18, r[HS_PLANT_dp_lam]))));
+    jac[25] = k[21]*t21*((t7) ? (t14*t17) : (t14*t19));
     jac[26] = 0.0;
     jac[27] = 0.0;
     jac[28] = 0.0;
@@ -961,8 +1036,8 @@ static void jacobian_and_rhs_linear_two_chamber_second_order(const double *s, co
     jac[36] = 0.0;
     jac[37] = 0.0;
     jac[38] = 0.0;
-    jac[39] = -t27;
-    jac[40] = -t28;
+    jac[39] = k[22];
+    jac[40] = k[12];
     jac[41] = 0.0;
     jac[42] = 0.0;
     jac[43] = 0.0;
@@ -972,21 +1047,20 @@ static void jacobian_and_rhs_linear_two_chamber_second_order(const double *s, co
     jac[47] = 0.0;
     jac[48] = 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*t12 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V]);
-    ds[2] = t14*t18;
-    ds[3] = t24*t26;
+    ds[1] = k[0]*(r[HS_PLANT_A]*t1 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = t10*t13;
+    ds[3] = t20*t22;
     ds[4] = s[HS_S_V_V];
-    ds[5] = t27*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) - t28*s[HS_S_V_V];
+    ds[5] = k[11]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[12]*s[HS_S_V_V];
     ds[6] = 0.0;
 }
 
-static void outputs_linear_two_chamber_second_order(const double *s, double *r)
+static void outputs_linear_two_chamber_second_order(const double *s, const double *k, double *r)
 {
     const double t0 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
     const double t1 = -r[HS_PLANT_p_s];
-    const double t2 = sqrt(2.0)*r[HS_PLANT_C_d]*t0*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
+    const double t2 = k[9]*t0;
     const double t3 = t0 >= 0.0;
-    const double t4 = -r[HS_PLANT_p_T];
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
     r[HS_PLANT_p_L] = s[HS_S_P_A] - s[HS_S_P_B];
@@ -997,8 +1071,8 @@ static void outputs_linear_two_chamber_second_order(const double *s, double *r)
     r[HS_PLANT_beta_A] = r[HS_PLANT_beta];
     r[HS_PLANT_beta_B] = r[HS_PLANT_beta];
     r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_2]*s[HS_S_V];
-    r[HS_PLANT_Q_A] = ((t3) ? (t2*hs_ssqrt(-s[HS_S_P_A] - t1, r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(s[HS_S_P_A] + t4, r[HS_PLANT_dp_lam])));
-    r[HS_PLANT_Q_B] = ((t3) ? (t2*hs_ssqrt(s[HS_S_P_B] + t4, r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(-s[HS_S_P_B] - t1, r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_A] = ((t3) ? (t2*hs_ssqrt(-s[HS_S_P_A] - t1, r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(k[10] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_B] = ((t3) ? (t2*hs_ssqrt(k[10] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(-s[HS_S_P_B] - t1, r[HS_PLANT_dp_lam])));
 }
 
 static void input_jacobian_linear_two_chamber_second_order(const double *s, const double *r, double *jac)
@@ -1182,122 +1256,139 @@ static void switches_linear_two_chamber_second_order(const double *s, const doub
     z[18] = 1.0;
 }
 
-static void rhs_linear_two_chamber_aerated_proportional(const double *s, const double *r, double *ds)
+static void constants_linear_two_chamber_aerated_proportional(const double *r, double *k)
 {
-    const double t0 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t1 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t2 = (1.0/(r[HS_PLANT_beta]));
-    const double t3 = exp(-s[HS_S_P_A]*t2);
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_sigma_2];
+    k[4] = (1.0/2.0)*r[HS_PLANT_V_t];
+    k[5] = (1.0/(r[HS_PLANT_beta]));
+    k[6] = -k[5];
+    k[7] = (1.0/((1.0 - r[HS_PLANT_air_fraction])));
+    k[8] = -1.0/(-r[HS_PLANT_p_atm] + r[HS_PLANT_p_crit]);
+    k[9] = -r[HS_PLANT_air_fraction]*k[7];
+    k[10] = (1.0/(r[HS_PLANT_polytropic_index]));
+    k[11] = -r[HS_PLANT_p_vap];
+    k[12] = k[11] + r[HS_PLANT_p_atm];
+    k[13] = (1.0/((-r[HS_PLANT_p_atm] + r[HS_PLANT_p_crit])));
+    k[14] = -r[HS_PLANT_p_atm];
+    k[15] = k[14] + r[HS_PLANT_p_crit];
+    k[16] = r[HS_PLANT_air_fraction]*k[10]*k[7];
+    k[17] = r[HS_PLANT_air_fraction]*k[7];
+    k[18] = -r[HS_PLANT_A];
+    k[19] = -r[HS_PLANT_c_L];
+    k[20] = sqrt(2.0);
+    k[21] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[22] = r[HS_PLANT_C_d]*k[20]*k[21]*r[HS_PLANT_w];
+    k[23] = -r[HS_PLANT_p_T];
+    k[24] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[25] = (-r[HS_PLANT_d] - r[HS_PLANT_sigma_2])/r[HS_PLANT_M];
+    k[26] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[27] = -r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[28] = -r[HS_PLANT_air_fraction]*k[10]*k[7];
+    k[29] = -r[HS_PLANT_C_d]*k[20]*k[21]*r[HS_PLANT_w];
+    k[30] = (1.0/(r[HS_PLANT_beta]*r[HS_PLANT_beta]));
+    k[31] = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
+    k[32] = r[HS_PLANT_air_fraction]*k[31]*k[7];
+    k[33] = -2.0*r[HS_PLANT_air_fraction]*k[10]*k[7];
+}
+
+static void rhs_linear_two_chamber_aerated_proportional(const double *s, const double *r, const double *k, double *ds)
+{
+    const double t0 = -s[HS_S_P_B];
+    const double t1 = s[HS_S_P_A] + t0;
+    const double t2 = hs_exp(k[6]*s[HS_S_P_A]);
+    const double t3 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
     const double t4 = s[HS_S_P_A] <= 0.0;
-    const double t5 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t6 = -1.0/t5;
-    const double t7 = -t6;
-    const double t8 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t9 = r[HS_PLANT_p_crit] > t8;
-    const double t10 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t11 = t10*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t12 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t13 = -r[HS_PLANT_p_vap];
-    const double t14 = t11*((t4) ? (1.0) : (((t9) ? (t6*(-s[HS_S_P_A] - t5)) : (0.0))));
-    const double t15 = t14 + t3;
-    const double t16 = -r[HS_PLANT_p_s];
-    const double t17 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t18 = sqrt(2.0)*r[HS_PLANT_C_d]*t17*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t19 = t17 >= 0.0;
-    const double t20 = -r[HS_PLANT_p_T];
-    const double t21 = r[HS_PLANT_A]*s[HS_S_V];
-    const double t22 = t0 >= 0.0;
-    const double t23 = s[HS_S_P_B] <= 0.0;
-    const double t24 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t25 = r[HS_PLANT_p_crit] > t24;
-    const double t26 = t10*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t27 = t26*((t23) ? (1.0) : (((t25) ? (t6*(-s[HS_S_P_B] - t5)) : (0.0))));
-    const double t28 = exp(-s[HS_S_P_B]*t2);
-    const double t29 = t27 + t28;
-    const double t30 = r[HS_PLANT_c_L]*t0;
+    const double t5 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t6 = t3*((t4) ? (1.0) : (((t5) ? (k[13]*(k[15] - s[HS_S_P_A])) : (0.0))));
+    const double t7 = k[17]*t6 + t2;
+    const double t8 = t1 >= 0.0;
+    const double t9 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t10 = s[HS_S_P_B] <= 0.0;
+    const double t11 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t12 = t9*((t10) ? (1.0) : (((t11) ? (k[13]*(k[15] + t0)) : (0.0))));
+    const double t13 = hs_exp(k[6]*s[HS_S_P_B]);
+    const double t14 = k[17]*t12 + t13;
+    const double t15 = -r[HS_PLANT_p_s];
+    const double t16 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
+    const double t17 = k[22]*t16;
+    const double t18 = t16 >= 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*t0 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V])/r[HS_PLANT_M];
-    ds[2] = t15*(-t21 - t30*((t22) ? (1.0) : (t15/t29)) + ((t19) ? (t18*hs_ssqrt(-s[HS_S_P_A] - t16, r[HS_PLANT_dp_lam])) : (t18*hs_ssqrt(s[HS_S_P_A] + t20, r[HS_PLANT_dp_lam]))))/(((1.0/2.0)*r[HS_PLANT_V_t] + t1)*(-t11*((t4) ? (0.0) : (((t9) ? (t7) : (0.0)))) + t12*t14/(t13 + t8) + t2*t3));
-    ds[3] = t29*(t21 + t30*((t22) ? (t29/t15) : (1.0)) - ((t19) ? (t18*hs_ssqrt(s[HS_S_P_B] + t20, r[HS_PLANT_dp_lam])) : (t18*hs_ssqrt(-s[HS_S_P_B] - t16, r[HS_PLANT_dp_lam]))))/(((1.0/2.0)*r[HS_PLANT_V_t] - t1)*(t12*t27/(t13 + t24) + t2*t28 - t26*((t23) ? (0.0) : (((t25) ? (t7) : (0.0))))));
+    ds[1] = k[0]*(r[HS_PLANT_A]*t1 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = t7*(k[18]*s[HS_S_V] + k[19]*t1*((t8) ? (1.0) : (t7/t14)) + ((t18) ? (t17*hs_ssqrt(-s[HS_S_P_A] - t15, r[HS_PLANT_dp_lam])) : (t17*hs_ssqrt(k[23] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))))/((r[HS_PLANT_A]*s[HS_S_Y] + k[4])*(k[16]*t6/(k[12] + s[HS_S_P_A]) + k[5]*t2 + k[9]*t3*((t4) ? (0.0) : (((t5) ? (k[8]) : (0.0))))));
+    ds[3] = t14*(r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t1*((t8) ? (t14/t7) : (1.0)) - ((t18) ? (t17*hs_ssqrt(k[23] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t17*hs_ssqrt(-s[HS_S_P_B] - t15, r[HS_PLANT_dp_lam]))))/((k[18]*s[HS_S_Y] + k[4])*(k[16]*t12/(k[12] + s[HS_S_P_B]) + k[5]*t13 + k[9]*t9*((t10) ? (0.0) : (((t11) ? (k[8]) : (0.0))))));
     ds[4] = 0.0;
     ds[5] = 0.0;
     ds[6] = 0.0;
 }
 
-static void jacobian_and_rhs_linear_two_chamber_aerated_proportional(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_linear_two_chamber_aerated_proportional(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = r[HS_PLANT_A]*t0;
-    const double t2 = (1.0/(r[HS_PLANT_beta]));
-    const double t3 = exp(-s[HS_S_P_A]*t2);
-    const double t4 = s[HS_S_P_A] <= 0.0;
-    const double t5 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t6 = -1.0/t5;
-    const double t7 = -t6;
-    const double t8 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t9 = r[HS_PLANT_p_crit] > t8;
-    const double t10 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t11 = t10*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t12 = t11*((t4) ? (0.0) : (((t9) ? (t7) : (0.0))));
-    const double t13 = -r[HS_PLANT_p_vap];
-    const double t14 = t13 + t8;
-    const double t15 = (1.0/(t14));
-    const double t16 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t17 = t11*((t4) ? (1.0) : (((t9) ? (t6*(-s[HS_S_P_A] - t5)) : (0.0))));
-    const double t18 = t16*t17;
-    const double t19 = -t12 + t15*t18 + t2*t3;
-    const double t20 = (1.0/(t19));
-    const double t21 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t22 = (1.0/2.0)*r[HS_PLANT_V_t] + t21;
-    const double t23 = t17 + t3;
-    const double t24 = -r[HS_PLANT_p_s];
-    const double t25 = -s[HS_S_P_A] - t24;
-    const double t26 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t27 = sqrt(2.0)*r[HS_PLANT_C_d]*t26*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t28 = t26 >= 0.0;
-    const double t29 = -r[HS_PLANT_p_T];
-    const double t30 = s[HS_S_P_A] + t29;
-    const double t31 = r[HS_PLANT_A]*s[HS_S_V];
-    const double t32 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t33 = t32 >= 0.0;
-    const double t34 = s[HS_S_P_B] <= 0.0;
-    const double t35 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t36 = r[HS_PLANT_p_crit] > t35;
-    const double t37 = t10*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t38 = t37*((t34) ? (1.0) : (((t36) ? (t6*(-s[HS_S_P_B] - t5)) : (0.0))));
-    const double t39 = exp(-s[HS_S_P_B]*t2);
-    const double t40 = t38 + t39;
-    const double t41 = (1.0/(t40));
-    const double t42 = r[HS_PLANT_c_L]*((t33) ? (1.0) : (t23*t41));
-    const double t43 = -t31 - t32*t42 + ((t28) ? (t27*hs_ssqrt(t25, r[HS_PLANT_dp_lam])) : (t27*hs_ssqrt(t30, r[HS_PLANT_dp_lam])));
-    const double t44 = t23*t43;
-    const double t45 = (1.0/(t22));
-    const double t46 = t20*t45;
-    const double t47 = t23*t46;
-    const double t48 = -t19;
-    const double t49 = r[HS_PLANT_c_L]*t32;
-    const double t50 = (1.0/(r[HS_PLANT_beta]*r[HS_PLANT_beta]));
-    const double t51 = (1.0/(t14*t14));
-    const double t52 = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
-    const double t53 = 2.0*t16;
-    const double t54 = t37*((t34) ? (0.0) : (((t36) ? (t7) : (0.0))));
-    const double t55 = t13 + t35;
-    const double t56 = (1.0/(t55));
-    const double t57 = t16*t38;
-    const double t58 = t2*t39 - t54 + t56*t57;
-    const double t59 = (1.0/(t58));
-    const double t60 = (1.0/2.0)*r[HS_PLANT_V_t] - t21;
-    const double t61 = s[HS_S_P_B] + t29;
-    const double t62 = -s[HS_S_P_B] - t24;
-    const double t63 = (1.0/(t23));
-    const double t64 = r[HS_PLANT_c_L]*((t33) ? (t40*t63) : (1.0));
-    const double t65 = t31 + t32*t64 - ((t28) ? (t27*hs_ssqrt(t61, r[HS_PLANT_dp_lam])) : (t27*hs_ssqrt(t62, r[HS_PLANT_dp_lam])));
-    const double t66 = t40*t65;
-    const double t67 = (1.0/(t60));
-    const double t68 = t59*t67;
-    const double t69 = t40*t68;
-    const double t70 = -t58;
-    const double t71 = (1.0/(t55*t55));
+    const double t0 = hs_exp(k[6]*s[HS_S_P_A]);
+    const double t1 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t2 = s[HS_S_P_A] <= 0.0;
+    const double t3 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t4 = t1*((t2) ? (0.0) : (((t3) ? (k[8]) : (0.0))));
+    const double t5 = k[12] + s[HS_S_P_A];
+    const double t6 = (1.0/(t5));
+    const double t7 = t1*((t2) ? (1.0) : (((t3) ? (k[13]*(k[15] - s[HS_S_P_A])) : (0.0))));
+    const double t8 = t6*t7;
+    const double t9 = k[16]*t8 + k[5]*t0 + k[9]*t4;
+    const double t10 = (1.0/(t9));
+    const double t11 = r[HS_PLANT_A]*s[HS_S_Y] + k[4];
+    const double t12 = k[17]*t7 + t0;
+    const double t13 = -s[HS_S_P_B];
+    const double t14 = s[HS_S_P_A] + t13;
+    const double t15 = t14 >= 0.0;
+    const double t16 = s[HS_S_P_B] <= 0.0;
+    const double t17 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t18 = ((t16) ? (1.0) : (((t17) ? (k[13]*(k[15] + t13)) : (0.0))));
+    const double t19 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t20 = k[17]*t19;
+    const double t21 = hs_exp(k[6]*s[HS_S_P_B]);
+    const double t22 = t18*t20 + t21;
+    const double t23 = (1.0/(t22));
+    const double t24 = ((t15) ? (1.0) : (t12*t23));
+    const double t25 = k[19]*t24;
+    const double t26 = -r[HS_PLANT_p_s];
+    const double t27 = -s[HS_S_P_A] - t26;
+    const double t28 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
+    const double t29 = k[22]*t28;
+    const double t30 = t28 >= 0.0;
+    const double t31 = k[23] + s[HS_S_P_A];
+    const double t32 = k[18]*s[HS_S_V] + t14*t25 + ((t30) ? (t29*hs_ssqrt(t27, r[HS_PLANT_dp_lam])) : (t29*hs_ssqrt(t31, r[HS_PLANT_dp_lam])));
+    const double t33 = t12*t32;
+    const double t34 = (1.0/(t11));
+    const double t35 = t10*t34;
+    const double t36 = t12*t35;
+    const double t37 = k[17]*t4 + k[28]*t8 + k[6]*t0;
+    const double t38 = k[19]*t14;
+    const double t39 = k[29]*t28;
+    const double t40 = t7/(t5*t5);
+    const double t41 = ((t16) ? (0.0) : (((t17) ? (k[8]) : (0.0))));
+    const double t42 = t19*t41;
+    const double t43 = k[12] + s[HS_S_P_B];
+    const double t44 = (1.0/(t43));
+    const double t45 = t18*t19;
+    const double t46 = t44*t45;
+    const double t47 = k[16]*t46 + k[5]*t21 + k[9]*t42;
+    const double t48 = (1.0/(t47));
+    const double t49 = k[18]*s[HS_S_Y] + k[4];
+    const double t50 = k[23] + s[HS_S_P_B];
+    const double t51 = -s[HS_S_P_B] - t26;
+    const double t52 = (1.0/(t12));
+    const double t53 = ((t15) ? (t22*t52) : (1.0));
+    const double t54 = r[HS_PLANT_c_L]*t53;
+    const double t55 = r[HS_PLANT_A]*s[HS_S_V] + t14*t54 - ((t30) ? (t29*hs_ssqrt(t50, r[HS_PLANT_dp_lam])) : (t29*hs_ssqrt(t51, r[HS_PLANT_dp_lam])));
+    const double t56 = t22*t55;
+    const double t57 = (1.0/(t49));
+    const double t58 = t48*t57;
+    const double t59 = t22*t58;
+    const double t60 = r[HS_PLANT_c_L]*t14;
+    const double t61 = k[28]*t46 + k[6]*t21 + t20*t41;
+    const double t62 = t45/(t43*t43);
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -1305,24 +1396,24 @@ static void jacobian_and_rhs_linear_two_chamber_aerated_proportional(const doubl
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_2]);
-    jac[9] = t1;
-    jac[10] = -t1;
+    jac[7] = k[24];
+    jac[8] = k[25];
+    jac[9] = k[26];
+    jac[10] = k[27];
     jac[11] = 0.0;
     jac[12] = 0.0;
     jac[13] = 0.0;
-    jac[14] = -r[HS_PLANT_A]*t20*t44/(t22*t22);
-    jac[15] = -r[HS_PLANT_A]*t47;
-    jac[16] = t43*t46*t48 + t47*(-t42 - t49*((t33) ? (0.0) : (t41*t48)) + ((t28) ? (-t27*hs_ssqrt_slope(t25, r[HS_PLANT_dp_lam])) : (t27*hs_ssqrt_slope(t30, r[HS_PLANT_dp_lam])))) + t44*t45*(-t12*t15*t53 + t17*t51*t52 + t18*t51 + t3*t50)/(t19*t19);
-    jac[17] = t47*(t42 - t49*((t33) ? (0.0) : (t23*t58/(t40*t40))));
+    jac[14] = k[18]*t10*t33/(t11*t11);
+    jac[15] = k[18]*t36;
+    jac[16] = t32*t35*t37 + t33*t34*(k[16]*t40 + k[30]*t0 + k[32]*t40 + k[33]*t4*t6)/(t9*t9) + t36*(t25 + t38*((t15) ? (0.0) : (t23*t37)) + ((t30) ? (t39*hs_ssqrt_slope(t27, r[HS_PLANT_dp_lam])) : (t29*hs_ssqrt_slope(t31, r[HS_PLANT_dp_lam]))));
+    jac[17] = t36*(r[HS_PLANT_c_L]*t24 + t38*((t15) ? (0.0) : (t12*t47/(t22*t22))));
     jac[18] = 0.0;
     jac[19] = 0.0;
     jac[20] = 0.0;
-    jac[21] = r[HS_PLANT_A]*t59*t66/(t60*t60);
-    jac[22] = r[HS_PLANT_A]*t69;
-    jac[23] = t69*(t49*((t33) ? (t19*t40/(t23*t23)) : (0.0)) + t64);
-    jac[24] = t65*t68*t70 + t69*(r[HS_PLANT_c_L]*t32*((t33) ? (t63*t70) : (0.0)) - t64 - ((t28) ? (t27*hs_ssqrt_slope(t61, r[HS_PLANT_dp_lam])) : (-t27*hs_ssqrt_slope(t62, r[HS_PLANT_dp_lam])))) + t66*t67*(t38*t52*t71 + t39*t50 - t53*t54*t56 + t57*t71)/(t58*t58);
+    jac[21] = r[HS_PLANT_A]*t48*t56/(t49*t49);
+    jac[22] = r[HS_PLANT_A]*t59;
+    jac[23] = t59*(t54 + t60*((t15) ? (t22*t9/(t12*t12)) : (0.0)));
+    jac[24] = t55*t58*t61 + t59*(k[19]*t53 + t60*((t15) ? (t52*t61) : (0.0)) - ((t30) ? (t29*hs_ssqrt_slope(t50, r[HS_PLANT_dp_lam])) : (t39*hs_ssqrt_slope(t51, r[HS_PLANT_dp_lam])))) + t56*t57*(k[16]*t62 + k[30]*t21 + k[32]*t62 + k[33]*t42*t44)/(t47*t47);
     jac[25] = 0.0;
     jac[26] = 0.0;
     jac[27] = 0.0;
@@ -1348,59 +1439,50 @@ static void jacobian_and_rhs_linear_two_chamber_aerated_proportional(const doubl
     jac[47] = 0.0;
     jac[48] = 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*t32 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V]);
-    ds[2] = t43*t47;
-    ds[3] = t65*t69;
+    ds[1] = k[0]*(r[HS_PLANT_A]*t14 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = t32*t36;
+    ds[3] = t55*t59;
     ds[4] = 0.0;
     ds[5] = 0.0;
     ds[6] = 0.0;
 }
 
-static void outputs_linear_two_chamber_aerated_proportional(const double *s, double *r)
+static void outputs_linear_two_chamber_aerated_proportional(const double *s, const double *k, double *r)
 {
-    const double t0 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t1 = (1.0/(r[HS_PLANT_beta]));
-    const double t2 = exp(-s[HS_S_P_A]*t1);
-    const double t3 = s[HS_S_P_A] <= 0.0;
-    const double t4 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t5 = -1.0/t4;
-    const double t6 = -t5;
-    const double t7 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t8 = r[HS_PLANT_p_crit] > t7;
-    const double t9 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t10 = t9*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t11 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t12 = -r[HS_PLANT_p_vap];
-    const double t13 = t10*((t3) ? (1.0) : (((t8) ? (t5*(-s[HS_S_P_A] - t4)) : (0.0))));
-    const double t14 = exp(-s[HS_S_P_B]*t1);
-    const double t15 = s[HS_S_P_B] <= 0.0;
-    const double t16 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t17 = r[HS_PLANT_p_crit] > t16;
-    const double t18 = t9*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t19 = t18*((t15) ? (1.0) : (((t17) ? (t5*(-s[HS_S_P_B] - t4)) : (0.0))));
-    const double t20 = -r[HS_PLANT_p_s];
-    const double t21 = sqrt(2.0)*r[HS_PLANT_C_d]*t0*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t22 = t0 >= 0.0;
-    const double t23 = -r[HS_PLANT_p_T];
+    const double t0 = -s[HS_S_P_B];
+    const double t1 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
+    const double t2 = hs_exp(k[6]*s[HS_S_P_A]);
+    const double t3 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t4 = s[HS_S_P_A] <= 0.0;
+    const double t5 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t6 = t3*((t4) ? (1.0) : (((t5) ? (k[13]*(k[15] - s[HS_S_P_A])) : (0.0))));
+    const double t7 = hs_exp(k[6]*s[HS_S_P_B]);
+    const double t8 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t9 = s[HS_S_P_B] <= 0.0;
+    const double t10 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t11 = t8*((t9) ? (1.0) : (((t10) ? (k[13]*(k[15] + t0)) : (0.0))));
+    const double t12 = -r[HS_PLANT_p_s];
+    const double t13 = k[22]*t1;
+    const double t14 = t1 >= 0.0;
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
-    r[HS_PLANT_p_L] = s[HS_S_P_A] - s[HS_S_P_B];
-    r[HS_PLANT_x_v] = t0;
+    r[HS_PLANT_p_L] = s[HS_S_P_A] + t0;
+    r[HS_PLANT_x_v] = t1;
     r[HS_PLANT_v_v] = 0.0;
     r[HS_PLANT_p_A] = s[HS_S_P_A];
     r[HS_PLANT_p_B] = s[HS_S_P_B];
-    r[HS_PLANT_beta_A] = (t13 + t2)/(t1*t2 - t10*((t3) ? (0.0) : (((t8) ? (t6) : (0.0)))) + t11*t13/(t12 + t7));
-    r[HS_PLANT_beta_B] = (t14 + t19)/(t1*t14 + t11*t19/(t12 + t16) - t18*((t15) ? (0.0) : (((t17) ? (t6) : (0.0)))));
+    r[HS_PLANT_beta_A] = (k[17]*t6 + t2)/(k[16]*t6/(k[12] + s[HS_S_P_A]) + k[5]*t2 + k[9]*t3*((t4) ? (0.0) : (((t5) ? (k[8]) : (0.0)))));
+    r[HS_PLANT_beta_B] = (k[17]*t11 + t7)/(k[16]*t11/(k[12] + s[HS_S_P_B]) + k[5]*t7 + k[9]*t8*((t9) ? (0.0) : (((t10) ? (k[8]) : (0.0)))));
     r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_2]*s[HS_S_V];
-    r[HS_PLANT_Q_A] = ((t22) ? (t21*hs_ssqrt(-s[HS_S_P_A] - t20, r[HS_PLANT_dp_lam])) : (t21*hs_ssqrt(s[HS_S_P_A] + t23, r[HS_PLANT_dp_lam])));
-    r[HS_PLANT_Q_B] = ((t22) ? (t21*hs_ssqrt(s[HS_S_P_B] + t23, r[HS_PLANT_dp_lam])) : (t21*hs_ssqrt(-s[HS_S_P_B] - t20, r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_A] = ((t14) ? (t13*hs_ssqrt(-s[HS_S_P_A] - t12, r[HS_PLANT_dp_lam])) : (t13*hs_ssqrt(k[23] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_B] = ((t14) ? (t13*hs_ssqrt(k[23] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t13*hs_ssqrt(-s[HS_S_P_B] - t12, r[HS_PLANT_dp_lam])));
 }
 
 static void input_jacobian_linear_two_chamber_aerated_proportional(const double *s, const double *r, double *jac)
 {
     const double t0 = r[HS_PLANT_A]*s[HS_S_Y];
     const double t1 = (1.0/(r[HS_PLANT_beta]));
-    const double t2 = exp(-s[HS_S_P_A]*t1);
+    const double t2 = hs_exp(-s[HS_S_P_A]*t1);
     const double t3 = s[HS_S_P_A] <= 0.0;
     const double t4 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
     const double t5 = -1.0/t4;
@@ -1417,7 +1499,7 @@ static void input_jacobian_linear_two_chamber_aerated_proportional(const double 
     const double t16 = sqrt(2.0)*r[HS_PLANT_C_d]*r[HS_PLANT_K_v]*r[HS_PLANT_w]*hs_clip_slope(t15, r[HS_PLANT_x_v_max])/sqrt(r[HS_PLANT_rho]);
     const double t17 = hs_clip(t15, r[HS_PLANT_x_v_max]) >= 0.0;
     const double t18 = -r[HS_PLANT_p_T];
-    const double t19 = exp(-s[HS_S_P_B]*t1);
+    const double t19 = hs_exp(-s[HS_S_P_B]*t1);
     const double t20 = s[HS_S_P_B] <= 0.0;
     const double t21 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
     const double t22 = r[HS_PLANT_p_crit] > t21;
@@ -1444,7 +1526,7 @@ static void output_jacobian_linear_two_chamber_aerated_proportional(const double
     const double t0 = r[HS_PLANT_K_v]*r[HS_PLANT_i_v];
     const double t1 = r[HS_PLANT_K_v]*hs_clip_slope(t0, r[HS_PLANT_x_v_max]);
     const double t2 = (1.0/(r[HS_PLANT_beta]));
-    const double t3 = exp(-s[HS_S_P_A]*t2);
+    const double t3 = hs_exp(-s[HS_S_P_A]*t2);
     const double t4 = s[HS_S_P_A] <= 0.0;
     const double t5 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
     const double t6 = -1.0/t5;
@@ -1465,7 +1547,7 @@ static void output_jacobian_linear_two_chamber_aerated_proportional(const double
     const double t21 = (1.0/(t14*t14));
     const double t22 = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
     const double t23 = 2.0*t16;
-    const double t24 = exp(-s[HS_S_P_B]*t2);
+    const double t24 = hs_exp(-s[HS_S_P_B]*t2);
     const double t25 = s[HS_S_P_B] <= 0.0;
     const double t26 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
     const double t27 = r[HS_PLANT_p_crit] > t26;
@@ -1636,130 +1718,147 @@ static void switches_linear_two_chamber_aerated_proportional(const double *s, co
     z[18] = 1.0;
 }
 
-static void rhs_linear_two_chamber_aerated_second_order(const double *s, const double *r, double *ds)
+static void constants_linear_two_chamber_aerated_second_order(const double *r, double *k)
 {
-    const double t0 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t1 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t2 = (1.0/(r[HS_PLANT_beta]));
-    const double t3 = exp(-s[HS_S_P_A]*t2);
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_sigma_2];
+    k[4] = (1.0/2.0)*r[HS_PLANT_V_t];
+    k[5] = (1.0/(r[HS_PLANT_beta]));
+    k[6] = -k[5];
+    k[7] = (1.0/((1.0 - r[HS_PLANT_air_fraction])));
+    k[8] = -1.0/(-r[HS_PLANT_p_atm] + r[HS_PLANT_p_crit]);
+    k[9] = -r[HS_PLANT_air_fraction]*k[7];
+    k[10] = (1.0/(r[HS_PLANT_polytropic_index]));
+    k[11] = -r[HS_PLANT_p_vap];
+    k[12] = k[11] + r[HS_PLANT_p_atm];
+    k[13] = (1.0/((-r[HS_PLANT_p_atm] + r[HS_PLANT_p_crit])));
+    k[14] = -r[HS_PLANT_p_atm];
+    k[15] = k[14] + r[HS_PLANT_p_crit];
+    k[16] = r[HS_PLANT_air_fraction]*k[10]*k[7];
+    k[17] = r[HS_PLANT_air_fraction]*k[7];
+    k[18] = -r[HS_PLANT_A];
+    k[19] = -r[HS_PLANT_c_L];
+    k[20] = sqrt(2.0);
+    k[21] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[22] = r[HS_PLANT_C_d]*k[20]*k[21]*r[HS_PLANT_w];
+    k[23] = -r[HS_PLANT_p_T];
+    k[24] = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+    k[25] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
+    k[26] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[27] = (-r[HS_PLANT_d] - r[HS_PLANT_sigma_2])/r[HS_PLANT_M];
+    k[28] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[29] = -r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[30] = -r[HS_PLANT_air_fraction]*k[10]*k[7];
+    k[31] = -r[HS_PLANT_C_d]*k[20]*k[21]*r[HS_PLANT_w];
+    k[32] = (1.0/(r[HS_PLANT_beta]*r[HS_PLANT_beta]));
+    k[33] = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
+    k[34] = r[HS_PLANT_air_fraction]*k[33]*k[7];
+    k[35] = -2.0*r[HS_PLANT_air_fraction]*k[10]*k[7];
+    k[36] = -(r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+}
+
+static void rhs_linear_two_chamber_aerated_second_order(const double *s, const double *r, const double *k, double *ds)
+{
+    const double t0 = -s[HS_S_P_B];
+    const double t1 = s[HS_S_P_A] + t0;
+    const double t2 = hs_exp(k[6]*s[HS_S_P_A]);
+    const double t3 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
     const double t4 = s[HS_S_P_A] <= 0.0;
-    const double t5 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t6 = -1.0/t5;
-    const double t7 = -t6;
-    const double t8 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t9 = r[HS_PLANT_p_crit] > t8;
-    const double t10 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t11 = t10*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t12 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t13 = -r[HS_PLANT_p_vap];
-    const double t14 = t11*((t4) ? (1.0) : (((t9) ? (t6*(-s[HS_S_P_A] - t5)) : (0.0))));
-    const double t15 = t14 + t3;
-    const double t16 = -r[HS_PLANT_p_s];
-    const double t17 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t18 = sqrt(2.0)*r[HS_PLANT_C_d]*t17*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t19 = t17 >= 0.0;
-    const double t20 = -r[HS_PLANT_p_T];
-    const double t21 = r[HS_PLANT_A]*s[HS_S_V];
-    const double t22 = t0 >= 0.0;
-    const double t23 = s[HS_S_P_B] <= 0.0;
-    const double t24 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t25 = r[HS_PLANT_p_crit] > t24;
-    const double t26 = t10*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t27 = t26*((t23) ? (1.0) : (((t25) ? (t6*(-s[HS_S_P_B] - t5)) : (0.0))));
-    const double t28 = exp(-s[HS_S_P_B]*t2);
-    const double t29 = t27 + t28;
-    const double t30 = r[HS_PLANT_c_L]*t0;
+    const double t5 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t6 = t3*((t4) ? (1.0) : (((t5) ? (k[13]*(k[15] - s[HS_S_P_A])) : (0.0))));
+    const double t7 = k[17]*t6 + t2;
+    const double t8 = t1 >= 0.0;
+    const double t9 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t10 = s[HS_S_P_B] <= 0.0;
+    const double t11 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t12 = t9*((t10) ? (1.0) : (((t11) ? (k[13]*(k[15] + t0)) : (0.0))));
+    const double t13 = hs_exp(k[6]*s[HS_S_P_B]);
+    const double t14 = k[17]*t12 + t13;
+    const double t15 = -r[HS_PLANT_p_s];
+    const double t16 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t17 = k[22]*t16;
+    const double t18 = t16 >= 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*t0 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V])/r[HS_PLANT_M];
-    ds[2] = t15*(-t21 - t30*((t22) ? (1.0) : (t15/t29)) + ((t19) ? (t18*hs_ssqrt(-s[HS_S_P_A] - t16, r[HS_PLANT_dp_lam])) : (t18*hs_ssqrt(s[HS_S_P_A] + t20, r[HS_PLANT_dp_lam]))))/(((1.0/2.0)*r[HS_PLANT_V_t] + t1)*(-t11*((t4) ? (0.0) : (((t9) ? (t7) : (0.0)))) + t12*t14/(t13 + t8) + t2*t3));
-    ds[3] = t29*(t21 + t30*((t22) ? (t29/t15) : (1.0)) - ((t19) ? (t18*hs_ssqrt(s[HS_S_P_B] + t20, r[HS_PLANT_dp_lam])) : (t18*hs_ssqrt(-s[HS_S_P_B] - t16, r[HS_PLANT_dp_lam]))))/(((1.0/2.0)*r[HS_PLANT_V_t] - t1)*(t12*t27/(t13 + t24) + t2*t28 - t26*((t23) ? (0.0) : (((t25) ? (t7) : (0.0))))));
+    ds[1] = k[0]*(r[HS_PLANT_A]*t1 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = t7*(k[18]*s[HS_S_V] + k[19]*t1*((t8) ? (1.0) : (t7/t14)) + ((t18) ? (t17*hs_ssqrt(-s[HS_S_P_A] - t15, r[HS_PLANT_dp_lam])) : (t17*hs_ssqrt(k[23] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))))/((r[HS_PLANT_A]*s[HS_S_Y] + k[4])*(k[16]*t6/(k[12] + s[HS_S_P_A]) + k[5]*t2 + k[9]*t3*((t4) ? (0.0) : (((t5) ? (k[8]) : (0.0))))));
+    ds[3] = t14*(r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t1*((t8) ? (t14/t7) : (1.0)) - ((t18) ? (t17*hs_ssqrt(k[23] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t17*hs_ssqrt(-s[HS_S_P_B] - t15, r[HS_PLANT_dp_lam]))))/((k[18]*s[HS_S_Y] + k[4])*(k[16]*t12/(k[12] + s[HS_S_P_B]) + k[5]*t13 + k[9]*t9*((t10) ? (0.0) : (((t11) ? (k[8]) : (0.0))))));
     ds[4] = s[HS_S_V_V];
-    ds[5] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v]*s[HS_S_V_V] + (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v])*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]));
+    ds[5] = k[24]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[25]*s[HS_S_V_V];
     ds[6] = 0.0;
 }
 
-static void jacobian_and_rhs_linear_two_chamber_aerated_second_order(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_linear_two_chamber_aerated_second_order(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = r[HS_PLANT_A]*t0;
-    const double t2 = (1.0/(r[HS_PLANT_beta]));
-    const double t3 = exp(-s[HS_S_P_A]*t2);
-    const double t4 = s[HS_S_P_A] <= 0.0;
-    const double t5 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t6 = -1.0/t5;
-    const double t7 = -t6;
-    const double t8 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t9 = r[HS_PLANT_p_crit] > t8;
-    const double t10 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t11 = t10*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t12 = t11*((t4) ? (0.0) : (((t9) ? (t7) : (0.0))));
-    const double t13 = -r[HS_PLANT_p_vap];
-    const double t14 = t13 + t8;
-    const double t15 = (1.0/(t14));
-    const double t16 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t17 = t11*((t4) ? (1.0) : (((t9) ? (t6*(-s[HS_S_P_A] - t5)) : (0.0))));
-    const double t18 = t16*t17;
-    const double t19 = -t12 + t15*t18 + t2*t3;
-    const double t20 = (1.0/(t19));
-    const double t21 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t22 = (1.0/2.0)*r[HS_PLANT_V_t] + t21;
-    const double t23 = t17 + t3;
-    const double t24 = -r[HS_PLANT_p_s];
-    const double t25 = -s[HS_S_P_A] - t24;
-    const double t26 = hs_ssqrt(t25, r[HS_PLANT_dp_lam]);
-    const double t27 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t28 = sqrt(2.0)*r[HS_PLANT_C_d]*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t29 = t27*t28;
-    const double t30 = t27 >= 0.0;
-    const double t31 = -r[HS_PLANT_p_T];
-    const double t32 = s[HS_S_P_A] + t31;
+    const double t0 = hs_exp(k[6]*s[HS_S_P_A]);
+    const double t1 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t2 = s[HS_S_P_A] <= 0.0;
+    const double t3 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t4 = t1*((t2) ? (0.0) : (((t3) ? (k[8]) : (0.0))));
+    const double t5 = k[12] + s[HS_S_P_A];
+    const double t6 = (1.0/(t5));
+    const double t7 = t1*((t2) ? (1.0) : (((t3) ? (k[13]*(k[15] - s[HS_S_P_A])) : (0.0))));
+    const double t8 = t6*t7;
+    const double t9 = k[16]*t8 + k[5]*t0 + k[9]*t4;
+    const double t10 = (1.0/(t9));
+    const double t11 = r[HS_PLANT_A]*s[HS_S_Y] + k[4];
+    const double t12 = k[17]*t7 + t0;
+    const double t13 = -s[HS_S_P_B];
+    const double t14 = s[HS_S_P_A] + t13;
+    const double t15 = t14 >= 0.0;
+    const double t16 = s[HS_S_P_B] <= 0.0;
+    const double t17 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t18 = ((t16) ? (1.0) : (((t17) ? (k[13]*(k[15] + t13)) : (0.0))));
+    const double t19 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t20 = k[17]*t19;
+    const double t21 = hs_exp(k[6]*s[HS_S_P_B]);
+    const double t22 = t18*t20 + t21;
+    const double t23 = (1.0/(t22));
+    const double t24 = ((t15) ? (1.0) : (t12*t23));
+    const double t25 = k[19]*t24;
+    const double t26 = -r[HS_PLANT_p_s];
+    const double t27 = -s[HS_S_P_A] - t26;
+    const double t28 = hs_ssqrt(t27, r[HS_PLANT_dp_lam]);
+    const double t29 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t30 = k[22]*t29;
+    const double t31 = t29 >= 0.0;
+    const double t32 = k[23] + s[HS_S_P_A];
     const double t33 = hs_ssqrt(t32, r[HS_PLANT_dp_lam]);
-    const double t34 = r[HS_PLANT_A]*s[HS_S_V];
-    const double t35 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t36 = t35 >= 0.0;
-    const double t37 = s[HS_S_P_B] <= 0.0;
-    const double t38 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t39 = r[HS_PLANT_p_crit] > t38;
-    const double t40 = t10*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t41 = t40*((t37) ? (1.0) : (((t39) ? (t6*(-s[HS_S_P_B] - t5)) : (0.0))));
-    const double t42 = exp(-s[HS_S_P_B]*t2);
-    const double t43 = t41 + t42;
-    const double t44 = (1.0/(t43));
-    const double t45 = r[HS_PLANT_c_L]*((t36) ? (1.0) : (t23*t44));
-    const double t46 = -t34 - t35*t45 + ((t30) ? (t26*t29) : (t29*t33));
-    const double t47 = t23*t46;
-    const double t48 = (1.0/(t22));
-    const double t49 = t20*t48;
-    const double t50 = t23*t49;
-    const double t51 = -t19;
-    const double t52 = r[HS_PLANT_c_L]*t35;
-    const double t53 = (1.0/(r[HS_PLANT_beta]*r[HS_PLANT_beta]));
-    const double t54 = (1.0/(t14*t14));
-    const double t55 = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
-    const double t56 = 2.0*t16;
-    const double t57 = t40*((t37) ? (0.0) : (((t39) ? (t7) : (0.0))));
-    const double t58 = t13 + t38;
-    const double t59 = (1.0/(t58));
-    const double t60 = t16*t41;
-    const double t61 = t2*t42 - t57 + t59*t60;
-    const double t62 = t28*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t63 = (1.0/(t61));
-    const double t64 = (1.0/2.0)*r[HS_PLANT_V_t] - t21;
-    const double t65 = s[HS_S_P_B] + t31;
-    const double t66 = hs_ssqrt(t65, r[HS_PLANT_dp_lam]);
-    const double t67 = -s[HS_S_P_B] - t24;
-    const double t68 = hs_ssqrt(t67, r[HS_PLANT_dp_lam]);
-    const double t69 = (1.0/(t23));
-    const double t70 = r[HS_PLANT_c_L]*((t36) ? (t43*t69) : (1.0));
-    const double t71 = t34 + t35*t70 - ((t30) ? (t29*t66) : (t29*t68));
-    const double t72 = t43*t71;
-    const double t73 = (1.0/(t64));
-    const double t74 = t63*t73;
-    const double t75 = t43*t74;
-    const double t76 = -t61;
-    const double t77 = (1.0/(t58*t58));
-    const double t78 = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
-    const double t79 = 2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
+    const double t34 = k[18]*s[HS_S_V] + t14*t25 + ((t31) ? (t28*t30) : (t30*t33));
+    const double t35 = t12*t34;
+    const double t36 = (1.0/(t11));
+    const double t37 = t10*t36;
+    const double t38 = t12*t37;
+    const double t39 = k[17]*t4 + k[30]*t8 + k[6]*t0;
+    const double t40 = k[19]*t14;
+    const double t41 = k[31]*t29;
+    const double t42 = t7/(t5*t5);
+    const double t43 = ((t16) ? (0.0) : (((t17) ? (k[8]) : (0.0))));
+    const double t44 = t19*t43;
+    const double t45 = k[12] + s[HS_S_P_B];
+    const double t46 = (1.0/(t45));
+    const double t47 = t18*t19;
+    const double t48 = t46*t47;
+    const double t49 = k[16]*t48 + k[5]*t21 + k[9]*t44;
+    const double t50 = k[22]*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t51 = (1.0/(t49));
+    const double t52 = k[18]*s[HS_S_Y] + k[4];
+    const double t53 = k[23] + s[HS_S_P_B];
+    const double t54 = hs_ssqrt(t53, r[HS_PLANT_dp_lam]);
+    const double t55 = -s[HS_S_P_B] - t26;
+    const double t56 = hs_ssqrt(t55, r[HS_PLANT_dp_lam]);
+    const double t57 = (1.0/(t12));
+    const double t58 = ((t15) ? (t22*t57) : (1.0));
+    const double t59 = r[HS_PLANT_c_L]*t58;
+    const double t60 = r[HS_PLANT_A]*s[HS_S_V] + t14*t59 - ((t31) ? (t30*t54) : (t30*t56));
+    const double t61 = t22*t60;
+    const double t62 = (1.0/(t52));
+    const double t63 = t51*t62;
+    const double t64 = t22*t63;
+    const double t65 = r[HS_PLANT_c_L]*t14;
+    const double t66 = k[30]*t48 + k[6]*t21 + t20*t43;
+    const double t67 = t47/(t45*t45);
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -1767,25 +1866,25 @@ static void jacobian_and_rhs_linear_two_chamber_aerated_second_order(const doubl
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_2]);
-    jac[9] = t1;
-    jac[10] = -t1;
+    jac[7] = k[26];
+    jac[8] = k[27];
+    jac[9] = k[28];
+    jac[10] = k[29];
     jac[11] = 0.0;
     jac[12] = 0.0;
     jac[13] = 0.0;
-    jac[14] = -r[HS_PLANT_A]*t20*t47/(t22*t22);
-    jac[15] = -r[HS_PLANT_A]*t50;
-    jac[16] = t46*t49*t51 + t50*(-t45 - t52*((t36) ? (0.0) : (t44*t51)) + ((t30) ? (-t29*hs_ssqrt_slope(t25, r[HS_PLANT_dp_lam])) : (t29*hs_ssqrt_slope(t32, r[HS_PLANT_dp_lam])))) + t47*t48*(-t12*t15*t56 + t17*t54*t55 + t18*t54 + t3*t53)/(t19*t19);
-    jac[17] = t50*(t45 - t52*((t36) ? (0.0) : (t23*t61/(t43*t43))));
-    jac[18] = t50*((t30) ? (t26*t62) : (t33*t62));
+    jac[14] = k[18]*t10*t35/(t11*t11);
+    jac[15] = k[18]*t38;
+    jac[16] = t34*t37*t39 + t35*t36*(k[16]*t42 + k[32]*t0 + k[34]*t42 + k[35]*t4*t6)/(t9*t9) + t38*(t25 + t40*((t15) ? (0.0) : (t23*t39)) + ((t31) ? (t41*hs_ssqrt_slope(t27, r[HS_PLANT_dp_lam])) : (t30*hs_ssqrt_slope(t32, r[HS_PLANT_dp_lam]))));
+    jac[17] = t38*(r[HS_PLANT_c_L]*t24 + t40*((t15) ? (0.0) : (t12*t49/(t22*t22))));
+    jac[18] = t38*((t31) ? (t28*t50) : (t33*t50));
     jac[19] = 0.0;
     jac[20] = 0.0;
-    jac[21] = r[HS_PLANT_A]*t63*t72/(t64*t64);
-    jac[22] = r[HS_PLANT_A]*t75;
-    jac[23] = t75*(t52*((t36) ? (t19*t43/(t23*t23)) : (0.0)) + t70);
-    jac[24] = t71*t74*t76 + t75*(r[HS_PLANT_c_L]*t35*((t36) ? (t69*t76) : (0.0)) - t70 - ((t30) ? (t29*hs_ssqrt_slope(t65, r[HS_PLANT_dp_lam])) : (-t29*hs_ssqrt_slope(t67, r[HS_PLANT_dp_lam])))) + t72*t73*(t41*t55*t77 + t42*t53 - t56*t57*t59 + t60*t77)/(t61*t61);
-    jac[25] = -t75*((t30) ? (t62*t66) : (t62*t68));
+    jac[21] = r[HS_PLANT_A]*t51*t61/(t52*t52);
+    jac[22] = r[HS_PLANT_A]*t64;
+    jac[23] = t64*(t59 + t65*((t15) ? (t22*t9/(t12*t12)) : (0.0)));
+    jac[24] = t60*t63*t66 + t64*(k[19]*t58 + t65*((t15) ? (t57*t66) : (0.0)) - ((t31) ? (t30*hs_ssqrt_slope(t53, r[HS_PLANT_dp_lam])) : (t41*hs_ssqrt_slope(t55, r[HS_PLANT_dp_lam])))) + t61*t62*(k[16]*t67 + k[32]*t21 + k[34]*t67 + k[35]*t44*t46)/(t49*t49);
+    jac[25] = -t64*((t31) ? (t50*t54) : (t50*t56));
     jac[26] = 0.0;
     jac[27] = 0.0;
     jac[28] = 0.0;
@@ -1799,8 +1898,8 @@ static void jacobian_and_rhs_linear_two_chamber_aerated_second_order(const doubl
     jac[36] = 0.0;
     jac[37] = 0.0;
     jac[38] = 0.0;
-    jac[39] = -t78;
-    jac[40] = -t79;
+    jac[39] = k[36];
+    jac[40] = k[25];
     jac[41] = 0.0;
     jac[42] = 0.0;
     jac[43] = 0.0;
@@ -1810,52 +1909,43 @@ static void jacobian_and_rhs_linear_two_chamber_aerated_second_order(const doubl
     jac[47] = 0.0;
     jac[48] = 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*t35 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_2]*s[HS_S_V]);
-    ds[2] = t46*t50;
-    ds[3] = t71*t75;
+    ds[1] = k[0]*(r[HS_PLANT_A]*t14 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[3]*s[HS_S_V]);
+    ds[2] = t34*t38;
+    ds[3] = t60*t64;
     ds[4] = s[HS_S_V_V];
-    ds[5] = t78*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) - t79*s[HS_S_V_V];
+    ds[5] = k[24]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[25]*s[HS_S_V_V];
     ds[6] = 0.0;
 }
 
-static void outputs_linear_two_chamber_aerated_second_order(const double *s, double *r)
+static void outputs_linear_two_chamber_aerated_second_order(const double *s, const double *k, double *r)
 {
-    const double t0 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t1 = (1.0/(r[HS_PLANT_beta]));
-    const double t2 = exp(-s[HS_S_P_A]*t1);
-    const double t3 = s[HS_S_P_A] <= 0.0;
-    const double t4 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t5 = -1.0/t4;
-    const double t6 = -t5;
-    const double t7 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t8 = r[HS_PLANT_p_crit] > t7;
-    const double t9 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t10 = t9*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t11 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t12 = -r[HS_PLANT_p_vap];
-    const double t13 = t10*((t3) ? (1.0) : (((t8) ? (t5*(-s[HS_S_P_A] - t4)) : (0.0))));
-    const double t14 = exp(-s[HS_S_P_B]*t1);
-    const double t15 = s[HS_S_P_B] <= 0.0;
-    const double t16 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t17 = r[HS_PLANT_p_crit] > t16;
-    const double t18 = t9*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t19 = t18*((t15) ? (1.0) : (((t17) ? (t5*(-s[HS_S_P_B] - t4)) : (0.0))));
-    const double t20 = -r[HS_PLANT_p_s];
-    const double t21 = sqrt(2.0)*r[HS_PLANT_C_d]*t0*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t22 = t0 >= 0.0;
-    const double t23 = -r[HS_PLANT_p_T];
+    const double t0 = -s[HS_S_P_B];
+    const double t1 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t2 = hs_exp(k[6]*s[HS_S_P_A]);
+    const double t3 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t4 = s[HS_S_P_A] <= 0.0;
+    const double t5 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t6 = t3*((t4) ? (1.0) : (((t5) ? (k[13]*(k[15] - s[HS_S_P_A])) : (0.0))));
+    const double t7 = hs_exp(k[6]*s[HS_S_P_B]);
+    const double t8 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t9 = s[HS_S_P_B] <= 0.0;
+    const double t10 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t11 = t8*((t9) ? (1.0) : (((t10) ? (k[13]*(k[15] + t0)) : (0.0))));
+    const double t12 = -r[HS_PLANT_p_s];
+    const double t13 = k[22]*t1;
+    const double t14 = t1 >= 0.0;
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
-    r[HS_PLANT_p_L] = s[HS_S_P_A] - s[HS_S_P_B];
-    r[HS_PLANT_x_v] = t0;
+    r[HS_PLANT_p_L] = s[HS_S_P_A] + t0;
+    r[HS_PLANT_x_v] = t1;
     r[HS_PLANT_v_v] = s[HS_S_V_V];
     r[HS_PLANT_p_A] = s[HS_S_P_A];
     r[HS_PLANT_p_B] = s[HS_S_P_B];
-    r[HS_PLANT_beta_A] = (t13 + t2)/(t1*t2 - t10*((t3) ? (0.0) : (((t8) ? (t6) : (0.0)))) + t11*t13/(t12 + t7));
-    r[HS_PLANT_beta_B] = (t14 + t19)/(t1*t14 + t11*t19/(t12 + t16) - t18*((t15) ? (0.0) : (((t17) ? (t6) : (0.0)))));
+    r[HS_PLANT_beta_A] = (k[17]*t6 + t2)/(k[16]*t6/(k[12] + s[HS_S_P_A]) + k[5]*t2 + k[9]*t3*((t4) ? (0.0) : (((t5) ? (k[8]) : (0.0)))));
+    r[HS_PLANT_beta_B] = (k[17]*t11 + t7)/(k[16]*t11/(k[12] + s[HS_S_P_B]) + k[5]*t7 + k[9]*t8*((t9) ? (0.0) : (((t10) ? (k[8]) : (0.0)))));
     r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_2]*s[HS_S_V];
-    r[HS_PLANT_Q_A] = ((t22) ? (t21*hs_ssqrt(-s[HS_S_P_A] - t20, r[HS_PLANT_dp_lam])) : (t21*hs_ssqrt(s[HS_S_P_A] + t23, r[HS_PLANT_dp_lam])));
-    r[HS_PLANT_Q_B] = ((t22) ? (t21*hs_ssqrt(s[HS_S_P_B] + t23, r[HS_PLANT_dp_lam])) : (t21*hs_ssqrt(-s[HS_S_P_B] - t20, r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_A] = ((t14) ? (t13*hs_ssqrt(-s[HS_S_P_A] - t12, r[HS_PLANT_dp_lam])) : (t13*hs_ssqrt(k[23] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_B] = ((t14) ? (t13*hs_ssqrt(k[23] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t13*hs_ssqrt(-s[HS_S_P_B] - t12, r[HS_PLANT_dp_lam])));
 }
 
 static void input_jacobian_linear_two_chamber_aerated_second_order(const double *s, const double *r, double *jac)
@@ -1881,7 +1971,7 @@ static void output_jacobian_linear_two_chamber_aerated_second_order(const double
 {
     const double t0 = hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
     const double t1 = (1.0/(r[HS_PLANT_beta]));
-    const double t2 = exp(-s[HS_S_P_A]*t1);
+    const double t2 = hs_exp(-s[HS_S_P_A]*t1);
     const double t3 = s[HS_S_P_A] <= 0.0;
     const double t4 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
     const double t5 = -1.0/t4;
@@ -1902,7 +1992,7 @@ static void output_jacobian_linear_two_chamber_aerated_second_order(const double
     const double t20 = (1.0/(t13*t13));
     const double t21 = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
     const double t22 = 2.0*t15;
-    const double t23 = exp(-s[HS_S_P_B]*t1);
+    const double t23 = hs_exp(-s[HS_S_P_B]*t1);
     const double t24 = s[HS_S_P_B] <= 0.0;
     const double t25 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
     const double t26 = r[HS_PLANT_p_crit] > t25;
@@ -2075,41 +2165,67 @@ static void switches_linear_two_chamber_aerated_second_order(const double *s, co
     z[18] = 1.0;
 }
 
-static void rhs_lugre_load_pressure_proportional(const double *s, const double *r, double *ds)
+static void constants_lugre_load_pressure_proportional(const double *r, double *k)
 {
-    const double t0 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t1 = -t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V];
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_F_c] + r[HS_PLANT_F_s];
+    k[4] = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
+    k[5] = -k[4];
+    k[6] = -r[HS_PLANT_sigma_0];
+    k[7] = -r[HS_PLANT_sigma_1];
+    k[8] = -r[HS_PLANT_sigma_2];
+    k[9] = (1.0/(r[HS_PLANT_V_t]));
+    k[10] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[11] = -r[HS_PLANT_p_T];
+    k[12] = k[11] + r[HS_PLANT_p_s];
+    k[13] = r[HS_PLANT_C_d]*r[HS_PLANT_w];
+    k[14] = -r[HS_PLANT_c_L];
+    k[15] = -r[HS_PLANT_A];
+    k[16] = 4.0*r[HS_PLANT_beta]*k[9];
+    k[17] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[18] = -2.0*k[3]*k[4]*r[HS_PLANT_sigma_0];
+    k[19] = k[1] + k[8];
+    k[20] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[21] = r[HS_PLANT_sigma_0]*r[HS_PLANT_sigma_1];
+    k[22] = -4.0*r[HS_PLANT_A]*r[HS_PLANT_beta]/r[HS_PLANT_V_t];
+    k[23] = -r[HS_PLANT_C_d]*r[HS_PLANT_w];
+    k[24] = (1.0/2.0)*r[HS_PLANT_p_T];
+    k[25] = (1.0/2.0)*r[HS_PLANT_p_s];
+    k[26] = k[24] + k[25];
+}
+
+static void rhs_lugre_load_pressure_proportional(const double *s, const double *r, const double *k, double *ds)
+{
+    const double t0 = k[6]*s[HS_S_Z];
+    const double t1 = t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V];
     const double t2 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t3 = r[HS_PLANT_C_d]*t2*r[HS_PLANT_w];
+    const double t3 = k[13]*t2;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t1 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t0)/r[HS_PLANT_M];
-    ds[2] = 4.0*r[HS_PLANT_beta]*(-r[HS_PLANT_A]*s[HS_S_V] - r[HS_PLANT_c_L]*s[HS_S_P_A] + ((t2 >= 0.0) ? (t3*hs_ssqrt(-s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])))/sqrt(r[HS_PLANT_rho]))/r[HS_PLANT_V_t];
+    ds[1] = k[0]*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t1 + k[8]*s[HS_S_V] + t0);
+    ds[2] = k[16]*(k[10]*((t2 >= 0.0) ? (t3*hs_ssqrt(k[12] - s[HS_S_P_A], r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(k[12] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))) + k[14]*s[HS_S_P_A] + k[15]*s[HS_S_V]);
     ds[3] = 0.0;
     ds[4] = 0.0;
     ds[5] = 0.0;
     ds[6] = t1;
 }
 
-static void jacobian_and_rhs_lugre_load_pressure_proportional(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_lugre_load_pressure_proportional(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t2 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t1*(s[HS_S_V]*s[HS_S_V]));
-    const double t3 = r[HS_PLANT_F_c] + t2;
-    const double t4 = (1.0/(t3));
-    const double t5 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t6 = fabs(s[HS_S_V]);
-    const double t7 = -2.0*t1*t2*t5*t6*s[HS_S_V]/(t3*t3) - t4*t5*hs_sign(s[HS_S_V]) + 1.0;
-    const double t8 = t4*t6;
-    const double t9 = r[HS_PLANT_sigma_0]*t8;
-    const double t10 = 4.0*r[HS_PLANT_beta]/r[HS_PLANT_V_t];
-    const double t11 = pow(r[HS_PLANT_rho], -1.0/2.0);
-    const double t12 = -s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s];
-    const double t13 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t14 = r[HS_PLANT_C_d]*t13*r[HS_PLANT_w];
-    const double t15 = t13 >= 0.0;
-    const double t16 = s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s];
-    const double t17 = -t5*t8 + s[HS_S_V];
+    const double t0 = hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]));
+    const double t1 = r[HS_PLANT_F_c] + k[3]*t0;
+    const double t2 = (1.0/(t1));
+    const double t3 = k[6]*s[HS_S_Z];
+    const double t4 = fabs(s[HS_S_V]);
+    const double t5 = k[18]*t0*t4*s[HS_S_V]*s[HS_S_Z]/(t1*t1) + t2*t3*hs_sign(s[HS_S_V]) + 1.0;
+    const double t6 = t2*t4;
+    const double t7 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
+    const double t8 = k[12] - s[HS_S_P_A];
+    const double t9 = t7 >= 0.0;
+    const double t10 = k[12] + s[HS_S_P_A];
+    const double t11 = k[13]*t7;
+    const double t12 = t3*t6 + s[HS_S_V];
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -2117,16 +2233,16 @@ static void jacobian_and_rhs_lugre_load_pressure_proportional(const double *s, c
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_1]*t7 - r[HS_PLANT_sigma_2]);
-    jac[9] = r[HS_PLANT_A]*t0;
+    jac[7] = k[17];
+    jac[8] = k[0]*(k[19] + k[7]*t5);
+    jac[9] = k[20];
     jac[10] = 0.0;
     jac[11] = 0.0;
     jac[12] = 0.0;
-    jac[13] = t0*(-r[HS_PLANT_sigma_0] + r[HS_PLANT_sigma_1]*t9);
+    jac[13] = k[0]*(k[21]*t6 + k[6]);
     jac[14] = 0.0;
-    jac[15] = -r[HS_PLANT_A]*t10;
-    jac[16] = t10*(-r[HS_PLANT_c_L] + t11*((t15) ? (-t14*hs_ssqrt_slope(t12, r[HS_PLANT_dp_lam])) : (t14*hs_ssqrt_slope(t16, r[HS_PLANT_dp_lam]))));
+    jac[15] = k[22];
+    jac[16] = k[16]*(k[10]*((t9) ? (k[23]*t7*hs_ssqrt_slope(t8, r[HS_PLANT_dp_lam])) : (t11*hs_ssqrt_slope(t10, r[HS_PLANT_dp_lam]))) + k[14]);
     jac[17] = 0.0;
     jac[18] = 0.0;
     jac[19] = 0.0;
@@ -2153,41 +2269,39 @@ static void jacobian_and_rhs_lugre_load_pressure_proportional(const double *s, c
     jac[40] = 0.0;
     jac[41] = 0.0;
     jac[42] = 0.0;
-    jac[43] = t7;
+    jac[43] = t5;
     jac[44] = 0.0;
     jac[45] = 0.0;
     jac[46] = 0.0;
     jac[47] = 0.0;
-    jac[48] = -t9;
+    jac[48] = k[6]*t6;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t17 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t5);
-    ds[2] = t10*(-r[HS_PLANT_A]*s[HS_S_V] - r[HS_PLANT_c_L]*s[HS_S_P_A] + t11*((t15) ? (t14*hs_ssqrt(t12, r[HS_PLANT_dp_lam])) : (t14*hs_ssqrt(t16, r[HS_PLANT_dp_lam]))));
+    ds[1] = k[0]*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t12 + k[8]*s[HS_S_V] + t3);
+    ds[2] = k[16]*(k[10]*((t9) ? (t11*hs_ssqrt(t8, r[HS_PLANT_dp_lam])) : (t11*hs_ssqrt(t10, r[HS_PLANT_dp_lam]))) + k[14]*s[HS_S_P_A] + k[15]*s[HS_S_V]);
     ds[3] = 0.0;
     ds[4] = 0.0;
     ds[5] = 0.0;
-    ds[6] = t17;
+    ds[6] = t12;
 }
 
-static void outputs_lugre_load_pressure_proportional(const double *s, double *r)
+static void outputs_lugre_load_pressure_proportional(const double *s, const double *k, double *r)
 {
     const double t0 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
     const double t1 = (1.0/2.0)*s[HS_S_P_A];
-    const double t2 = (1.0/2.0)*r[HS_PLANT_p_T] + (1.0/2.0)*r[HS_PLANT_p_s];
-    const double t3 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t4 = r[HS_PLANT_C_d]*t0*r[HS_PLANT_w];
-    const double t5 = ((t0 >= 0.0) ? (t4*hs_ssqrt(-s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])) : (t4*hs_ssqrt(s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])))/sqrt(r[HS_PLANT_rho]);
+    const double t2 = k[13]*t0;
+    const double t3 = k[10]*((t0 >= 0.0) ? (t2*hs_ssqrt(k[12] - s[HS_S_P_A], r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(k[12] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
     r[HS_PLANT_p_L] = s[HS_S_P_A];
     r[HS_PLANT_x_v] = t0;
     r[HS_PLANT_v_v] = 0.0;
-    r[HS_PLANT_p_A] = t1 + t2;
-    r[HS_PLANT_p_B] = -t1 + t2;
+    r[HS_PLANT_p_A] = k[26] + t1;
+    r[HS_PLANT_p_B] = k[26] - t1;
     r[HS_PLANT_beta_A] = r[HS_PLANT_beta];
     r[HS_PLANT_beta_B] = r[HS_PLANT_beta];
-    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_1]*(-t3*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V] + t3;
-    r[HS_PLANT_Q_A] = t5;
-    r[HS_PLANT_Q_B] = t5;
+    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_0]*s[HS_S_Z] + r[HS_PLANT_sigma_1]*(k[6]*s[HS_S_Z]*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V];
+    r[HS_PLANT_Q_A] = t3;
+    r[HS_PLANT_Q_B] = t3;
 }
 
 static void input_jacobian_lugre_load_pressure_proportional(const double *s, const double *r, double *jac)
@@ -2215,7 +2329,7 @@ static void output_jacobian_lugre_load_pressure_proportional(const double *s, co
     const double t0 = r[HS_PLANT_K_v]*r[HS_PLANT_i_v];
     const double t1 = r[HS_PLANT_K_v]*hs_clip_slope(t0, r[HS_PLANT_x_v_max]);
     const double t2 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t3 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t2*(s[HS_S_V]*s[HS_S_V]));
+    const double t3 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*hs_exp(-t2*(s[HS_S_V]*s[HS_S_V]));
     const double t4 = r[HS_PLANT_F_c] + t3;
     const double t5 = r[HS_PLANT_sigma_0]/t4;
     const double t6 = fabs(s[HS_S_V]);
@@ -2371,47 +2485,74 @@ static void switches_lugre_load_pressure_proportional(const double *s, const dou
     z[18] = 1.0;
 }
 
-static void rhs_lugre_load_pressure_second_order(const double *s, const double *r, double *ds)
+static void constants_lugre_load_pressure_second_order(const double *r, double *k)
 {
-    const double t0 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t1 = -t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V];
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_F_c] + r[HS_PLANT_F_s];
+    k[4] = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
+    k[5] = -k[4];
+    k[6] = -r[HS_PLANT_sigma_0];
+    k[7] = -r[HS_PLANT_sigma_1];
+    k[8] = -r[HS_PLANT_sigma_2];
+    k[9] = (1.0/(r[HS_PLANT_V_t]));
+    k[10] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[11] = -r[HS_PLANT_p_T];
+    k[12] = k[11] + r[HS_PLANT_p_s];
+    k[13] = r[HS_PLANT_C_d]*r[HS_PLANT_w];
+    k[14] = -r[HS_PLANT_c_L];
+    k[15] = -r[HS_PLANT_A];
+    k[16] = 4.0*r[HS_PLANT_beta]*k[9];
+    k[17] = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+    k[18] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
+    k[19] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[20] = -2.0*k[3]*k[4]*r[HS_PLANT_sigma_0];
+    k[21] = k[1] + k[8];
+    k[22] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[23] = r[HS_PLANT_sigma_0]*r[HS_PLANT_sigma_1];
+    k[24] = -4.0*r[HS_PLANT_A]*r[HS_PLANT_beta]/r[HS_PLANT_V_t];
+    k[25] = -r[HS_PLANT_C_d]*r[HS_PLANT_w];
+    k[26] = 4.0*r[HS_PLANT_beta]*k[10]*k[9];
+    k[27] = -(r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+    k[28] = (1.0/2.0)*r[HS_PLANT_p_T];
+    k[29] = (1.0/2.0)*r[HS_PLANT_p_s];
+    k[30] = k[28] + k[29];
+}
+
+static void rhs_lugre_load_pressure_second_order(const double *s, const double *r, const double *k, double *ds)
+{
+    const double t0 = k[6]*s[HS_S_Z];
+    const double t1 = t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V];
     const double t2 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t3 = r[HS_PLANT_C_d]*t2*r[HS_PLANT_w];
+    const double t3 = k[13]*t2;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t1 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t0)/r[HS_PLANT_M];
-    ds[2] = 4.0*r[HS_PLANT_beta]*(-r[HS_PLANT_A]*s[HS_S_V] - r[HS_PLANT_c_L]*s[HS_S_P_A] + ((t2 >= 0.0) ? (t3*hs_ssqrt(-s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])))/sqrt(r[HS_PLANT_rho]))/r[HS_PLANT_V_t];
+    ds[1] = k[0]*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t1 + k[8]*s[HS_S_V] + t0);
+    ds[2] = k[16]*(k[10]*((t2 >= 0.0) ? (t3*hs_ssqrt(k[12] - s[HS_S_P_A], r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(k[12] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))) + k[14]*s[HS_S_P_A] + k[15]*s[HS_S_V]);
     ds[3] = 0.0;
     ds[4] = s[HS_S_V_V];
-    ds[5] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v]*s[HS_S_V_V] + (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v])*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]));
+    ds[5] = k[17]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[18]*s[HS_S_V_V];
     ds[6] = t1;
 }
 
-static void jacobian_and_rhs_lugre_load_pressure_second_order(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_lugre_load_pressure_second_order(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t2 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t1*(s[HS_S_V]*s[HS_S_V]));
-    const double t3 = r[HS_PLANT_F_c] + t2;
-    const double t4 = (1.0/(t3));
-    const double t5 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t6 = fabs(s[HS_S_V]);
-    const double t7 = -2.0*t1*t2*t5*t6*s[HS_S_V]/(t3*t3) - t4*t5*hs_sign(s[HS_S_V]) + 1.0;
-    const double t8 = t4*t6;
-    const double t9 = r[HS_PLANT_sigma_0]*t8;
-    const double t10 = 4.0*r[HS_PLANT_beta]/r[HS_PLANT_V_t];
-    const double t11 = pow(r[HS_PLANT_rho], -1.0/2.0);
-    const double t12 = -s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s];
-    const double t13 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t14 = r[HS_PLANT_C_d]*r[HS_PLANT_w];
-    const double t15 = t13*t14;
-    const double t16 = t13 >= 0.0;
-    const double t17 = s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s];
-    const double t18 = hs_ssqrt(t12, r[HS_PLANT_dp_lam]);
-    const double t19 = t14*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t20 = hs_ssqrt(t17, r[HS_PLANT_dp_lam]);
-    const double t21 = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
-    const double t22 = 2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
-    const double t23 = -t5*t8 + s[HS_S_V];
+    const double t0 = hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]));
+    const double t1 = r[HS_PLANT_F_c] + k[3]*t0;
+    const double t2 = (1.0/(t1));
+    const double t3 = k[6]*s[HS_S_Z];
+    const double t4 = fabs(s[HS_S_V]);
+    const double t5 = k[20]*t0*t4*s[HS_S_V]*s[HS_S_Z]/(t1*t1) + t2*t3*hs_sign(s[HS_S_V]) + 1.0;
+    const double t6 = t2*t4;
+    const double t7 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t8 = k[12] - s[HS_S_P_A];
+    const double t9 = t7 >= 0.0;
+    const double t10 = k[12] + s[HS_S_P_A];
+    const double t11 = k[13]*t7;
+    const double t12 = hs_ssqrt(t8, r[HS_PLANT_dp_lam]);
+    const double t13 = k[13]*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t14 = hs_ssqrt(t10, r[HS_PLANT_dp_lam]);
+    const double t15 = t3*t6 + s[HS_S_V];
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -2419,18 +2560,18 @@ static void jacobian_and_rhs_lugre_load_pressure_second_order(const double *s, c
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_1]*t7 - r[HS_PLANT_sigma_2]);
-    jac[9] = r[HS_PLANT_A]*t0;
+    jac[7] = k[19];
+    jac[8] = k[0]*(k[21] + k[7]*t5);
+    jac[9] = k[22];
     jac[10] = 0.0;
     jac[11] = 0.0;
     jac[12] = 0.0;
-    jac[13] = t0*(-r[HS_PLANT_sigma_0] + r[HS_PLANT_sigma_1]*t9);
+    jac[13] = k[0]*(k[23]*t6 + k[6]);
     jac[14] = 0.0;
-    jac[15] = -r[HS_PLANT_A]*t10;
-    jac[16] = t10*(-r[HS_PLANT_c_L] + t11*((t16) ? (-t15*hs_ssqrt_slope(t12, r[HS_PLANT_dp_lam])) : (t15*hs_ssqrt_slope(t17, r[HS_PLANT_dp_lam]))));
+    jac[15] = k[24];
+    jac[16] = k[16]*(k[10]*((t9) ? (k[25]*t7*hs_ssqrt_slope(t8, r[HS_PLANT_dp_lam])) : (t11*hs_ssqrt_slope(t10, r[HS_PLANT_dp_lam]))) + k[14]);
     jac[17] = 0.0;
-    jac[18] = t10*t11*((t16) ? (t18*t19) : (t19*t20));
+    jac[18] = k[26]*((t9) ? (t12*t13) : (t13*t14));
     jac[19] = 0.0;
     jac[20] = 0.0;
     jac[21] = 0.0;
@@ -2451,45 +2592,43 @@ static void jacobian_and_rhs_lugre_load_pressure_second_order(const double *s, c
     jac[36] = 0.0;
     jac[37] = 0.0;
     jac[38] = 0.0;
-    jac[39] = -t21;
-    jac[40] = -t22;
+    jac[39] = k[27];
+    jac[40] = k[18];
     jac[41] = 0.0;
     jac[42] = 0.0;
-    jac[43] = t7;
+    jac[43] = t5;
     jac[44] = 0.0;
     jac[45] = 0.0;
     jac[46] = 0.0;
     jac[47] = 0.0;
-    jac[48] = -t9;
+    jac[48] = k[6]*t6;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t23 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t5);
-    ds[2] = t10*(-r[HS_PLANT_A]*s[HS_S_V] - r[HS_PLANT_c_L]*s[HS_S_P_A] + t11*((t16) ? (t15*t18) : (t15*t20)));
+    ds[1] = k[0]*(r[HS_PLANT_A]*s[HS_S_P_A] + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t15 + k[8]*s[HS_S_V] + t3);
+    ds[2] = k[16]*(k[10]*((t9) ? (t11*t12) : (t11*t14)) + k[14]*s[HS_S_P_A] + k[15]*s[HS_S_V]);
     ds[3] = 0.0;
     ds[4] = s[HS_S_V_V];
-    ds[5] = t21*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) - t22*s[HS_S_V_V];
-    ds[6] = t23;
+    ds[5] = k[17]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[18]*s[HS_S_V_V];
+    ds[6] = t15;
 }
 
-static void outputs_lugre_load_pressure_second_order(const double *s, double *r)
+static void outputs_lugre_load_pressure_second_order(const double *s, const double *k, double *r)
 {
     const double t0 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
     const double t1 = (1.0/2.0)*s[HS_S_P_A];
-    const double t2 = (1.0/2.0)*r[HS_PLANT_p_T] + (1.0/2.0)*r[HS_PLANT_p_s];
-    const double t3 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t4 = r[HS_PLANT_C_d]*t0*r[HS_PLANT_w];
-    const double t5 = ((t0 >= 0.0) ? (t4*hs_ssqrt(-s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])) : (t4*hs_ssqrt(s[HS_S_P_A] - r[HS_PLANT_p_T] + r[HS_PLANT_p_s], r[HS_PLANT_dp_lam])))/sqrt(r[HS_PLANT_rho]);
+    const double t2 = k[13]*t0;
+    const double t3 = k[10]*((t0 >= 0.0) ? (t2*hs_ssqrt(k[12] - s[HS_S_P_A], r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(k[12] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
     r[HS_PLANT_p_L] = s[HS_S_P_A];
     r[HS_PLANT_x_v] = t0;
     r[HS_PLANT_v_v] = s[HS_S_V_V];
-    r[HS_PLANT_p_A] = t1 + t2;
-    r[HS_PLANT_p_B] = -t1 + t2;
+    r[HS_PLANT_p_A] = k[30] + t1;
+    r[HS_PLANT_p_B] = k[30] - t1;
     r[HS_PLANT_beta_A] = r[HS_PLANT_beta];
     r[HS_PLANT_beta_B] = r[HS_PLANT_beta];
-    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_1]*(-t3*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V] + t3;
-    r[HS_PLANT_Q_A] = t5;
-    r[HS_PLANT_Q_B] = t5;
+    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_0]*s[HS_S_Z] + r[HS_PLANT_sigma_1]*(k[6]*s[HS_S_Z]*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V];
+    r[HS_PLANT_Q_A] = t3;
+    r[HS_PLANT_Q_B] = t3;
 }
 
 static void input_jacobian_lugre_load_pressure_second_order(const double *s, const double *r, double *jac)
@@ -2515,7 +2654,7 @@ static void output_jacobian_lugre_load_pressure_second_order(const double *s, co
 {
     const double t0 = hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
     const double t1 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t2 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t1*(s[HS_S_V]*s[HS_S_V]));
+    const double t2 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*hs_exp(-t1*(s[HS_S_V]*s[HS_S_V]));
     const double t3 = r[HS_PLANT_F_c] + t2;
     const double t4 = r[HS_PLANT_sigma_0]/t3;
     const double t5 = fabs(s[HS_S_V]);
@@ -2673,60 +2812,82 @@ static void switches_lugre_load_pressure_second_order(const double *s, const dou
     z[18] = 1.0;
 }
 
-static void rhs_lugre_two_chamber_proportional(const double *s, const double *r, double *ds)
+static void constants_lugre_two_chamber_proportional(const double *r, double *k)
 {
-    const double t0 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t1 = -t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V];
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_F_c] + r[HS_PLANT_F_s];
+    k[4] = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
+    k[5] = -k[4];
+    k[6] = -r[HS_PLANT_sigma_0];
+    k[7] = -r[HS_PLANT_sigma_1];
+    k[8] = -r[HS_PLANT_sigma_2];
+    k[9] = (1.0/2.0)*r[HS_PLANT_V_t];
+    k[10] = -r[HS_PLANT_c_L];
+    k[11] = -r[HS_PLANT_A];
+    k[12] = sqrt(2.0);
+    k[13] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[14] = r[HS_PLANT_C_d]*k[12]*k[13]*r[HS_PLANT_w];
+    k[15] = -r[HS_PLANT_p_T];
+    k[16] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[17] = -2.0*k[3]*k[4]*r[HS_PLANT_sigma_0];
+    k[18] = k[1] + k[8];
+    k[19] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[20] = -r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[21] = r[HS_PLANT_sigma_0]*r[HS_PLANT_sigma_1];
+    k[22] = -r[HS_PLANT_A]*r[HS_PLANT_beta];
+    k[23] = -r[HS_PLANT_C_d]*k[12]*k[13]*r[HS_PLANT_w];
+    k[24] = r[HS_PLANT_beta]*r[HS_PLANT_c_L];
+    k[25] = r[HS_PLANT_A]*r[HS_PLANT_beta];
+}
+
+static void rhs_lugre_two_chamber_proportional(const double *s, const double *r, const double *k, double *ds)
+{
+    const double t0 = k[6]*s[HS_S_Z];
+    const double t1 = t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V];
     const double t2 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t3 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t4 = -r[HS_PLANT_p_s];
-    const double t5 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t6 = sqrt(2.0)*r[HS_PLANT_C_d]*t5*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t7 = t5 >= 0.0;
-    const double t8 = -r[HS_PLANT_p_T];
-    const double t9 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t2;
+    const double t3 = -r[HS_PLANT_p_s];
+    const double t4 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
+    const double t5 = k[14]*t4;
+    const double t6 = t4 >= 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*t2 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t1 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t0)/r[HS_PLANT_M];
-    ds[2] = r[HS_PLANT_beta]*(-t9 + ((t7) ? (t6*hs_ssqrt(-s[HS_S_P_A] - t4, r[HS_PLANT_dp_lam])) : (t6*hs_ssqrt(s[HS_S_P_A] + t8, r[HS_PLANT_dp_lam]))))/((1.0/2.0)*r[HS_PLANT_V_t] + t3);
-    ds[3] = r[HS_PLANT_beta]*(t9 - ((t7) ? (t6*hs_ssqrt(s[HS_S_P_B] + t8, r[HS_PLANT_dp_lam])) : (t6*hs_ssqrt(-s[HS_S_P_B] - t4, r[HS_PLANT_dp_lam]))))/((1.0/2.0)*r[HS_PLANT_V_t] - t3);
+    ds[1] = k[0]*(r[HS_PLANT_A]*t2 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t1 + k[8]*s[HS_S_V] + t0);
+    ds[2] = r[HS_PLANT_beta]*(k[10]*t2 + k[11]*s[HS_S_V] + ((t6) ? (t5*hs_ssqrt(-s[HS_S_P_A] - t3, r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt(k[15] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))))/(r[HS_PLANT_A]*s[HS_S_Y] + k[9]);
+    ds[3] = r[HS_PLANT_beta]*(r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t2 - ((t6) ? (t5*hs_ssqrt(k[15] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt(-s[HS_S_P_B] - t3, r[HS_PLANT_dp_lam]))))/(k[11]*s[HS_S_Y] + k[9]);
     ds[4] = 0.0;
     ds[5] = 0.0;
     ds[6] = t1;
 }
 
-static void jacobian_and_rhs_lugre_two_chamber_proportional(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_lugre_two_chamber_proportional(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t2 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t1*(s[HS_S_V]*s[HS_S_V]));
-    const double t3 = r[HS_PLANT_F_c] + t2;
-    const double t4 = (1.0/(t3));
-    const double t5 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t6 = fabs(s[HS_S_V]);
-    const double t7 = -2.0*t1*t2*t5*t6*s[HS_S_V]/(t3*t3) - t4*t5*hs_sign(s[HS_S_V]) + 1.0;
-    const double t8 = r[HS_PLANT_A]*t0;
-    const double t9 = t4*t6;
-    const double t10 = r[HS_PLANT_sigma_0]*t9;
-    const double t11 = -r[HS_PLANT_p_s];
-    const double t12 = -s[HS_S_P_A] - t11;
-    const double t13 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t14 = sqrt(2.0)*r[HS_PLANT_C_d]*t13*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t15 = t13 >= 0.0;
-    const double t16 = -r[HS_PLANT_p_T];
-    const double t17 = s[HS_S_P_A] + t16;
-    const double t18 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t19 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t18;
-    const double t20 = -t19 + ((t15) ? (t14*hs_ssqrt(t12, r[HS_PLANT_dp_lam])) : (t14*hs_ssqrt(t17, r[HS_PLANT_dp_lam])));
-    const double t21 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t22 = (1.0/2.0)*r[HS_PLANT_V_t] + t21;
-    const double t23 = r[HS_PLANT_A]*r[HS_PLANT_beta];
-    const double t24 = r[HS_PLANT_beta]/t22;
-    const double t25 = s[HS_S_P_B] + t16;
-    const double t26 = -s[HS_S_P_B] - t11;
-    const double t27 = t19 - ((t15) ? (t14*hs_ssqrt(t25, r[HS_PLANT_dp_lam])) : (t14*hs_ssqrt(t26, r[HS_PLANT_dp_lam])));
-    const double t28 = (1.0/2.0)*r[HS_PLANT_V_t] - t21;
-    const double t29 = r[HS_PLANT_beta]/t28;
-    const double t30 = -t5*t9 + s[HS_S_V];
+    const double t0 = hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]));
+    const double t1 = r[HS_PLANT_F_c] + k[3]*t0;
+    const double t2 = (1.0/(t1));
+    const double t3 = k[6]*s[HS_S_Z];
+    const double t4 = fabs(s[HS_S_V]);
+    const double t5 = k[17]*t0*t4*s[HS_S_V]*s[HS_S_Z]/(t1*t1) + t2*t3*hs_sign(s[HS_S_V]) + 1.0;
+    const double t6 = t2*t4;
+    const double t7 = r[HS_PLANT_A]*s[HS_S_Y] + k[9];
+    const double t8 = s[HS_S_P_A] - s[HS_S_P_B];
+    const double t9 = -r[HS_PLANT_p_s];
+    const double t10 = -s[HS_S_P_A] - t9;
+    const double t11 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
+    const double t12 = k[14]*t11;
+    const double t13 = t11 >= 0.0;
+    const double t14 = k[15] + s[HS_S_P_A];
+    const double t15 = k[10]*t8 + k[11]*s[HS_S_V] + ((t13) ? (t12*hs_ssqrt(t10, r[HS_PLANT_dp_lam])) : (t12*hs_ssqrt(t14, r[HS_PLANT_dp_lam])));
+    const double t16 = (1.0/(t7));
+    const double t17 = k[23]*t11;
+    const double t18 = r[HS_PLANT_beta]*t16;
+    const double t19 = k[11]*s[HS_S_Y] + k[9];
+    const double t20 = k[15] + s[HS_S_P_B];
+    const double t21 = -s[HS_S_P_B] - t9;
+    const double t22 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t8 - ((t13) ? (t12*hs_ssqrt(t20, r[HS_PLANT_dp_lam])) : (t12*hs_ssqrt(t21, r[HS_PLANT_dp_lam])));
+    const double t23 = (1.0/(t19));
+    const double t24 = r[HS_PLANT_beta]*t23;
+    const double t25 = t3*t6 + s[HS_S_V];
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -2734,24 +2895,24 @@ static void jacobian_and_rhs_lugre_two_chamber_proportional(const double *s, con
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_1]*t7 - r[HS_PLANT_sigma_2]);
-    jac[9] = t8;
-    jac[10] = -t8;
+    jac[7] = k[16];
+    jac[8] = k[0]*(k[18] + k[7]*t5);
+    jac[9] = k[19];
+    jac[10] = k[20];
     jac[11] = 0.0;
     jac[12] = 0.0;
-    jac[13] = t0*(-r[HS_PLANT_sigma_0] + r[HS_PLANT_sigma_1]*t10);
-    jac[14] = -t20*t23/(t22*t22);
-    jac[15] = -r[HS_PLANT_A]*t24;
-    jac[16] = t24*(-r[HS_PLANT_c_L] + ((t15) ? (-t14*hs_ssqrt_slope(t12, r[HS_PLANT_dp_lam])) : (t14*hs_ssqrt_slope(t17, r[HS_PLANT_dp_lam]))));
-    jac[17] = r[HS_PLANT_c_L]*t24;
+    jac[13] = k[0]*(k[21]*t6 + k[6]);
+    jac[14] = k[22]*t15/(t7*t7);
+    jac[15] = k[22]*t16;
+    jac[16] = t18*(k[10] + ((t13) ? (t17*hs_ssqrt_slope(t10, r[HS_PLANT_dp_lam])) : (t12*hs_ssqrt_slope(t14, r[HS_PLANT_dp_lam]))));
+    jac[17] = k[24]*t16;
     jac[18] = 0.0;
     jac[19] = 0.0;
     jac[20] = 0.0;
-    jac[21] = t23*t27/(t28*t28);
-    jac[22] = r[HS_PLANT_A]*t29;
-    jac[23] = r[HS_PLANT_c_L]*t29;
-    jac[24] = t29*(-r[HS_PLANT_c_L] - ((t15) ? (t14*hs_ssqrt_slope(t25, r[HS_PLANT_dp_lam])) : (-t14*hs_ssqrt_slope(t26, r[HS_PLANT_dp_lam]))));
+    jac[21] = k[25]*t22/(t19*t19);
+    jac[22] = k[25]*t23;
+    jac[23] = k[24]*t23;
+    jac[24] = t24*(k[10] - ((t13) ? (t12*hs_ssqrt_slope(t20, r[HS_PLANT_dp_lam])) : (t17*hs_ssqrt_slope(t21, r[HS_PLANT_dp_lam]))));
     jac[25] = 0.0;
     jac[26] = 0.0;
     jac[27] = 0.0;
@@ -2770,29 +2931,27 @@ static void jacobian_and_rhs_lugre_two_chamber_proportional(const double *s, con
     jac[40] = 0.0;
     jac[41] = 0.0;
     jac[42] = 0.0;
-    jac[43] = t7;
+    jac[43] = t5;
     jac[44] = 0.0;
     jac[45] = 0.0;
     jac[46] = 0.0;
     jac[47] = 0.0;
-    jac[48] = -t10;
+    jac[48] = k[6]*t6;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*t18 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t30 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t5);
-    ds[2] = t20*t24;
-    ds[3] = t27*t29;
+    ds[1] = k[0]*(r[HS_PLANT_A]*t8 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t25 + k[8]*s[HS_S_V] + t3);
+    ds[2] = t15*t18;
+    ds[3] = t22*t24;
     ds[4] = 0.0;
     ds[5] = 0.0;
-    ds[6] = t30;
+    ds[6] = t25;
 }
 
-static void outputs_lugre_two_chamber_proportional(const double *s, double *r)
+static void outputs_lugre_two_chamber_proportional(const double *s, const double *k, double *r)
 {
     const double t0 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t1 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t2 = -r[HS_PLANT_p_s];
-    const double t3 = sqrt(2.0)*r[HS_PLANT_C_d]*t0*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t4 = t0 >= 0.0;
-    const double t5 = -r[HS_PLANT_p_T];
+    const double t1 = -r[HS_PLANT_p_s];
+    const double t2 = k[14]*t0;
+    const double t3 = t0 >= 0.0;
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
     r[HS_PLANT_p_L] = s[HS_S_P_A] - s[HS_S_P_B];
@@ -2802,9 +2961,9 @@ static void outputs_lugre_two_chamber_proportional(const double *s, double *r)
     r[HS_PLANT_p_B] = s[HS_S_P_B];
     r[HS_PLANT_beta_A] = r[HS_PLANT_beta];
     r[HS_PLANT_beta_B] = r[HS_PLANT_beta];
-    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_1]*(-t1*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V] + t1;
-    r[HS_PLANT_Q_A] = ((t4) ? (t3*hs_ssqrt(-s[HS_S_P_A] - t2, r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(s[HS_S_P_A] + t5, r[HS_PLANT_dp_lam])));
-    r[HS_PLANT_Q_B] = ((t4) ? (t3*hs_ssqrt(s[HS_S_P_B] + t5, r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(-s[HS_S_P_B] - t2, r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_0]*s[HS_S_Z] + r[HS_PLANT_sigma_1]*(k[6]*s[HS_S_Z]*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V];
+    r[HS_PLANT_Q_A] = ((t3) ? (t2*hs_ssqrt(-s[HS_S_P_A] - t1, r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(k[15] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_B] = ((t3) ? (t2*hs_ssqrt(k[15] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(-s[HS_S_P_B] - t1, r[HS_PLANT_dp_lam])));
 }
 
 static void input_jacobian_lugre_two_chamber_proportional(const double *s, const double *r, double *jac)
@@ -2836,7 +2995,7 @@ static void output_jacobian_lugre_two_chamber_proportional(const double *s, cons
     const double t0 = r[HS_PLANT_K_v]*r[HS_PLANT_i_v];
     const double t1 = r[HS_PLANT_K_v]*hs_clip_slope(t0, r[HS_PLANT_x_v_max]);
     const double t2 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t3 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t2*(s[HS_S_V]*s[HS_S_V]));
+    const double t3 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*hs_exp(-t2*(s[HS_S_V]*s[HS_S_V]));
     const double t4 = r[HS_PLANT_F_c] + t3;
     const double t5 = r[HS_PLANT_sigma_0]/t4;
     const double t6 = fabs(s[HS_S_V]);
@@ -2997,68 +3156,91 @@ static void switches_lugre_two_chamber_proportional(const double *s, const doubl
     z[18] = 1.0;
 }
 
-static void rhs_lugre_two_chamber_second_order(const double *s, const double *r, double *ds)
+static void constants_lugre_two_chamber_second_order(const double *r, double *k)
 {
-    const double t0 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t1 = -t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V];
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_F_c] + r[HS_PLANT_F_s];
+    k[4] = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
+    k[5] = -k[4];
+    k[6] = -r[HS_PLANT_sigma_0];
+    k[7] = -r[HS_PLANT_sigma_1];
+    k[8] = -r[HS_PLANT_sigma_2];
+    k[9] = (1.0/2.0)*r[HS_PLANT_V_t];
+    k[10] = -r[HS_PLANT_c_L];
+    k[11] = -r[HS_PLANT_A];
+    k[12] = sqrt(2.0);
+    k[13] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[14] = r[HS_PLANT_C_d]*k[12]*k[13]*r[HS_PLANT_w];
+    k[15] = -r[HS_PLANT_p_T];
+    k[16] = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+    k[17] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
+    k[18] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[19] = -2.0*k[3]*k[4]*r[HS_PLANT_sigma_0];
+    k[20] = k[1] + k[8];
+    k[21] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[22] = -r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[23] = r[HS_PLANT_sigma_0]*r[HS_PLANT_sigma_1];
+    k[24] = -r[HS_PLANT_A]*r[HS_PLANT_beta];
+    k[25] = -r[HS_PLANT_C_d]*k[12]*k[13]*r[HS_PLANT_w];
+    k[26] = r[HS_PLANT_beta]*r[HS_PLANT_c_L];
+    k[27] = r[HS_PLANT_A]*r[HS_PLANT_beta];
+    k[28] = -r[HS_PLANT_beta];
+    k[29] = -(r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+}
+
+static void rhs_lugre_two_chamber_second_order(const double *s, const double *r, const double *k, double *ds)
+{
+    const double t0 = k[6]*s[HS_S_Z];
+    const double t1 = t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V];
     const double t2 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t3 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t4 = -r[HS_PLANT_p_s];
-    const double t5 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t6 = sqrt(2.0)*r[HS_PLANT_C_d]*t5*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t7 = t5 >= 0.0;
-    const double t8 = -r[HS_PLANT_p_T];
-    const double t9 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t2;
+    const double t3 = -r[HS_PLANT_p_s];
+    const double t4 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t5 = k[14]*t4;
+    const double t6 = t4 >= 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*t2 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t1 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t0)/r[HS_PLANT_M];
-    ds[2] = r[HS_PLANT_beta]*(-t9 + ((t7) ? (t6*hs_ssqrt(-s[HS_S_P_A] - t4, r[HS_PLANT_dp_lam])) : (t6*hs_ssqrt(s[HS_S_P_A] + t8, r[HS_PLANT_dp_lam]))))/((1.0/2.0)*r[HS_PLANT_V_t] + t3);
-    ds[3] = r[HS_PLANT_beta]*(t9 - ((t7) ? (t6*hs_ssqrt(s[HS_S_P_B] + t8, r[HS_PLANT_dp_lam])) : (t6*hs_ssqrt(-s[HS_S_P_B] - t4, r[HS_PLANT_dp_lam]))))/((1.0/2.0)*r[HS_PLANT_V_t] - t3);
+    ds[1] = k[0]*(r[HS_PLANT_A]*t2 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t1 + k[8]*s[HS_S_V] + t0);
+    ds[2] = r[HS_PLANT_beta]*(k[10]*t2 + k[11]*s[HS_S_V] + ((t6) ? (t5*hs_ssqrt(-s[HS_S_P_A] - t3, r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt(k[15] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))))/(r[HS_PLANT_A]*s[HS_S_Y] + k[9]);
+    ds[3] = r[HS_PLANT_beta]*(r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t2 - ((t6) ? (t5*hs_ssqrt(k[15] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t5*hs_ssqrt(-s[HS_S_P_B] - t3, r[HS_PLANT_dp_lam]))))/(k[11]*s[HS_S_Y] + k[9]);
     ds[4] = s[HS_S_V_V];
-    ds[5] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v]*s[HS_S_V_V] + (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v])*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]));
+    ds[5] = k[16]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[17]*s[HS_S_V_V];
     ds[6] = t1;
 }
 
-static void jacobian_and_rhs_lugre_two_chamber_second_order(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_lugre_two_chamber_second_order(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t2 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t1*(s[HS_S_V]*s[HS_S_V]));
-    const double t3 = r[HS_PLANT_F_c] + t2;
-    const double t4 = (1.0/(t3));
-    const double t5 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t6 = fabs(s[HS_S_V]);
-    const double t7 = -2.0*t1*t2*t5*t6*s[HS_S_V]/(t3*t3) - t4*t5*hs_sign(s[HS_S_V]) + 1.0;
-    const double t8 = r[HS_PLANT_A]*t0;
-    const double t9 = t4*t6;
-    const double t10 = r[HS_PLANT_sigma_0]*t9;
-    const double t11 = -r[HS_PLANT_p_s];
-    const double t12 = -s[HS_S_P_A] - t11;
-    const double t13 = hs_ssqrt(t12, r[HS_PLANT_dp_lam]);
-    const double t14 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t15 = sqrt(2.0)*r[HS_PLANT_C_d]*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t16 = t14*t15;
-    const double t17 = t14 >= 0.0;
-    const double t18 = -r[HS_PLANT_p_T];
-    const double t19 = s[HS_S_P_A] + t18;
-    const double t20 = hs_ssqrt(t19, r[HS_PLANT_dp_lam]);
-    const double t21 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t22 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t21;
-    const double t23 = -t22 + ((t17) ? (t13*t16) : (t16*t20));
-    const double t24 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t25 = (1.0/2.0)*r[HS_PLANT_V_t] + t24;
-    const double t26 = r[HS_PLANT_A]*r[HS_PLANT_beta];
-    const double t27 = r[HS_PLANT_beta]/t25;
-    const double t28 = t15*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t29 = s[HS_S_P_B] + t18;
-    const double t30 = hs_ssqrt(t29, r[HS_PLANT_dp_lam]);
-    const double t31 = -s[HS_S_P_B] - t11;
-    const double t32 = hs_ssqrt(t31, r[HS_PLANT_dp_lam]);
-    const double t33 = t22 - ((t17) ? (t16*t30) : (t16*t32));
-    const double t34 = (1.0/2.0)*r[HS_PLANT_V_t] - t24;
-    const double t35 = r[HS_PLANT_beta]/t34;
-    const double t36 = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
-    const double t37 = 2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
-    const double t38 = -t5*t9 + s[HS_S_V];
+    const double t0 = hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]));
+    const double t1 = r[HS_PLANT_F_c] + k[3]*t0;
+    const double t2 = (1.0/(t1));
+    const double t3 = k[6]*s[HS_S_Z];
+    const double t4 = fabs(s[HS_S_V]);
+    const double t5 = k[19]*t0*t4*s[HS_S_V]*s[HS_S_Z]/(t1*t1) + t2*t3*hs_sign(s[HS_S_V]) + 1.0;
+    const double t6 = t2*t4;
+    const double t7 = r[HS_PLANT_A]*s[HS_S_Y] + k[9];
+    const double t8 = s[HS_S_P_A] - s[HS_S_P_B];
+    const double t9 = -r[HS_PLANT_p_s];
+    const double t10 = -s[HS_S_P_A] - t9;
+    const double t11 = hs_ssqrt(t10, r[HS_PLANT_dp_lam]);
+    const double t12 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t13 = k[14]*t12;
+    const double t14 = t12 >= 0.0;
+    const double t15 = k[15] + s[HS_S_P_A];
+    const double t16 = hs_ssqrt(t15, r[HS_PLANT_dp_lam]);
+    const double t17 = k[10]*t8 + k[11]*s[HS_S_V] + ((t14) ? (t11*t13) : (t13*t16));
+    const double t18 = (1.0/(t7));
+    const double t19 = k[25]*t12;
+    const double t20 = r[HS_PLANT_beta]*t18;
+    const double t21 = k[14]*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t22 = k[11]*s[HS_S_Y] + k[9];
+    const double t23 = k[15] + s[HS_S_P_B];
+    const double t24 = hs_ssqrt(t23, r[HS_PLANT_dp_lam]);
+    const double t25 = -s[HS_S_P_B] - t9;
+    const double t26 = hs_ssqrt(t25, r[HS_PLANT_dp_lam]);
+    const double t27 = r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t8 - ((t14) ? (t13*t24) : (t13*t26));
+    const double t28 = (1.0/(t22));
+    const double t29 = r[HS_PLANT_beta]*t28;
+    const double t30 = t3*t6 + s[HS_S_V];
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -3066,25 +3248,25 @@ static void jacobian_and_rhs_lugre_two_chamber_second_order(const double *s, con
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_1]*t7 - r[HS_PLANT_sigma_2]);
-    jac[9] = t8;
-    jac[10] = -t8;
+    jac[7] = k[18];
+    jac[8] = k[0]*(k[20] + k[7]*t5);
+    jac[9] = k[21];
+    jac[10] = k[22];
     jac[11] = 0.0;
     jac[12] = 0.0;
-    jac[13] = t0*(-r[HS_PLANT_sigma_0] + r[HS_PLANT_sigma_1]*t10);
-    jac[14] = -t23*t26/(t25*t25);
-    jac[15] = -r[HS_PLANT_A]*t27;
-    jac[16] = t27*(-r[HS_PLANT_c_L] + ((t17) ? (-t16*hs_ssqrt_slope(t12, r[HS_PLANT_dp_lam])) : (t16*hs_ssqrt_slope(t19, r[HS_PLANT_dp_lam]))));
-    jac[17] = r[HS_PLANT_c_L]*t27;
-    jac[18] = t27*((t17) ? (t13*t28) : (t20*t28));
+    jac[13] = k[0]*(k[23]*t6 + k[6]);
+    jac[14] = k[24]*t17/(t7*t7);
+    jac[15] = k[24]*t18;
+    jac[16] = t20*(k[10] + ((t14) ? (t19*hs_ssqrt_slope(t10, r[HS_PLANT_dp_lam])) : (t13*hs_ssqrt_slope(t15, r[HS_PLANT_dp_lam]))));
+    jac[17] = k[26]*t18;
+    jac[18] = t20*((t14) ? (t11*t21) : (t16*t21));
     jac[19] = 0.0;
     jac[20] = 0.0;
-    jac[21] = t26*t33/(t34*t34);
-    jac[22] = r[HS_PLANT_A]*t35;
-    jac[23] = r[HS_PLANT_c_L]*t35;
-    jac[24] = t35*(-r[HS_PLANT_c_L] - ((t17) ? (t16*hs_ssqrt_slope(t29, r[HS_PLANT_dp_lam])) : (-t16*hs_ssqrt_slope(t31, r[HS_PLANT_dp_lam]))));
-    jac[25] = -t35*((t17) ? (t28*t30) : (t28*t32));
+    jac[21] = k[27]*t27/(t22*t22);
+    jac[22] = k[27]*t28;
+    jac[23] = k[26]*t28;
+    jac[24] = t29*(k[10] - ((t14) ? (t13*hs_ssqrt_slope(t23, r[HS_PLANT_dp_lam])) : (t19*hs_ssqrt_slope(t25, r[HS_PLANT_dp_lam]))));
+    jac[25] = k[28]*t28*((t14) ? (t21*t24) : (t21*t26));
     jac[26] = 0.0;
     jac[27] = 0.0;
     jac[28] = 0.0;
@@ -3098,33 +3280,31 @@ static void jacobian_and_rhs_lugre_two_chamber_second_order(const double *s, con
     jac[36] = 0.0;
     jac[37] = 0.0;
     jac[38] = 0.0;
-    jac[39] = -t36;
-    jac[40] = -t37;
+    jac[39] = k[29];
+    jac[40] = k[17];
     jac[41] = 0.0;
     jac[42] = 0.0;
-    jac[43] = t7;
+    jac[43] = t5;
     jac[44] = 0.0;
     jac[45] = 0.0;
     jac[46] = 0.0;
     jac[47] = 0.0;
-    jac[48] = -t10;
+    jac[48] = k[6]*t6;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*t21 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t38 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t5);
-    ds[2] = t23*t27;
-    ds[3] = t33*t35;
+    ds[1] = k[0]*(r[HS_PLANT_A]*t8 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t30 + k[8]*s[HS_S_V] + t3);
+    ds[2] = t17*t20;
+    ds[3] = t27*t29;
     ds[4] = s[HS_S_V_V];
-    ds[5] = t36*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) - t37*s[HS_S_V_V];
-    ds[6] = t38;
+    ds[5] = k[16]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[17]*s[HS_S_V_V];
+    ds[6] = t30;
 }
 
-static void outputs_lugre_two_chamber_second_order(const double *s, double *r)
+static void outputs_lugre_two_chamber_second_order(const double *s, const double *k, double *r)
 {
     const double t0 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t1 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t2 = -r[HS_PLANT_p_s];
-    const double t3 = sqrt(2.0)*r[HS_PLANT_C_d]*t0*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t4 = t0 >= 0.0;
-    const double t5 = -r[HS_PLANT_p_T];
+    const double t1 = -r[HS_PLANT_p_s];
+    const double t2 = k[14]*t0;
+    const double t3 = t0 >= 0.0;
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
     r[HS_PLANT_p_L] = s[HS_S_P_A] - s[HS_S_P_B];
@@ -3134,9 +3314,9 @@ static void outputs_lugre_two_chamber_second_order(const double *s, double *r)
     r[HS_PLANT_p_B] = s[HS_S_P_B];
     r[HS_PLANT_beta_A] = r[HS_PLANT_beta];
     r[HS_PLANT_beta_B] = r[HS_PLANT_beta];
-    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_1]*(-t1*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V] + t1;
-    r[HS_PLANT_Q_A] = ((t4) ? (t3*hs_ssqrt(-s[HS_S_P_A] - t2, r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(s[HS_S_P_A] + t5, r[HS_PLANT_dp_lam])));
-    r[HS_PLANT_Q_B] = ((t4) ? (t3*hs_ssqrt(s[HS_S_P_B] + t5, r[HS_PLANT_dp_lam])) : (t3*hs_ssqrt(-s[HS_S_P_B] - t2, r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_0]*s[HS_S_Z] + r[HS_PLANT_sigma_1]*(k[6]*s[HS_S_Z]*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V];
+    r[HS_PLANT_Q_A] = ((t3) ? (t2*hs_ssqrt(-s[HS_S_P_A] - t1, r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(k[15] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_B] = ((t3) ? (t2*hs_ssqrt(k[15] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t2*hs_ssqrt(-s[HS_S_P_B] - t1, r[HS_PLANT_dp_lam])));
 }
 
 static void input_jacobian_lugre_two_chamber_second_order(const double *s, const double *r, double *jac)
@@ -3162,7 +3342,7 @@ static void output_jacobian_lugre_two_chamber_second_order(const double *s, cons
 {
     const double t0 = hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
     const double t1 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t2 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t1*(s[HS_S_V]*s[HS_S_V]));
+    const double t2 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*hs_exp(-t1*(s[HS_S_V]*s[HS_S_V]));
     const double t3 = r[HS_PLANT_F_c] + t2;
     const double t4 = r[HS_PLANT_sigma_0]/t3;
     const double t5 = fabs(s[HS_S_V]);
@@ -3325,134 +3505,156 @@ static void switches_lugre_two_chamber_second_order(const double *s, const doubl
     z[18] = 1.0;
 }
 
-static void rhs_lugre_two_chamber_aerated_proportional(const double *s, const double *r, double *ds)
+static void constants_lugre_two_chamber_aerated_proportional(const double *r, double *k)
 {
-    const double t0 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t1 = -t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V];
-    const double t2 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t3 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t4 = (1.0/(r[HS_PLANT_beta]));
-    const double t5 = exp(-s[HS_S_P_A]*t4);
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_F_c] + r[HS_PLANT_F_s];
+    k[4] = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
+    k[5] = -k[4];
+    k[6] = -r[HS_PLANT_sigma_0];
+    k[7] = -r[HS_PLANT_sigma_1];
+    k[8] = -r[HS_PLANT_sigma_2];
+    k[9] = (1.0/2.0)*r[HS_PLANT_V_t];
+    k[10] = (1.0/(r[HS_PLANT_beta]));
+    k[11] = -k[10];
+    k[12] = (1.0/((1.0 - r[HS_PLANT_air_fraction])));
+    k[13] = -1.0/(-r[HS_PLANT_p_atm] + r[HS_PLANT_p_crit]);
+    k[14] = -r[HS_PLANT_air_fraction]*k[12];
+    k[15] = (1.0/(r[HS_PLANT_polytropic_index]));
+    k[16] = -r[HS_PLANT_p_vap];
+    k[17] = k[16] + r[HS_PLANT_p_atm];
+    k[18] = (1.0/((-r[HS_PLANT_p_atm] + r[HS_PLANT_p_crit])));
+    k[19] = -r[HS_PLANT_p_atm];
+    k[20] = k[19] + r[HS_PLANT_p_crit];
+    k[21] = r[HS_PLANT_air_fraction]*k[12]*k[15];
+    k[22] = r[HS_PLANT_air_fraction]*k[12];
+    k[23] = -r[HS_PLANT_A];
+    k[24] = -r[HS_PLANT_c_L];
+    k[25] = sqrt(2.0);
+    k[26] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[27] = r[HS_PLANT_C_d]*k[25]*k[26]*r[HS_PLANT_w];
+    k[28] = -r[HS_PLANT_p_T];
+    k[29] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[30] = -2.0*k[3]*k[4]*r[HS_PLANT_sigma_0];
+    k[31] = k[1] + k[8];
+    k[32] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[33] = -r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[34] = r[HS_PLANT_sigma_0]*r[HS_PLANT_sigma_1];
+    k[35] = -r[HS_PLANT_air_fraction]*k[12]*k[15];
+    k[36] = -r[HS_PLANT_C_d]*k[25]*k[26]*r[HS_PLANT_w];
+    k[37] = (1.0/(r[HS_PLANT_beta]*r[HS_PLANT_beta]));
+    k[38] = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
+    k[39] = r[HS_PLANT_air_fraction]*k[12]*k[38];
+    k[40] = -2.0*r[HS_PLANT_air_fraction]*k[12]*k[15];
+}
+
+static void rhs_lugre_two_chamber_aerated_proportional(const double *s, const double *r, const double *k, double *ds)
+{
+    const double t0 = k[6]*s[HS_S_Z];
+    const double t1 = t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V];
+    const double t2 = -s[HS_S_P_B];
+    const double t3 = s[HS_S_P_A] + t2;
+    const double t4 = hs_exp(k[11]*s[HS_S_P_A]);
+    const double t5 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
     const double t6 = s[HS_S_P_A] <= 0.0;
-    const double t7 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t8 = -1.0/t7;
-    const double t9 = -t8;
-    const double t10 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t11 = r[HS_PLANT_p_crit] > t10;
-    const double t12 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t13 = t12*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t14 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t15 = -r[HS_PLANT_p_vap];
-    const double t16 = t13*((t6) ? (1.0) : (((t11) ? (t8*(-s[HS_S_P_A] - t7)) : (0.0))));
-    const double t17 = t16 + t5;
-    const double t18 = -r[HS_PLANT_p_s];
-    const double t19 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t20 = sqrt(2.0)*r[HS_PLANT_C_d]*t19*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t21 = t19 >= 0.0;
-    const double t22 = -r[HS_PLANT_p_T];
-    const double t23 = r[HS_PLANT_A]*s[HS_S_V];
-    const double t24 = t2 >= 0.0;
-    const double t25 = s[HS_S_P_B] <= 0.0;
-    const double t26 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t27 = r[HS_PLANT_p_crit] > t26;
-    const double t28 = t12*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t29 = t28*((t25) ? (1.0) : (((t27) ? (t8*(-s[HS_S_P_B] - t7)) : (0.0))));
-    const double t30 = exp(-s[HS_S_P_B]*t4);
-    const double t31 = t29 + t30;
-    const double t32 = r[HS_PLANT_c_L]*t2;
+    const double t7 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t8 = t5*((t6) ? (1.0) : (((t7) ? (k[18]*(k[20] - s[HS_S_P_A])) : (0.0))));
+    const double t9 = k[22]*t8 + t4;
+    const double t10 = t3 >= 0.0;
+    const double t11 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t12 = s[HS_S_P_B] <= 0.0;
+    const double t13 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t14 = t11*((t12) ? (1.0) : (((t13) ? (k[18]*(k[20] + t2)) : (0.0))));
+    const double t15 = hs_exp(k[11]*s[HS_S_P_B]);
+    const double t16 = k[22]*t14 + t15;
+    const double t17 = -r[HS_PLANT_p_s];
+    const double t18 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
+    const double t19 = k[27]*t18;
+    const double t20 = t18 >= 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*t2 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t1 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t0)/r[HS_PLANT_M];
-    ds[2] = t17*(-t23 - t32*((t24) ? (1.0) : (t17/t31)) + ((t21) ? (t20*hs_ssqrt(-s[HS_S_P_A] - t18, r[HS_PLANT_dp_lam])) : (t20*hs_ssqrt(s[HS_S_P_A] + t22, r[HS_PLANT_dp_lam]))))/(((1.0/2.0)*r[HS_PLANT_V_t] + t3)*(-t13*((t6) ? (0.0) : (((t11) ? (t9) : (0.0)))) + t14*t16/(t10 + t15) + t4*t5));
-    ds[3] = t31*(t23 + t32*((t24) ? (t31/t17) : (1.0)) - ((t21) ? (t20*hs_ssqrt(s[HS_S_P_B] + t22, r[HS_PLANT_dp_lam])) : (t20*hs_ssqrt(-s[HS_S_P_B] - t18, r[HS_PLANT_dp_lam]))))/(((1.0/2.0)*r[HS_PLANT_V_t] - t3)*(t14*t29/(t15 + t26) - t28*((t25) ? (0.0) : (((t27) ? (t9) : (0.0)))) + t30*t4));
+    ds[1] = k[0]*(r[HS_PLANT_A]*t3 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t1 + k[8]*s[HS_S_V] + t0);
+    ds[2] = t9*(k[23]*s[HS_S_V] + k[24]*t3*((t10) ? (1.0) : (t9/t16)) + ((t20) ? (t19*hs_ssqrt(-s[HS_S_P_A] - t17, r[HS_PLANT_dp_lam])) : (t19*hs_ssqrt(k[28] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))))/((r[HS_PLANT_A]*s[HS_S_Y] + k[9])*(k[10]*t4 + k[14]*t5*((t6) ? (0.0) : (((t7) ? (k[13]) : (0.0)))) + k[21]*t8/(k[17] + s[HS_S_P_A])));
+    ds[3] = t16*(r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t3*((t10) ? (t16/t9) : (1.0)) - ((t20) ? (t19*hs_ssqrt(k[28] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t19*hs_ssqrt(-s[HS_S_P_B] - t17, r[HS_PLANT_dp_lam]))))/((k[23]*s[HS_S_Y] + k[9])*(k[10]*t15 + k[14]*t11*((t12) ? (0.0) : (((t13) ? (k[13]) : (0.0)))) + k[21]*t14/(k[17] + s[HS_S_P_B])));
     ds[4] = 0.0;
     ds[5] = 0.0;
     ds[6] = t1;
 }
 
-static void jacobian_and_rhs_lugre_two_chamber_aerated_proportional(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_lugre_two_chamber_aerated_proportional(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t2 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t1*(s[HS_S_V]*s[HS_S_V]));
-    const double t3 = r[HS_PLANT_F_c] + t2;
-    const double t4 = (1.0/(t3));
-    const double t5 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t6 = fabs(s[HS_S_V]);
-    const double t7 = -2.0*t1*t2*t5*t6*s[HS_S_V]/(t3*t3) - t4*t5*hs_sign(s[HS_S_V]) + 1.0;
-    const double t8 = r[HS_PLANT_A]*t0;
-    const double t9 = t4*t6;
-    const double t10 = r[HS_PLANT_sigma_0]*t9;
-    const double t11 = (1.0/(r[HS_PLANT_beta]));
-    const double t12 = exp(-s[HS_S_P_A]*t11);
-    const double t13 = s[HS_S_P_A] <= 0.0;
-    const double t14 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t15 = -1.0/t14;
-    const double t16 = -t15;
-    const double t17 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t18 = r[HS_PLANT_p_crit] > t17;
-    const double t19 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t20 = t19*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t21 = t20*((t13) ? (0.0) : (((t18) ? (t16) : (0.0))));
-    const double t22 = -r[HS_PLANT_p_vap];
-    const double t23 = t17 + t22;
-    const double t24 = (1.0/(t23));
-    const double t25 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t26 = t20*((t13) ? (1.0) : (((t18) ? (t15*(-s[HS_S_P_A] - t14)) : (0.0))));
-    const double t27 = t25*t26;
-    const double t28 = t11*t12 - t21 + t24*t27;
-    const double t29 = (1.0/(t28));
-    const double t30 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t31 = (1.0/2.0)*r[HS_PLANT_V_t] + t30;
-    const double t32 = t12 + t26;
+    const double t0 = hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]));
+    const double t1 = r[HS_PLANT_F_c] + k[3]*t0;
+    const double t2 = (1.0/(t1));
+    const double t3 = k[6]*s[HS_S_Z];
+    const double t4 = fabs(s[HS_S_V]);
+    const double t5 = k[30]*t0*t4*s[HS_S_V]*s[HS_S_Z]/(t1*t1) + t2*t3*hs_sign(s[HS_S_V]) + 1.0;
+    const double t6 = t2*t4;
+    const double t7 = hs_exp(k[11]*s[HS_S_P_A]);
+    const double t8 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t9 = s[HS_S_P_A] <= 0.0;
+    const double t10 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t11 = t8*((t9) ? (0.0) : (((t10) ? (k[13]) : (0.0))));
+    const double t12 = k[17] + s[HS_S_P_A];
+    const double t13 = (1.0/(t12));
+    const double t14 = t8*((t9) ? (1.0) : (((t10) ? (k[18]*(k[20] - s[HS_S_P_A])) : (0.0))));
+    const double t15 = t13*t14;
+    const double t16 = k[10]*t7 + k[14]*t11 + k[21]*t15;
+    const double t17 = (1.0/(t16));
+    const double t18 = r[HS_PLANT_A]*s[HS_S_Y] + k[9];
+    const double t19 = k[22]*t14 + t7;
+    const double t20 = -s[HS_S_P_B];
+    const double t21 = s[HS_S_P_A] + t20;
+    const double t22 = t21 >= 0.0;
+    const double t23 = s[HS_S_P_B] <= 0.0;
+    const double t24 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t25 = ((t23) ? (1.0) : (((t24) ? (k[18]*(k[20] + t20)) : (0.0))));
+    const double t26 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t27 = k[22]*t26;
+    const double t28 = hs_exp(k[11]*s[HS_S_P_B]);
+    const double t29 = t25*t27 + t28;
+    const double t30 = (1.0/(t29));
+    const double t31 = ((t22) ? (1.0) : (t19*t30));
+    const double t32 = k[24]*t31;
     const double t33 = -r[HS_PLANT_p_s];
     const double t34 = -s[HS_S_P_A] - t33;
     const double t35 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t36 = sqrt(2.0)*r[HS_PLANT_C_d]*t35*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
+    const double t36 = k[27]*t35;
     const double t37 = t35 >= 0.0;
-    const double t38 = -r[HS_PLANT_p_T];
-    const double t39 = s[HS_S_P_A] + t38;
-    const double t40 = r[HS_PLANT_A]*s[HS_S_V];
-    const double t41 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t42 = t41 >= 0.0;
-    const double t43 = s[HS_S_P_B] <= 0.0;
-    const double t44 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t45 = r[HS_PLANT_p_crit] > t44;
-    const double t46 = t19*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t47 = t46*((t43) ? (1.0) : (((t45) ? (t15*(-s[HS_S_P_B] - t14)) : (0.0))));
-    const double t48 = exp(-s[HS_S_P_B]*t11);
-    const double t49 = t47 + t48;
-    const double t50 = (1.0/(t49));
-    const double t51 = r[HS_PLANT_c_L]*((t42) ? (1.0) : (t32*t50));
-    const double t52 = -t40 - t41*t51 + ((t37) ? (t36*hs_ssqrt(t34, r[HS_PLANT_dp_lam])) : (t36*hs_ssqrt(t39, r[HS_PLANT_dp_lam])));
-    const double t53 = t32*t52;
-    const double t54 = (1.0/(t31));
-    const double t55 = t29*t54;
-    const double t56 = t32*t55;
-    const double t57 = -t28;
-    const double t58 = r[HS_PLANT_c_L]*t41;
-    const double t59 = (1.0/(r[HS_PLANT_beta]*r[HS_PLANT_beta]));
-    const double t60 = (1.0/(t23*t23));
-    const double t61 = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
-    const double t62 = 2.0*t25;
-    const double t63 = t46*((t43) ? (0.0) : (((t45) ? (t16) : (0.0))));
-    const double t64 = t22 + t44;
-    const double t65 = (1.0/(t64));
-    const double t66 = t25*t47;
-    const double t67 = t11*t48 - t63 + t65*t66;
-    const double t68 = (1.0/(t67));
-    const double t69 = (1.0/2.0)*r[HS_PLANT_V_t] - t30;
-    const double t70 = s[HS_S_P_B] + t38;
-    const double t71 = -s[HS_S_P_B] - t33;
-    const double t72 = (1.0/(t32));
-    const double t73 = r[HS_PLANT_c_L]*((t42) ? (t49*t72) : (1.0));
-    const double t74 = t40 + t41*t73 - ((t37) ? (t36*hs_ssqrt(t70, r[HS_PLANT_dp_lam])) : (t36*hs_ssqrt(t71, r[HS_PLANT_dp_lam])));
-    const double t75 = t49*t74;
-    const double t76 = (1.0/(t69));
-    const double t77 = t68*t76;
-    const double t78 = t49*t77;
-    const double t79 = -t67;
-    const double t80 = (1.0/(t64*t64));
-    const double t81 = -t5*t9 + s[HS_S_V];
+    const double t38 = k[28] + s[HS_S_P_A];
+    const double t39 = k[23]*s[HS_S_V] + t21*t32 + ((t37) ? (t36*hs_ssqrt(t34, r[HS_PLANT_dp_lam])) : (t36*hs_ssqrt(t38, r[HS_PLANT_dp_lam])));
+    const double t40 = t19*t39;
+    const double t41 = (1.0/(t18));
+    const double t42 = t17*t41;
+    const double t43 = t19*t42;
+    const double t44 = k[11]*t7 + k[22]*t11 + k[35]*t15;
+    const double t45 = k[24]*t21;
+    const double t46 = k[36]*t35;
+    const double t47 = t14/(t12*t12);
+    const double t48 = ((t23) ? (0.0) : (((t24) ? (k[13]) : (0.0))));
+    const double t49 = t26*t48;
+    const double t50 = k[17] + s[HS_S_P_B];
+    const double t51 = (1.0/(t50));
+    const double t52 = t25*t26;
+    const double t53 = t51*t52;
+    const double t54 = k[10]*t28 + k[14]*t49 + k[21]*t53;
+    const double t55 = (1.0/(t54));
+    const double t56 = k[23]*s[HS_S_Y] + k[9];
+    const double t57 = k[28] + s[HS_S_P_B];
+    const double t58 = -s[HS_S_P_B] - t33;
+    const double t59 = (1.0/(t19));
+    const double t60 = ((t22) ? (t29*t59) : (1.0));
+    const double t61 = r[HS_PLANT_c_L]*t60;
+    const double t62 = r[HS_PLANT_A]*s[HS_S_V] + t21*t61 - ((t37) ? (t36*hs_ssqrt(t57, r[HS_PLANT_dp_lam])) : (t36*hs_ssqrt(t58, r[HS_PLANT_dp_lam])));
+    const double t63 = t29*t62;
+    const double t64 = (1.0/(t56));
+    const double t65 = t55*t64;
+    const double t66 = t29*t65;
+    const double t67 = r[HS_PLANT_c_L]*t21;
+    const double t68 = k[11]*t28 + k[35]*t53 + t27*t48;
+    const double t69 = t52/(t50*t50);
+    const double t70 = t3*t6 + s[HS_S_V];
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -3460,24 +3662,24 @@ static void jacobian_and_rhs_lugre_two_chamber_aerated_proportional(const double
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_1]*t7 - r[HS_PLANT_sigma_2]);
-    jac[9] = t8;
-    jac[10] = -t8;
+    jac[7] = k[29];
+    jac[8] = k[0]*(k[31] + k[7]*t5);
+    jac[9] = k[32];
+    jac[10] = k[33];
     jac[11] = 0.0;
     jac[12] = 0.0;
-    jac[13] = t0*(-r[HS_PLANT_sigma_0] + r[HS_PLANT_sigma_1]*t10);
-    jac[14] = -r[HS_PLANT_A]*t29*t53/(t31*t31);
-    jac[15] = -r[HS_PLANT_A]*t56;
-    jac[16] = t52*t55*t57 + t56*(-t51 - t58*((t42) ? (0.0) : (t50*t57)) + ((t37) ? (-t36*hs_ssqrt_slope(t34, r[HS_PLANT_dp_lam])) : (t36*hs_ssqrt_slope(t39, r[HS_PLANT_dp_lam])))) + t53*t54*(t12*t59 - t21*t24*t62 + t26*t60*t61 + t27*t60)/(t28*t28);
-    jac[17] = t56*(t51 - t58*((t42) ? (0.0) : (t32*t67/(t49*t49))));
+    jac[13] = k[0]*(k[34]*t6 + k[6]);
+    jac[14] = k[23]*t17*t40/(t18*t18);
+    jac[15] = k[23]*t43;
+    jac[16] = t39*t42*t44 + t43*(t32 + t45*((t22) ? (0.0) : (t30*t44)) + ((t37) ? (t46*hs_ssqrt_slope(t34, r[HS_PLANT_dp_lam])) : (t36*hs_ssqrt_slope(t38, r[HS_PLANT_dp_lam])))) + t40*t41*(k[21]*t47 + k[37]*t7 + k[39]*t47 + k[40]*t11*t13)/(t16*t16);
+    jac[17] = t43*(r[HS_PLANT_c_L]*t31 + t45*((t22) ? (0.0) : (t19*t54/(t29*t29))));
     jac[18] = 0.0;
     jac[19] = 0.0;
     jac[20] = 0.0;
-    jac[21] = r[HS_PLANT_A]*t68*t75/(t69*t69);
-    jac[22] = r[HS_PLANT_A]*t78;
-    jac[23] = t78*(t58*((t42) ? (t28*t49/(t32*t32)) : (0.0)) + t73);
-    jac[24] = t74*t77*t79 + t78*(r[HS_PLANT_c_L]*t41*((t42) ? (t72*t79) : (0.0)) - t73 - ((t37) ? (t36*hs_ssqrt_slope(t70, r[HS_PLANT_dp_lam])) : (-t36*hs_ssqrt_slope(t71, r[HS_PLANT_dp_lam])))) + t75*t76*(t47*t61*t80 + t48*t59 - t62*t63*t65 + t66*t80)/(t67*t67);
+    jac[21] = r[HS_PLANT_A]*t55*t63/(t56*t56);
+    jac[22] = r[HS_PLANT_A]*t66;
+    jac[23] = t66*(t61 + t67*((t22) ? (t16*t29/(t19*t19)) : (0.0)));
+    jac[24] = t62*t65*t68 + t66*(k[24]*t60 + t67*((t22) ? (t59*t68) : (0.0)) - ((t37) ? (t36*hs_ssqrt_slope(t57, r[HS_PLANT_dp_lam])) : (t46*hs_ssqrt_slope(t58, r[HS_PLANT_dp_lam])))) + t63*t64*(k[21]*t69 + k[37]*t28 + k[39]*t69 + k[40]*t49*t51)/(t54*t54);
     jac[25] = 0.0;
     jac[26] = 0.0;
     jac[27] = 0.0;
@@ -3496,67 +3698,57 @@ static void jacobian_and_rhs_lugre_two_chamber_aerated_proportional(const double
     jac[40] = 0.0;
     jac[41] = 0.0;
     jac[42] = 0.0;
-    jac[43] = t7;
+    jac[43] = t5;
     jac[44] = 0.0;
     jac[45] = 0.0;
     jac[46] = 0.0;
     jac[47] = 0.0;
-    jac[48] = -t10;
+    jac[48] = k[6]*t6;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*t41 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t81 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t5);
-    ds[2] = t52*t56;
-    ds[3] = t74*t78;
+    ds[1] = k[0]*(r[HS_PLANT_A]*t21 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t70 + k[8]*s[HS_S_V] + t3);
+    ds[2] = t39*t43;
+    ds[3] = t62*t66;
     ds[4] = 0.0;
     ds[5] = 0.0;
-    ds[6] = t81;
+    ds[6] = t70;
 }
 
-static void outputs_lugre_two_chamber_aerated_proportional(const double *s, double *r)
+static void outputs_lugre_two_chamber_aerated_proportional(const double *s, const double *k, double *r)
 {
-    const double t0 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
-    const double t1 = (1.0/(r[HS_PLANT_beta]));
-    const double t2 = exp(-s[HS_S_P_A]*t1);
-    const double t3 = s[HS_S_P_A] <= 0.0;
-    const double t4 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t5 = -1.0/t4;
-    const double t6 = -t5;
-    const double t7 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t8 = r[HS_PLANT_p_crit] > t7;
-    const double t9 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t10 = t9*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t11 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t12 = -r[HS_PLANT_p_vap];
-    const double t13 = t10*((t3) ? (1.0) : (((t8) ? (t5*(-s[HS_S_P_A] - t4)) : (0.0))));
-    const double t14 = exp(-s[HS_S_P_B]*t1);
-    const double t15 = s[HS_S_P_B] <= 0.0;
-    const double t16 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t17 = r[HS_PLANT_p_crit] > t16;
-    const double t18 = t9*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t19 = t18*((t15) ? (1.0) : (((t17) ? (t5*(-s[HS_S_P_B] - t4)) : (0.0))));
-    const double t20 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t21 = -r[HS_PLANT_p_s];
-    const double t22 = sqrt(2.0)*r[HS_PLANT_C_d]*t0*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t23 = t0 >= 0.0;
-    const double t24 = -r[HS_PLANT_p_T];
+    const double t0 = -s[HS_S_P_B];
+    const double t1 = hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]);
+    const double t2 = hs_exp(k[11]*s[HS_S_P_A]);
+    const double t3 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t4 = s[HS_S_P_A] <= 0.0;
+    const double t5 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t6 = t3*((t4) ? (1.0) : (((t5) ? (k[18]*(k[20] - s[HS_S_P_A])) : (0.0))));
+    const double t7 = hs_exp(k[11]*s[HS_S_P_B]);
+    const double t8 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t9 = s[HS_S_P_B] <= 0.0;
+    const double t10 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t11 = t8*((t9) ? (1.0) : (((t10) ? (k[18]*(k[20] + t0)) : (0.0))));
+    const double t12 = -r[HS_PLANT_p_s];
+    const double t13 = k[27]*t1;
+    const double t14 = t1 >= 0.0;
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
-    r[HS_PLANT_p_L] = s[HS_S_P_A] - s[HS_S_P_B];
-    r[HS_PLANT_x_v] = t0;
+    r[HS_PLANT_p_L] = s[HS_S_P_A] + t0;
+    r[HS_PLANT_x_v] = t1;
     r[HS_PLANT_v_v] = 0.0;
     r[HS_PLANT_p_A] = s[HS_S_P_A];
     r[HS_PLANT_p_B] = s[HS_S_P_B];
-    r[HS_PLANT_beta_A] = (t13 + t2)/(t1*t2 - t10*((t3) ? (0.0) : (((t8) ? (t6) : (0.0)))) + t11*t13/(t12 + t7));
-    r[HS_PLANT_beta_B] = (t14 + t19)/(t1*t14 + t11*t19/(t12 + t16) - t18*((t15) ? (0.0) : (((t17) ? (t6) : (0.0)))));
-    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_1]*(-t20*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V] + t20;
-    r[HS_PLANT_Q_A] = ((t23) ? (t22*hs_ssqrt(-s[HS_S_P_A] - t21, r[HS_PLANT_dp_lam])) : (t22*hs_ssqrt(s[HS_S_P_A] + t24, r[HS_PLANT_dp_lam])));
-    r[HS_PLANT_Q_B] = ((t23) ? (t22*hs_ssqrt(s[HS_S_P_B] + t24, r[HS_PLANT_dp_lam])) : (t22*hs_ssqrt(-s[HS_S_P_B] - t21, r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_beta_A] = (k[22]*t6 + t2)/(k[10]*t2 + k[14]*t3*((t4) ? (0.0) : (((t5) ? (k[13]) : (0.0)))) + k[21]*t6/(k[17] + s[HS_S_P_A]));
+    r[HS_PLANT_beta_B] = (k[22]*t11 + t7)/(k[10]*t7 + k[14]*t8*((t9) ? (0.0) : (((t10) ? (k[13]) : (0.0)))) + k[21]*t11/(k[17] + s[HS_S_P_B]));
+    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_0]*s[HS_S_Z] + r[HS_PLANT_sigma_1]*(k[6]*s[HS_S_Z]*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V];
+    r[HS_PLANT_Q_A] = ((t14) ? (t13*hs_ssqrt(-s[HS_S_P_A] - t12, r[HS_PLANT_dp_lam])) : (t13*hs_ssqrt(k[28] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_B] = ((t14) ? (t13*hs_ssqrt(k[28] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t13*hs_ssqrt(-s[HS_S_P_B] - t12, r[HS_PLANT_dp_lam])));
 }
 
 static void input_jacobian_lugre_two_chamber_aerated_proportional(const double *s, const double *r, double *jac)
 {
     const double t0 = r[HS_PLANT_A]*s[HS_S_Y];
     const double t1 = (1.0/(r[HS_PLANT_beta]));
-    const double t2 = exp(-s[HS_S_P_A]*t1);
+    const double t2 = hs_exp(-s[HS_S_P_A]*t1);
     const double t3 = s[HS_S_P_A] <= 0.0;
     const double t4 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
     const double t5 = -1.0/t4;
@@ -3573,7 +3765,7 @@ static void input_jacobian_lugre_two_chamber_aerated_proportional(const double *
     const double t16 = sqrt(2.0)*r[HS_PLANT_C_d]*r[HS_PLANT_K_v]*r[HS_PLANT_w]*hs_clip_slope(t15, r[HS_PLANT_x_v_max])/sqrt(r[HS_PLANT_rho]);
     const double t17 = hs_clip(t15, r[HS_PLANT_x_v_max]) >= 0.0;
     const double t18 = -r[HS_PLANT_p_T];
-    const double t19 = exp(-s[HS_S_P_B]*t1);
+    const double t19 = hs_exp(-s[HS_S_P_B]*t1);
     const double t20 = s[HS_S_P_B] <= 0.0;
     const double t21 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
     const double t22 = r[HS_PLANT_p_crit] > t21;
@@ -3600,7 +3792,7 @@ static void output_jacobian_lugre_two_chamber_aerated_proportional(const double 
     const double t0 = r[HS_PLANT_K_v]*r[HS_PLANT_i_v];
     const double t1 = r[HS_PLANT_K_v]*hs_clip_slope(t0, r[HS_PLANT_x_v_max]);
     const double t2 = (1.0/(r[HS_PLANT_beta]));
-    const double t3 = exp(-s[HS_S_P_A]*t2);
+    const double t3 = hs_exp(-s[HS_S_P_A]*t2);
     const double t4 = s[HS_S_P_A] <= 0.0;
     const double t5 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
     const double t6 = -1.0/t5;
@@ -3621,7 +3813,7 @@ static void output_jacobian_lugre_two_chamber_aerated_proportional(const double 
     const double t21 = (1.0/(t14*t14));
     const double t22 = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
     const double t23 = 2.0*t16;
-    const double t24 = exp(-s[HS_S_P_B]*t2);
+    const double t24 = hs_exp(-s[HS_S_P_B]*t2);
     const double t25 = s[HS_S_P_B] <= 0.0;
     const double t26 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
     const double t27 = r[HS_PLANT_p_crit] > t26;
@@ -3634,7 +3826,7 @@ static void output_jacobian_lugre_two_chamber_aerated_proportional(const double 
     const double t34 = t2*t24 - t29 + t31*t33;
     const double t35 = (1.0/(t30*t30));
     const double t36 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t37 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t36*(s[HS_S_V]*s[HS_S_V]));
+    const double t37 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*hs_exp(-t36*(s[HS_S_V]*s[HS_S_V]));
     const double t38 = r[HS_PLANT_F_c] + t37;
     const double t39 = r[HS_PLANT_sigma_0]/t38;
     const double t40 = fabs(s[HS_S_V]);
@@ -3797,142 +3989,164 @@ static void switches_lugre_two_chamber_aerated_proportional(const double *s, con
     z[18] = 1.0;
 }
 
-static void rhs_lugre_two_chamber_aerated_second_order(const double *s, const double *r, double *ds)
+static void constants_lugre_two_chamber_aerated_second_order(const double *r, double *k)
 {
-    const double t0 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t1 = -t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V];
-    const double t2 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t3 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t4 = (1.0/(r[HS_PLANT_beta]));
-    const double t5 = exp(-s[HS_S_P_A]*t4);
+    k[0] = (1.0/(r[HS_PLANT_M]));
+    k[1] = -r[HS_PLANT_d];
+    k[2] = -r[HS_PLANT_k];
+    k[3] = -r[HS_PLANT_F_c] + r[HS_PLANT_F_s];
+    k[4] = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
+    k[5] = -k[4];
+    k[6] = -r[HS_PLANT_sigma_0];
+    k[7] = -r[HS_PLANT_sigma_1];
+    k[8] = -r[HS_PLANT_sigma_2];
+    k[9] = (1.0/2.0)*r[HS_PLANT_V_t];
+    k[10] = (1.0/(r[HS_PLANT_beta]));
+    k[11] = -k[10];
+    k[12] = (1.0/((1.0 - r[HS_PLANT_air_fraction])));
+    k[13] = -1.0/(-r[HS_PLANT_p_atm] + r[HS_PLANT_p_crit]);
+    k[14] = -r[HS_PLANT_air_fraction]*k[12];
+    k[15] = (1.0/(r[HS_PLANT_polytropic_index]));
+    k[16] = -r[HS_PLANT_p_vap];
+    k[17] = k[16] + r[HS_PLANT_p_atm];
+    k[18] = (1.0/((-r[HS_PLANT_p_atm] + r[HS_PLANT_p_crit])));
+    k[19] = -r[HS_PLANT_p_atm];
+    k[20] = k[19] + r[HS_PLANT_p_crit];
+    k[21] = r[HS_PLANT_air_fraction]*k[12]*k[15];
+    k[22] = r[HS_PLANT_air_fraction]*k[12];
+    k[23] = -r[HS_PLANT_A];
+    k[24] = -r[HS_PLANT_c_L];
+    k[25] = sqrt(2.0);
+    k[26] = pow(r[HS_PLANT_rho], -1.0/2.0);
+    k[27] = r[HS_PLANT_C_d]*k[25]*k[26]*r[HS_PLANT_w];
+    k[28] = -r[HS_PLANT_p_T];
+    k[29] = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+    k[30] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
+    k[31] = -r[HS_PLANT_k]/r[HS_PLANT_M];
+    k[32] = -2.0*k[3]*k[4]*r[HS_PLANT_sigma_0];
+    k[33] = k[1] + k[8];
+    k[34] = r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[35] = -r[HS_PLANT_A]/r[HS_PLANT_M];
+    k[36] = r[HS_PLANT_sigma_0]*r[HS_PLANT_sigma_1];
+    k[37] = -r[HS_PLANT_air_fraction]*k[12]*k[15];
+    k[38] = -r[HS_PLANT_C_d]*k[25]*k[26]*r[HS_PLANT_w];
+    k[39] = (1.0/(r[HS_PLANT_beta]*r[HS_PLANT_beta]));
+    k[40] = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
+    k[41] = r[HS_PLANT_air_fraction]*k[12]*k[40];
+    k[42] = -2.0*r[HS_PLANT_air_fraction]*k[12]*k[15];
+    k[43] = -(r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
+}
+
+static void rhs_lugre_two_chamber_aerated_second_order(const double *s, const double *r, const double *k, double *ds)
+{
+    const double t0 = k[6]*s[HS_S_Z];
+    const double t1 = t0*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V];
+    const double t2 = -s[HS_S_P_B];
+    const double t3 = s[HS_S_P_A] + t2;
+    const double t4 = hs_exp(k[11]*s[HS_S_P_A]);
+    const double t5 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
     const double t6 = s[HS_S_P_A] <= 0.0;
-    const double t7 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t8 = -1.0/t7;
-    const double t9 = -t8;
-    const double t10 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t11 = r[HS_PLANT_p_crit] > t10;
-    const double t12 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t13 = t12*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t14 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t15 = -r[HS_PLANT_p_vap];
-    const double t16 = t13*((t6) ? (1.0) : (((t11) ? (t8*(-s[HS_S_P_A] - t7)) : (0.0))));
-    const double t17 = t16 + t5;
-    const double t18 = -r[HS_PLANT_p_s];
-    const double t19 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t20 = sqrt(2.0)*r[HS_PLANT_C_d]*t19*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t21 = t19 >= 0.0;
-    const double t22 = -r[HS_PLANT_p_T];
-    const double t23 = r[HS_PLANT_A]*s[HS_S_V];
-    const double t24 = t2 >= 0.0;
-    const double t25 = s[HS_S_P_B] <= 0.0;
-    const double t26 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t27 = r[HS_PLANT_p_crit] > t26;
-    const double t28 = t12*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t29 = t28*((t25) ? (1.0) : (((t27) ? (t8*(-s[HS_S_P_B] - t7)) : (0.0))));
-    const double t30 = exp(-s[HS_S_P_B]*t4);
-    const double t31 = t29 + t30;
-    const double t32 = r[HS_PLANT_c_L]*t2;
+    const double t7 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t8 = t5*((t6) ? (1.0) : (((t7) ? (k[18]*(k[20] - s[HS_S_P_A])) : (0.0))));
+    const double t9 = k[22]*t8 + t4;
+    const double t10 = t3 >= 0.0;
+    const double t11 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t12 = s[HS_S_P_B] <= 0.0;
+    const double t13 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t14 = t11*((t12) ? (1.0) : (((t13) ? (k[18]*(k[20] + t2)) : (0.0))));
+    const double t15 = hs_exp(k[11]*s[HS_S_P_B]);
+    const double t16 = k[22]*t14 + t15;
+    const double t17 = -r[HS_PLANT_p_s];
+    const double t18 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t19 = k[27]*t18;
+    const double t20 = t18 >= 0.0;
     ds[0] = s[HS_S_V];
-    ds[1] = (r[HS_PLANT_A]*t2 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t1 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t0)/r[HS_PLANT_M];
-    ds[2] = t17*(-t23 - t32*((t24) ? (1.0) : (t17/t31)) + ((t21) ? (t20*hs_ssqrt(-s[HS_S_P_A] - t18, r[HS_PLANT_dp_lam])) : (t20*hs_ssqrt(s[HS_S_P_A] + t22, r[HS_PLANT_dp_lam]))))/(((1.0/2.0)*r[HS_PLANT_V_t] + t3)*(-t13*((t6) ? (0.0) : (((t11) ? (t9) : (0.0)))) + t14*t16/(t10 + t15) + t4*t5));
-    ds[3] = t31*(t23 + t32*((t24) ? (t31/t17) : (1.0)) - ((t21) ? (t20*hs_ssqrt(s[HS_S_P_B] + t22, r[HS_PLANT_dp_lam])) : (t20*hs_ssqrt(-s[HS_S_P_B] - t18, r[HS_PLANT_dp_lam]))))/(((1.0/2.0)*r[HS_PLANT_V_t] - t3)*(t14*t29/(t15 + t26) - t28*((t25) ? (0.0) : (((t27) ? (t9) : (0.0)))) + t30*t4));
+    ds[1] = k[0]*(r[HS_PLANT_A]*t3 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t1 + k[8]*s[HS_S_V] + t0);
+    ds[2] = t9*(k[23]*s[HS_S_V] + k[24]*t3*((t10) ? (1.0) : (t9/t16)) + ((t20) ? (t19*hs_ssqrt(-s[HS_S_P_A] - t17, r[HS_PLANT_dp_lam])) : (t19*hs_ssqrt(k[28] + s[HS_S_P_A], r[HS_PLANT_dp_lam]))))/((r[HS_PLANT_A]*s[HS_S_Y] + k[9])*(k[10]*t4 + k[14]*t5*((t6) ? (0.0) : (((t7) ? (k[13]) : (0.0)))) + k[21]*t8/(k[17] + s[HS_S_P_A])));
+    ds[3] = t16*(r[HS_PLANT_A]*s[HS_S_V] + r[HS_PLANT_c_L]*t3*((t10) ? (t16/t9) : (1.0)) - ((t20) ? (t19*hs_ssqrt(k[28] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t19*hs_ssqrt(-s[HS_S_P_B] - t17, r[HS_PLANT_dp_lam]))))/((k[23]*s[HS_S_Y] + k[9])*(k[10]*t15 + k[14]*t11*((t12) ? (0.0) : (((t13) ? (k[13]) : (0.0)))) + k[21]*t14/(k[17] + s[HS_S_P_B])));
     ds[4] = s[HS_S_V_V];
-    ds[5] = -2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v]*s[HS_S_V_V] + (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v])*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max]));
+    ds[5] = k[29]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[30]*s[HS_S_V_V];
     ds[6] = t1;
 }
 
-static void jacobian_and_rhs_lugre_two_chamber_aerated_second_order(const double *s, const double *r, double *jac, double *ds)
+static void jacobian_and_rhs_lugre_two_chamber_aerated_second_order(const double *s, const double *r, const double *k, double *jac, double *ds)
 {
-    const double t0 = (1.0/(r[HS_PLANT_M]));
-    const double t1 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t2 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t1*(s[HS_S_V]*s[HS_S_V]));
-    const double t3 = r[HS_PLANT_F_c] + t2;
-    const double t4 = (1.0/(t3));
-    const double t5 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t6 = fabs(s[HS_S_V]);
-    const double t7 = -2.0*t1*t2*t5*t6*s[HS_S_V]/(t3*t3) - t4*t5*hs_sign(s[HS_S_V]) + 1.0;
-    const double t8 = r[HS_PLANT_A]*t0;
-    const double t9 = t4*t6;
-    const double t10 = r[HS_PLANT_sigma_0]*t9;
-    const double t11 = (1.0/(r[HS_PLANT_beta]));
-    const double t12 = exp(-s[HS_S_P_A]*t11);
-    const double t13 = s[HS_S_P_A] <= 0.0;
-    const double t14 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t15 = -1.0/t14;
-    const double t16 = -t15;
-    const double t17 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t18 = r[HS_PLANT_p_crit] > t17;
-    const double t19 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t20 = t19*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t21 = t20*((t13) ? (0.0) : (((t18) ? (t16) : (0.0))));
-    const double t22 = -r[HS_PLANT_p_vap];
-    const double t23 = t17 + t22;
-    const double t24 = (1.0/(t23));
-    const double t25 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t26 = t20*((t13) ? (1.0) : (((t18) ? (t15*(-s[HS_S_P_A] - t14)) : (0.0))));
-    const double t27 = t25*t26;
-    const double t28 = t11*t12 - t21 + t24*t27;
-    const double t29 = (1.0/(t28));
-    const double t30 = r[HS_PLANT_A]*s[HS_S_Y];
-    const double t31 = (1.0/2.0)*r[HS_PLANT_V_t] + t30;
-    const double t32 = t12 + t26;
+    const double t0 = hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]));
+    const double t1 = r[HS_PLANT_F_c] + k[3]*t0;
+    const double t2 = (1.0/(t1));
+    const double t3 = k[6]*s[HS_S_Z];
+    const double t4 = fabs(s[HS_S_V]);
+    const double t5 = k[32]*t0*t4*s[HS_S_V]*s[HS_S_Z]/(t1*t1) + t2*t3*hs_sign(s[HS_S_V]) + 1.0;
+    const double t6 = t2*t4;
+    const double t7 = hs_exp(k[11]*s[HS_S_P_A]);
+    const double t8 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t9 = s[HS_S_P_A] <= 0.0;
+    const double t10 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t11 = t8*((t9) ? (0.0) : (((t10) ? (k[13]) : (0.0))));
+    const double t12 = k[17] + s[HS_S_P_A];
+    const double t13 = (1.0/(t12));
+    const double t14 = t8*((t9) ? (1.0) : (((t10) ? (k[18]*(k[20] - s[HS_S_P_A])) : (0.0))));
+    const double t15 = t13*t14;
+    const double t16 = k[10]*t7 + k[14]*t11 + k[21]*t15;
+    const double t17 = (1.0/(t16));
+    const double t18 = r[HS_PLANT_A]*s[HS_S_Y] + k[9];
+    const double t19 = k[22]*t14 + t7;
+    const double t20 = -s[HS_S_P_B];
+    const double t21 = s[HS_S_P_A] + t20;
+    const double t22 = t21 >= 0.0;
+    const double t23 = s[HS_S_P_B] <= 0.0;
+    const double t24 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t25 = ((t23) ? (1.0) : (((t24) ? (k[18]*(k[20] + t20)) : (0.0))));
+    const double t26 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t27 = k[22]*t26;
+    const double t28 = hs_exp(k[11]*s[HS_S_P_B]);
+    const double t29 = t25*t27 + t28;
+    const double t30 = (1.0/(t29));
+    const double t31 = ((t22) ? (1.0) : (t19*t30));
+    const double t32 = k[24]*t31;
     const double t33 = -r[HS_PLANT_p_s];
     const double t34 = -s[HS_S_P_A] - t33;
     const double t35 = hs_ssqrt(t34, r[HS_PLANT_dp_lam]);
     const double t36 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t37 = sqrt(2.0)*r[HS_PLANT_C_d]*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t38 = t36*t37;
-    const double t39 = t36 >= 0.0;
-    const double t40 = -r[HS_PLANT_p_T];
-    const double t41 = s[HS_S_P_A] + t40;
-    const double t42 = hs_ssqrt(t41, r[HS_PLANT_dp_lam]);
-    const double t43 = r[HS_PLANT_A]*s[HS_S_V];
-    const double t44 = s[HS_S_P_A] - s[HS_S_P_B];
-    const double t45 = t44 >= 0.0;
-    const double t46 = s[HS_S_P_B] <= 0.0;
-    const double t47 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t48 = r[HS_PLANT_p_crit] > t47;
-    const double t49 = t19*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t50 = t49*((t46) ? (1.0) : (((t48) ? (t15*(-s[HS_S_P_B] - t14)) : (0.0))));
-    const double t51 = exp(-s[HS_S_P_B]*t11);
-    const double t52 = t50 + t51;
+    const double t37 = k[27]*t36;
+    const double t38 = t36 >= 0.0;
+    const double t39 = k[28] + s[HS_S_P_A];
+    const double t40 = hs_ssqrt(t39, r[HS_PLANT_dp_lam]);
+    const double t41 = k[23]*s[HS_S_V] + t21*t32 + ((t38) ? (t35*t37) : (t37*t40));
+    const double t42 = t19*t41;
+    const double t43 = (1.0/(t18));
+    const double t44 = t17*t43;
+    const double t45 = t19*t44;
+    const double t46 = k[11]*t7 + k[22]*t11 + k[37]*t15;
+    const double t47 = k[24]*t21;
+    const double t48 = k[38]*t36;
+    const double t49 = t14/(t12*t12);
+    const double t50 = ((t23) ? (0.0) : (((t24) ? (k[13]) : (0.0))));
+    const double t51 = t26*t50;
+    const double t52 = k[17] + s[HS_S_P_B];
     const double t53 = (1.0/(t52));
-    const double t54 = r[HS_PLANT_c_L]*((t45) ? (1.0) : (t32*t53));
-    const double t55 = -t43 - t44*t54 + ((t39) ? (t35*t38) : (t38*t42));
-    const double t56 = t32*t55;
-    const double t57 = (1.0/(t31));
-    const double t58 = t29*t57;
-    const double t59 = t32*t58;
-    const double t60 = -t28;
-    const double t61 = r[HS_PLANT_c_L]*t44;
-    const double t62 = (1.0/(r[HS_PLANT_beta]*r[HS_PLANT_beta]));
-    const double t63 = (1.0/(t23*t23));
-    const double t64 = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
-    const double t65 = 2.0*t25;
-    const double t66 = t49*((t46) ? (0.0) : (((t48) ? (t16) : (0.0))));
-    const double t67 = t22 + t47;
-    const double t68 = (1.0/(t67));
-    const double t69 = t25*t50;
-    const double t70 = t11*t51 - t66 + t68*t69;
-    const double t71 = t37*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t72 = (1.0/(t70));
-    const double t73 = (1.0/2.0)*r[HS_PLANT_V_t] - t30;
-    const double t74 = s[HS_S_P_B] + t40;
-    const double t75 = hs_ssqrt(t74, r[HS_PLANT_dp_lam]);
-    const double t76 = -s[HS_S_P_B] - t33;
-    const double t77 = hs_ssqrt(t76, r[HS_PLANT_dp_lam]);
-    const double t78 = (1.0/(t32));
-    const double t79 = r[HS_PLANT_c_L]*((t45) ? (t52*t78) : (1.0));
-    const double t80 = t43 + t44*t79 - ((t39) ? (t38*t75) : (t38*t77));
-    const double t81 = t52*t80;
-    const double t82 = (1.0/(t73));
-    const double t83 = t72*t82;
-    const double t84 = t52*t83;
-    const double t85 = -t70;
-    const double t86 = (1.0/(t67*t67));
-    const double t87 = (r[HS_PLANT_omega_v]*r[HS_PLANT_omega_v]);
-    const double t88 = 2.0*r[HS_PLANT_D]*r[HS_PLANT_omega_v];
-    const double t89 = -t5*t9 + s[HS_S_V];
+    const double t54 = t25*t26;
+    const double t55 = t53*t54;
+    const double t56 = k[10]*t28 + k[14]*t51 + k[21]*t55;
+    const double t57 = k[27]*hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t58 = (1.0/(t56));
+    const double t59 = k[23]*s[HS_S_Y] + k[9];
+    const double t60 = k[28] + s[HS_S_P_B];
+    const double t61 = hs_ssqrt(t60, r[HS_PLANT_dp_lam]);
+    const double t62 = -s[HS_S_P_B] - t33;
+    const double t63 = hs_ssqrt(t62, r[HS_PLANT_dp_lam]);
+    const double t64 = (1.0/(t19));
+    const double t65 = ((t22) ? (t29*t64) : (1.0));
+    const double t66 = r[HS_PLANT_c_L]*t65;
+    const double t67 = r[HS_PLANT_A]*s[HS_S_V] + t21*t66 - ((t38) ? (t37*t61) : (t37*t63));
+    const double t68 = t29*t67;
+    const double t69 = (1.0/(t59));
+    const double t70 = t58*t69;
+    const double t71 = t29*t70;
+    const double t72 = r[HS_PLANT_c_L]*t21;
+    const double t73 = k[11]*t28 + k[37]*t55 + t27*t50;
+    const double t74 = t54/(t52*t52);
+    const double t75 = t3*t6 + s[HS_S_V];
     jac[0] = 0.0;
     jac[1] = 1.0;
     jac[2] = 0.0;
@@ -3940,25 +4154,25 @@ static void jacobian_and_rhs_lugre_two_chamber_aerated_second_order(const double
     jac[4] = 0.0;
     jac[5] = 0.0;
     jac[6] = 0.0;
-    jac[7] = -r[HS_PLANT_k]*t0;
-    jac[8] = t0*(-r[HS_PLANT_d] - r[HS_PLANT_sigma_1]*t7 - r[HS_PLANT_sigma_2]);
-    jac[9] = t8;
-    jac[10] = -t8;
+    jac[7] = k[31];
+    jac[8] = k[0]*(k[33] + k[7]*t5);
+    jac[9] = k[34];
+    jac[10] = k[35];
     jac[11] = 0.0;
     jac[12] = 0.0;
-    jac[13] = t0*(-r[HS_PLANT_sigma_0] + r[HS_PLANT_sigma_1]*t10);
-    jac[14] = -r[HS_PLANT_A]*t29*t56/(t31*t31);
-    jac[15] = -r[HS_PLANT_A]*t59;
-    jac[16] = t55*t58*t60 + t59*(-t54 - t61*((t45) ? (0.0) : (t53*t60)) + ((t39) ? (-t38*hs_ssqrt_slope(t34, r[HS_PLANT_dp_lam])) : (t38*hs_ssqrt_slope(t41, r[HS_PLANT_dp_lam])))) + t56*t57*(t12*t62 - t21*t24*t65 + t26*t63*t64 + t27*t63)/(t28*t28);
-    jac[17] = t59*(t54 - t61*((t45) ? (0.0) : (t32*t70/(t52*t52))));
-    jac[18] = t59*((t39) ? (t35*t71) : (t42*t71));
+    jac[13] = k[0]*(k[36]*t6 + k[6]);
+    jac[14] = k[23]*t17*t42/(t18*t18);
+    jac[15] = k[23]*t45;
+    jac[16] = t41*t44*t46 + t45*(t32 + t47*((t22) ? (0.0) : (t30*t46)) + ((t38) ? (t48*hs_ssqrt_slope(t34, r[HS_PLANT_dp_lam])) : (t37*hs_ssqrt_slope(t39, r[HS_PLANT_dp_lam])))) + t42*t43*(k[21]*t49 + k[39]*t7 + k[41]*t49 + k[42]*t11*t13)/(t16*t16);
+    jac[17] = t45*(r[HS_PLANT_c_L]*t31 + t47*((t22) ? (0.0) : (t19*t56/(t29*t29))));
+    jac[18] = t45*((t38) ? (t35*t57) : (t40*t57));
     jac[19] = 0.0;
     jac[20] = 0.0;
-    jac[21] = r[HS_PLANT_A]*t72*t81/(t73*t73);
-    jac[22] = r[HS_PLANT_A]*t84;
-    jac[23] = t84*(t61*((t45) ? (t28*t52/(t32*t32)) : (0.0)) + t79);
-    jac[24] = t80*t83*t85 + t84*(r[HS_PLANT_c_L]*t44*((t45) ? (t78*t85) : (0.0)) - t79 - ((t39) ? (t38*hs_ssqrt_slope(t74, r[HS_PLANT_dp_lam])) : (-t38*hs_ssqrt_slope(t76, r[HS_PLANT_dp_lam])))) + t81*t82*(t50*t64*t86 + t51*t62 - t65*t66*t68 + t69*t86)/(t70*t70);
-    jac[25] = -t84*((t39) ? (t71*t75) : (t71*t77));
+    jac[21] = r[HS_PLANT_A]*t58*t68/(t59*t59);
+    jac[22] = r[HS_PLANT_A]*t71;
+    jac[23] = t71*(t66 + t72*((t22) ? (t16*t29/(t19*t19)) : (0.0)));
+    jac[24] = t67*t70*t73 + t71*(k[24]*t65 + t72*((t22) ? (t64*t73) : (0.0)) - ((t38) ? (t37*hs_ssqrt_slope(t60, r[HS_PLANT_dp_lam])) : (t48*hs_ssqrt_slope(t62, r[HS_PLANT_dp_lam])))) + t68*t69*(k[21]*t74 + k[39]*t28 + k[41]*t74 + k[42]*t51*t53)/(t56*t56);
+    jac[25] = -t71*((t38) ? (t57*t61) : (t57*t63));
     jac[26] = 0.0;
     jac[27] = 0.0;
     jac[28] = 0.0;
@@ -3972,64 +4186,54 @@ static void jacobian_and_rhs_lugre_two_chamber_aerated_second_order(const double
     jac[36] = 0.0;
     jac[37] = 0.0;
     jac[38] = 0.0;
-    jac[39] = -t87;
-    jac[40] = -t88;
+    jac[39] = k[43];
+    jac[40] = k[30];
     jac[41] = 0.0;
     jac[42] = 0.0;
-    jac[43] = t7;
+    jac[43] = t5;
     jac[44] = 0.0;
     jac[45] = 0.0;
     jac[46] = 0.0;
     jac[47] = 0.0;
-    jac[48] = -t10;
+    jac[48] = k[6]*t6;
     ds[0] = s[HS_S_V];
-    ds[1] = t0*(r[HS_PLANT_A]*t44 + r[HS_PLANT_F_ext] - r[HS_PLANT_d]*s[HS_S_V] - r[HS_PLANT_k]*s[HS_S_Y] - r[HS_PLANT_sigma_1]*t89 - r[HS_PLANT_sigma_2]*s[HS_S_V] - t5);
-    ds[2] = t55*t59;
-    ds[3] = t80*t84;
+    ds[1] = k[0]*(r[HS_PLANT_A]*t21 + r[HS_PLANT_F_ext] + k[1]*s[HS_S_V] + k[2]*s[HS_S_Y] + k[7]*t75 + k[8]*s[HS_S_V] + t3);
+    ds[2] = t41*t45;
+    ds[3] = t67*t71;
     ds[4] = s[HS_S_V_V];
-    ds[5] = t87*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) - t88*s[HS_S_V_V];
-    ds[6] = t89;
+    ds[5] = k[29]*(-s[HS_S_X_V] + hs_clip(r[HS_PLANT_K_v]*r[HS_PLANT_i_v], r[HS_PLANT_x_v_max])) + k[30]*s[HS_S_V_V];
+    ds[6] = t75;
 }
 
-static void outputs_lugre_two_chamber_aerated_second_order(const double *s, double *r)
+static void outputs_lugre_two_chamber_aerated_second_order(const double *s, const double *k, double *r)
 {
-    const double t0 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
-    const double t1 = (1.0/(r[HS_PLANT_beta]));
-    const double t2 = exp(-s[HS_S_P_A]*t1);
-    const double t3 = s[HS_S_P_A] <= 0.0;
-    const double t4 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
-    const double t5 = -1.0/t4;
-    const double t6 = -t5;
-    const double t7 = s[HS_S_P_A] + r[HS_PLANT_p_atm];
-    const double t8 = r[HS_PLANT_p_crit] > t7;
-    const double t9 = r[HS_PLANT_air_fraction]/(1.0 - r[HS_PLANT_air_fraction]);
-    const double t10 = t9*hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t11 = (1.0/(r[HS_PLANT_polytropic_index]));
-    const double t12 = -r[HS_PLANT_p_vap];
-    const double t13 = t10*((t3) ? (1.0) : (((t8) ? (t5*(-s[HS_S_P_A] - t4)) : (0.0))));
-    const double t14 = exp(-s[HS_S_P_B]*t1);
-    const double t15 = s[HS_S_P_B] <= 0.0;
-    const double t16 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
-    const double t17 = r[HS_PLANT_p_crit] > t16;
-    const double t18 = t9*hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
-    const double t19 = t18*((t15) ? (1.0) : (((t17) ? (t5*(-s[HS_S_P_B] - t4)) : (0.0))));
-    const double t20 = r[HS_PLANT_sigma_0]*s[HS_S_Z];
-    const double t21 = -r[HS_PLANT_p_s];
-    const double t22 = sqrt(2.0)*r[HS_PLANT_C_d]*t0*r[HS_PLANT_w]/sqrt(r[HS_PLANT_rho]);
-    const double t23 = t0 >= 0.0;
-    const double t24 = -r[HS_PLANT_p_T];
+    const double t0 = -s[HS_S_P_B];
+    const double t1 = hs_clip(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
+    const double t2 = hs_exp(k[11]*s[HS_S_P_A]);
+    const double t3 = hs_free_air_expansion(s[HS_S_P_A], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t4 = s[HS_S_P_A] <= 0.0;
+    const double t5 = r[HS_PLANT_p_crit] > s[HS_S_P_A] + r[HS_PLANT_p_atm];
+    const double t6 = t3*((t4) ? (1.0) : (((t5) ? (k[18]*(k[20] - s[HS_S_P_A])) : (0.0))));
+    const double t7 = hs_exp(k[11]*s[HS_S_P_B]);
+    const double t8 = hs_free_air_expansion(s[HS_S_P_B], r[HS_PLANT_p_atm], r[HS_PLANT_p_vap], r[HS_PLANT_p_crit], r[HS_PLANT_polytropic_index]);
+    const double t9 = s[HS_S_P_B] <= 0.0;
+    const double t10 = r[HS_PLANT_p_crit] > s[HS_S_P_B] + r[HS_PLANT_p_atm];
+    const double t11 = t8*((t9) ? (1.0) : (((t10) ? (k[18]*(k[20] + t0)) : (0.0))));
+    const double t12 = -r[HS_PLANT_p_s];
+    const double t13 = k[27]*t1;
+    const double t14 = t1 >= 0.0;
     r[HS_PLANT_y] = s[HS_S_Y];
     r[HS_PLANT_v] = s[HS_S_V];
-    r[HS_PLANT_p_L] = s[HS_S_P_A] - s[HS_S_P_B];
-    r[HS_PLANT_x_v] = t0;
+    r[HS_PLANT_p_L] = s[HS_S_P_A] + t0;
+    r[HS_PLANT_x_v] = t1;
     r[HS_PLANT_v_v] = s[HS_S_V_V];
     r[HS_PLANT_p_A] = s[HS_S_P_A];
     r[HS_PLANT_p_B] = s[HS_S_P_B];
-    r[HS_PLANT_beta_A] = (t13 + t2)/(t1*t2 - t10*((t3) ? (0.0) : (((t8) ? (t6) : (0.0)))) + t11*t13/(t12 + t7));
-    r[HS_PLANT_beta_B] = (t14 + t19)/(t1*t14 + t11*t19/(t12 + t16) - t18*((t15) ? (0.0) : (((t17) ? (t6) : (0.0)))));
-    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_1]*(-t20*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-(s[HS_S_V]*s[HS_S_V])/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V] + t20;
-    r[HS_PLANT_Q_A] = ((t23) ? (t22*hs_ssqrt(-s[HS_S_P_A] - t21, r[HS_PLANT_dp_lam])) : (t22*hs_ssqrt(s[HS_S_P_A] + t24, r[HS_PLANT_dp_lam])));
-    r[HS_PLANT_Q_B] = ((t23) ? (t22*hs_ssqrt(s[HS_S_P_B] + t24, r[HS_PLANT_dp_lam])) : (t22*hs_ssqrt(-s[HS_S_P_B] - t21, r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_beta_A] = (k[22]*t6 + t2)/(k[10]*t2 + k[14]*t3*((t4) ? (0.0) : (((t5) ? (k[13]) : (0.0)))) + k[21]*t6/(k[17] + s[HS_S_P_A]));
+    r[HS_PLANT_beta_B] = (k[22]*t11 + t7)/(k[10]*t7 + k[14]*t8*((t9) ? (0.0) : (((t10) ? (k[13]) : (0.0)))) + k[21]*t11/(k[17] + s[HS_S_P_B]));
+    r[HS_PLANT_F_fric] = r[HS_PLANT_sigma_0]*s[HS_S_Z] + r[HS_PLANT_sigma_1]*(k[6]*s[HS_S_Z]*fabs(s[HS_S_V])/(r[HS_PLANT_F_c] + k[3]*hs_exp(k[5]*(s[HS_S_V]*s[HS_S_V]))) + s[HS_S_V]) + r[HS_PLANT_sigma_2]*s[HS_S_V];
+    r[HS_PLANT_Q_A] = ((t14) ? (t13*hs_ssqrt(-s[HS_S_P_A] - t12, r[HS_PLANT_dp_lam])) : (t13*hs_ssqrt(k[28] + s[HS_S_P_A], r[HS_PLANT_dp_lam])));
+    r[HS_PLANT_Q_B] = ((t14) ? (t13*hs_ssqrt(k[28] + s[HS_S_P_B], r[HS_PLANT_dp_lam])) : (t13*hs_ssqrt(-s[HS_S_P_B] - t12, r[HS_PLANT_dp_lam])));
 }
 
 static void input_jacobian_lugre_two_chamber_aerated_second_order(const double *s, const double *r, double *jac)
@@ -4055,7 +4259,7 @@ static void output_jacobian_lugre_two_chamber_aerated_second_order(const double 
 {
     const double t0 = hs_clip_slope(s[HS_S_X_V], r[HS_PLANT_x_v_max]);
     const double t1 = (1.0/(r[HS_PLANT_beta]));
-    const double t2 = exp(-s[HS_S_P_A]*t1);
+    const double t2 = hs_exp(-s[HS_S_P_A]*t1);
     const double t3 = s[HS_S_P_A] <= 0.0;
     const double t4 = r[HS_PLANT_p_atm] - r[HS_PLANT_p_crit];
     const double t5 = -1.0/t4;
@@ -4076,7 +4280,7 @@ static void output_jacobian_lugre_two_chamber_aerated_second_order(const double 
     const double t20 = (1.0/(t13*t13));
     const double t21 = (1.0/(r[HS_PLANT_polytropic_index]*r[HS_PLANT_polytropic_index]));
     const double t22 = 2.0*t15;
-    const double t23 = exp(-s[HS_S_P_B]*t1);
+    const double t23 = hs_exp(-s[HS_S_P_B]*t1);
     const double t24 = s[HS_S_P_B] <= 0.0;
     const double t25 = s[HS_S_P_B] + r[HS_PLANT_p_atm];
     const double t26 = r[HS_PLANT_p_crit] > t25;
@@ -4089,7 +4293,7 @@ static void output_jacobian_lugre_two_chamber_aerated_second_order(const double 
     const double t33 = t1*t23 - t28 + t30*t32;
     const double t34 = (1.0/(t29*t29));
     const double t35 = (1.0/(r[HS_PLANT_v_s]*r[HS_PLANT_v_s]));
-    const double t36 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*exp(-t35*(s[HS_S_V]*s[HS_S_V]));
+    const double t36 = (-r[HS_PLANT_F_c] + r[HS_PLANT_F_s])*hs_exp(-t35*(s[HS_S_V]*s[HS_S_V]));
     const double t37 = r[HS_PLANT_F_c] + t36;
     const double t38 = r[HS_PLANT_sigma_0]/t37;
     const double t39 = fabs(s[HS_S_V]);
@@ -4255,16 +4459,16 @@ static void switches_lugre_two_chamber_aerated_second_order(const double *s, con
 }
 
 const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS] = {
-    {"linear_load_pressure_proportional", rhs_linear_load_pressure_proportional, jacobian_and_rhs_linear_load_pressure_proportional, outputs_linear_load_pressure_proportional, input_jacobian_linear_load_pressure_proportional, output_jacobian_linear_load_pressure_proportional, switches_linear_load_pressure_proportional},
-    {"linear_load_pressure_second_order", rhs_linear_load_pressure_second_order, jacobian_and_rhs_linear_load_pressure_second_order, outputs_linear_load_pressure_second_order, input_jacobian_linear_load_pressure_second_order, output_jacobian_linear_load_pressure_second_order, switches_linear_load_pressure_second_order},
-    {"linear_two_chamber_proportional", rhs_linear_two_chamber_proportional, jacobian_and_rhs_linear_two_chamber_proportional, outputs_linear_two_chamber_proportional, input_jacobian_linear_two_chamber_proportional, output_jacobian_linear_two_chamber_proportional, switches_linear_two_chamber_proportional},
-    {"linear_two_chamber_second_order", rhs_linear_two_chamber_second_order, jacobian_and_rhs_linear_two_chamber_second_order, outputs_linear_two_chamber_second_order, input_jacobian_linear_two_chamber_second_order, output_jacobian_linear_two_chamber_second_order, switches_linear_two_chamber_second_order},
-    {"linear_two_chamber_aerated_proportional", rhs_linear_two_chamber_aerated_proportional, jacobian_and_rhs_linear_two_chamber_aerated_proportional, outputs_linear_two_chamber_aerated_proportional, input_jacobian_linear_two_chamber_aerated_proportional, output_jacobian_linear_two_chamber_aerated_proportional, switches_linear_two_chamber_aerated_proportional},
-    {"linear_two_chamber_aerated_second_order", rhs_linear_two_chamber_aerated_second_order, jacobian_and_rhs_linear_two_chamber_aerated_second_order, outputs_linear_two_chamber_aerated_second_order, input_jacobian_linear_two_chamber_aerated_second_order, output_jacobian_linear_two_chamber_aerated_second_order, switches_linear_two_chamber_aerated_second_order},
-    {"lugre_load_pressure_proportional", rhs_lugre_load_pressure_proportional, jacobian_and_rhs_lugre_load_pressure_proportional, outputs_lugre_load_pressure_proportional, input_jacobian_lugre_load_pressure_proportional, output_jacobian_lugre_load_pressure_proportional, switches_lugre_load_pressure_proportional},
-    {"lugre_load_pressure_second_order", rhs_lugre_load_pressure_second_order, jacobian_and_rhs_lugre_load_pressure_second_order, outputs_lugre_load_pressure_second_order, input_jacobian_lugre_load_pressure_second_order, output_jacobian_lugre_load_pressure_second_order, switches_lugre_load_pressure_second_order},
-    {"lugre_two_chamber_proportional", rhs_lugre_two_chamber_proportional, jacobian_and_rhs_lugre_two_chamber_proportional, outputs_lugre_two_chamber_proportional, input_jacobian_lugre_two_chamber_proportional, output_jacobian_lugre_two_chamber_proportional, switches_lugre_two_chamber_proportional},
-    {"lugre_two_chamber_second_order", rhs_lugre_two_chamber_second_order, jacobian_and_rhs_lugre_two_chamber_second_order, outputs_lugre_two_chamber_second_order, input_jacobian_lugre_two_chamber_second_order, output_jacobian_lugre_two_chamber_second_order, switches_lugre_two_chamber_second_order},
-    {"lugre_two_chamber_aerated_proportional", rhs_lugre_two_chamber_aerated_proportional, jacobian_and_rhs_lugre_two_chamber_aerated_proportional, outputs_lugre_two_chamber_aerated_proportional, input_jacobian_lugre_two_chamber_aerated_proportional, output_jacobian_lugre_two_chamber_aerated_proportional, switches_lugre_two_chamber_aerated_proportional},
-    {"lugre_two_chamber_aerated_second_order", rhs_lugre_two_chamber_aerated_second_order, jacobian_and_rhs_lugre_two_chamber_aerated_second_order, outputs_lugre_two_chamber_aerated_second_order, input_jacobian_lugre_two_chamber_aerated_second_order, output_jacobian_lugre_two_chamber_aerated_second_order, switches_lugre_two_chamber_aerated_second_order},
+    {"linear_load_pressure_proportional", constants_linear_load_pressure_proportional, rhs_linear_load_pressure_proportional, jacobian_and_rhs_linear_load_pressure_proportional, outputs_linear_load_pressure_proportional, input_jacobian_linear_load_pressure_proportional, output_jacobian_linear_load_pressure_proportional, switches_linear_load_pressure_proportional},
+    {"linear_load_pressure_second_order", constants_linear_load_pressure_second_order, rhs_linear_load_pressure_second_order, jacobian_and_rhs_linear_load_pressure_second_order, outputs_linear_load_pressure_second_order, input_jacobian_linear_load_pressure_second_order, output_jacobian_linear_load_pressure_second_order, switches_linear_load_pressure_second_order},
+    {"linear_two_chamber_proportional", constants_linear_two_chamber_proportional, rhs_linear_two_chamber_proportional, jacobian_and_rhs_linear_two_chamber_proportional, outputs_linear_two_chamber_proportional, input_jacobian_linear_two_chamber_proportional, output_jacobian_linear_two_chamber_proportional, switches_linear_two_chamber_proportional},
+    {"linear_two_chamber_second_order", constants_linear_two_chamber_second_order, rhs_linear_two_chamber_second_order, jacobian_and_rhs_linear_two_chamber_second_order, outputs_linear_two_chamber_second_order, input_jacobian_linear_two_chamber_second_order, output_jacobian_linear_two_chamber_second_order, switches_linear_two_chamber_second_order},
+    {"linear_two_chamber_aerated_proportional", constants_linear_two_chamber_aerated_proportional, rhs_linear_two_chamber_aerated_proportional, jacobian_and_rhs_linear_two_chamber_aerated_proportional, outputs_linear_two_chamber_aerated_proportional, input_jacobian_linear_two_chamber_aerated_proportional, output_jacobian_linear_two_chamber_aerated_proportional, switches_linear_two_chamber_aerated_proportional},
+    {"linear_two_chamber_aerated_second_order", constants_linear_two_chamber_aerated_second_order, rhs_linear_two_chamber_aerated_second_order, jacobian_and_rhs_linear_two_chamber_aerated_second_order, outputs_linear_two_chamber_aerated_second_order, input_jacobian_linear_two_chamber_aerated_second_order, output_jacobian_linear_two_chamber_aerated_second_order, switches_linear_two_chamber_aerated_second_order},
+    {"lugre_load_pressure_proportional", constants_lugre_load_pressure_proportional, rhs_lugre_load_pressure_proportional, jacobian_and_rhs_lugre_load_pressure_proportional, outputs_lugre_load_pressure_proportional, input_jacobian_lugre_load_pressure_proportional, output_jacobian_lugre_load_pressure_proportional, switches_lugre_load_pressure_proportional},
+    {"lugre_load_pressure_second_order", constants_lugre_load_pressure_second_order, rhs_lugre_load_pressure_second_order, jacobian_and_rhs_lugre_load_pressure_second_order, outputs_lugre_load_pressure_second_order, input_jacobian_lugre_load_pressure_second_order, output_jacobian_lugre_load_pressure_second_order, switches_lugre_load_pressure_second_order},
+    {"lugre_two_chamber_proportional", constants_lugre_two_chamber_proportional, rhs_lugre_two_chamber_proportional, jacobian_and_rhs_lugre_two_chamber_proportional, outputs_lugre_two_chamber_proportional, input_jacobian_lugre_two_chamber_proportional, output_jacobian_lugre_two_chamber_proportional, switches_lugre_two_chamber_proportional},
+    {"lugre_two_chamber_second_order", constants_lugre_two_chamber_second_order, rhs_lugre_two_chamber_second_order, jacobian_and_rhs_lugre_two_chamber_second_order, outputs_lugre_two_chamber_second_order, input_jacobian_lugre_two_chamber_second_order, output_jacobian_lugre_two_chamber_second_order, switches_lugre_two_chamber_second_order},
+    {"lugre_two_chamber_aerated_proportional", constants_lugre_two_chamber_aerated_proportional, rhs_lugre_two_chamber_aerated_proportional, jacobian_and_rhs_lugre_two_chamber_aerated_proportional, outputs_lugre_two_chamber_aerated_proportional, input_jacobian_lugre_two_chamber_aerated_proportional, output_jacobian_lugre_two_chamber_aerated_proportional, switches_lugre_two_chamber_aerated_proportional},
+    {"lugre_two_chamber_aerated_second_order", constants_lugre_two_chamber_aerated_second_order, rhs_lugre_two_chamber_aerated_second_order, jacobian_and_rhs_lugre_two_chamber_aerated_second_order, outputs_lugre_two_chamber_aerated_second_order, input_jacobian_lugre_two_chamber_aerated_second_order, output_jacobian_lugre_two_chamber_aerated_second_order, switches_lugre_two_chamber_aerated_second_order},
 };

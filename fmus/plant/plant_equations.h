@@ -23,16 +23,21 @@ static const int hs_plant_sensed[HS_PLANT_N_SENSED][2] = {{HS_PLANT_y, HS_PLANT_
    the switching functions of the right-hand side, dimensionless (model.SWITCH_SCALES; the generated
    switches(), the rest 1) */
 enum { HS_PLANT_N_INPUTS = 2, HS_PLANT_N_OUTPUT_ROWS = 12, HS_PLANT_N_SWITCHES = 19 };
+/* the constants k[] of the integrator's functions: what depends on the parameters alone (1/beta, sqrt(rho),
+   the orifices' and the air's factors), computed once at initialisation by constants() */
+enum { HS_PLANT_N_CONSTANTS = 44 };
 static const int hs_plant_inputs[HS_PLANT_N_INPUTS] = {HS_PLANT_i_v, HS_PLANT_F_ext};
 static const int hs_plant_output_rows[HS_PLANT_N_OUTPUT_ROWS] = {HS_PLANT_y, HS_PLANT_v, HS_PLANT_p_L, HS_PLANT_x_v, HS_PLANT_v_v, HS_PLANT_p_A, HS_PLANT_p_B, HS_PLANT_beta_A, HS_PLANT_beta_B, HS_PLANT_F_fric, HS_PLANT_Q_A, HS_PLANT_Q_B};
 
 typedef struct {
     const char *name;
-    void (*rhs)(const double *s, const double *r, double *ds);      /* ds = f(s) */
+    /* k = the constants of the parameters in r (HS_PLANT_N_CONSTANTS), for the next three */
+    void (*constants)(const double *r, double *k);
+    void (*rhs)(const double *s, const double *r, const double *k, double *ds);  /* ds = f(s) */
     /* the Jacobian (row-major d f_i / d s_j) and ds = f(s) at one state, what they share computed once:
        the integrator's first stage is at the state where it takes the Jacobian */
-    void (*jacobian_and_rhs)(const double *s, const double *r, double *jac, double *ds);
-    void (*outputs)(const double *s, double *r);                     /* the Plant's outputs into r */
+    void (*jacobian_and_rhs)(const double *s, const double *r, const double *k, double *jac, double *ds);
+    void (*outputs)(const double *s, const double *k, double *r);  /* the Plant's outputs into r */
     /* for Model Exchange and the directional derivatives: d f / d u (n x HS_PLANT_N_INPUTS), the physical
        outputs' d / d (s, u) (HS_PLANT_N_OUTPUT_ROWS x (n + HS_PLANT_N_INPUTS)), the switching functions */
     void (*input_jacobian)(const double *s, const double *r, double *jac);

@@ -16,9 +16,11 @@
 
 enum { HS_RODAS_OK = 0, HS_RODAS_STEP_UNDERFLOW = 1, HS_RODAS_STOPPED = 2, HS_RODAS_WORK_BUDGET = 3 };
 
-typedef void (*hs_rhs_fn)(const double *s, const double *r, double *ds);
+/* ds = f(s): r holds the model's variables (its inputs among them), k its constants (what depends on its
+   parameters alone, computed once by the model) */
+typedef void (*hs_rhs_fn)(const double *s, const double *r, const double *k, double *ds);
 /* the Jacobian and the right-hand side at one state, what they share computed once */
-typedef void (*hs_jacobian_and_rhs_fn)(const double *s, const double *r, double *jac, double *ds);
+typedef void (*hs_jacobian_and_rhs_fn)(const double *s, const double *r, const double *k, double *jac, double *ds);
 /* after each accepted step: nonzero stops the integration (HS_RODAS_STOPPED) */
 typedef int (*hs_accept_fn)(const double *s, const void *context);
 /* the model's domain: 0 if s is inside it, else 1 + the index of a state outside it.  A step that
@@ -39,7 +41,7 @@ typedef struct {
     int32_t gather[HS_RODAS_MAX_N];    /* the state of each row of the decomposition (its order and exchanges) */
 } hs_rodas;
 
-/* Integrate s (n states) in place over duration with r held; at most budget steps (accepted and
+/* Integrate s (n states) in place over duration with r and k held; at most budget steps (accepted and
    rejected).  On a status other than HS_RODAS_OK, s holds the last accepted state.
 
    order and n_lead give the Jacobian's structure: the derivatives of states order[0], ..., order[n_lead - 1]
@@ -207,7 +209,8 @@ HS_RODAS_PART double hs_rodas_error_norm(const double *e, const double *s_old, c
 }
 
 static inline __attribute__((always_inline)) int hs_rodas_advance(
-    hs_rodas *w, double *s, double duration, const double *r, hs_rhs_fn rhs, hs_jacobian_and_rhs_fn jacobian_and_rhs,
+    hs_rodas *w, double *s, double duration, const double *r, const double *k, hs_rhs_fn rhs,
+    hs_jacobian_and_rhs_fn jacobian_and_rhs,
     double rtol,
     const double *atol, int64_t budget, hs_domain_fn domain, hs_accept_fn accept, const void *context, const int n,
     const int n_lead, const int32_t *order)
@@ -233,7 +236,7 @@ static inline __attribute__((always_inline)) int hs_rodas_advance(
         if (t + hs > duration || duration - (t + hs) < 1e-3 * hs) hs = duration - t;
         if (!jac_current) {
             /* the first stage's right-hand side is at s too: it stays good while the step is retried from s */
-            jacobian_and_rhs(s, r, w->jac, w->f0);
+            jacobian_and_rhs(s, r, k, w->jac, w->f0);
             jac_current = 1;
         }
         const double inv_hg = 1.0 / (hs * HS_RODAS_GAMMA);
@@ -267,7 +270,7 @@ static inline __attribute__((always_inline)) int hs_rodas_advance(
                     w->arg[i] = acc;
                 }
             }
-            if (st > 0) rhs(w->arg, r, w->f);
+            if (st > 0) rhs(w->arg, r, k, w->f);
             double c[5] = {0.0};  /* HS_RODAS_C[st][j] / hs, as (HS_RODAS_C[st][j] * inv_h) * k was computed before: the same bits */
             HS_UNROLL
             for (int j = 0; j < st; j++) c[j] = HS_RODAS_C[st][j] * inv_h;
