@@ -40,13 +40,13 @@ static inline double hs_clip_slope(double x, double limit)
 }
 
 /* the free air's polytropic expansion ((p_atm - p_vap) / (p + p_atm - p_vap))^(1/n) where some air is undissolved,
-   0 where it is all dissolved (model.FreeAirExpansion): the pow only where it counts */
-static inline double hs_free_air_expansion(double p, double p_atm, double p_vap, double p_crit, double n)
+   0 where it is all dissolved (model.FreeAirExpansion), as (1 + q p)^m = exp(m log(1 + q p)) with the generated
+   code's constants q = 1 / (p_atm - p_vap) and m = -1/n: the exp and log only where they count, no division */
+static inline double hs_free_air_expansion(double p, double p_atm, double p_crit, double q, double m)
 {
     if (!(p <= 0.0 || p + p_atm < p_crit))
         return 0.0;
-    const double above_vapour = p_atm - p_vap;
-    return pow(above_vapour * (1.0 / (p + above_vapour)), 1.0 / n);
+    return exp(m * log(1.0 + q * p));
 }
 
 /* exp(x) to the bit, without libm's underflow path where the result is +0: exp(x) < 2^-1075 rounds to +0

@@ -76,26 +76,28 @@ class ClipSlope(sp.Function):
 class FreeAirExpansion(sp.Function):
     """The free air's polytropic expansion ``((p_atm - p_vap) / (p + p_atm - p_vap)) ** (1 / n)`` where any air is
     undissolved (``p <= 0`` or ``p + p_atm < p_crit``), 0 where all of it is dissolved and the expansion is multiplied
-    by zero anyway: ``hs_free_air_expansion(p, p_atm, p_vap, p_crit, n)`` in C.
+    by zero anyway.  Its arguments are ``(p, p_atm, p_crit, q, m)`` with ``q = 1 / (p_atm - p_vap)`` and
+    ``m = -1 / n``, so that the expansion is ``(1 + q p) ** m``: ``hs_free_air_expansion(p, p_atm, p_crit, q, m)`` in
+    C computes it as ``exp(m log(1 + q p))``, with q and m constants of the generated code (hoisted from the
+    parameters).  That is two thirds of pow's instructions and no division; ``exp(m L)`` has the relative error
+    of L's absolute error times m, so it is as accurate as pow to within an ulp or two.
 
-    A function of its own so that the generated code's common subexpressions cannot hoist its ``pow`` out of the
-    branch that needs it: the chambers work above ``p_crit``, where the ``pow`` was computed and multiplied by zero
-    (two a right-hand side, about 13 % of the closed-loop step's instructions).  Its derivative is itself over
-    ``-n (p + p_atm - p_vap)``, so the Jacobian's is gated too.
+    A function of its own so that the generated code's common subexpressions cannot hoist its ``exp`` out of the
+    branch that needs it: the chambers work above ``p_crit``, where the expansion was computed and multiplied by zero
+    (two a right-hand side, about 13 % of the closed-loop step's instructions).  Its derivative is itself times
+    ``m q / (1 + q p)``, so the Jacobian's is gated too.
     """
 
     nargs = 5
 
     def fdiff(self, argindex=1):
         if argindex == 1:
-            p, p_atm, p_vap, _, n = self.args
-            return -self / (n * (p + (p_atm - p_vap)))
-        raise ValueError("p_atm, p_vap, p_crit and the index are parameters: no derivative with respect to them "
-                         "is needed")
+            p, _, _, q, m = self.args
+            return self * m * q / (1 + q * p)
+        raise ValueError("p_atm, p_crit, q and m are of the parameters: no derivative with respect to them is needed")
 
-    def _eval_rewrite_as_Piecewise(self, p, p_atm, p_vap, p_crit, n, **kwargs):
-        return sp.Piecewise((((p_atm - p_vap) / (p + (p_atm - p_vap))) ** (1 / n), sp.Or(p <= 0, p + p_atm < p_crit)),
-                            (sp.Integer(0), True))
+    def _eval_rewrite_as_Piecewise(self, p, p_atm, p_crit, q, m, **kwargs):
+        return sp.Piecewise(((1 + q * p) ** m, sp.Or(p <= 0, p + p_atm < p_crit)), (sp.Integer(0), True))
 
 
 #: One symbol per state and per Real variable of the Plant (parameters, inputs, outputs).
@@ -122,7 +124,8 @@ def entrained_air(p, r):
                                ((r["p_crit"] - absolute) / (r["p_crit"] - r["p_atm"]), absolute < r["p_crit"]),
                                (sp.Integer(0), True))
     ratio = r["air_fraction"] / (1 - r["air_fraction"])
-    return ratio * undissolved * FreeAirExpansion(p, r["p_atm"], r["p_vap"], r["p_crit"], r["polytropic_index"])
+    return ratio * undissolved * FreeAirExpansion(p, r["p_atm"], r["p_crit"], 1 / (r["p_atm"] - r["p_vap"]),
+                                                  -1 / r["polytropic_index"])
 
 
 def mixture_volume(p, r):

@@ -25,7 +25,7 @@ static const int hs_plant_sensed[HS_PLANT_N_SENSED][2] = {{HS_PLANT_y, HS_PLANT_
 enum { HS_PLANT_N_INPUTS = 2, HS_PLANT_N_OUTPUT_ROWS = 12, HS_PLANT_N_SWITCHES = 19 };
 /* the constants k[] of the integrator's functions: what depends on the parameters alone (1/beta, sqrt(rho),
    the orifices' and the air's factors), computed once at initialisation by constants() */
-enum { HS_PLANT_N_CONSTANTS = 44 };
+enum { HS_PLANT_N_CONSTANTS = 46 };
 static const int hs_plant_inputs[HS_PLANT_N_INPUTS] = {HS_PLANT_i_v, HS_PLANT_F_ext};
 static const int hs_plant_output_rows[HS_PLANT_N_OUTPUT_ROWS] = {HS_PLANT_y, HS_PLANT_v, HS_PLANT_p_L, HS_PLANT_x_v, HS_PLANT_v_v, HS_PLANT_p_A, HS_PLANT_p_B, HS_PLANT_beta_A, HS_PLANT_beta_B, HS_PLANT_F_fric, HS_PLANT_Q_A, HS_PLANT_Q_B};
 
