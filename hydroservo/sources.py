@@ -30,9 +30,10 @@ CSRC = HERE / "csrc"
 COMPONENT = CSRC / "src" / "component.c"
 #: Where a model's includes are looked for beyond its own folder.
 INCLUDE = (CSRC / "include", CSRC / "src")
-#: IEEE arithmetic as written (no fused multiply-adds), in every build of the core.  Nothing reads errno after a
-#: math function, so none sets it (-fno-math-errno): sqrt is then one instruction, with the same result.
-FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno")
+#: IEEE arithmetic as written, in every build of the core: no fused multiply-adds, no reassociation (so -O3's
+#: vectoriser changes no bit: the comparison's digests are those of -O2).  Nothing reads errno after a math
+#: function, so none sets it (-fno-math-errno): sqrt is then one instruction, with the same result.
+FLAGS = ("-std=c99", "-O3", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno")
 #: Only the FMI functions are exported from a library built here (hs_* stay inside it).
 VISIBILITY = ("-fvisibility=hidden",)
 
