@@ -302,15 +302,16 @@ def draw(spec: Spec, samples: int, seed: int, design: str = "lhs") -> np.ndarray
     numpy.ndarray
         ``(plants, len(spec.factors))``.
     """
-    from scipy.stats import qmc
     if design not in DESIGNS:
         raise StudyError(f"--design {design!r} is not one of {', '.join(DESIGNS)}")
     if samples < 1:
         raise StudyError(f"--samples {samples}: a study needs at least 1 sample (sample 0 is the nominal plant)")
     if design == "lhs":
+        from scipy.stats import qmc  # imported after the checks (scipy.stats takes most of a second)
         u = qmc.LatinHypercube(d=len(spec.factors), seed=seed).random(samples - 1) if samples > 1 else None
     else:
         try:
+            statistics.check_sobol_base(samples)
             u = statistics.sobol_design(spec.names, samples, seed)
         except ValueError as err:
             raise StudyError(f"--samples {samples}: {err}") from None

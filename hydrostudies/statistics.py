@@ -188,10 +188,15 @@ def sobol_design(names, base: int, seed: int) -> np.ndarray:
     -------
     numpy.ndarray
     """
-    from SALib.sample import sobol
+    check_sobol_base(base)
+    from SALib.sample import sobol  # a second to import (with pandas): after the check, so that an error is quick
+    return sobol.sample(sobol_problem(names), base, calc_second_order=False, scramble=True, seed=seed)
+
+
+def check_sobol_base(base: int) -> None:
+    """A ValueError unless ``base`` is a base size of :func:`sobol_design`: a power of 2, at least 2."""
     if base < 2 or base & (base - 1):
         raise ValueError(f"the Sobol design's base size {base} must be a power of 2 (at least 2)")
-    return sobol.sample(sobol_problem(names), base, calc_second_order=False, scramble=True, seed=seed)
 
 
 def design_size(names, base: int) -> int:

@@ -112,6 +112,17 @@ def test_bad_command_lines_get_one_line_naming_the_option(tmp_path, capsys, monk
     assert not (tmp_path / "study" / "samples.csv").exists()  # nothing written for a study that did not start
 
 
+def test_a_design_s_bad_size_is_refused_before_its_sampler_is_imported():
+    """The one-line error comes at once: before, SALib (with pandas) and scipy.stats were imported first, 2 s."""
+    import subprocess
+    import sys
+    code = ("import sys\nfrom hydrostudies.robustness import Spec, StudyError, draw\n"
+            "try:\n    draw(Spec.read(None), 3, 0, 'sobol')\nexcept StudyError as err:\n    print(err)\n"
+            "print(sorted(m for m in ('SALib', 'pandas', 'scipy.stats') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.splitlines()
+    assert out == ["--samples 3: the Sobol design's base size 3 must be a power of 2 (at least 2)", "[]"]
+
+
 def test_rows_are_the_same_to_the_bit_serially_on_two_workers_and_in_any_batch(tmp_path):
     kwargs = dict(spec=Spec.read(None), samples=7, seed=3, t_end=SHORT, figures=False)
     study(out=tmp_path / "serial", scheduler="none", batch=3, **kwargs)
