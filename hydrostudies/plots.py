@@ -45,8 +45,13 @@ def plot_run(recording: Recording, out_dir: Path, label: str) -> list[Path]:
     return paths
 
 
+#: The margins of a run's figure (7 x 3.2 in, one axes, its labels and title), as tight_layout gives them: fixed,
+#: because tight_layout draws the figure once more to measure its texts (40 % of a figure's time).
+MARGINS = dict(left=0.135, right=0.979, bottom=0.183, top=0.886)
+
+
 def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
+    fig.subplots_adjust(**MARGINS)
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
