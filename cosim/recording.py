@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import json
 import platform
+import queue
 import sys
+import threading
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from importlib import metadata
@@ -133,6 +135,11 @@ def check_writable(path: Path) -> None:
 class CsvSink:
     """Writes the rows of a run to ``path`` as they come, and the sidecar when it ends.
 
+    The rows are formatted and written by a thread of the sink's own while the master steps on (the
+    compiled formatter and the file's writes release the GIL): writing every signal costs about 1.5 times
+    the closed loop itself, which it then overlaps on a second core.  At most :attr:`QUEUE` blocks of rows
+    wait for it; :meth:`close` writes what waits before the sidecar, whichever way the run ended.
+
     Parameters
     ----------
     path : path
@@ -144,12 +151,16 @@ class CsvSink:
         The packages whose versions the sidecar records.
     """
 
+    #: Blocks of rows handed over and not yet written, at most (then the master waits for the writer).
+    QUEUE = 2
+
     def __init__(self, path: Path, scenario: dict | None = None, packages=PACKAGES):
         self.path = Path(path)
         self.scenario = scenario or {}
         self.packages = tuple(packages)
         check_writable(self.path)
         self.rows = 0
+        self._writer, self._queue, self._failed = None, None, None
         # the CSV is locked from now until its sidecar is written: two runs on one file never mix their rows
         self._file = open(self.path, "ab")
         try:
@@ -160,36 +171,77 @@ class CsvSink:
             raise OSError(f"cannot write {self.path}: another run is writing it") from None
 
     def open(self, signals, meta) -> None:
-        """Start the CSV with its header."""
+        """Start the CSV with its header, and its writer."""
         self.signals = list(signals)
         self._file.seek(0)
         self._file.truncate()
         names = column_names(self.signals)
         header = ",".join(["time [s]"] + [f"{n} [{s.unit}]" for n, s in zip(names, self.signals)]) + "\n"
         self._file.write(header.encode())
+        self._queue = queue.Queue(maxsize=self.QUEUE)
+        self._writer = threading.Thread(target=self._write_blocks, name=f"CsvSink {self.path.name}", daemon=True)
+        self._writer.start()
 
     def write(self, times, rows) -> None:
-        """Append rows (and flush, so that a crash keeps them).
+        """Hand rows to the writer (copies: the master's buffer is reused).
 
         Each number is written as Python's ``repr`` writes it (the shortest text that reads back
-        as the same double), by the compiled formatter: a tenth of the cost of ``repr``.
+        as the same double), by the compiled formatter: a tenth of the cost of ``repr``; each block
+        is flushed once written, so that a crash keeps it.  An error of the writer (a full disk) is
+        raised here, at the next block, and by :meth:`close`.
         """
-        for first in range(0, len(times), 4096):  # the text of 4096 rows at a time: memory stays small
-            block = slice(first, first + 4096)
-            self._file.write(compiled.format_rows(times[block], rows[block]))
-            self.rows += len(times[block])
-        self._file.flush()
+        if self._failed is not None:
+            raise self._failed
+        self._queue.put((np.array(times, dtype=float), np.array(rows, dtype=float)))
+
+    def _write_blocks(self) -> None:
+        while True:
+            block = self._queue.get()
+            if block is None:
+                return
+            if self._failed is not None:
+                continue  # the run is ending with the error: what waits is dropped
+            times, rows = block
+            try:
+                for first in range(0, len(times), 4096):  # the text of 4096 rows at a time: memory stays small
+                    part = slice(first, first + 4096)
+                    self._file.write(compiled.format_rows(times[part], rows[part]))
+                    self.rows += len(times[part])
+                self._file.flush()
+            except Exception as err:  # noqa: BLE001 (handed to the master's thread, raised there)
+                self._failed = err
+
+    def _finish(self) -> None:
+        """Every block handed over written (or the writer's error kept), the writer ended."""
+        if self._writer is not None:
+            self._queue.put(None)
+            self._writer.join()
+            self._writer = None
 
     def close(self, meta, error) -> None:
-        """Write the sidecar (complete, or the error that ended the run) and close the CSV, which ends its lock."""
-        if self._file is not None:
+        """Write what waits, then the sidecar (complete, or the error that ended the run), and close the CSV,
+        which ends its lock.  An error of the writer is raised after the sidecar has recorded it (unless the run
+        ended with an error of its own, which the master raises)."""
+        self._finish()
+        own = error
+        if self._failed is not None and error is None:
+            error = f"writing {self.path} failed: {self._failed}"
+        if self._file is not None and self._failed is None:
             self._file.flush()
         write_sidecar(self.path, self.signals, meta, self.scenario, error, packages=self.packages)
         if self._file is not None:
             self._file.close()
             self._file = None
+        if self._failed is not None and own is None:
+            raise OSError(f"writing {self.path} failed: {self._failed}") from self._failed
 
     def __del__(self):
+        writer = getattr(self, "_writer", None)
+        if writer is not None:  # never closed (its run never started): the writer stops, nothing waits for it
+            try:
+                self._queue.put_nowait(None)
+            except queue.Full:
+                pass
         if getattr(self, "_file", None) is not None:
             self._file.close()
 

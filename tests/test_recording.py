@@ -62,3 +62,42 @@ def test_a_recording_reads_back_to_the_bit(tmp_path):
     assert np.array_equal(recording.time, times)
     for k in range(3):
         assert np.array_equal(recording[f"s{k}"], rows[:, k])
+
+
+class _FullDisk:
+    """A file that takes ``room`` bytes and then fails as a full disk does."""
+
+    def __init__(self, file, room):
+        self.file, self.room = file, room
+
+    def write(self, data):
+        if len(data) > self.room:
+            raise OSError(28, "No space left on device")
+        self.room -= len(data)
+        return self.file.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self.file, name)
+
+
+def test_the_writer_thread_writes_every_block_in_order_and_its_failure_is_raised_after_the_sidecar(tmp_path):
+    import json
+    signals = [Signal("P", "s", "m", False)]
+    sink = CsvSink(tmp_path / "run.csv")
+    sink.open(signals, {})
+    for k in range(50):  # more blocks than wait at once: the master waits for the writer, nothing is dropped
+        sink.write(np.arange(k * 10, k * 10 + 10) * 1e-3, np.arange(k * 10, k * 10 + 10, dtype=float)[:, None])
+    sink.close({}, None)
+    assert np.array_equal(read(tmp_path / "run.csv")["s"], np.arange(500.0)) and sink.rows == 500
+
+    sink = CsvSink(tmp_path / "full.csv")
+    sink.open(signals, {})
+    sink._file = _FullDisk(sink._file, 200)
+    rows = np.arange(10, dtype=float)[:, None]
+    sink.write(rows[:, 0] * 1e-3, rows)  # its text fits
+    sink.write(rows[:, 0] * 1e-3 + 0.01, rows)  # its text does not: the writer fails with it
+    with pytest.raises(OSError, match=r"writing .*full.csv failed: .*No space left"):
+        sink.close({}, None)
+    sidecar = json.loads((tmp_path / "full.json").read_text())
+    assert not sidecar["complete"] and "No space left" in sidecar["error"]
+    assert np.array_equal(read(tmp_path / "full.csv")["s"], np.arange(10.0))  # what fitted is kept
