@@ -178,6 +178,8 @@ class Library:
             self.dll.hs_plant_state.argtypes = [p, ctypes.POINTER(d), ctypes.POINTER(ctypes.c_int64)]
             self.dll.hs_plant_signed_sqrt.restype = d
             self.dll.hs_plant_signed_sqrt.argtypes = [d, d]
+            self.dll.hs_plant_exp.restype = d
+            self.dll.hs_plant_exp.argtypes = [d]
         self.models = {}
         self.digests = {}
         digests = None
@@ -731,6 +733,16 @@ def plant_outputs(variant: int, s, r, lib: Library | None = None) -> np.ndarray:
     r = np.array(r, dtype=float)
     (lib or library()).dll.hs_plant_outputs(variant, _ptr(s), _ptr(r))
     return r
+
+
+def plant_exp(x: float) -> float:
+    """The Plant's equations' exp (its Taylor polynomial near 0, +0 far below; libm's between), for the tests.
+
+    Returns
+    -------
+    float
+    """
+    return library().dll.hs_plant_exp(x)
 
 
 def signed_sqrt(dp: float, dp_lam: float) -> float:

@@ -246,3 +246,23 @@ def test_the_constants_hoisted_from_the_equations_depend_on_the_parameters_alone
         assert len(hoisted) == len(original)
         assert [e.xreplace(back) for e in hoisted] == original
     assert len(constants) <= generate.n_constants()
+
+
+def test_the_equations_exp_is_within_an_ulp_and_libm_s_where_it_calls_libm():
+    """hs_exp: the Taylor polynomial for |x| <= 2^-5 (the oil's exp(-p/beta)), +0 below -746, libm's exp between."""
+    import mpmath
+    rng = np.random.default_rng(11)
+    small = np.concatenate([rng.uniform(-2 ** -5, 2 ** -5, 20000), rng.uniform(-1e-3, 1e-3, 5000),
+                            [0.0, -0.0, 2 ** -5, -2 ** -5, 1e-300, -1e-300, 5e-324]])
+    worst = 0.0
+    with mpmath.workdps(40):
+        for x in small:
+            exact = mpmath.exp(mpmath.mpf(float(x)))
+            got = core.plant_exp(float(x))
+            worst = max(worst, float(abs(mpmath.mpf(got) - exact) / np.spacing(got)))
+    assert worst <= 0.6, worst  # libm's own exp is within 0.51 ulp
+    beyond = np.concatenate([rng.uniform(2 ** -5, 700, 2000), -rng.uniform(2 ** -5, 745.9, 2000),
+                             [np.nextafter(2 ** -5, 1), np.nextafter(-2 ** -5, -1), -745.9]])
+    assert all(core.plant_exp(float(x)) == math.exp(x) for x in beyond)
+    assert all(core.plant_exp(x) == 0.0 and math.copysign(1, core.plant_exp(x)) == 1 for x in (-746.5, -1e4, -1e300))
+    assert math.isnan(core.plant_exp(math.nan)) and core.plant_exp(-math.inf) == 0.0 and core.plant_exp(math.inf) == math.inf

@@ -49,11 +49,27 @@ static inline double hs_free_air_expansion(double p, double p_atm, double p_crit
     return exp(m * log(1.0 + q * p));
 }
 
-/* exp(x) to the bit, without libm's underflow path where the result is +0: exp(x) < 2^-1075 rounds to +0
-   below x = -745.14, where libm's exp goes through its error handling (errno and the underflow flag, three
-   calls).  LuGre's Stribeck curve exp(-(v / v_s)^2) is there whenever |v| > 27 v_s, most steps of a run. */
+/* exp(x) within an ulp (at most 0.53 of one, libm's is 0.51), without libm's call where that is cheaper:
+   - |x| <= 2^-5: the oil's exp(-p/beta) at every pressure of a run (p/beta < 2^-5 up to 40 MPa at the nominal
+     beta), by its Taylor polynomial of degree 8 (remainder below 1e-19) in Horner's form, a third of the call's
+     instructions and no call: the right-hand side keeps its values in registers across it;
+   - x < -746, where exp(x) rounds to +0 and libm reaches it through its error handling (errno, the underflow
+     flag: three calls): +0, to the bit.  LuGre's Stribeck curve exp(-(v/v_s)^2) is there whenever
+     |v| > 27 v_s, most steps of a tracking run.
+   libm's exp elsewhere. */
 static inline double hs_exp(double x)
 {
+    if (fabs(x) <= 0x1p-5) {
+        double q = 1.0 / 40320.0;
+        q = q * x + 1.0 / 5040.0;
+        q = q * x + 1.0 / 720.0;
+        q = q * x + 1.0 / 120.0;
+        q = q * x + 1.0 / 24.0;
+        q = q * x + 1.0 / 6.0;
+        q = q * x + 0.5;
+        q = q * x + 1.0;
+        return q * x + 1.0;
+    }
     return x < -746.0 ? 0.0 : exp(x);
 }
 

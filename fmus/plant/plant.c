@@ -466,3 +466,6 @@ HS_EXPORT int hs_plant_state(hs_instance *c, double *s, int64_t *counters)
 
 /* the orifice's signed square root (for the tests of its shape) */
 HS_EXPORT double hs_plant_signed_sqrt(double dp, double dp_lam) { return hs_ssqrt(dp, dp_lam); }
+
+/* the equations' exp (for the test of its accuracy) */
+HS_EXPORT double hs_plant_exp(double x) { return hs_exp(x); }
