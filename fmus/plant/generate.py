@@ -193,14 +193,15 @@ def plant_equations() -> tuple[str, str]:
     for (friction, hydraulics, valve), (name, rhs, outputs) in zip(layout.VARIANTS, _variants()):
         assert layout.variant_index(friction, hydraulics, valve) == len(table)
         hoisted_rhs, hoisted_jac, hoisted_outputs, constants = _hoisted(len(table))
+        in_k = {symbol: i for i, (symbol, _) in enumerate(constants)}
         printer.constants = {}
         c.append(f"static void constants_{name}(const double *r, double *k)")
         c.append("{")
         if not constants:
             c += ["    (void)r;", "    (void)k;"]
-        for symbol, e in constants:
-            c.append(f"    k[{len(printer.constants)}] = {printer.doprint(e)};")
-            printer.constants[symbol] = len(printer.constants)
+        for symbol, e in constants:  # each in the parameters and the constants before it
+            c.append(f"    k[{in_k[symbol]}] = {printer.doprint(e)};")
+            printer.constants[symbol] = in_k[symbol]
         c += ["}", ""]
         jac_u = model.input_jacobian(rhs)
         jac_y = model.output_jacobian(outputs, PHYSICAL_OUTPUTS)
@@ -224,19 +225,17 @@ def plant_equations() -> tuple[str, str]:
                  "(const double *s, const double *r, double *z)")):
             replacements, reduced = cse(exprs)
             used = set().union(*(e.free_symbols for _, e in replacements), *(e.free_symbols for e in reduced))
+            # the integrator's three take the parameters' parts from k; Model Exchange's take the parameters from r
+            hoisted = function in ("rhs", "jacobian_and_rhs", "outputs")
+            printer.constants = in_k if hoisted else {}
             c.append(f"static void {function}_{name}{signature}")
             c.append("{")
             if function != "rhs" and not (used & states):
                 c.append("    (void)s;")
-            if function in ("input_jacobian", "output_jacobian", "switches") and not (used - states):
+            if function != "outputs" and not (used - states - set(in_k)):
                 c.append("    (void)r;")
-            if function in ("rhs", "jacobian_and_rhs", "outputs"):
-                if function != "outputs" and not (used & set(model.REAL.values())):
-                    c.append("    (void)r;")
-                if not (used & set(printer.constants)):
-                    c.append("    (void)k;")
-            if function == "input_jacobian":
-                printer.constants = {}  # the functions that follow (Model Exchange's) take the parameters from r
+            if hoisted and not (used & set(in_k)):
+                c.append("    (void)k;")
             c += [f"    const double {sym} = {printer.doprint(e)};" for sym, e in replacements]
             c += [f"    {target} = {printer.doprint(e)};" for target, e in zip(targets, reduced)]
             c += ["}", ""]
