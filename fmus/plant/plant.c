@@ -205,7 +205,7 @@ static int plant_check_state(hs_instance *c, hs_instance *fresh)
 {
     const plant_state *p = (const plant_state *)hs_model_state(c), *f = (const plant_state *)hs_model_state(fresh);
     if (hs_check_derived(c, fresh, "atol", p->atol, sizeof p->atol) ||
-        hs_check_derived(c, fresh, "k", p->k, sizeof p->k) ||
+        hs_check_derived(c, fresh, "k (the equations' constants)", p->k, sizeof p->k) ||
         hs_check_derived(c, fresh, "stroke", &p->stroke, sizeof p->stroke) ||
         hs_check_derived(c, fresh, "floor", &p->floor, sizeof p->floor) ||
         hs_check_derived(c, fresh, "variant", &p->variant, sizeof p->variant) ||
