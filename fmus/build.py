@@ -107,6 +107,11 @@ class Variant:
     flags: tuple[str, ...] = ()
     platforms: tuple[str, ...] | None = None
 
+    def key(self, flags: tuple[str, ...] = ()) -> str:
+        """What a digest holds of the variant, after ``flags``: its flags, and its platforms where it is built
+        for some only (so that a set built for linux64 alone is never taken for one built for all)."""
+        return " ".join(flags + self.flags) + ("" if self.platforms is None else f" [{' '.join(self.platforms)}]")
+
 
 RELEASE = Variant("release")
 #: AddressSanitizer and UndefinedBehaviorSanitizer, every finding fatal (tools/sanitizers.sh)
@@ -177,7 +182,7 @@ def native_digest(spec: ModelSpec, variant: Variant = RELEASE) -> str:
     """
     files, description, _ = native_files(spec)
     return sources.digest(files, description, documentation_page(spec, "native"), sources.compiler_versions(),
-                          " ".join(NATIVE_FLAGS + variant.flags), "native")
+                          variant.key(NATIVE_FLAGS), "native")
 
 
 def build_native(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE,
@@ -249,7 +254,7 @@ def fmi3_digest(spec: ModelSpec, variant: Variant = RELEASE, scheduled: bool = F
     files, description, _ = fmi3_files(spec, scheduled)
     kind = "clocked" if scheduled else "fmi3"
     return sources.digest(files, description, documentation_page(spec, kind), sources.compiler_versions(),
-                          " ".join(NATIVE_FLAGS + variant.flags), kind)
+                          variant.key(NATIVE_FLAGS), kind)
 
 
 def build_fmi3(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE, scheduled: bool = False,
@@ -292,7 +297,7 @@ def python_bundle(spec: ModelSpec, variant: Variant = RELEASE) -> tuple[dict, by
     description = md.to_bytes(root)
     digest = sources.digest(files, description, PYTHON_GLUE.read_bytes(), BINDING.read_bytes(), SHIM.read_bytes(),
                             documentation_page(spec, "pythonfmu"), sources.compiler_versions(), pythonfmu_version(),
-                            " ".join(variant.flags))
+                            variant.key())
     return files, description, f"hydroservo_{spec.name.lower()}_{digest[:10]}"
 
 

@@ -38,14 +38,16 @@ def built() -> dict:
 @pytest.fixture(scope="session")
 def other_build(built) -> dict:
     """A second build, of the Plant with another default mass (so another bundle and another binary, as an older
-    version would be): {"python", "native"}, built once for every worker (build/other-plant)."""
+    version would be): {"python", "native"}, built once for every worker (build/other-plant), for linux64 only:
+    its tests load it here (half the build's time was its win64 binaries, which nothing loads)."""
     from dataclasses import replace
 
     from fmus import build as fmu_build
     from fmus.plant import PLANT
     heavier = replace(PLANT, variables=tuple(v.with_start(OTHER_MASS) if v.name == "M" else v for v in PLANT.variables))
+    here = fmu_build.Variant("release", platforms=("linux64",))
     return _locked(lambda: fmu_build.build(ROOT / "build" / "other-plant", models=[heavier], log=None,
-                                           kinds=("python", "native")))
+                                           kinds=("python", "native"), variant=here))
 
 
 @pytest.fixture(scope="session")
