@@ -27,7 +27,10 @@ Beside them, best-of-REPEAT wall times.  One run prints:
   4 minutes under valgrind), beside the loop's.
 
 The baseline, commit 5d3711e before issue 23 (``--baseline``), is checked out in a git worktree,
-built, and counted and timed beside this tree in the same run.  The issue's figures on a quiet machine:
+built, and counted and timed beside this tree in the same run; then the issue's targets are printed as
+the ratios they are to its baseline (1.2 of 2.6 us, 1.5 of 3.5 us, 30 of 64 ms), each measured here in
+``--rounds`` turns of the two trees: the in-process loop's wall, the native FMU loop's (each tree's FMUs
+under this tree's master) and a study's CPU per run (16 plants' batches in process, start-up excluded).  The issue's figures on a quiet machine:
 2.6 us per step in process, 3.5 us native, a study's CPU 64 ms per run, ``cosim run`` 0.54 s of
 wall for a 0.05 s loop (0.67 s measured here at 5d3711e).
 """
@@ -53,6 +56,12 @@ sys.path.insert(0, str(ROOT))
 REPEAT = 5
 #: The commit before issue 23, measured beside this tree by default.
 BASELINE = "5d3711e"
+#: The issue's targets as fractions of its baseline's figures on its machine: the in-process loop 1.2 of 2.6 us a
+#: step, the native loop 1.5 of 3.5 us, a study's CPU 30 of 64 ms a run.  This machine's wall times differ from
+#: that machine's and move by a third within minutes, so the baseline is measured here, in turns with this tree.
+TARGET_RATIOS = {"in-process loop": 1.2 / 2.6, "native FMU loop": 1.5 / 3.5, "study's CPU a run": 30 / 64}
+#: The plants of the study whose batches are timed beside the baseline's (8 runs each).
+STUDY_PLANTS = 16
 H = 1e-3
 #: Parts of the in-process loop: a name and the functions whose inclusive counts make it (a leading
 #: "-" subtracts).  Function names are those of the C sources; libm's are matched by pattern.
@@ -185,6 +194,21 @@ def child(args) -> None:
                 best[n] = min(best[n], time.perf_counter() - t0)
         print((best[args.steps] - best[short]) / (args.steps - short))
         return
+    if args.child == "native-wall":  # wall seconds per step of the native FMU loop of --fmu-dir, under this master
+        from bench import fmu_loop, per_step
+        print(per_step(fmu_loop(Path(args.fmu_dir), ("Reference", "BS2", "Plant")), args.steps))
+        return
+    if args.child == "study-cpu":  # CPU seconds per run of a study's batches in this process, start-up excluded
+        from hydrostudies.robustness import Spec, Study, draw, run_batch
+        spec = Spec.read(None)
+        tasks = Study(spec, STUDY_PLANTS, 0).tasks(draw(spec, STUDY_PLANTS, 0, "lhs"))
+        runs = sum(len(t["samples"]) * len(t["controllers"]) * len(t["references"]) for t in tasks)
+        run_batch(tasks[0])  # warm: the libraries loaded, as in a worker
+        t0 = time.process_time()
+        for task in tasks:
+            run_batch(task)
+        print((time.process_time() - t0) / runs)
+        return
     scenario = Scenario("bs2", "sine", t_end=t_end, engine="core", libraries=libraries)
     simulation = scenario.simulation()
     if args.child == "setup":
@@ -256,6 +280,34 @@ def walls_beside(steps: int, tmp: Path, base: Path, rounds: int = 3) -> tuple[fl
             result = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
             out[root] = min(out[root], float(result.stdout.split()[-1]))
     return out[ROOT], out[base]
+
+
+def turns_beside(what: str, tmp: Path, base: Path, rounds: int, steps: int = 0, folders: dict | None = None) -> dict:
+    """A child's figure for this tree and the baseline, in turns: ``wall`` and ``study-cpu`` each tree's own,
+    ``native-wall`` each tree's FMUs (``folders``) under this tree's master.
+
+    Returns
+    -------
+    dict
+        ``{"now": [...], "base": [...]}``, one figure a round each.
+    """
+    out = {"now": [], "base": []}
+    for _ in range(rounds):  # in turns, so that a slow phase of a shared machine hits both
+        for key in out:
+            root = base if key == "base" and folders is None else None
+            command, env = _command(what, steps, tmp, fmu_dir=(folders or {}).get(key), root=root)
+            result = subprocess.run(command, env=env, capture_output=True, text=True, check=True, cwd=root or ROOT)
+            out[key].append(float(result.stdout.split()[-1]))
+    return out
+
+
+def _ratios(name: str, now: list, base: list, unit: str, scale: float) -> str:
+    import statistics
+    ratios = [a / b for a, b in zip(now, base)]
+    return (f"  {name}: this tree {scale * min(now):.2f} best, {scale * statistics.median(now):.2f} median {unit}; the "
+            f"baseline {scale * min(base):.2f} best, {scale * statistics.median(base):.2f} median; median ratio "
+            f"{statistics.median(ratios):.2f} ({min(ratios):.2f} to {max(ratios):.2f}), the issue's target "
+            f"{TARGET_RATIOS[name]:.2f}")
 
 
 def study_cpu(samples: int, tmp: Path, scheduler: str | None) -> tuple[float, int, float]:
@@ -341,6 +393,8 @@ def main() -> None:
     parser.add_argument("--baseline", default=BASELINE,
                         help=f"the commit whose in-process loop is measured beside this tree's (default {BASELINE}, "
                              "before issue 23; 'none' to skip)")
+    parser.add_argument("--rounds", type=int, default=6,
+                        help="turns of this tree and the baseline for the targets' ratios (0: skip them)")
     parser.add_argument("--out", help=argparse.SUPPRESS)
     parser.add_argument("--root", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -381,6 +435,23 @@ def main() -> None:
                 print(f"  beside {args.baseline} on this machine: {production:,.0f} against {base_count:,.0f} "
                       f"instructions per step ({100 * (production / base_count - 1):+.0f} %), {1e6 * now_wall:.2f} "
                       f"against {1e6 * base_wall:.2f} us per step (best of 3 turns each)")
+                if args.rounds:
+                    # the targets as the issue's ratios to its baseline, each measured here in turns with this tree
+                    env = dict(os.environ, PYTHONPATH=str(base))
+                    subprocess.run([sys.executable, "build_fmus.py"], cwd=base, env=env, check=True,
+                                   capture_output=True)
+                    import build_fmus
+                    folders = {"now": build_fmus.build(ROOT / "build", quiet=True)["native"],
+                               "base": base / "build" / "fmus-native"}
+                    print(f"  the issue's targets as ratios to {args.baseline}, in {args.rounds} turns (wall of the "
+                          "loop alone, best of 5 a turn; CPU of a study's batches in process, start-up excluded):")
+                    in_process = turns_beside("wall", tmp, base, args.rounds, steps)
+                    print(_ratios("in-process loop", in_process["now"], in_process["base"], "us a step", 1e6))
+                    native = turns_beside("native-wall", tmp, base, args.rounds, steps, folders)
+                    print(_ratios("native FMU loop", native["now"], native["base"], "us a step", 1e6))
+                    study = turns_beside("study-cpu", tmp, base, args.rounds)
+                    print(_ratios("study's CPU a run", study["now"], study["base"], f"ms ({STUDY_PLANTS} plants' "
+                                  "batches)", 1e3))
             finally:
                 subprocess.run(["git", "worktree", "remove", "--force", str(tmp / "baseline")], cwd=ROOT,
                                capture_output=True)
