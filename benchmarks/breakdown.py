@@ -265,23 +265,6 @@ def baseline_tree(commit: str, folder: Path) -> Path:
     return folder
 
 
-def walls_beside(steps: int, tmp: Path, base: Path, rounds: int = 3) -> tuple[float, float]:
-    """Wall seconds per step of the in-process loop, this tree's and the baseline's, measured in turns.
-
-    Returns
-    -------
-    tuple of float
-        (now, baseline), each the best of its rounds.
-    """
-    out = {ROOT: math.inf, base: math.inf}
-    for _ in range(rounds):  # in turns, so that a slow phase of a shared machine hits both
-        for root in out:
-            command, env = _command("wall", steps, tmp, root=root)
-            result = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
-            out[root] = min(out[root], float(result.stdout.split()[-1]))
-    return out[ROOT], out[base]
-
-
 def turns_beside(what: str, tmp: Path, base: Path, rounds: int, steps: int = 0, folders: dict | None = None) -> dict:
     """A child's figure for this tree and the baseline, in turns: ``wall`` and ``study-cpu`` each tree's own,
     ``native-wall`` each tree's FMUs (``folders``) under this tree's master.
@@ -431,10 +414,12 @@ def main() -> None:
                 base = baseline_tree(args.baseline, tmp / "baseline")
                 base_count = (total(_process("loop", steps, tmp, toggle="ffi_call", root=base)) -
                               total(_process("loop", short, tmp, toggle="ffi_call", root=base))) / (steps - short)
-                now_wall, base_wall = walls_beside(steps, tmp, base)
+                # one set of turns serves the best walls here and the in-process target's ratio below
+                in_process = turns_beside("wall", tmp, base, max(args.rounds, 3), steps)
                 print(f"  beside {args.baseline} on this machine: {production:,.0f} against {base_count:,.0f} "
-                      f"instructions per step ({100 * (production / base_count - 1):+.0f} %), {1e6 * now_wall:.2f} "
-                      f"against {1e6 * base_wall:.2f} us per step (best of 3 turns each)")
+                      f"instructions per step ({100 * (production / base_count - 1):+.0f} %), "
+                      f"{1e6 * min(in_process['now']):.2f} against {1e6 * min(in_process['base']):.2f} us per step "
+                      f"(best of {len(in_process['now'])} turns each)")
                 if args.rounds:
                     # the targets as the issue's ratios to its baseline, each measured here in turns with this tree
                     env = dict(os.environ, PYTHONPATH=str(base))
@@ -445,7 +430,6 @@ def main() -> None:
                                "base": base / "build" / "fmus-native"}
                     print(f"  the issue's targets as ratios to {args.baseline}, in {args.rounds} turns (wall of the "
                           "loop alone, best of 5 a turn; CPU of a study's batches in process, start-up excluded):")
-                    in_process = turns_beside("wall", tmp, base, args.rounds, steps)
                     print(_ratios("in-process loop", in_process["now"], in_process["base"], "us a step", 1e6))
                     native = turns_beside("native-wall", tmp, base, args.rounds, steps, folders)
                     print(_ratios("native FMU loop", native["now"], native["base"], "us a step", 1e6))

@@ -24,6 +24,17 @@ PARAMETERS = frozenset(model.REAL[v.name] for v in PLANT.variables if v.type == 
 
 
 @functools.cache
+def _jacobian(index: int) -> list:
+    """The Jacobian of variant ``index``'s right-hand side (rows and columns in the states' order), once.
+
+    Returns
+    -------
+    list of list of Expr
+    """
+    return model.jacobian(_variants()[index][1])
+
+
+@functools.cache
 def _hoisted(index: int) -> tuple:
     """The integrator's functions of variant ``index`` with their parameter-only parts hoisted into constants.
 
@@ -36,7 +47,7 @@ def _hoisted(index: int) -> tuple:
     """
     _, rhs, outputs = _variants()[index]
     rhs_exprs = [rhs[s] for s in layout.STATES]
-    jac_exprs = [e for row in model.jacobian(rhs) for e in row] + rhs_exprs
+    jac_exprs = [e for row in _jacobian(index) for e in row] + rhs_exprs
     out_exprs = [outputs[o.name] for o in PLANT.of("output") if o.name in outputs]
     hoisted, constants = hoist(rhs_exprs + jac_exprs + out_exprs, PARAMETERS, atoms=False)
     a, b = len(rhs_exprs), len(rhs_exprs) + len(jac_exprs)
@@ -108,8 +119,8 @@ def solve_order() -> tuple[tuple[str, ...], int]:
     n_lead : int
     """
     drives = {name: set() for name in layout.STATES}  # state -> the states its derivative depends on
-    for _, rhs, _ in _variants():
-        for name, row in zip(layout.STATES, model.jacobian(rhs)):
+    for index in range(len(_variants())):
+        for name, row in zip(layout.STATES, _jacobian(index)):
             drives[name].update(other for other, entry in zip(layout.STATES, row) if entry != 0)
 
     def closure(name):
