@@ -91,7 +91,8 @@ class _Participant(ctypes.Structure):
                 ("do_step", ctypes.c_void_p), ("n_inputs", ctypes.c_int64), ("input_vr", ctypes.c_void_p),
                 ("input_column", ctypes.c_void_p), ("n_outputs", ctypes.c_int64), ("output_vr", ctypes.c_void_p),
                 ("output_column", ctypes.c_int64), ("n_discrete", ctypes.c_int64), ("discrete_column", ctypes.c_void_p),
-                ("abi", ctypes.c_int64), ("clock", ctypes.c_int64), ("output_columns", ctypes.c_void_p)]
+                ("abi", ctypes.c_int64), ("clock", ctypes.c_int64), ("output_columns", ctypes.c_void_p),
+                ("input_scale", ctypes.c_void_p), ("output_scale", ctypes.c_void_p)]
 
 
 #: Wall time the master aims at per chunk: short enough for progress and Ctrl-C, long enough to cost nothing.
@@ -137,11 +138,13 @@ class CoSimulation:
         self.connections, self.unconnected = connect_by_name(
             [(s.name, [p.name for p in self._outputs[s.name]], [p.name for p in self._inputs[s.name]])
              for s in participants])
-        self._wiring = {s.name: ([], []) for s in participants}  # destination -> (input vrs, source columns)
+        # destination -> (input vrs, source columns, input scales: the participant's value per connection's)
+        self._wiring = {s.name: ([], [], []) for s in participants}
         for source, output, target, input_ in self.connections:
-            vr = next(p.value_reference for p in self._inputs[target] if p.name == input_)
-            self._wiring[target][0].append(vr)
+            port = next(p for p in self._inputs[target] if p.name == input_)
+            self._wiring[target][0].append(port.value_reference)
             self._wiring[target][1].append(column[(source, output)])
+            self._wiring[target][2].append(1.0 / getattr(port, "scale", 1.0))
 
     def grid(self, t_end: float, t_start: float = 0.0) -> tuple[int, int, int]:
         """(n_steps, t_start in ns, step in ns) of a run: communication points on whole nanoseconds.
@@ -236,7 +239,7 @@ class CoSimulation:
             for s in self.participants:
                 outputs = self._outputs[s.name]
                 row0[self._first_column[s.name]:self._first_column[s.name] + len(outputs)] = \
-                    _get_outputs(s, outputs, t_start)
+                    np.asarray(_get_outputs(s, outputs, t_start)) * [getattr(p, "scale", 1.0) for p in outputs]
             with interrupt:
                 self._loop(n_steps, t0_ns, h_ns, row0, keep, kept, opened, progress, interrupt)
         except CoSimulationError as err:
@@ -283,7 +286,7 @@ class CoSimulation:
         set of int or None
         """
         read = set(keep)
-        for _, source_columns in self._wiring.values():
+        for _, source_columns, _ in self._wiring.values():
             read.update(source_columns)
         for sink in sinks:
             names = getattr(sink, "reads", None)
@@ -307,7 +310,7 @@ class CoSimulation:
         largest = max([len(v[0]) for v in self._wiring.values()] + [1])
         for j, s in enumerate(self.participants):
             component, set_real, get_real, do_step = s.stepper_functions()
-            in_vr, in_col = self._wiring[s.name]
+            in_vr, in_col, in_scale = self._wiring[s.name]
             first = self._first_column[s.name]
             outputs = [(first + k, p) for k, p in enumerate(self._outputs[s.name]) if read is None or first + k in read]
             discrete = [column for column, p in outputs if p.discrete] if gauss_seidel else []
@@ -315,14 +318,20 @@ class CoSimulation:
             a = ((ctypes.c_uint * max(len(in_vr), 1))(*in_vr), (ctypes.c_int64 * max(len(in_col), 1))(*in_col),
                  (ctypes.c_uint * max(len(outputs), 1))(*[p.value_reference for _, p in outputs]),
                  (ctypes.c_int64 * max(len(discrete), 1))(*discrete),
-                 (ctypes.c_int64 * max(len(outputs), 1))(*[column for column, _ in outputs]))
+                 (ctypes.c_int64 * max(len(outputs), 1))(*[column for column, _ in outputs]),
+                 (ctypes.c_double * max(len(in_scale), 1))(*in_scale),
+                 (ctypes.c_double * max(len(outputs), 1))(*[getattr(p, "scale", 1.0) for _, p in outputs]))
             arrays.append(a)
+            scaled_in = any(x != 1.0 for x in in_scale)
+            scaled_out = any(getattr(p, "scale", 1.0) != 1.0 for _, p in outputs)
             largest = max(largest, 0 if every else len(outputs))
             stepped[j] = _Participant(component, set_real, get_real, do_step, len(in_vr),
                                            ctypes.addressof(a[0]), ctypes.addressof(a[1]), len(outputs),
                                            ctypes.addressof(a[2]), first, len(discrete), ctypes.addressof(a[3]),
                                            getattr(s, "stepper_abi", 2), getattr(s, "stepper_clock", 0),
-                                           None if every else ctypes.addressof(a[4]))
+                                           None if every else ctypes.addressof(a[4]),
+                                           ctypes.addressof(a[5]) if scaled_in else None,
+                                           ctypes.addressof(a[6]) if scaled_out else None)
         buffer = np.zeros(largest)
         failure, completed = compiled.Failure(), ctypes.c_int64()
         stepper = compiled.run_function()

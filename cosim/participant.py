@@ -139,12 +139,40 @@ def binary_problem(path: Path) -> str | None:
 
 @dataclass(frozen=True)
 class Port:
-    """An input or output of a participant, as the master sees it."""
+    """An input or output of a participant, as the master sees it.
+
+    ``scale`` is the connection's value per unit of the participant's own (1 but for a port renamed into
+    another unit, :class:`Rename`): the master multiplies an output by it and divides an input by it.
+    """
 
     name: str
     value_reference: int
     unit: str = ""
     discrete: bool = False
+    scale: float = 1.0
+
+
+@dataclass(frozen=True)
+class Rename:
+    """An FMU's port under another name in the loop, where the FMU's names are not the loop's.
+
+    Parameters
+    ----------
+    name : str
+        Its name in the loop (what the master connects by).
+    scale : float
+        The loop's value per unit of the FMU's (0.001 for a port in mm in a loop in m).
+    unit : str, optional
+        Its unit in the loop (the FMU's own where None).
+    """
+
+    name: str
+    scale: float = 1.0
+    unit: str | None = None
+
+    def __post_init__(self):
+        if not (isinstance(self.scale, (int, float)) and np.isfinite(self.scale) and self.scale != 0.0):
+            raise ValueError(f"the scale of {self.name} must be a finite, non-zero number (not {self.scale!r})")
 
 
 class Participant(Protocol):
@@ -200,9 +228,13 @@ class FmuParticipant:
         ``logger(instance, status, message)`` for every message the FMU logs.
     cache : path, optional
         Where the FMU is extracted, once per content (:func:`default_cache` by default).
+    ports : dict, optional
+        The FMU's inputs and outputs that the loop knows by other names (or in other units): the FMU's name ->
+        :class:`Rename`.
     """
 
-    def __init__(self, name: str, path: Path, parameters: dict | None = None, logger=None, cache: Path | None = None):
+    def __init__(self, name: str, path: Path, parameters: dict | None = None, logger=None, cache: Path | None = None,
+                 ports: dict | None = None):
         from fmpy import read_model_description
         self.name = name
         self.path = Path(path)
@@ -229,6 +261,11 @@ class FmuParticipant:
         self.fmu = None
         self.fatal = False
         self.cache = Path(cache) if cache is not None else default_cache()
+        self.ports = dict(ports or {})
+        for key in self.ports:
+            var = self.variables.get(key)
+            if var is None or var.causality not in ("input", "output") or kind_of(var) != "Real":
+                raise ValueError(f"{name}: {key} is not a Real input or output of {self.path.name}")
 
     #: the FMI interface this participant drives (a subclass drives Model Exchange)
     interface_name = "co-simulation"
@@ -251,8 +288,7 @@ class FmuParticipant:
         -------
         list of Port
         """
-        return [Port(v.name, v.valueReference, _unit(v), v.variability == "discrete")
-                for v in self.md.modelVariables if v.causality == "output" and kind_of(v) == "Real"]
+        return [self._port(v) for v in self.md.modelVariables if v.causality == "output" and kind_of(v) == "Real"]
 
     def input_signals(self) -> list[Port]:
         """The Real inputs, in model-description order.
@@ -261,8 +297,16 @@ class FmuParticipant:
         -------
         list of Port
         """
-        return [Port(v.name, v.valueReference, _unit(v)) for v in self.md.modelVariables
-                if v.causality == "input" and kind_of(v) == "Real"]
+        return [self._port(v) for v in self.md.modelVariables if v.causality == "input" and kind_of(v) == "Real"]
+
+    def _port(self, v) -> Port:
+        """A variable as the master sees it: under its name in the loop (:attr:`ports`), else its own."""
+        discrete = v.causality == "output" and v.variability == "discrete"
+        renamed = self.ports.get(v.name)
+        if renamed is None:
+            return Port(v.name, v.valueReference, _unit(v), discrete)
+        return Port(renamed.name, v.valueReference, renamed.unit if renamed.unit is not None else _unit(v), discrete,
+                    float(renamed.scale))
 
     def describe(self) -> dict:
         """What the recording's metadata says of this participant.
@@ -271,7 +315,10 @@ class FmuParticipant:
         -------
         dict
         """
-        return {"file": str(self.path), "guid": self.guid, "parameters": self.parameters, "defaults": self.defaults()}
+        out = {"file": str(self.path), "guid": self.guid, "parameters": self.parameters, "defaults": self.defaults()}
+        if self.ports:
+            out["ports"] = {k: {"name": r.name, "scale": r.scale} for k, r in self.ports.items()}
+        return out
 
     def defaults(self) -> dict:
         """Start values of the parameters as the model description declares them.

@@ -54,6 +54,10 @@ typedef struct {
     int64_t clock;                /* abi 4: the value reference of the clock do_step activates */
     const int64_t *output_columns; /* the column of each output read, where the master reads only some of them
                                       (nothing records or consumes the others); NULL: all, from output_column on */
+    const double *input_scale;    /* per input, the participant's value per unit of the connection's (a port
+                                     renamed into another unit); NULL: every input as it comes */
+    const double *output_scale;   /* per output read, the connection's value per unit of the participant's;
+                                     NULL: every output as it comes */
 } cs_participant;
 
 static int set_inputs(const cs_participant *q, const double *values)
@@ -110,6 +114,8 @@ CS_EXPORT int64_t cs_run(const cs_participant *p, int64_t n_participants, int64_
             int status;
             if (q->n_inputs > 0) {
                 for (int64_t j = 0; j < q->n_inputs; j++) buffer[j] = now[q->input_column[j]];
+                if (q->input_scale != NULL)
+                    for (int64_t j = 0; j < q->n_inputs; j++) buffer[j] *= q->input_scale[j];
                 status = set_inputs(q, buffer);
                 if (status > 1) {
                     failure->step = k, failure->participant = i, failure->call = 0, failure->status = status;
@@ -123,9 +129,12 @@ CS_EXPORT int64_t cs_run(const cs_participant *p, int64_t n_participants, int64_
             }
             if (q->output_columns == NULL) {
                 status = get_outputs(q, next + q->output_column);
+                if (q->output_scale != NULL)
+                    for (int64_t j = 0; j < q->n_outputs; j++) next[q->output_column + j] *= q->output_scale[j];
             } else {
                 status = get_outputs(q, buffer);
-                for (int64_t j = 0; j < q->n_outputs; j++) next[q->output_columns[j]] = buffer[j];
+                for (int64_t j = 0; j < q->n_outputs; j++)
+                    next[q->output_columns[j]] = q->output_scale != NULL ? buffer[j] * q->output_scale[j] : buffer[j];
             }
             if (status > 1) {
                 failure->step = k, failure->participant = i, failure->call = 2, failure->status = status;

@@ -1,11 +1,15 @@
 """Command line of the studies of the hydraulic servo.
 
-    cosim run --controller NAME --reference sine|step [--t-end S] [--step-size S] [--out DIR] [--plot]
+    cosim run --controller NAME|FMU [--map FILE] --reference sine|step [--t-end S] [--step-size S] [--out DIR] [--plot]
               [--scheme gauss-seidel|jacobi] [--fmu-dir DIR] [--engine fmu|core] [--params FILE ...]
               [--set FMU.parameter=value ...]
-    cosim compare [--out DIR] [--jobs N] [--fmu-dir DIR] [--engine fmu|core] [--params FILE ...] [--tuned DIR]
-    cosim robustness --samples N [--design lhs|sobol] [--spec FILE] [--params FILE ...] ...
-    cosim tune --controller NAME [--objective MPA] [--budget N] [--plants K] [--seed S] [--out DIR] ...
+    cosim compare [--controller NAME|FMU ...] [--map FILE ...] [--out DIR] [--jobs N] [--fmu-dir DIR]
+                  [--engine fmu|core] [--params FILE ...] [--tuned DIR]
+    cosim robustness [--controller NAME|FMU ...] --samples N [--design lhs|sobol] [--spec FILE] [--params FILE ...]
+    cosim tune --controller NAME|FMU [--map FILE] [--space FILE] [--objective MPA] [--budget N] [--plants K] ...
+
+A controller is a registered one by its name or any controller FMU by its path (hydrostudies.contenders); a
+foreign FMU's runs happen in a sandbox process, within ``--run-timeout`` seconds each.
     cosim describe FMU...
 
 ``run`` prints one summary line and writes ``<out>/<controller>_<reference>.csv``
@@ -28,6 +32,12 @@ from cosim.participant import CoSimulationError, Interrupted, coerce, enumeratio
 from fmus.controller import CONTROLLERS
 
 from .scenarios import DEFAULT_FMU_DIR, ENGINES, PACKAGES, REFERENCES, STEP_SIZE, T_END, Scenario, SummarySink
+
+CONTROLLER_HELP = ("a registered controller (" + ", ".join(CONTROLLERS) + ") or the path of a controller FMU "
+                   "(FMI 2.0 or 3.0 co-simulation, or pythonfmu), wired by its port names")
+MAP_HELP = ("a TOML of the FMU's port names: their_name = \"our_name\", or {name = \"our_name\", scale = S} for "
+            "another unit (S: ours per unit of theirs)")
+TIMEOUT_HELP = "seconds a run of a controller FMU may take before it counts as hung (default 300)"
 
 #: The longest run the command line starts: beyond it the CSV alone would fill a disk.
 MAX_STEPS = 10 ** 8
@@ -92,6 +102,25 @@ def _assignment(text: str) -> tuple[str, str, str]:
     return fmu, name, value
 
 
+class BenchController(argparse.Action):
+    """A repeated ``--controller``: each one appended as [text, its map or None] to ``controller``."""
+
+    def __call__(self, parser, namespace, value, option_string=None):
+        getattr(namespace, self.dest).append([value, None])
+
+
+class BenchMap(argparse.Action):
+    """``--map FILE`` after a repeated ``--controller``: the map of that controller FMU."""
+
+    def __call__(self, parser, namespace, value, option_string=None):
+        bench = getattr(namespace, "controller", [])
+        if not bench:
+            raise UsageError(f"--map {value}: give it after the --controller FMU it maps")
+        if bench[-1][1] is not None:
+            raise UsageError(f"--map {value}: --controller {bench[-1][0]} has a map already ({bench[-1][1]})")
+        bench[-1][1] = Path(value)
+
+
 def parser() -> Parser:
     """The command line's parser.
 
@@ -102,7 +131,9 @@ def parser() -> Parser:
     p = Parser(prog="cosim", description="Co-simulation studies of the hydraulic servo FMUs.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     run = sub.add_parser("run", help="run one closed loop and record every signal")
-    run.add_argument("--controller", choices=sorted(CONTROLLERS), required=True)
+    run.add_argument("--controller", required=True, metavar="NAME|PATH", help=CONTROLLER_HELP)
+    run.add_argument("--map", type=Path, default=None, metavar="FILE", help=MAP_HELP)
+    run.add_argument("--run-timeout", type=_positive_float, default=None, metavar="S", help=TIMEOUT_HELP)
     run.add_argument("--reference", choices=sorted(REFERENCES), required=True)
     run.add_argument("--t-end", type=_positive_float, default=T_END, help=f"duration [s] (default {T_END})")
     run.add_argument("--step-size", type=_positive_float, default=STEP_SIZE,
@@ -118,6 +149,10 @@ def parser() -> Parser:
     run.add_argument("--params", type=Path, action="append", default=[], metavar="FILE",
                      help="a TOML file of [FMU] tables of name = value, as cosim tune writes (repeatable)")
     comp = sub.add_parser("compare", help="run every controller on both references and compare them (section 5.2)")
+    comp.add_argument("--controller", action=BenchController, default=[], metavar="NAME|PATH",
+                      help=CONTROLLER_HELP + "; repeatable (default: every registered controller)")
+    comp.add_argument("--map", action=BenchMap, metavar="FILE", help=MAP_HELP + ", of the --controller it follows")
+    comp.add_argument("--run-timeout", type=_positive_float, default=None, metavar="S", help=TIMEOUT_HELP)
     comp.add_argument("--out", type=Path, default=Path("out") / "compare", help="output folder (default out/compare)")
     comp.add_argument("--jobs", type=_positive_int, default=None, help="parallel processes (default: one per CPU)")
     comp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
@@ -128,6 +163,10 @@ def parser() -> Parser:
                       help="a folder of cosim tune results: every controller with a DIR/<name>.toml also runs tuned, "
                            "and both on the references the tuning never saw")
     rob = sub.add_parser("robustness", help="every controller on many plants drawn around Table 1 (Monte Carlo)")
+    rob.add_argument("--controller", action=BenchController, default=[], metavar="NAME|PATH",
+                     help=CONTROLLER_HELP + "; repeatable (default: every registered controller)")
+    rob.add_argument("--map", action=BenchMap, metavar="FILE", help=MAP_HELP + ", of the --controller it follows")
+    rob.add_argument("--run-timeout", type=_positive_float, default=None, metavar="S", help=TIMEOUT_HELP)
     rob.add_argument("--samples", type=_positive_int, required=True,
                      help="lhs: plants, sample 0 the nominal one and the others a Latin hypercube; sobol: the base "
                           "size N of Saltelli's design (a power of 2), N x (factors + 2) plants and the nominal one")
@@ -153,7 +192,12 @@ def parser() -> Parser:
     rob.add_argument("--params", type=Path, action="append", default=[], metavar="FILE",
                      help="a TOML file of the controllers' parameters, [FMU] tables of name = value (repeatable)")
     tune = sub.add_parser("tune", help="tune one controller with the equal budget (differential evolution)")
-    tune.add_argument("--controller", choices=sorted(CONTROLLERS), required=True)
+    tune.add_argument("--controller", required=True, metavar="NAME|PATH", help=CONTROLLER_HELP)
+    tune.add_argument("--map", type=Path, default=None, metavar="FILE", help=MAP_HELP)
+    tune.add_argument("--space", type=Path, default=None, metavar="FILE",
+                      help="a TOML of name = {low = ..., high = ..., scale = \"linear\"|\"log\"}: the parameters to "
+                           "search (default: the registry's, or a foreign FMU's Real parameters with a finite range)")
+    tune.add_argument("--run-timeout", type=_positive_float, default=None, metavar="S", help=TIMEOUT_HELP)
     tune.add_argument("--objective", default="MPA", help="a run criterion (APA, MPA, WPA, SAT; default MPA)")
     tune.add_argument("--budget", type=_positive_int, default=200, help="candidates evaluated (default 200)")
     tune.add_argument("--plants", type=_natural, default=0,
@@ -266,12 +310,13 @@ def file_assignments(paths) -> list:
         raise UsageError(str(err)) from None
 
 
-def checked_parameters(paths, controllers, engine: str, fmu_dir: Path, allowed=None) -> dict:
+def checked_parameters(paths, contenders, engine: str, fmu_dir: Path, allowed=None) -> dict:
     """``--params`` files for a study of several controllers: every entry checked against the FMU it names, in a
     loop of the first controller that has that FMU (the Plant and the Reference are in every loop).
 
     Parameters
     ----------
+    contenders : list of hydrostudies.contenders.Contender
     allowed : collection of str, optional
         The FMUs a file may set (all of the loops' by default).
 
@@ -286,8 +331,8 @@ def checked_parameters(paths, controllers, engine: str, fmu_dir: Path, allowed=N
         fmu = entry[0]
         if allowed is not None and fmu not in allowed:
             raise UsageError(f"--params {entry[3]}: [{fmu}] cannot be set here (only {', '.join(sorted(allowed))})")
-        owner = next((c for c in controllers if CONTROLLERS[c].fmu == fmu), controllers[0])
-        scenario = Scenario(owner, "sine", fmu_dir=fmu_dir, engine=engine)
+        owner = next((c for c in contenders if c.fmu == fmu), contenders[0])
+        scenario = Scenario.of(owner, "sine", fmu_dir=fmu_dir, engine=engine)
         for key, values in parameters_of([entry], scenario).items():
             out.setdefault(key, {}).update(values)
     return out
@@ -314,6 +359,72 @@ def _core_items(var) -> dict | None:
     return {pair.split(" = ")[1]: int(pair.split(" = ")[0]) for pair in var.choices.split(", ")}
 
 
+def _contender(text: str, map_file: Path | None = None, space_file: Path | None = None):
+    """``--controller NAME|PATH`` (with ``--map`` and ``--space``) as a contender; a bad one a usage error."""
+    from .contenders import ContenderError, resolve
+    try:
+        return resolve(text, map_file, space_file)
+    except ContenderError as err:
+        raise UsageError(str(err)) from None
+
+
+def _bench(args):
+    """The contenders of a study's repeated ``--controller``, each with the ``--map`` that follows it (every
+    registered one where none is given)."""
+    from .contenders import ContenderError, bench
+    try:
+        return bench(args.controller or ())
+    except ContenderError as err:
+        raise UsageError(str(err)) from None
+
+
+def record_run(plain: dict, csv_path: str, show_progress: bool) -> dict:
+    """One recorded run of ``Scenario(**plain)``: the CSV and its sidecar as it goes, the summary at the end.
+
+    It is what ``cosim run`` does, here or in a sandbox (a foreign controller): plain data in and out.
+
+    Returns
+    -------
+    dict
+        ``result`` (the summary), or ``error``, ``rows`` and, for an interruption, ``signal``.
+    """
+    scenario = Scenario(**plain)
+    path = Path(csv_path)
+    sink, summary = rec_io.CsvSink(path, scenario.describe(), PACKAGES), SummarySink()
+    try:
+        # the rows go to disk and into the summary as they come: nothing of the run is held
+        scenario.simulation().run(scenario.t_end, record=(), sinks=[sink, summary],
+                                  progress=progress_bar() if show_progress else None)
+    except Interrupted as err:
+        return {"error": str(err), "rows": sink.rows, "signal": int(err.signal)}
+    except CoSimulationError as err:
+        return {"error": str(err), "rows": sink.rows}
+    result = summary.result()
+    rec_io.add_summary(path, result)
+    return {"result": result}
+
+
+def _kept_after_crash(csv_path: Path, simulation, scenario: Scenario, error: str) -> int:
+    """After a sandboxed run died: the CSV without a torn last row, and a sidecar that records the failure.
+
+    Returns
+    -------
+    int
+        The rows kept.
+    """
+    rows = 0
+    if csv_path.exists():
+        data = csv_path.read_bytes()
+        whole = data[:data.rfind(b"\n") + 1]
+        if whole != data:
+            csv_path.write_bytes(whole)
+        rows = max(whole.count(b"\n") - 1, 0)
+    meta = {"step_size": scenario.step_size, "t_end": scenario.t_end, "scheme": scenario.scheme,
+            "order": list(scenario.names), "fmus": {}}
+    rec_io.write_sidecar(csv_path, simulation.signals, meta, scenario.describe(), error, packages=PACKAGES)
+    return rows
+
+
 def run(args) -> int:
     """``cosim run``.
 
@@ -322,31 +433,39 @@ def run(args) -> int:
     int
         The exit status.
     """
-    base = Scenario(args.controller, args.reference, args.t_end, args.step_size, args.scheme, args.fmu_dir,
-                    engine=args.engine)
-    scenario = Scenario(args.controller, args.reference, args.t_end, args.step_size, args.scheme, args.fmu_dir,
-                        parameters_of([*file_assignments(args.params), *args.set], base), args.engine)
+    contender = _contender(args.controller, args.map)
+    options = dict(t_end=args.t_end, step_size=args.step_size, scheme=args.scheme, fmu_dir=args.fmu_dir,
+                   engine=args.engine)
+    base = Scenario.of(contender, args.reference, **options)
+    scenario = Scenario.of(contender, args.reference, **options,
+                           parameters=parameters_of([*file_assignments(args.params), *args.set], base))
     simulation = scenario.simulation()
     n_steps = simulation.grid(scenario.t_end)[0]
     if n_steps > MAX_STEPS:
         raise UsageError(f"--t-end {args.t_end:g} s at --step-size {args.step_size:g} s is {n_steps:.3g} steps; a run "
                          f"can have at most {MAX_STEPS:.0e} (its CSV alone would fill a disk)")
     csv_path = args.out / f"{scenario.label}.csv"
-    sink, summary = rec_io.CsvSink(csv_path, scenario.describe(), PACKAGES), SummarySink()
-    try:
-        # the rows go to disk and into the summary as they come: nothing of the run is held
-        simulation.run(scenario.t_end, record=(), sinks=[sink, summary],
-                       progress=progress_bar() if n_steps > 2000 else None)
-    except Interrupted as err:
-        print(f"error: {err}; kept {sink.rows} rows in {csv_path} (its sidecar says it is incomplete)",
-              file=sys.stderr)
-        return 128 + int(err.signal)
-    except CoSimulationError as err:
-        kept = f"; kept {sink.rows} rows in {csv_path}" if sink.rows else ""
-        print(f"error: {err}{kept}", file=sys.stderr)
+    rec_io.check_writable(csv_path)
+    if scenario.foreign:
+        from . import isolation
+        try:
+            outcome = isolation.call(record_run, scenario.plain(), str(csv_path), n_steps > 2000,
+                                     who=Path(contender.path).name, timeout=args.run_timeout)
+        except isolation.RunFailed as err:
+            kept = _kept_after_crash(csv_path, simulation, scenario, str(err))
+            print(f"error: {err}; kept {kept} rows in {csv_path} (its sidecar says it is incomplete)", file=sys.stderr)
+            return 1
+    else:
+        outcome = record_run(scenario.plain(), str(csv_path), n_steps > 2000)
+    if "signal" in outcome:
+        print(f"error: {outcome['error']}; kept {outcome['rows']} rows in {csv_path} (its sidecar says it is "
+              "incomplete)", file=sys.stderr)
+        return 128 + outcome["signal"]
+    if "error" in outcome:
+        kept = f"; kept {outcome['rows']} rows in {csv_path}" if outcome["rows"] else ""
+        print(f"error: {outcome['error']}{kept}", file=sys.stderr)
         return 1
-    result = summary.result()
-    rec_io.add_summary(csv_path, result)
+    result = outcome["result"]
     if args.plot:
         from .plots import plot_run
         plot_run(rec_io.read(csv_path), args.out, scenario.label)
@@ -367,14 +486,15 @@ def robustness(args) -> int:
         The exit status.
     """
     from .robustness import BATCH, Spec, StudyError, study
-    controllers = list(CONTROLLERS)
-    parameters = checked_parameters(args.params, controllers, args.engine, args.fmu_dir,
-                                    allowed={CONTROLLERS[c].fmu for c in controllers}) if args.params else {}
+    contenders = _bench(args)
+    parameters = checked_parameters(args.params, contenders, args.engine, args.fmu_dir,
+                                    allowed={c.fmu for c in contenders}) if args.params else {}
     try:
         spec = Spec.read(args.spec)
         summary = study(spec, args.out, args.samples, args.seed, args.engine, args.fmu_dir, args.scheduler,
                         args.workers, args.resume, args.t_end, args.batch or BATCH,
-                        progress=progress_bar(unit="plants"), design=args.design, parameters=parameters)
+                        progress=progress_bar(unit="plants"), design=args.design, parameters=parameters,
+                        controllers=contenders, run_timeout=args.run_timeout)
     except StudyError as err:
         raise UsageError(str(err)) from None
     except KeyboardInterrupt:
@@ -382,14 +502,14 @@ def robustness(args) -> int:
               f"(continue with --resume)", file=sys.stderr)
         return 130
     cells = summary["controllers"]
-    failed = ", ".join(f"{CONTROLLERS[c].label} " + " / ".join(f"{cells[c][r]['failures']}" for r in cells[c])
-                       for c in cells)
+    labels = {c.key: c.label for c in contenders}
+    failed = ", ".join(f"{labels[c]} " + " / ".join(f"{cells[c][r]['failures']}" for r in cells[c]) for c in cells)
     print(f"robustness: {summary['plants']} plants, {summary['runs']} runs in {summary['wall_time']:.1f} s; failed "
           f"runs ({' / '.join(next(iter(cells.values())))}): {failed}; report: {args.out / 'report.md'}")
     return 0
 
 
-def tuned_values(folder: Path, engine: str, fmu_dir: Path) -> dict:
+def tuned_values(folder: Path, contenders, engine: str, fmu_dir: Path) -> dict:
     """``--tuned DIR``: controller -> its tuned values, from every DIR/<controller>.toml, checked.
 
     Returns
@@ -399,13 +519,13 @@ def tuned_values(folder: Path, engine: str, fmu_dir: Path) -> dict:
     if not folder.is_dir():
         raise UsageError(f"--tuned {folder}: no such folder (cosim tune --out writes one)")
     out = {}
-    for name, c in CONTROLLERS.items():
-        path = folder / f"{name}.toml"
+    for c in contenders:
+        path = folder / f"{c.key}.toml"
         if path.exists():
-            values = checked_parameters([path], [name], engine, fmu_dir, allowed={c.fmu})
-            out[name] = values.get(c.fmu, {})
+            values = checked_parameters([path], [c], engine, fmu_dir, allowed={c.fmu})
+            out[c.key] = values.get(c.fmu, {})
     if not out:
-        raise UsageError(f"--tuned {folder}: holds no <controller>.toml ({', '.join(f'{n}.toml' for n in CONTROLLERS)})")
+        raise UsageError(f"--tuned {folder}: holds no <controller>.toml ({', '.join(f'{c.key}.toml' for c in contenders)})")
     return out
 
 
@@ -418,8 +538,10 @@ def tune(args) -> int:
         The exit status.
     """
     from .tune import TuneError, Tuning, tune as run_tuning
+    contender = _contender(args.controller, args.map, args.space)
     try:
-        tuning = Tuning(args.controller, args.objective, args.budget, args.plants, args.seed, args.t_end)
+        tuning = Tuning(contender, args.objective, args.budget, args.plants, args.seed, args.t_end,
+                        run_timeout=args.run_timeout)
         result = run_tuning(tuning, args.out, args.scheduler, args.workers, progress=progress_bar(unit="candidates"))
     except TuneError as err:
         raise UsageError(str(err)) from None
@@ -433,9 +555,9 @@ def tune(args) -> int:
     held = result["checks"].get("held_out_plants")
     held_text = (f"; held-out plants {text(held['default']['objective'])} -> {text(held['tuned']['objective'])}"
                  if held else "")
-    print(f"tune {CONTROLLERS[args.controller].label}: {args.objective} {text(result['objective_default'])} -> "
+    print(f"tune {contender.label}: {args.objective} {text(result['objective_default'])} -> "
           f"{text(result['objective_tuned'])} in {result['evaluations']} evaluations{held_text}; "
-          f"{args.out / (args.controller + '.toml')}")
+          f"{args.out / (contender.key + '.toml')}")
     return 0
 
 
@@ -447,13 +569,13 @@ def compare(args) -> int:
     int
         The exit status.
     """
-    from .compare import _label, claims, compare as run_comparison, split_tuned
-    controllers = list(CONTROLLERS)
-    parameters = checked_parameters(args.params, controllers, args.engine, args.fmu_dir) if args.params else {}
-    tuned = tuned_values(args.tuned, args.engine, args.fmu_dir) if args.tuned is not None else None
+    from .compare import claims, compare as run_comparison, split_tuned
+    contenders = _bench(args)
+    parameters = checked_parameters(args.params, contenders, args.engine, args.fmu_dir) if args.params else {}
+    tuned = tuned_values(args.tuned, contenders, args.engine, args.fmu_dir) if args.tuned is not None else None
     table, results = run_comparison(args.out, args.jobs, args.fmu_dir, progress=progress_bar(unit="runs"),
-                                    engine=args.engine,
-                                    parameters=parameters, tuned=tuned)
+                                    engine=args.engine, controllers=contenders,
+                                    parameters=parameters, tuned=tuned, run_timeout=args.run_timeout)
     failed = [r for r in results if r["error"]]
     published, tuned_table = split_tuned(table)
     verdicts = claims(published)
@@ -461,8 +583,8 @@ def compare(args) -> int:
     if tuned_table:
         again = claims({c: tuned_table.get(c, v) for c, v in published.items()})
         text += f" ({sum(v['reproduced'] for v in again)} with the tuned gains)"
-    print(f"compared {', '.join(_label(c) for c in table)} in {len(results)} runs; {text}; "
-          f"report: {args.out / 'report.md'}")
+    labels = list(dict.fromkeys(r["label"] for r in results))
+    print(f"compared {', '.join(labels)} in {len(results)} runs; {text}; report: {args.out / 'report.md'}")
     for r in failed:
         print(f"error: {r['job']}: {r['error']}", file=sys.stderr)
     return 1 if failed else 0

@@ -118,7 +118,14 @@ def _reachable(address: str) -> None:
         raise ClusterError(f"--scheduler {address}: cannot reach the Dask scheduler ({err.strerror or err})") from None
 
 
+def _short(value) -> str:
+    if isinstance(value, (bytes, bytearray)):
+        return hashlib.sha1(value).hexdigest()
+    return repr(value)
+
+
 def _key(task) -> str:
     first = task["samples"][0][0] if isinstance(task, dict) and task.get("samples") else 0
-    digest = hashlib.sha1(json.dumps(task, sort_keys=True, default=repr).encode()).hexdigest()[:12]
+    # a shipped FMU's bytes enter the key by their digest, not as a repr of megabytes
+    digest = hashlib.sha1(json.dumps(task, sort_keys=True, default=_short).encode()).hexdigest()[:12]
     return f"{first}-{digest}"

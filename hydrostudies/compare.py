@@ -54,6 +54,7 @@ class Job:
     figures: bool
     sensors: bool = False    # the Plant's sensor models on
     held_out: str = ""       # a reference the tuning never saw (its label in hydrostudies.scenarios.HELD_OUT)
+    run_timeout: float | None = None  # s: a foreign controller's run beyond it is hung
 
     @property
     def name(self) -> str:
@@ -68,13 +69,15 @@ class Job:
 
 
 def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu", parameters: dict | None = None,
-              tuned: dict | None = None) -> list[Job]:
+              tuned: dict | None = None, run_timeout: float | None = None) -> list[Job]:
     """The comparison's runs: every controller on every reference, nominal, with half the supply pressure, and
     with the sensor models; with ``tuned`` (controller -> its tuned values) each tuned controller again as
     ``<name>.tuned``, and both on the references the tuning never saw.
 
     Parameters
     ----------
+    controllers : list, optional
+        Registered names or contenders (:mod:`hydrostudies.contenders`); every registered controller by default.
     parameters : dict, optional
         FMU -> name -> value applied to every run (``--params``).
 
@@ -83,6 +86,8 @@ def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu", p
     list of Job
     """
     from fmus.plant import PLANT, SENSORS
+
+    from .contenders import contenders_of
 
     supply = PLANT.variable("p_s").start
     work = []
@@ -96,17 +101,17 @@ def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu", p
         return out_
 
     def add(key, label, c, reference, reduced, sensors, extra, figures, held_out=""):
-        scenario = {"controller": key, "controller_fmu": c.fmu, "reference": reference, "fmu_dir": str(fmu_dir),
-                    "parameters": merged(base, extra), "engine": engine}
-        if engine == "core":  # the workers get the libraries as paths: they need nothing registered
-            scenario["libraries"] = Scenario(**scenario).libraries
-        work.append(Job(key, label, reference, reduced, str(out), scenario, figures, sensors, held_out))
+        scenario = Scenario.of(c, reference, fmu_dir=str(fmu_dir), parameters=merged(base, extra), engine=engine)
+        scenario.controller = key
+        # plain data: the workers get the libraries as paths and a foreign FMU's file, and need nothing registered
+        work.append(Job(key, label, reference, reduced, str(out), scenario.plain(), figures, sensors, held_out,
+                        run_timeout))
 
-    variants = [(name, name, CONTROLLERS[name].label, {}) for name in controllers or list(CONTROLLERS)]
-    variants += [(name, f"{name}{TUNED}", f"{CONTROLLERS[name].label} tuned", {CONTROLLERS[name].fmu: values})
+    bench = {c.key: c for c in contenders_of(controllers)}
+    variants = [(c, c.key, c.label, {}) for c in bench.values()]
+    variants += [(bench[name], f"{name}{TUNED}", f"{bench[name].label} tuned", {bench[name].fmu: values})
                  for name, values in (tuned or {}).items()]
-    for name, key, label, values in variants:
-        c = CONTROLLERS[name]
+    for c, key, label, values in variants:
         for reference in REFERENCES:
             for reduced, sensors in ((False, False), (True, False), (False, True)):
                 extra = {"Plant": {"p_s": REDUCED_SUPPLY * supply}} if reduced else {}
@@ -121,7 +126,28 @@ def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu", p
 
 
 def run_job(job: Job) -> dict:
-    """Run one closed loop, write its recording (and figures), return its criteria per window.
+    """Run one closed loop, write its recording (and figures), return its criteria per window; a foreign
+    controller's in a sandbox (:mod:`hydrostudies.isolation`).
+
+    Returns
+    -------
+    dict
+    """
+    result = {"job": job.name, "controller": job.controller, "label": job.label, "reference": job.reference,
+              "reduced": job.reduced, "sensors": job.sensors, "held_out": job.held_out, "error": None}
+    scenario = Scenario(**job.scenario)
+    if scenario.foreign:  # a foreign FMU's run in this process's sandbox: a crash or hang is the run's alone
+        from . import isolation
+        try:
+            return isolation.call(run_job_here, job, who=Path(scenario.controller_file).name,
+                                  timeout=job.run_timeout)
+        except isolation.RunFailed as err:
+            return dict(result, error=str(err), status=err.status)
+    return run_job_here(job)
+
+
+def run_job_here(job: Job) -> dict:
+    """:func:`run_job` in this process.
 
     Returns
     -------
@@ -261,17 +287,23 @@ def claims(t: dict) -> list[dict]:
     return out
 
 
-def _label(c: str) -> str:
-    if c.endswith(TUNED) and c[:-len(TUNED)] in CONTROLLERS:
-        return f"{CONTROLLERS[c[:-len(TUNED)]].label} tuned"
+def _label(c: str, labels: dict | None = None) -> str:
+    """A controller's name in tables: ``labels``' (the comparison's contenders), else the registry's."""
+    labels = labels or {}
+    if c in labels:
+        return labels[c]
+    if c.endswith(TUNED) and (c[:-len(TUNED)] in labels or c[:-len(TUNED)] in CONTROLLERS):
+        return f"{_label(c[:-len(TUNED)], labels)} tuned"
     return CONTROLLERS[c].label if c in CONTROLLERS else c
 
 
-def write_tables(t: dict, out: Path, sensed: dict | None = None) -> None:
+def write_tables(t: dict, out: Path, sensed: dict | None = None, labels: dict | None = None,
+                 provenance: dict | None = None) -> None:
     """metrics.json, metrics.csv and metrics.md (the runs with the sensor models as windows ``<window>_sensors``)."""
     units = {c.name: c.unit for c in criteria.CRITERIA.values()}
     (out / "metrics.json").write_text(json.dumps({"units": units, "windows": WINDOWS, "values": t,
-                                                  "with_sensors": sensed or {}}, indent=2, allow_nan=True))
+                                                  "with_sensors": sensed or {}, "provenance": provenance or {}},
+                                                 indent=2, allow_nan=True))
     rows = ["controller,reference,window,criterion,value,unit"]
     for c, refs in t.items():
         for ref, ws in refs.items():
@@ -284,10 +316,10 @@ def write_tables(t: dict, out: Path, sensed: dict | None = None) -> None:
                 for k, value in vs.items():
                     rows.append(f"{c},{ref},{w}_sensors,{k},{value:.10g},{criteria.CRITERIA[k].unit}")
     (out / "metrics.csv").write_text("\n".join(rows) + "\n")
-    (out / "metrics.md").write_text(markdown_table(t))
+    (out / "metrics.md").write_text(markdown_table(t, labels))
 
 
-def markdown_table(t: dict) -> str:
+def markdown_table(t: dict, labels: dict | None = None) -> str:
     """The criteria as a markdown table (lengths in mm).
 
     Returns
@@ -301,13 +333,13 @@ def markdown_table(t: dict) -> str:
         for ref in REFERENCES:
             for w in WINDOWS:
                 v = t[c][ref][w]
-                lines.append(f"| {_label(c)} | {REFERENCE_LABELS[ref]} | {w} | "
+                lines.append(f"| {_label(c, labels)} | {REFERENCE_LABELS[ref]} | {w} | "
                              + " | ".join(k.show(v[k.name]) if k.shown[0] else f"{v[k.name]:.3g}" for k in columns)
                              + " |")
     return "\n".join(lines) + "\n"
 
 
-def bar_charts(t: dict, out: Path) -> list[Path]:
+def bar_charts(t: dict, out: Path, labels: dict | None = None) -> list[Path]:
     """Figures 11-13: per criterion, four bars per controller.
 
     Returns
@@ -329,7 +361,7 @@ def bar_charts(t: dict, out: Path) -> list[Path]:
             heights = [criterion.shown[1] * t[c][ref][w][k] for c in controllers]
             ax.bar(np.arange(len(controllers)) + (i - (len(cases) - 1) / 2) * width, heights, width,
                    label=f"{REFERENCE_LABELS[ref]}, {'entire' if w == 'entire' else 'steady state'}")
-        ax.set_xticks(range(len(controllers)), [_label(c) for c in controllers])
+        ax.set_xticks(range(len(controllers)), [_label(c, labels) for c in controllers])
         ax.set(ylabel=criterion.heading, title=f"{k}: {criterion.title}")
         ax.legend(fontsize=8)
         fig.tight_layout()
@@ -340,7 +372,7 @@ def bar_charts(t: dict, out: Path) -> list[Path]:
     return paths
 
 
-def sensor_markdown(t: dict, sensed: dict) -> str:
+def sensor_markdown(t: dict, sensed: dict, labels: dict | None = None) -> str:
     """The run criteria over the entire run without and with the sensor models (lengths in mm).
 
     Returns
@@ -354,20 +386,30 @@ def sensor_markdown(t: dict, sensed: dict) -> str:
         for ref in REFERENCES:
             a, b = t[c][ref]["entire"], sensed[c][ref]["entire"]
             show = lambda k, x: k.show(x) if k.shown[0] else f"{x:.3g}"  # noqa: E731
-            lines.append(f"| {_label(c)} | {REFERENCE_LABELS[ref]} | " + " | ".join(
+            lines.append(f"| {_label(c, labels)} | {REFERENCE_LABELS[ref]} | " + " | ".join(
                 f"{show(k, a[k.name])} | {show(k, b[k.name])}" for k in shown) + " |")
     return "\n".join(lines) + "\n"
 
 
-def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | None = None) -> Path:
+def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | None = None,
+           contenders=None, provenance: dict | None = None) -> Path:
     """report.md: the criteria, the figures, the paper's claims.
+
+    Parameters
+    ----------
+    contenders : list of hydrostudies.contenders.Contender, optional
+        The controllers compared (every registered one by default): their labels, descriptions and provenance.
 
     Returns
     -------
     pathlib.Path
     """
+    from .contenders import contenders_of
+    from .robustness_report import provenance_lines
+    contenders = contenders_of(contenders)
+    labels = {c.key: c.label for c in contenders}
     failed = [r for r in results if r["error"]]
-    described = "; ".join(f"{_label(c)}: {CONTROLLERS[c].description}" for c in t if c in CONTROLLERS)
+    described = "; ".join(f"{c.label}: {c.description}" for c in contenders if c.key in t)
     published = {c: v for c, v in t.items() if not c.endswith(TUNED)}
     lines = ["# Controller comparison", "",
              f"Controllers ({described}) on the realistic plant (LuGre friction, two compressible chambers with "
@@ -376,12 +418,16 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
              "the entire run (t_s = 0) and the steady state (t_s = 10 s).", "",
              "The comparison is only as fair as the tuning: the PI gains come from the documented tuning on the "
              "design model with the uncertain parameters (docs/pi_tuning.md); BS1 and BS2 use the paper's gains "
-             "L and the adaptation gains of docs/derivation.md, on the same uncertain model.", "",
-             "## Criteria", "", "| criterion | definition | unit |", "|---|---|---|"]
+             "L and the adaptation gains of docs/derivation.md, on the same uncertain model."
+             + (" A controller FMU from another tool runs as its author shipped it, wired by its port names, in a "
+                "sandbox process (a crash or hang of its binary fails its run alone)."
+                if any(c.foreign for c in contenders) else ""), ""]
+    lines += provenance_lines(contenders, provenance or {c.key: c.provenance() for c in contenders})
+    lines += ["", "## Criteria", "", "| criterion | definition | unit |", "|---|---|---|"]
     lines += [f"| {c.name}, {c.title} | {c.definition} | {c.unit} |" for c in criteria.CRITERIA.values()]
     lines += ["", "RI halves the plant's supply pressure without telling the controllers.  CI is relative to the "
-              f"{_label(BASELINE)}; below 1 is better.  docs/criteria.md has the details.", "",
-              markdown_table(t)]
+              f"{_label(BASELINE, labels)}; below 1 is better.  docs/criteria.md has the details.", "",
+              markdown_table(t, labels)]
     if sensed:
         from fmus.plant import PLANT
         q, n, tau = (PLANT.variable(k).start for k in ("y_resolution", "p_noise", "tau_sensor"))
@@ -389,14 +435,14 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
                   f"The same runs with the Plant's sensor models on (`Plant.sensors = modelled`): the position "
                   f"quantised to {1e6 * q:g} µm, white noise of {n / 1e5:g} bar RMS on each chamber pressure "
                   f"(seeded), a first-order lag of {1e3 * tau:g} ms on every measurement.  The criteria are of the "
-                  "true position.", "", sensor_markdown(t, sensed)]
+                  "true position.", "", sensor_markdown(t, sensed, labels)]
     lines += ["## Figures 11 to 13", ""]
     lines += [f"![{c.name}]({c.name.lower()}.png)" for c in criteria.CRITERIA.values() if c.figure]
     lines += ["", "## Figures 5 to 10: tracking, tracking error and valve input", ""]
     for c in t:
         for ref in REFERENCES:
             label = f"{c}_{ref}"
-            lines.append(f"### {_label(c)}, {REFERENCE_LABELS[ref]} reference")
+            lines.append(f"### {_label(c, labels)}, {REFERENCE_LABELS[ref]} reference")
             lines += [f"![{label} {kind}](figures/{label}_{kind}.png)" for kind in ("tracking", "error", "input")]
             lines.append("")
     verdicts = claims(published)
@@ -416,7 +462,7 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
                   for item in beyond]
         lines += ["", "Its other targets (still holds, no chatter, failures) are measured in docs/bs2of.md.", ""]
     if any(c.endswith(TUNED) for c in t):
-        lines += tuned_section(t, results)
+        lines += tuned_section(t, results, labels)
     if failed:
         lines += ["## Runs that failed", ""] + [f"* {r['job']}: {r['error']}" for r in failed] + [""]
     lines.append(f"{len(results)} runs, {wall:.1f} s wall time in all; recordings in runs/.")
@@ -479,7 +525,7 @@ def held_out_table(results: list[dict]) -> dict:
     return out
 
 
-def tuned_section(t: dict, results: list[dict]) -> list[str]:
+def tuned_section(t: dict, results: list[dict], labels: dict | None = None) -> list[str]:
     """The report's section on the equal-budget tuning: each controller as published and as tuned, which
     rankings and which of the paper's claims change, on the benchmark references and on the held-out ones.
 
@@ -495,7 +541,7 @@ def tuned_section(t: dict, results: list[dict]) -> list[str]:
              "| controller | " + " | ".join(f"{REFERENCE_LABELS[r]}, published | tuned" for r in REFERENCES) + " |",
              "|---|" + "---|---|" * len(REFERENCES)]
     for c in both:
-        lines.append(f"| {_label(c)} | " + " | ".join(
+        lines.append(f"| {_label(c, labels)} | " + " | ".join(
             f"{1e3 * published[c][r]['entire']['MPA']:.3g} | {1e3 * tuned[c][r]['entire']['MPA']:.3g}"
             for r in REFERENCES) + " |")
     mixed = dict(published, **{c: tuned[c] for c in both})
@@ -503,8 +549,8 @@ def tuned_section(t: dict, results: list[dict]) -> list[str]:
     lines += ["", "Ranking by MPA (entire run), best first:", ""]
     for ref in REFERENCES:
         same = before[ref] == after[ref]
-        lines.append(f"* {REFERENCE_LABELS[ref]}: published {' < '.join(_label(c) for c in before[ref])}; tuned "
-                     f"{' < '.join(_label(c) for c in after[ref])} ({'unchanged' if same else '**changed**'})")
+        lines.append(f"* {REFERENCE_LABELS[ref]}: published {' < '.join(_label(c, labels) for c in before[ref])}; tuned "
+                     f"{' < '.join(_label(c, labels) for c in after[ref])} ({'unchanged' if same else '**changed**'})")
     old, new = claims(published), claims({c: mixed[c] for c in published})
     if old and new:
         lines += ["", "The paper's claims, published gains → tuned gains:", ""]
@@ -522,7 +568,7 @@ def tuned_section(t: dict, results: list[dict]) -> list[str]:
             v = held.get(c, {}).get(h)
             return "failed" if not v or not math.isfinite(v["MPA"]) else f"{1e3 * v['MPA']:.3g} / {1e3 * v['APA']:.3g}"
         for c in both:
-            lines.append(f"| {_label(c)} | " + " | ".join(f"{cell(c, h)} | {cell(c + TUNED, h)}" for h in HELD_OUT)
+            lines.append(f"| {_label(c, labels)} | " + " | ".join(f"{cell(c, h)} | {cell(c + TUNED, h)}" for h in HELD_OUT)
                          + " |")
         lines += ["", "Ranking by MPA on the held-out references, best first:", ""]
         for h in HELD_OUT:
@@ -531,14 +577,14 @@ def tuned_section(t: dict, results: list[dict]) -> list[str]:
                 return (not math.isfinite(v), v if math.isfinite(v) else 0.0)
             a = sorted(both, key=mpa)
             b = sorted(both, key=lambda c: mpa(c + TUNED))
-            lines.append(f"* {h}: published {' < '.join(_label(c) for c in a)}; tuned "
-                         f"{' < '.join(_label(c) for c in b)} ({'unchanged' if a == b else '**changed**'})")
+            lines.append(f"* {h}: published {' < '.join(_label(c, labels) for c in a)}; tuned "
+                         f"{' < '.join(_label(c, labels) for c in b)} ({'unchanged' if a == b else '**changed**'})")
     return lines + [""]
 
 
 def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, progress=None,
             controllers=None, engine: str = "fmu", parameters: dict | None = None,
-            tuned: dict | None = None) -> tuple[dict, list]:
+            tuned: dict | None = None, run_timeout: float | None = None) -> tuple[dict, list]:
     """Run every job (in ``jobs_count`` processes), write everything; return (table, results).
 
     Parameters
@@ -554,7 +600,9 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    work = make_jobs(out, fmu_dir, controllers, engine, parameters, tuned)
+    from .contenders import contenders_of
+    contenders = contenders_of(controllers)
+    work = make_jobs(out, fmu_dir, contenders, engine, parameters, tuned, run_timeout)
     if engine == "fmu":
         for job in work:
             Scenario(**job.scenario).participants()  # every FMU present and readable, before anything runs
@@ -578,9 +626,16 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     results.sort(key=lambda r: order[r["job"]])
     t = table(results)
     sensed = sensor_table(results)
-    write_tables(t, out, sensed)
+    labels = {c.key: c.label for c in contenders}
+    provenance = {c.key: c.provenance(engine, fmu_dir) for c in contenders}
+    write_tables(t, out, sensed, labels, provenance)
     if tuned:
         (out / "held_out.json").write_text(json.dumps(held_out_table(results), indent=2, allow_nan=True))
-    bar_charts(t, out)
-    report(t, results, out, time.perf_counter() - wall0, sensed)
+    bar_charts(t, out, labels)
+    report(t, results, out, time.perf_counter() - wall0, sensed, contenders, provenance)
+    summary = {"controllers": {c.key: {"label": c.label, "description": c.description, "provenance": provenance[c.key]}
+                               for c in contenders},
+               "runs": len(results), "failed": [{"job": r["job"], "error": r["error"]} for r in results if r["error"]],
+               "claims": claims(split_tuned(t)[0])}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=True))
     return t, results

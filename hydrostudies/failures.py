@@ -1,7 +1,8 @@
 """When a run has failed, as a control engineer means it: the failure kinds, their thresholds and the detector.
 
 A run fails when it crashes (an adaptive or control law that diverged: the controller says so, or one of its
-outputs, an estimate or the command, leaves its physical range; the end of the stroke; any other FMU error),
+outputs, an estimate or the command, leaves its physical range; the end of the stroke; any other FMU error; a
+foreign FMU's binary that crashed or hung in its sandbox, :mod:`hydrostudies.isolation`),
 and also when it runs to its end but
 
 * loses tracking: its APA over the entire run is above ``apa`` (default 5 mm, a tenth of the +-50 mm reference);
@@ -114,6 +115,8 @@ KINDS = {k.name: k for k in (
     Kind("diverged", "an adaptive or control law diverged", crash=True),
     Kind("end_of_stroke", "the piston reached the end of its stroke", crash=True),
     Kind("fmu_error", "an FMU refused a call or failed", crash=True),
+    Kind("fmu_crashed", "a foreign FMU's binary crashed (a signal ended the sandbox that ran it)", crash=True),
+    Kind("fmu_hung", "a foreign FMU did not return within the run's time limit", crash=True),
     Kind("tracking_lost", "tracking lost: APA of the entire run above its threshold", "APA", "m"),
     Kind("limit_cycle", "a sustained oscillation (limit cycle) in the holds or the steady state", "oscillation",
          "m/s"),

@@ -371,35 +371,128 @@ def reference_period(parameters: dict, reference: str) -> float | None:
 
 # -- the work of a task ---------------------------------------------------------------------------
 
-#: FMU participants of this process, instantiated once and reset between runs (engine "fmu").
+#: FMU participants of this process, instantiated once and reset between runs (engine "fmu", and a foreign
+#: controller's FMU in any engine).
 _PARTICIPANTS: dict = {}
 
 
 def _participants(scenario: Scenario) -> list:
-    from cosim.participant import FmuParticipant
+    """The loop's participants, started: (cache key or None, participant) each.  An FMU is instantiated once per
+    process and reset between runs (a fresh one where it refuses fmi2Reset); a core instance is made anew (it costs
+    nothing), its key None."""
+    from cosim.participant import CoSimulationError
     sets = scenario.parameter_sets()
     out = []
-    for name in scenario.names:
-        path = scenario.fmu_path(name)
-        key = (name, str(path.resolve()), path.stat().st_mtime_ns)
-        participant = _PARTICIPANTS.get(key)
-        if participant is None:
-            participant = FmuParticipant(name, path, sets[name])
-            participant.start(0.0, scenario.t_end)
+    try:
+        for name in scenario.names:
+            if scenario.engine == "core" and not (scenario.foreign and name == scenario.controller_fmu):
+                instance = scenario.participant(name)
+                out.append((None, instance))
+                try:
+                    instance.start(0.0, scenario.t_end)
+                except Exception as err:  # noqa: BLE001 (the core's own error type: the master's report)
+                    raise CoSimulationError(name, 0.0, str(getattr(err, "message", err)),
+                                            status=getattr(err, "status", 3)) from None
+                continue
+            path = Path(scenario.controller_file) if scenario.foreign and name == scenario.controller_fmu \
+                else scenario.fmu_path(name)
+            key = (name, str(path.resolve()), path.stat().st_mtime_ns, repr(scenario.ports))
+            participant = _PARTICIPANTS.pop(key, None)
+            if participant is not None:
+                try:
+                    participant.restart(sets[name], 0.0, scenario.t_end)
+                except CoSimulationError:  # an FMU that cannot be reset: a fresh instance
+                    participant.free_instance()
+                    participant = None
+            if participant is None:
+                participant = scenario.participant(name)
+                out.append((key, participant))
+                participant.start(0.0, scenario.t_end)
+            else:
+                out.append((key, participant))
+    except BaseException:
+        _release(out, failed=True)
+        raise
+    return out
+
+
+def _release(used, failed: bool) -> None:
+    """After a run: the FMUs back into the cache (not one that failed: the next run starts a fresh one), the core
+    instances freed."""
+    for key, participant in used:
+        if key is not None and not failed:
             _PARTICIPANTS[key] = participant
         else:
-            participant.restart(sets[name], 0.0, scenario.t_end)
-        out.append((key, participant))
-    return out
+            participant.free_instance()
+
+
+def failed_row(sample: int, controller: dict, reference: str, status: str, message: str) -> dict:
+    """The row of a run that did not reach its end.
+
+    Returns
+    -------
+    dict
+    """
+    return {"sample": sample, "controller": controller["name"], "reference": reference, "status": status,
+            "figure": math.nan, "message": message}
 
 
 def run_one(task: dict, sample: int, parameters: dict, controller: dict, reference: str) -> dict:
     """One closed loop of one sample: its criteria per window, its oscillation figure and its status.
 
+    A foreign controller's loop runs in this process's sandbox (:mod:`hydrostudies.isolation`), its FMU file
+    written from the task's bytes where this machine does not have it: a crash or hang of its binary is the
+    run's failure (``fmu_crashed``, ``fmu_hung``), and this worker goes on.  The sandbox returns the recorded
+    signals; the criteria and the detector are computed here, as for every controller.
+
     Returns
     -------
     dict
         A row of samples.csv.
+    """
+    contender = controller.get("contender")
+    if contender is not None:
+        from . import isolation
+        path, inner = _sandboxed(controller)
+        # the loop's own data only: not the batch's other samples, nor the FMU's bytes again
+        loop = {k: v for k, v in task.items() if k not in ("samples", "controllers")}
+        try:
+            outcome = isolation.call(simulate, loop, sample, parameters, inner, reference, who=path.name,
+                                     timeout=task.get("run_timeout"))
+        except isolation.RunFailed as err:
+            return failed_row(sample, controller, reference, err.status, str(err))
+    else:
+        outcome = simulate(task, sample, parameters, controller, reference)
+    if "row" in outcome:
+        return outcome["row"]
+    return judged(task, sample, outcome["parameters"], controller, reference, outcome["recording"],
+                  outcome["monitor"])
+
+
+#: The foreign controllers this process has run: sha256 -> (its file here, the controller entry without its bytes).
+_SANDBOXED: dict = {}
+
+
+def _sandboxed(controller: dict) -> tuple[Path, dict]:
+    """A foreign controller's FMU file on this machine (written from the task's bytes the first time) and its entry
+    as the sandbox takes it, once per process."""
+    from .contenders import Contender
+    digest = controller["contender"]["sha256"]
+    known = _SANDBOXED.get(digest)
+    if known is None or known[1]["name"] != controller["name"] or not known[0].is_file():
+        c = Contender.from_plain(controller["contender"])
+        known = _SANDBOXED[digest] = (Path(c.path), dict(controller, contender=c.plain()))
+    return known[0], dict(known[1], parameters=controller.get("parameters", {}))
+
+
+def simulate(task: dict, sample: int, parameters: dict, controller: dict, reference: str) -> dict:
+    """The loop of one sample, recording :data:`RECORDED`.
+
+    Returns
+    -------
+    dict
+        ``row`` (a failed run's row), or ``recording``, ``parameters`` (the loop's, the controller's included)
+        and ``monitor`` (what the tracking monitor saw: None, or (worst error, when)).
     """
     from cosim.master import CoSimulation
     from cosim.participant import CoSimulationError, Interrupted
@@ -407,33 +500,50 @@ def run_one(task: dict, sample: int, parameters: dict, controller: dict, referen
     parameters = dict(parameters)
     if controller.get("parameters"):
         parameters[controller["fmu"]] = dict(controller["parameters"], **parameters.get(controller["fmu"], {}))
+    contender = controller.get("contender") or {}
     scenario = Scenario(controller["name"], reference, task["t_end"], task["step_size"], task["scheme"],
                         Path(task["fmu_dir"]), {k: dict(v) for k, v in parameters.items() if v}, task["engine"],
-                        controller["fmu"], task.get("libraries"))
-    row = {"sample": sample, "controller": controller["name"], "reference": reference, "status": "ok",
-           "figure": math.nan, "message": ""}
+                        controller["fmu"], task.get("libraries"), controller_file=contender.get("path"),
+                        ports=contender.get("ports") or None,
+                        sample_period=contender.get("sample_period", "T_s") if contender else "T_s")
     used = []
     # a search (the tuning) ends a run once it has lost tracking: a failed run counts only as failed there
     monitor = failures.TrackingMonitor(criteria_.apa) if task.get("stop_when_lost") else None
     sinks = [monitor] if monitor else []
     try:
-        if task["engine"] == "fmu":
+        if task["engine"] == "fmu" or scenario.foreign:
             used = _participants(scenario)
             recording = CoSimulation([s for _, s in used], scenario.step_size, scenario.scheme).run(
                 scenario.t_end, record=RECORDED, start=False, free=False, sinks=sinks)
+            _release(used, failed=False)
         else:
             recording = scenario.run(record=RECORDED, sinks=sinks)
     except Interrupted:
+        _release(used, failed=True)
         raise KeyboardInterrupt from None  # Ctrl-C stops the study; it is not the plant's failure
     except (CoSimulationError, ValueError, OSError) as err:
-        for key, participant in used:  # a participant that failed is not reused: the next run starts a fresh one
-            _PARTICIPANTS.pop(key, None)
-            participant.free_instance()
-        row.update(status=failures.crash_kind(str(err), controller["fmu"]), message=str(err))
-        return row
+        _release(used, failed=True)  # a participant that failed is not reused: the next run starts a fresh one
+        return {"row": failed_row(sample, controller, reference, failures.crash_kind(str(err), controller["fmu"]),
+                                  str(err))}
+    return {"recording": recording, "parameters": parameters,
+            "monitor": None if monitor is None else (monitor.worst, monitor.at)}
+
+
+def judged(task: dict, sample: int, parameters: dict, controller: dict, reference: str, recording,
+           monitor) -> dict:
+    """The row of a run that reached its end (or that the tracking monitor ended): criteria and status.
+
+    Returns
+    -------
+    dict
+    """
+    criteria_ = failures.Criteria(**task["failure"])
+    row = {"sample": sample, "controller": controller["name"], "reference": reference, "status": "ok",
+           "figure": math.nan, "message": ""}
     if recording.metadata.get("stopped"):
-        row.update(status="tracking_lost", figure=monitor.worst,
-                   message=f"tracking lost at t = {monitor.at:g} s (ended there): |y_r - y| = {monitor.worst:g} m")
+        worst, at = monitor
+        row.update(status="tracking_lost", figure=worst,
+                   message=f"tracking lost at t = {at:g} s (ended there): |y_r - y| = {worst:g} m")
         return row
     t = recording.time
     run = criteria.Run(t, recording["y_r"] - recording["y"], recording["x_v"], spool_limit(recording))
@@ -483,20 +593,48 @@ class Study:
     references: tuple = tuple(REFERENCES)
     design: str = "lhs"
     parameters: dict = field(default_factory=dict)  # the controllers' FMU -> name -> value (``--params``)
+    run_timeout: float | None = None  # s: a foreign controller's run beyond it is hung (hydrostudies.isolation)
 
     def __post_init__(self):
+        from .contenders import Contender, registered
         if self.engine not in ENGINES:
             raise StudyError(f"--engine {self.engine!r} is not one of {', '.join(ENGINES)}")
         if self.design not in DESIGNS:
             raise StudyError(f"--design {self.design!r} is not one of {', '.join(DESIGNS)}")
         if not self.controllers:
             self.controllers = tuple(CONTROLLERS)
-        for name in self.controllers:
-            if name not in CONTROLLERS:
-                raise StudyError(f"controller {name!r} is not one of {', '.join(sorted(CONTROLLERS))}")
+        contenders = []
+        for entry in self.controllers:
+            if isinstance(entry, Contender):
+                contenders.append(entry)
+            elif entry in CONTROLLERS:
+                contenders.append(registered(entry))
+            else:
+                raise StudyError(f"controller {entry!r} is not one of {', '.join(sorted(CONTROLLERS))}")
+        #: every controller of the study, registered or foreign (hydrostudies.contenders); ``controllers`` their keys
+        self.contenders = tuple(contenders)
+        self.controllers = tuple(c.key for c in contenders)
         if self.samples < 1:
             raise StudyError(f"--samples {self.samples}: a study needs at least 1 sample "
                              "(sample 0 is the nominal plant)")
+
+    def contender(self, key: str):
+        """The controller of a row's key.
+
+        Returns
+        -------
+        hydrostudies.contenders.Contender
+        """
+        return next(c for c in self.contenders if c.key == key)
+
+    def label(self, key: str) -> str:
+        """A controller's name in tables and figures.
+
+        Returns
+        -------
+        str
+        """
+        return self.contender(key).label
 
     @property
     def plants(self) -> int:
@@ -517,13 +655,23 @@ class Study:
         """
         out = {"spec": self.spec.as_dict(), "design": self.design, "samples": self.samples, "seed": self.seed,
                "engine": self.engine, "t_end": self.t_end, "step_size": self.step_size, "scheme": self.scheme,
-               "controllers": {c: CONTROLLERS[c].fmu for c in self.controllers}, "references": list(self.references)}
+               "controllers": {c.key: (f"{c.fmu} ({Path(c.path).name}, sha256 {c.sha256[:16]})" if c.foreign
+                                       else c.fmu) for c in self.contenders}, "references": list(self.references)}
         if self.parameters:
             out["parameters"] = self.parameters
         if self.engine == "fmu":
             out["fmus"] = {name: _guid(Path(self.fmu_dir) / f"{name}.fmu")
-                           for name in ("Reference", "Plant", *(CONTROLLERS[c].fmu for c in self.controllers))}
+                           for name in ("Reference", "Plant", *(c.fmu for c in self.contenders if not c.foreign))}
         return out
+
+    def provenance(self) -> dict:
+        """What ran as each controller (:meth:`hydrostudies.contenders.Contender.provenance`).
+
+        Returns
+        -------
+        dict
+        """
+        return {c.key: c.provenance(self.engine, self.fmu_dir) for c in self.contenders}
 
     def libraries(self) -> dict | None:
         """Engine "core": the core library of every model of the study, model -> path (plain data for a worker).
@@ -536,7 +684,7 @@ class Study:
             return None
         import fmus
         from hydroservo.core import library_for
-        names = ("Reference", "Plant", *(CONTROLLERS[c].fmu for c in self.controllers))
+        names = ("Reference", "Plant", *(c.fmu for c in self.contenders if not c.foreign))
         return {name: str(library_for(fmus.spec(name)).path) for name in names}
 
     def columns(self) -> list[str]:
@@ -559,9 +707,9 @@ class Study:
         todo = [k for k in range(self.plants) if k not in set(skip)]
         base = {"engine": self.engine, "fmu_dir": str(Path(self.fmu_dir).resolve()), "t_end": self.t_end,
                 "step_size": self.step_size, "scheme": self.scheme, "references": list(self.references),
-                "controllers": [{"name": c, "fmu": CONTROLLERS[c].fmu,
-                                 "parameters": self.parameters.get(CONTROLLERS[c].fmu, {})} for c in self.controllers],
-                "libraries": self.libraries(), "failure": self.spec.failure.as_dict()}
+                "controllers": [controller_entry(c, self.parameters.get(c.fmu, {})) for c in self.contenders],
+                "libraries": self.libraries(), "failure": self.spec.failure.as_dict(),
+                "run_timeout": self.run_timeout}
         return [dict(base, samples=[(k, {ref: sample_parameters(self.spec, factors[k], k, ref, self.t_end)
                                           for ref in self.references}) for k in todo[i:i + batch]])
                 for i in range(0, len(todo), batch)]
@@ -577,18 +725,36 @@ class Study:
         sample = int(row["sample"])
         factors = [float(row[f"factor_{n}"]) for n in self.spec.names]
         parameters = sample_parameters(self.spec, factors, sample, row["reference"], self.t_end)
-        argv = ["cosim", "run", "--controller", row["controller"], "--reference", row["reference"]]
+        contender = self.contender(row["controller"])
+        argv = ["cosim", "run", "--controller", contender.path if contender.foreign else row["controller"],
+                "--reference", row["reference"]]
+        if contender.map_file:
+            argv += ["--map", contender.map_file]
         if self.t_end != T_END:
             argv += ["--t-end", repr(self.t_end)]
         if self.engine == "core":
             argv += ["--engine", "core"]
         elif Path(self.fmu_dir) != DEFAULT_FMU_DIR:
             argv += ["--fmu-dir", str(self.fmu_dir)]
-        parameters[CONTROLLERS[row["controller"]].fmu] = self.parameters.get(CONTROLLERS[row["controller"]].fmu, {})
-        for fmu in ("Plant", "Reference", CONTROLLERS[row["controller"]].fmu):
+        parameters[contender.fmu] = self.parameters.get(contender.fmu, {})
+        for fmu in ("Plant", "Reference", contender.fmu):
             for name, value in parameters[fmu].items():
                 argv += ["--set", f"{fmu}.{name}={value!r}" if isinstance(value, float) else f"{fmu}.{name}={value}"]
         return " ".join(shlex.quote(a) for a in argv)
+
+
+def controller_entry(contender, parameters: dict | None = None) -> dict:
+    """A controller as a task carries it: its key, its instance name, its parameters, and a foreign one's
+    contender with its FMU's bytes (the workers need not share this disk).
+
+    Returns
+    -------
+    dict
+    """
+    out = {"name": contender.key, "fmu": contender.fmu, "parameters": dict(parameters or {})}
+    if contender.foreign:
+        out["contender"] = contender.plain(ship=True)
+    return out
 
 
 def _guid(path: Path) -> str:
@@ -772,7 +938,7 @@ def _short(value) -> str:
 def study(spec: Spec, out: Path, samples: int, seed: int = 0, engine: str = "core", fmu_dir: Path = DEFAULT_FMU_DIR,
           scheduler: str | None = None, workers: int | None = None, resume: bool = False, t_end: float = T_END,
           batch: int = BATCH, progress=None, controllers=(), design: str = "lhs", references=None,
-          parameters: dict | None = None, figures: bool = True) -> dict:
+          parameters: dict | None = None, figures: bool = True, run_timeout: float | None = None) -> dict:
     """Run the study, write samples.csv, summary.json and report.md into ``out`` (with its figures in
     ``out/figures`` unless ``figures`` is false: some 2 s of matplotlib, which the tests of rows and
     tables skip).
@@ -791,7 +957,8 @@ def study(spec: Spec, out: Path, samples: int, seed: int = 0, engine: str = "cor
     """
     from .robustness_report import report, summarise
     s = Study(spec, samples, seed, engine, Path(fmu_dir), t_end, controllers=tuple(controllers), design=design,
-              references=tuple(references or REFERENCES), parameters=dict(parameters or {}))
+              references=tuple(references or REFERENCES), parameters=dict(parameters or {}),
+              run_timeout=run_timeout)
     table, done, commit = prepare(s, out, resume)
     tasks = s.tasks(table.factors, skip=done, batch=batch)
     wall = time.perf_counter()

@@ -67,6 +67,13 @@ class Scenario:
         Engine "core": the core library of each participant, model -> path
         (:func:`hydroservo.core.library_for`); found from the models' declarations if not given,
         so that a scenario handed to another process carries them as plain data.
+    controller_file : str, optional
+        A foreign controller's FMU (:mod:`hydrostudies.contenders`): it runs as that FMU whatever the
+        engine, beside the Reference and the Plant of the engine.
+    ports : list, optional
+        A foreign controller's renamed ports, (FMU's name, loop's name, scale, loop's unit) each.
+    sample_period : str, optional
+        The controller's parameter set to the step size (``T_s``; None: it has none).
     """
 
     controller: str
@@ -79,6 +86,21 @@ class Scenario:
     engine: str = "fmu"
     controller_fmu: str | None = None
     libraries: dict | None = None
+    controller_file: str | None = None
+    ports: list | None = None
+    sample_period: str | None = "T_s"
+
+    @classmethod
+    def of(cls, contender, reference: str, **kwargs) -> "Scenario":
+        """The loop of a contender (:class:`hydrostudies.contenders.Contender`) on ``reference``.
+
+        Returns
+        -------
+        Scenario
+        """
+        return cls(contender.key, reference, controller_fmu=contender.fmu, controller_file=contender.path,
+                   ports=[list(p) for p in contender.ports] or None, sample_period=contender.sample_period,
+                   **kwargs)
 
     def __post_init__(self):
         if self.controller_fmu is None:
@@ -92,7 +114,8 @@ class Scenario:
         if self.engine == "core" and self.libraries is None:
             import fmus
             from hydroservo.core import library_for
-            self.libraries = {name: str(library_for(fmus.spec(name)).path) for name in self.names}
+            self.libraries = {name: str(library_for(fmus.spec(name)).path) for name in self.names
+                              if not (self.controller_file and name == self.controller_fmu)}
 
     @property
     def label(self) -> str:
@@ -122,7 +145,8 @@ class Scenario:
         dict
         """
         names = self.names
-        sets = {"Reference": dict(REFERENCES[self.reference]), names[1]: {"T_s": self.step_size}, "Plant": {}}
+        sets = {"Reference": dict(REFERENCES[self.reference]),
+                names[1]: {self.sample_period: self.step_size} if self.sample_period else {}, "Plant": {}}
         for fmu, values in self.parameters.items():
             if fmu not in sets:
                 raise ValueError(f"no FMU named {fmu!r} in the loop ({', '.join(names)})")
@@ -150,15 +174,45 @@ class Scenario:
             :class:`cosim.participant.FmuParticipant` (engine "fmu") or :class:`hydroservo.core.Instance`
             (engine "core").
         """
+        return [self.participant(name) for name in self.names]
+
+    def participant(self, name: str):
+        """One participant of the loop, not yet started.
+
+        Returns
+        -------
+        object
+        """
         sets = self.parameter_sets()
+        if self.controller_file and name == self.controller_fmu:
+            return FmuParticipant(name, Path(self.controller_file), sets[name], ports=self.renames())
         if self.engine == "core":
             from hydroservo.core import Instance, load
-            return [Instance(name, parameters=sets[name], lib=load(self.libraries[name])) for name in self.names]
-        participants = [FmuParticipant(name, self.fmu_path(name), sets[name]) for name in self.names]
-        for s in participants:
-            if s.md.modelName != s.name:
-                raise ValueError(f"{s.path} holds the model {s.md.modelName}, not {s.name}")
-        return participants
+            return Instance(name, parameters=sets[name], lib=load(self.libraries[name]))
+        s = FmuParticipant(name, self.fmu_path(name), sets[name])
+        if s.md.modelName != s.name:
+            raise ValueError(f"{s.path} holds the model {s.md.modelName}, not {s.name}")
+        return s
+
+    def renames(self) -> dict:
+        """A foreign controller's renamed ports, as :class:`cosim.participant.FmuParticipant` takes them.
+
+        Returns
+        -------
+        dict
+        """
+        from cosim.participant import Rename
+        return {p[0]: Rename(p[1], p[2], p[3]) for p in self.ports or ()}
+
+    @property
+    def foreign(self) -> bool:
+        """Whether the controller is a foreign FMU (its runs belong in a sandbox).
+
+        Returns
+        -------
+        bool
+        """
+        return bool(self.controller_file)
 
     def write_ssp(self, path: Path) -> Path:
         """This loop as an SSP 1.0 package (the FMUs, connections by name, parameters, step size).
@@ -169,7 +223,9 @@ class Scenario:
         """
         from cosim.ssp import write_ssp
         sets = self.parameter_sets()
-        return write_ssp(path, f"HydraulicServo_{self.controller}", {n: self.fmu_path(n) for n in self.names},
+        files = {n: (Path(self.controller_file) if self.controller_file and n == self.controller_fmu
+                     else self.fmu_path(n)) for n in self.names}
+        return write_ssp(path, f"HydraulicServo_{self.controller}", files,
                          sets, self.step_size, self.t_end)
 
     def describe(self) -> dict:
@@ -179,9 +235,12 @@ class Scenario:
         -------
         dict
         """
-        return {"controller": self.controller, "reference": self.reference, "t_end": self.t_end,
-                "step_size": self.step_size, "scheme": self.scheme, "parameters": self.parameters,
-                "engine": self.engine}
+        out = {"controller": self.controller, "reference": self.reference, "t_end": self.t_end,
+               "step_size": self.step_size, "scheme": self.scheme, "parameters": self.parameters,
+               "engine": self.engine}
+        if self.controller_file:
+            out["controller_file"] = self.controller_file
+        return out
 
     def plain(self) -> dict:
         """The scenario as plain data, ``Scenario(**plain)`` in any process.

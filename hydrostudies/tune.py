@@ -56,19 +56,31 @@ class TuneError(ValueError):
 
 @dataclass(frozen=True)
 class Space:
-    """A controller's tunable parameters, mapped to and from the unit cube."""
+    """A controller's tunable parameters, mapped to and from the unit cube.
 
-    controller: str
+    Parameters
+    ----------
+    tunables : tuple of Tunable
+        What is searched: the registry's entries, a foreign FMU's declared ranges or ``--space``
+        (:attr:`hydrostudies.contenders.Contender.tunables`).
+    start : dict
+        The controller's parameters as published (its start values).
+    """
 
-    @property
-    def tunables(self):
-        """The registry's entries.
+    tunables: tuple
+    start: dict
+
+    @classmethod
+    def of(cls, controller) -> "Space":
+        """The space of a registered controller's name or a contender.
 
         Returns
         -------
-        tuple of Tunable
+        Space
         """
-        return CONTROLLERS[self.controller].tunable
+        from .contenders import Contender, registered
+        c = controller if isinstance(controller, Contender) else registered(controller)
+        return cls(tuple(c.tunables), dict(c.defaults))
 
     def values(self, u) -> dict:
         """The parameter values at a point of the unit cube.
@@ -104,8 +116,7 @@ class Space:
         -------
         dict
         """
-        spec = CONTROLLERS[self.controller].spec
-        return {t.name: float(spec.variable(t.name).start) for t in self.tunables}
+        return {t.name: float(self.start[t.name]) for t in self.tunables}
 
     def as_dict(self) -> list:
         """The space as plain data.
@@ -158,7 +169,7 @@ def evaluate(task: dict) -> dict:
         ``objective`` (inf if infeasible), ``penalised`` (what the optimiser sees), ``feasible``, ``runs``
         (sample, label, status, value of the criterion).
     """
-    controller = {"name": task["controller"], "fmu": task["fmu"]}
+    controller = dict(task["entry"])
     runs = []
     for loop in task["loops"]:
         parameters = dict(loop["parameters"], **{task["fmu"]: task["values"]})
@@ -194,20 +205,30 @@ def score(runs: list[dict], robust: bool) -> dict:
 
 @dataclass
 class Tuning:
-    """One controller's tuning, as asked."""
+    """One controller's tuning, as asked.
 
-    controller: str
+    ``controller`` is a registered name or a contender (:mod:`hydrostudies.contenders`): a foreign FMU is tuned
+    the same way, its runs in a sandbox.
+    """
+
+    controller: object
     objective: str = "MPA"
     budget: int = 200
     plants: int = 0
     seed: int = 0
     t_end: float = T_END
+    run_timeout: float | None = None
 
     def __post_init__(self):
-        if self.controller not in CONTROLLERS:
-            raise TuneError(f"--controller {self.controller!r} is not one of {', '.join(sorted(CONTROLLERS))}")
-        if not CONTROLLERS[self.controller].tunable:
-            raise TuneError(f"--controller {self.controller}: its registry entry declares nothing tunable")
+        from .contenders import Contender, registered
+        if not isinstance(self.controller, Contender):
+            if self.controller not in CONTROLLERS:
+                raise TuneError(f"--controller {self.controller!r} is not one of {', '.join(sorted(CONTROLLERS))}")
+            self.controller = registered(self.controller)
+        if not self.controller.tunables:
+            raise TuneError(f"--controller {self.controller.key}: nothing to tune ("
+                            + ("its registry entry declares nothing tunable" if not self.controller.foreign else
+                               "no Real parameter with a finite min and max; give --space FILE") + ")")
         names = [c.name for c in criteria.of_kind("run")]
         if self.objective not in names:
             raise TuneError(f"--objective {self.objective!r} is not one of {', '.join(names)}")
@@ -235,12 +256,15 @@ class Tuning:
         """
         from hydroservo.core import library_for
         import fmus
-        fmu = CONTROLLERS[self.controller].fmu
+        from .robustness import controller_entry
+        c = self.controller
+        names = ("Reference", "Plant") if c.foreign else ("Reference", "Plant", c.fmu)
         run = {"engine": "core", "fmu_dir": "", "t_end": self.t_end, "step_size": STEP_SIZE,
                "scheme": "gauss-seidel", "failure": failures.Criteria().as_dict(), "stop_when_lost": True,
-               "libraries": {name: str(library_for(fmus.spec(name)).path) for name in ("Reference", "Plant", fmu)}}
-        return {"controller": self.controller, "fmu": fmu, "values": values, "loops": loops, "run": run,
-                "objective": self.objective, "robust": self.plants > 0}
+               "libraries": {name: str(library_for(fmus.spec(name)).path) for name in names},
+               "run_timeout": self.run_timeout}
+        return {"controller": c.key, "fmu": c.fmu, "entry": controller_entry(c), "values": values, "loops": loops,
+                "run": run, "objective": self.objective, "robust": self.plants > 0}
 
 
 def tune(tuning: Tuning, out: Path, scheduler: str | None = None, workers: int | None = None,
@@ -257,7 +281,7 @@ def tune(tuning: Tuning, out: Path, scheduler: str | None = None, workers: int |
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise TuneError(f"--out {out} is a file, not a folder")
-    space = Space(tuning.controller)
+    space = Space(tuning.controller.tunables, tuning.controller.defaults)
     search, held_out = evaluation_plants(tuning.plants, tuning.seed)
     benchmark = {ref: (ref, {}) for ref in REFERENCES}
     loops = _loops(search, benchmark, tuning.t_end)
@@ -306,7 +330,8 @@ def tune(tuning: Tuning, out: Path, scheduler: str | None = None, workers: int |
             checks[name] = {"default": _summary(results[0]), "tuned": _summary(results[1])}
     finally:
         cluster.__exit__(None, None, None)
-    result = {"controller": tuning.controller, "fmu": CONTROLLERS[tuning.controller].fmu,
+    result = {"controller": tuning.controller.key, "fmu": tuning.controller.fmu, "label": tuning.controller.label,
+              "provenance": tuning.controller.provenance("core"),
               "objective": tuning.objective, "statistic": (f"mean over the references of the {100 * QUANTILE:g}th "
                                                            "percentile over the plants, failures counted worst"
                                                            if tuning.plants else "mean over the references, "
@@ -341,7 +366,7 @@ def write(result: dict, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     name = result["controller"]
     write_values(out / f"{name}.toml", result["fmu"], result["tuned"],
-                 f"cosim tune --controller {name} --objective {result['objective']} --budget {result['budget']} "
+                 f"cosim tune --controller {result['provenance'].get('file', name)} --objective {result['objective']} --budget {result['budget']} "
                  f"--plants {result['plants']} --seed {result['seed']}: {result['objective']} "
                  f"{_text(result['objective_default'])} -> {_text(result['objective_tuned'])}")
     (out / f"{name}.json").write_text(json.dumps(_clean(result), indent=2, allow_nan=False))
@@ -390,7 +415,7 @@ def convergence(result: dict, path: Path) -> Path:
         if math.isfinite(result["objective_default"]) else None
     ax.set_xlabel("evaluation")
     ax.set_ylabel(f"{result['objective']}" + (" [mm]" if scale == 1e3 else ""))
-    ax.set_title(f"{CONTROLLERS[result['controller']].label if result['controller'] in CONTROLLERS else result['controller']}: "
+    ax.set_title(f"{result.get('label', result['controller'])}: "
                  f"{result['budget']} evaluations, {result['plants'] or 'nominal'} plant(s)")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)

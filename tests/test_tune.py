@@ -21,7 +21,7 @@ SHORT = 2.0  # s per run
 
 def test_every_controller_declares_its_space_and_the_unit_cube_maps_both_ways():
     for name, c in CONTROLLERS.items():
-        space = Space(name)
+        space = Space.of(name)
         assert c.tunable, name
         defaults = space.defaults()
         u = space.unit(defaults)
@@ -63,7 +63,7 @@ def test_the_same_seed_and_budget_give_the_same_bytes_on_any_number_of_workers(t
     tune(tuning, tmp_path / "dask", workers=2)
     for name in ("pi.toml", "pi.json", "pi_convergence.png"):
         assert (tmp_path / "serial" / name).read_bytes() == (tmp_path / "dask" / name).read_bytes(), name
-    assert serial["history"][0]["values"] == Space("pi").defaults()  # the defaults first
+    assert serial["history"][0]["values"] == Space.of("pi").defaults()  # the defaults first
     assert len(serial["history"]) == 2 * POPULATION == serial["evaluations"]
     assert serial["objective_tuned"] <= serial["objective_default"] or not math.isfinite(serial["objective_default"])
     assert set(serial["checks"]) == {"held_out_plants", "held_out_references"}
