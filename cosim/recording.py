@@ -178,6 +178,7 @@ class CsvSink:
         names = column_names(self.signals)
         header = ",".join(["time [s]"] + [f"{n} [{s.unit}]" for n, s in zip(names, self.signals)]) + "\n"
         self._file.write(header.encode())
+        self._file.flush()  # a run whose process dies at once (a foreign FMU's crash) still leaves a valid CSV
         self._queue = queue.Queue(maxsize=self.QUEUE)
         self._writer = threading.Thread(target=self._write_blocks, name=f"CsvSink {self.path.name}", daemon=True)
         self._writer.start()

@@ -153,6 +153,10 @@ def parser() -> Parser:
                       help=CONTROLLER_HELP + "; repeatable (default: every registered controller)")
     comp.add_argument("--map", action=BenchMap, metavar="FILE", help=MAP_HELP + ", of the --controller it follows")
     comp.add_argument("--run-timeout", type=_positive_float, default=None, metavar="S", help=TIMEOUT_HELP)
+    comp.add_argument("--plants", type=_natural, default=64, metavar="N",
+                      help="plants of the paired study whose verdict opens the report (default 64, the default spec, "
+                           "seeded; 0: the nominal plant alone)")
+    comp.add_argument("--seed", type=_seed, default=0, help="seed of the paired study's plants (default 0)")
     comp.add_argument("--out", type=Path, default=Path("out") / "compare", help="output folder (default out/compare)")
     comp.add_argument("--jobs", type=_positive_int, default=None, help="parallel processes (default: one per CPU)")
     comp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
@@ -398,8 +402,12 @@ def record_run(plain: dict, csv_path: str, show_progress: bool) -> dict:
     except Interrupted as err:
         return {"error": str(err), "rows": sink.rows, "signal": int(err.signal)}
     except CoSimulationError as err:
-        return {"error": str(err), "rows": sink.rows}
+        from .failures import crash_kind
+        return {"error": str(err), "rows": sink.rows, "status": crash_kind(str(err), scenario.controller_fmu)}
+    from .robustness import reference_period
     result = summary.result()
+    result["status"], result["status_figure"] = summary.status(reference_period(scenario.parameters,
+                                                                                scenario.reference))
     rec_io.add_summary(path, result)
     return {"result": result}
 
@@ -453,7 +461,8 @@ def run(args) -> int:
                                      who=Path(contender.path).name, timeout=args.run_timeout)
         except isolation.RunFailed as err:
             kept = _kept_after_crash(csv_path, simulation, scenario, str(err))
-            print(f"error: {err}; kept {kept} rows in {csv_path} (its sidecar says it is incomplete)", file=sys.stderr)
+            print(f"error: {err}; kept {kept} rows in {csv_path} (its sidecar says it is incomplete; status: "
+                  f"{err.status})", file=sys.stderr)
             return 1
     else:
         outcome = record_run(scenario.plain(), str(csv_path), n_steps > 2000)
@@ -463,7 +472,7 @@ def run(args) -> int:
         return 128 + outcome["signal"]
     if "error" in outcome:
         kept = f"; kept {outcome['rows']} rows in {csv_path}" if outcome["rows"] else ""
-        print(f"error: {outcome['error']}{kept}", file=sys.stderr)
+        print(f"error: {outcome['error']}{kept} (status: {outcome['status']})", file=sys.stderr)
         return 1
     result = outcome["result"]
     if args.plot:
@@ -474,6 +483,7 @@ def run(args) -> int:
           f"max |x_v| {1e3 * result['max_spool_opening']:.3f} mm"
           f"{' (saturated)' if result['spool_saturated'] else ''}, wall {result['wall_time']:.2f} s, "
           f"real-time factor {result['real_time_factor']:.1f} -> {csv_path}")
+    print(f"status: {result['status']}" + (f" {result['status_figure']}" if result["status_figure"] else ""))
     return 0
 
 
@@ -575,7 +585,8 @@ def compare(args) -> int:
     tuned = tuned_values(args.tuned, contenders, args.engine, args.fmu_dir) if args.tuned is not None else None
     table, results = run_comparison(args.out, args.jobs, args.fmu_dir, progress=progress_bar(unit="runs"),
                                     engine=args.engine, controllers=contenders,
-                                    parameters=parameters, tuned=tuned, run_timeout=args.run_timeout)
+                                    parameters=parameters, tuned=tuned, run_timeout=args.run_timeout,
+                                    plants=args.plants, seed=args.seed)
     failed = [r for r in results if r["error"]]
     published, tuned_table = split_tuned(table)
     verdicts = claims(published)

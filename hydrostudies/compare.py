@@ -39,6 +39,8 @@ ALIKE = 1.5
 BASELINE = "pi"
 #: The suffix of a tuned controller's runs (``cosim compare --tuned``).
 TUNED = ".tuned"
+#: Plants of the comparison's paired study (``cosim compare --plants``): the verdict's default.
+PLANTS = 64
 
 
 @dataclass(frozen=True)
@@ -287,6 +289,35 @@ def claims(t: dict) -> list[dict]:
     return out
 
 
+def ci_sentence(t: dict, labels: dict | None = None) -> str:
+    """Why the paper's composite index ranks as it does, said with the table's numbers: CI is a mean of ratios
+    to the PI, (1 + RI) among them, so a controller whose tiny MPA grows much at half supply (a large RI, a
+    relative change) is pushed down however far ahead it is on APA, MPA and WPA.
+
+    Returns
+    -------
+    str
+    """
+    cases = [(ref, "entire") for ref in REFERENCES]
+    ranked = {ref: sorted((c for c in t if not c.endswith(TUNED) and math.isfinite(t[c][ref]["entire"]["CI"])),
+                          key=lambda c: t[c][ref]["entire"]["CI"]) for ref, _ in cases}
+    if not all(ranked.values()):
+        return "CI needs the PI in the comparison (it is relative to the PI)."
+    first = ranked["sine"][0]
+    by_mpa = sorted((c for c in t if not c.endswith(TUNED) and math.isfinite(t[c]["sine"]["entire"]["MPA"])),
+                    key=lambda c: t[c]["sine"]["entire"]["MPA"])[0]
+    if first == by_mpa:
+        return (f"CI ranks {_label(first, labels)} first, as MPA does.")
+    a, b = t[first]["sine"]["entire"], t[by_mpa]["sine"]["entire"]
+    return (f"CI, the paper's composite index, is a mean of four ratios to the PI, (1 + RI) among them; it ranks "
+            f"{_label(first, labels)} first ({a['CI']:.3g} on the sine against {_label(by_mpa, labels)}'s "
+            f"{b['CI']:.3g}) because RI is a relative change: {_label(by_mpa, labels)}'s MPA of "
+            f"{1e3 * b['MPA']:.3g} mm grows by a factor {1 + b['RI']:.3g} at half supply (RI {b['RI']:.3g}, "
+            f"{_label(first, labels)}'s {a['RI']:.3g}), which outweighs its APA, MPA and WPA ratios to the PI of "
+            f"{b['APA'] / t[BASELINE]['sine']['entire']['APA']:.2g}, {b['MPA'] / t[BASELINE]['sine']['entire']['MPA']:.2g} "
+            f"and {b['WPA'] / t[BASELINE]['sine']['entire']['WPA']:.2g}.  The verdict above does not use CI.")
+
+
 def _label(c: str, labels: dict | None = None) -> str:
     """A controller's name in tables: ``labels``' (the comparison's contenders), else the registry's."""
     labels = labels or {}
@@ -392,13 +423,15 @@ def sensor_markdown(t: dict, sensed: dict, labels: dict | None = None) -> str:
 
 
 def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | None = None,
-           contenders=None, provenance: dict | None = None) -> Path:
+           contenders=None, provenance: dict | None = None, verdict_lines=None) -> Path:
     """report.md: the criteria, the figures, the paper's claims.
 
     Parameters
     ----------
     contenders : list of hydrostudies.contenders.Contender, optional
         The controllers compared (every registered one by default): their labels, descriptions and provenance.
+    verdict_lines : list of str, optional
+        The paired study's verdict (:func:`hydrostudies.verdict.lines`): the report's first screen.
 
     Returns
     -------
@@ -411,8 +444,11 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
     failed = [r for r in results if r["error"]]
     described = "; ".join(f"{c.label}: {c.description}" for c in contenders if c.key in t)
     published = {c: v for c, v in t.items() if not c.endswith(TUNED)}
-    lines = ["# Controller comparison", "",
-             f"Controllers ({described}) on the realistic plant (LuGre friction, two compressible chambers with "
+    lines = ["# Controller comparison", ""]
+    if verdict_lines:
+        lines += verdict_lines + ["The paired study's rows, report and figures: study/.  Below, the comparison "
+                                  "of the paper on the nominal plant.", "", "## On the nominal plant", ""]
+    lines += [f"Controllers ({described}) on the realistic plant (LuGre friction, two compressible chambers with "
              "leakage, second-order valve with the 5 mm spool limit), 20 s per run at a 1 ms sample period.  "
              "References: a sine of 50 mm at 0.5 Hz and a point-to-point move between 0 and +-50 mm.  Windows: "
              "the entire run (t_s = 0) and the steady state (t_s = 10 s).", "",
@@ -424,10 +460,11 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
                 if any(c.foreign for c in contenders) else ""), ""]
     lines += provenance_lines(contenders, provenance or {c.key: c.provenance() for c in contenders})
     lines += ["", "## Criteria", "", "| criterion | definition | unit |", "|---|---|---|"]
-    lines += [f"| {c.name}, {c.title} | {c.definition} | {c.unit} |" for c in criteria.CRITERIA.values()]
+    lines += [f"| {c.name}, {c.title}{' (the paper’s criterion, Bonchis et al.)' if c.name == 'CI' else ''} | "
+              f"{c.definition} | {c.unit} |" for c in criteria.CRITERIA.values()]
     lines += ["", "RI halves the plant's supply pressure without telling the controllers.  CI is relative to the "
-              f"{_label(BASELINE, labels)}; below 1 is better.  docs/criteria.md has the details.", "",
-              markdown_table(t, labels)]
+              f"{_label(BASELINE, labels)}; below 1 is better.  docs/criteria.md has the details.  "
+              + ci_sentence(t, labels), "", markdown_table(t, labels)]
     if sensed:
         from fmus.plant import PLANT
         q, n, tau = (PLANT.variable(k).start for k in ("y_resolution", "p_noise", "tau_sensor"))
@@ -584,7 +621,8 @@ def tuned_section(t: dict, results: list[dict], labels: dict | None = None) -> l
 
 def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, progress=None,
             controllers=None, engine: str = "fmu", parameters: dict | None = None,
-            tuned: dict | None = None, run_timeout: float | None = None) -> tuple[dict, list]:
+            tuned: dict | None = None, run_timeout: float | None = None, plants: int = 0,
+            seed: int = 0) -> tuple[dict, list]:
     """Run every job (in ``jobs_count`` processes), write everything; return (table, results).
 
     Parameters
@@ -593,6 +631,9 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
         FMU -> name -> value for every run (``--params``).
     tuned : dict, optional
         controller -> its tuned values (``--tuned DIR``): each also runs tuned, and on the held-out references.
+    plants : int
+        The paired study's plants (``--plants``; 0: the nominal plant alone): the default spec's plants, every
+        controller on each, on the core engine, in ``out/study``; its verdict is the report's first screen.
 
     Returns
     -------
@@ -628,12 +669,29 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     sensed = sensor_table(results)
     labels = {c.key: c.label for c in contenders}
     provenance = {c.key: c.provenance(engine, fmu_dir) for c in contenders}
+    verdict_lines, study_summary = None, None
+    if plants:
+        from . import verdict
+        from .robustness import Spec, study
+        spec = Spec.read(None)
+        study_summary = study(spec, out / "study", plants, seed, "core", fmu_dir, controllers=contenders,
+                              parameters={k: v for k, v in (parameters or {}).items() if k not in ("Plant",
+                                                                                                  "Reference")},
+                              run_timeout=run_timeout, workers=jobs_count,
+                              scheduler="none" if jobs_count == 1 else None)
+        with open(out / "study" / "samples.csv", newline="") as f:
+            import csv
+            study_rows = list(csv.DictReader(f))
+        found = verdict.verdict(study_rows, [c.key for c in contenders], list(REFERENCES))
+        verdict_lines = verdict.lines(found, [c.key for c in contenders], list(REFERENCES), labels,
+                                      REFERENCE_LABELS)
     write_tables(t, out, sensed, labels, provenance)
     if tuned:
         (out / "held_out.json").write_text(json.dumps(held_out_table(results), indent=2, allow_nan=True))
     bar_charts(t, out, labels)
-    report(t, results, out, time.perf_counter() - wall0, sensed, contenders, provenance)
-    summary = {"controllers": {c.key: {"label": c.label, "description": c.description, "provenance": provenance[c.key]}
+    report(t, results, out, time.perf_counter() - wall0, sensed, contenders, provenance, verdict_lines)
+    summary = {"verdict": study_summary["verdict"] if study_summary else None,
+               "plants": plants, "controllers": {c.key: {"label": c.label, "description": c.description, "provenance": provenance[c.key]}
                                for c in contenders},
                "runs": len(results), "failed": [{"job": r["job"], "error": r["error"]} for r in results if r["error"]],
                "claims": claims(split_tuned(t)[0])}

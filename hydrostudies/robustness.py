@@ -45,6 +45,7 @@ from fmus.reference import REFERENCE
 from . import criteria, failures, statistics
 from .cluster import Cluster, ClusterError
 from .criteria import WINDOWS
+from .verdict import STARTUP
 from .scenarios import (DEFAULT_FMU_DIR, ENGINES, REFERENCE_FACTORS, REFERENCES, STEP_SIZE, T_END, Scenario,
                         spool_limit)
 
@@ -67,11 +68,13 @@ DEFAULT_SPEC = {
 }
 DISTRIBUTIONS = ("uniform", "loguniform", "triangular")
 DESIGNS = ("lhs", "sobol")
-SECTIONS = ("parameters", "sensors", "reference", "failure")
+SECTIONS = ("parameters", "sensors", "reference", "failure", "spec")
+#: A ``[spec]`` table's keys -> the verdict's columns (hydrostudies.verdict): a study's own accuracy spec [m].
+SPEC_KEYS = {"APA": "settled_APA", "APA_with_startup": "entire_APA", "MPA": "entire_MPA"}
 #: Plants per task: about 2 s of work on the core engine, so that Dask's overhead per task is small.
 BATCH = 8
 #: The signals a run records: the criteria and the oscillation detector read them.
-RECORDED = ("y_r", "y_r_d1", "y", "v", "x_v")
+RECORDED = ("y_r", "y_r_d1", "y", "x_v")
 
 
 class StudyError(ValueError):
@@ -163,6 +166,7 @@ class Spec:
 
     factors: tuple
     failure: failures.Criteria = field(default_factory=failures.Criteria)
+    levels: tuple = ()  # a ``[spec]`` table's levels: (the verdict's column, level [m]) each
 
     @classmethod
     def from_dict(cls, table, source: str = "the spec") -> "Spec":
@@ -234,7 +238,15 @@ class Spec:
             criteria_ = failures.Criteria.from_dict(table.get("failure", {}), f"{source}: [failure]")
         except failures.CriteriaError as err:
             raise StudyError(str(err)) from None
-        return cls(tuple(factors), criteria_)
+        levels = table.get("spec", {})
+        if not isinstance(levels, dict):
+            raise StudyError(f"{source}: [spec] must be a table of {', '.join(SPEC_KEYS)} (levels in m)")
+        for key, value in levels.items():
+            if key not in SPEC_KEYS:
+                raise StudyError(f"{source}: [spec] has no key {key!r} (its keys: {', '.join(SPEC_KEYS)}, in m)")
+            if _number(value, f"{source}: [spec] {key}") <= 0:
+                raise StudyError(f"{source}: [spec] {key} = {value!r} must be a positive level in m")
+        return cls(tuple(factors), criteria_, tuple((SPEC_KEYS[k], float(v)) for k, v in levels.items()))
 
     @classmethod
     def read(cls, path: Path | None) -> "Spec":
@@ -269,8 +281,11 @@ class Spec:
         -------
         dict
         """
-        return {"factors": {f.name: {k: v for k, v in asdict(f).items() if k != "name" and v is not None}
-                            for f in self.factors}, "failure": self.failure.as_dict()}
+        out = {"factors": {f.name: {k: v for k, v in asdict(f).items() if k != "name" and v is not None}
+                           for f in self.factors}, "failure": self.failure.as_dict()}
+        if self.levels:
+            out["spec"] = dict(self.levels)
+        return out
 
     @property
     def names(self) -> list[str]:
@@ -508,7 +523,7 @@ def simulate(task: dict, sample: int, parameters: dict, controller: dict, refere
                         sample_period=contender.get("sample_period", "T_s") if contender else "T_s")
     used = []
     # a search (the tuning) ends a run once it has lost tracking: a failed run counts only as failed there
-    monitor = failures.TrackingMonitor(criteria_.apa) if task.get("stop_when_lost") else None
+    monitor = failures.TrackingMonitor(criteria_.divergence) if task.get("stop_when_lost") else None
     sinks = [monitor] if monitor else []
     try:
         if task["engine"] == "fmu" or scenario.foreign:
@@ -542,8 +557,8 @@ def judged(task: dict, sample: int, parameters: dict, controller: dict, referenc
            "figure": math.nan, "message": ""}
     if recording.metadata.get("stopped"):
         worst, at = monitor
-        row.update(status="tracking_lost", figure=worst,
-                   message=f"tracking lost at t = {at:g} s (ended there): |y_r - y| = {worst:g} m")
+        row.update(status="runaway", figure=worst,
+                   message=f"ran away at t = {at:g} s (ended there): |y_r - y| = {worst:g} m")
         return row
     t = recording.time
     run = criteria.Run(t, recording["y_r"] - recording["y"], recording["x_v"], spool_limit(recording))
@@ -552,10 +567,15 @@ def judged(task: dict, sample: int, parameters: dict, controller: dict, referenc
         values = criteria.run_criteria(run, t_s) if t_s < t[-1] else dict.fromkeys(RUN_CRITERIA, math.nan)
         for name, value in values.items():
             row[f"{window}_{name}"] = value
-    row["oscillation"] = failures.oscillation(t, recording["v"], recording["y_r_d1"], criteria_,
-                                              reference_period(parameters, reference))
+    # the APA after the start-up, the verdict's headline APA (hydrostudies.verdict says why)
+    row["settled_APA"] = criteria.apa(t, recording["y_r"] - recording["y"], STARTUP) if STARTUP < t[-1] else math.nan
+    found = failures.oscillation(t, recording["y_r"] - recording["y"], recording["y_r_d1"], criteria_,
+                                 reference_period(parameters, reference))
+    row["oscillation"], row["oscillation_frequency"] = found.amplitude, found.frequency
     row["status"], row["figure"] = failures.judge({"APA": row["entire_APA"], "SAT": row["entire_SAT"],
-                                                   "oscillation": row["oscillation"]}, criteria_)
+                                                   "oscillation": found.amplitude}, criteria_)
+    if row["status"] == "limit_cycle":
+        row["message"] = f"limit cycle: {found.describe()}"
     return row
 
 
@@ -695,7 +715,8 @@ class Study:
         list of str
         """
         return (["sample", "controller", "reference"] + [f"factor_{n}" for n in self.spec.names] +
-                [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["oscillation", "status", "figure", "message"])
+                [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["settled_APA", "oscillation", "oscillation_frequency",
+                                                                "status", "figure", "message"])
 
     def tasks(self, factors: np.ndarray, skip=(), batch: int = BATCH) -> list[dict]:
         """The work, ``batch`` samples per task, without the samples in ``skip``.
@@ -796,7 +817,8 @@ class SampleTable:
             return False
         if any(row[f"factor_{n}"] != repr(float(x)) for n, x in zip(self.study.spec.names, self.factors[sample])):
             return False
-        numbers = [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["oscillation", "figure"]
+        numbers = [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["settled_APA", "oscillation",
+                                                                          "oscillation_frequency", "figure"]
         crashed = row["status"] in failures.KINDS and failures.KINDS[row["status"]].crash
         try:
             values = [float(row[k]) if row[k] != "" else None for k in numbers]
@@ -861,7 +883,8 @@ class SampleTable:
                "status": row["status"], "message": row["message"].replace("\n", " ")}
         for name, x in zip(self.study.spec.names, self.factors[row["sample"]]):
             out[f"factor_{name}"] = repr(float(x))
-        for key in [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["oscillation", "figure"]:
+        for key in [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["settled_APA", "oscillation",
+                                                                         "oscillation_frequency", "figure"]:
             out[key] = repr(float(row[key])) if key in row else ""
         if failures.KINDS.get(row["status"]) is not None and failures.KINDS[row["status"]].crash:
             out["figure"] = ""

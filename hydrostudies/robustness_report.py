@@ -112,6 +112,8 @@ def summarise(study, rows: list[dict]) -> dict:
             entry[ref] = cell
         out["worst"][c] = _worst(study, c, by)
     out["best_fraction"] = _best_fractions(study, by)
+    from .verdict import plain, verdict
+    out["verdict"] = plain(verdict(rows, study.controllers, study.references, dict(study.spec.levels)))
     return out
 
 
@@ -163,7 +165,7 @@ def _worst(study, controller: str, by) -> dict:
     runs = [r for ref in study.references for r in by.get((controller, ref), [])]
     failed = [r for r in runs if _failed(r)]
     limits = study.spec.failure
-    threshold = {"tracking_lost": limits.apa, "limit_cycle": limits.oscillation, "saturated": limits.saturation}
+    threshold = {"runaway": limits.divergence, "limit_cycle": limits.oscillation, "saturated": limits.saturation}
 
     def severity(r):
         if failures.KINDS[r["status"]].crash:
@@ -240,10 +242,12 @@ def first_screen(study, summary: dict) -> list[str]:
     c = summary["failure"]
     lines = [f"# Robustness: {', '.join(study.label(n) for n in study.controllers)} on {study.plants} plants",
              "",
-             f"A run **fails** when it crashes (an FMU's error, a diverged law, the end of the stroke) or when it "
-             f"loses tracking (APA of the entire run above {1e3 * c['apa']:g} mm), oscillates (a limit cycle: "
-             f"the detector above {1e3 * c['oscillation']:g} mm/s) or saturates (the spool at its limit for more "
-             f"than {100 * c['saturation']:g} % of the run).  **Failed runs count as worst** in every figure below: "
+             f"A run **fails** when it loses control: it crashes (an FMU's error, a diverged law, the end of the "
+             f"stroke, a foreign binary's crash or hang), runs away (the error beyond {1e3 * c['divergence']:g} mm), "
+             f"sustains an oscillation (a limit cycle of at least {1e6 * c['oscillation']:g} µm peak to peak) or "
+             f"saturates (the spool at its limit for more than {100 * c['saturation']:g} % of the run).  Accuracy is "
+             "not a failure: how many plants meet a spec is in the spec curves.  "
+             "**Failed runs count as worst** in every figure below: "
              f"a median or p95 that falls among them reads \"failed\".  Intervals are {level}: Clopper–Pearson "
              "on the failure rates, percentile bootstrap on the quantiles.", "",
              f"| controller | reference | failed [{level}] | MPA median [{level}] (mm) | MPA p95 [{level}] (mm) "
@@ -290,12 +294,19 @@ def report(study, rows: list[dict], summary: dict, out: Path, draw: bool = True)
     -------
     pathlib.Path
     """
+    from . import verdict
     paths = figures(study, rows, summary, out / "figures") if draw else []
     controllers, refs = list(study.controllers), list(study.references)
     label = lambda r: REFERENCE_LABELS.get(r, r)  # noqa: E731
     design = (f"a Latin hypercube (seed {study.seed})" if study.design == "lhs" else
               f"Saltelli's design for Sobol indices (base {study.samples}, seed {study.seed})")
-    lines = first_screen(study, summary)
+    labels = {c: study.label(c) for c in controllers}
+    found = verdict.verdict(rows, controllers, refs, dict(study.spec.levels))
+    if draw:
+        verdict.figure(found, controllers, refs, labels, REFERENCE_LABELS, out / "figures" / "spec_curves.png")
+    screen = first_screen(study, summary)
+    lines = screen[:2] + verdict.lines(found, controllers, refs, labels, REFERENCE_LABELS) + \
+        ["## Failure rates and MPA by controller", ""] + screen[2:]
     lines += ["", "## What this study is, and what it is not", "",
               f"Every controller ran on {', '.join(label(r) for r in refs)} ({study.t_end:g} s at "
               f"{1e3 * study.step_size:g} ms, engine {study.engine}) on each of {study.plants} plants: sample 0 the "

@@ -289,14 +289,18 @@ def _spool_limit(meta: dict) -> float:
 
 
 #: The signals the summary of a run reads.
-SUMMARY_SIGNALS = ("y_r", "y", "x_v")
+SUMMARY_SIGNALS = ("y_r", "y", "x_v", "y_r_d1")
+#: The summary keeps the last this many seconds of the error and the reference's velocity for the oscillation
+#: detector (a run of 20 s all of it; 10^8 steps would otherwise hold 1.6 GB).
+DETECTOR_SECONDS = 120.0
 
 
 class SummarySink:
     """The summary of a run, taken from its rows as they come: its memory does not grow with the run.
 
     A sink of :meth:`cosim.master.CoSimulation.run`; :meth:`result` gives the RMS and maximum
-    tracking error, the spool's largest opening and how long it sat at its limit, and the wall time.
+    tracking error, the spool's largest opening and how long it sat at its limit, and the wall time;
+    :meth:`status` the run's failure status (:mod:`hydrostudies.failures`) from the same rows.
     """
 
     #: what it reads of the rows (the master reads nothing else for it)
@@ -311,13 +315,17 @@ class SummarySink:
         self._first = self._last = None
         self._integral, self._last_error = 0.0, 0.0  # the trapezoidal integral of |e| (MPA), across blocks
         self._wall = float("nan")
+        self._kept = []  # (t, e, y_r') blocks of the last DETECTOR_SECONDS, for the oscillation detector
 
     def write(self, times, rows) -> None:
         """Take a block of rows into the running sums and maxima."""
         if len(times) == 0:
             return
-        y_r, y, x_v = (np.asarray(rows)[:, j] for j in self._columns)
+        y_r, y, x_v, v_r = (np.asarray(rows)[:, j] for j in self._columns)
         e, opening = y_r - y, np.abs(x_v)
+        self._kept.append((np.array(times, dtype=float), e, v_r.copy()))
+        while len(self._kept) > 1 and self._kept[-1][0][-1] - self._kept[1][0][0] >= DETECTOR_SECONDS:
+            self._kept.pop(0)
         self._rows += len(e)
         self._square += float(np.dot(e, e))
         self._max_error = max(self._max_error, float(np.max(np.abs(e))))
@@ -358,6 +366,36 @@ class SummarySink:
             "wall_time": wall,
             "real_time_factor": float(duration / wall) if wall > 0 else float("nan"),
         }
+
+
+    def status(self, period: float | None = None, criteria=None) -> tuple[str, str]:
+        """The run's status and what decided it: ``("ok", "")``, ``("limit_cycle", "10.9 Hz, 0.33 mm peak to peak
+        in the holds")``, ``("runaway", "|y_r - y| up to 38.4 mm")``, ``("saturated", "...")``.
+
+        Parameters
+        ----------
+        period : float, optional
+            A periodic reference's period (the sine's), for the detector.
+        criteria : hydrostudies.failures.Criteria, optional
+
+        Returns
+        -------
+        tuple of str
+        """
+        from .failures import Criteria, judge, oscillation
+        criteria = criteria or Criteria()
+        result = self.result()
+        if self._kept:
+            t, e, v_r = (np.concatenate([k[j] for k in self._kept]) for j in range(3))
+            found = oscillation(t, e, v_r, criteria, period)
+        else:
+            found = None
+        kind, figure = judge({"APA": result["max_error"], "SAT": result["saturated_fraction"],
+                              "oscillation": found.amplitude if found else float("nan")}, criteria)
+        text = {"ok": "", "runaway": f"|y_r - y| up to {1e3 * figure:.3g} mm",
+                "saturated": f"the spool at its limit {100 * figure:.3g} % of the run",
+                "limit_cycle": found.describe() if found else ""}[kind]
+        return kind, text
 
 
 def summary(recording: Recording) -> dict:

@@ -13,18 +13,30 @@ def cosim(*args, cwd, timeout=300):
                           timeout=timeout)
 
 
-def test_run_prints_one_summary_line_and_writes_recording_and_figures(fmu_dir, tmp_path):
+def test_run_prints_a_summary_line_and_its_status_and_writes_recording_and_figures(fmu_dir, tmp_path):
     result = cosim("run", "--controller", "pi", "--reference", "sine", "--t-end", "1", "--out", str(tmp_path),
                    "--plot", "--fmu-dir", str(fmu_dir), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     lines = result.stdout.strip().splitlines()
-    assert len(lines) == 1 and "RMS error" in lines[0] and "real-time factor" in lines[0]
+    assert len(lines) == 2 and "RMS error" in lines[0] and "real-time factor" in lines[0] and lines[1] == "status: ok"
     for suffix in (".csv", ".json", "_tracking.png", "_error.png", "_input.png"):
         assert (tmp_path / f"pi_sine{suffix}").stat().st_size > 0
     rec = rec_io.read(tmp_path / "pi_sine.csv")
     assert len(rec.time) == 1001
     sidecar = json.loads((tmp_path / "pi_sine.json").read_text())
     assert sidecar["complete"] and sidecar["summary"]["rms_error"] > 0
+
+
+def test_run_states_a_limit_cycle_with_its_frequency_and_amplitude(tmp_path):
+    result = cosim("run", "--controller", "bs2", "--reference", "step", "--engine", "core", "--out", str(tmp_path),
+                   cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    status = result.stdout.strip().splitlines()[-1]
+    assert status.startswith("status: limit_cycle ") and status.endswith("mm peak to peak in the holds"), status
+    frequency, amplitude = float(status.split()[2]), float(status.split()[4])
+    assert 9.0 <= frequency <= 11.5 and 0.25 <= amplitude <= 0.45
+    sidecar = json.loads((tmp_path / "bs2_step.json").read_text())
+    assert sidecar["summary"]["status"] == "limit_cycle"
 
 
 def test_pi_holds_zero_steady_state_error_on_a_step(fmu_dir, tmp_path):

@@ -164,9 +164,12 @@ def test_a_foreign_fmus_fault_fails_its_run_with_its_message_and_keeps_the_rows(
         assert word in lines[0], (word, lines[0])
     csv_path = next(tmp_path.glob("*.csv"))
     text = csv_path.read_text()
-    assert text.endswith("\n") and text.count("\n") >= 2  # the header and the rows kept, no torn row
+    # the header and the rows written before the fault, no torn row (a crash loses the rows its writer thread had
+    # not yet written: on a loaded machine it may be none)
+    assert text.startswith("time [s],") and text.endswith("\n")
     rows = list(csv.reader(text.splitlines()))
-    assert all(len(r) == len(rows[0]) for r in rows) and float(rows[-1][0]) <= 0.5 + 1e-9
+    assert all(len(r) == len(rows[0]) for r in rows) and (len(rows) == 1 or float(rows[-1][0]) <= 0.5 + 1e-9)
+    assert f"kept {len(rows) - 1} rows" in lines[0]
     sidecar = json.loads(csv_path.with_suffix(".json").read_text())
     assert sidecar["complete"] is False and words[0].split(" at ")[0] in sidecar["error"]
 
@@ -176,7 +179,7 @@ def test_a_foreign_fmus_fault_fails_its_run_with_its_message_and_keeps_the_rows(
 def test_compare_puts_foreign_controllers_beside_the_built_in_ones_with_their_provenance(foreign, capsys, tmp_path):
     status, out, err = run_cli(capsys, "compare", "--controller", "pi", "--controller", foreign["python"],
                                "--controller", foreign["segfault"], "--engine", "core", "--jobs", "2", "--out",
-                               tmp_path)
+                               tmp_path, "--plants", "0")
     assert status == 1  # the segfaulting FMU's runs failed; the comparison is whole
     assert "PD2_segfault" in err and "SIGSEGV" in err
     assert "compared PI, PD, PD2_segfault in 18 runs" in out

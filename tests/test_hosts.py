@@ -108,7 +108,8 @@ def test_bs2_needs_its_measurements_faster_than_every_5_ms(fmu_dir):
     """BS2's valve loop (L4 = L5 = 350 /s behind the spool's 100 rad/s) does not hold with the measurements of every
     5 ms (with T_s = 5 ms too) (docs/derivation.md).  The loop that does not hold is chaotic, so whether its
     adaptation reaches a NaN before the end moves with the trajectories' last bits: it ends either with an error
-    that names BS2, or at its end with its tracking lost by the studies' own criterion; never a hang or a NaN."""
+    that names BS2, or at its end with control lost by the studies' own criteria (it runs away, oscillates or
+    saturates); never a hang or a NaN."""
     from cosim.participant import CoSimulationError
     from hydrostudies import failures
     from hydrostudies.robustness import reference_period
@@ -119,10 +120,11 @@ def test_bs2_needs_its_measurements_faster_than_every_5_ms(fmu_dir):
         return
     assert all(np.all(np.isfinite(rec[name])) for name in ("y", "x_v", "i_v"))
     c = criteria.run_criteria(criteria.Run(rec.time, rec["y_r"] - rec["y"], rec["x_v"], spool_limit(rec)), 0.0)
-    oscillation = failures.oscillation(rec.time, rec["v"], rec["y_r_d1"], failures.Criteria(),
-                                       reference_period({}, "step"))
-    status, _ = failures.judge({"APA": c["APA"], "SAT": c["SAT"], "oscillation": oscillation}, failures.Criteria())
-    assert status == "tracking_lost", (status, c)
+    found = failures.oscillation(rec.time, rec["y_r"] - rec["y"], rec["y_r_d1"], failures.Criteria(),
+                                 reference_period({}, "step"))
+    status, _ = failures.judge({"APA": c["APA"], "SAT": c["SAT"], "oscillation": found.amplitude},
+                               failures.Criteria())
+    assert status in ("runaway", "limit_cycle", "saturated"), (status, c, found)
 
 
 def test_a_sampled_controller_samples_at_its_own_clock_inside_a_long_step(fmu_dir):

@@ -87,7 +87,7 @@ def recipe(built, tmp_path_factory):
             argv += ["--engine", "core"] if fmu_dir is None else ["--fmu-dir", str(fmu_dir)]
             out["runs"][engine] = cli.main(argv)
         out["compare"] = cli.main(["compare", "--out", str(tmp / "compare"), "--jobs", "2", "--fmu-dir",
-                                   str(folders["native"])])
+                                   str(folders["native"]), "--plants", "0"])
         out["controllers"] = list(CONTROLLERS)
     finally:
         unregister(entry.name)

@@ -81,7 +81,8 @@ def test_the_reference_varies_in_amplitude_frequency_and_holds():
     ({"sensors": {"on": 1.5}}, "must be a share"),
     ({"sensors": {"noise": 2}}, "no key 'noise'"),
     ({"reference": {"phase": {"low": 0.5, "high": 1.5}}}, "no factor 'phase'"),
-    ({"parameters": {"M": {"low": 0.8, "high": 1.2}}, "failure": {"apa": True}}, "apa = True must be a positive"),
+    ({"parameters": {"M": {"low": 0.8, "high": 1.2}}, "failure": {"divergence": True}},
+     "divergence = True must be a positive"),
     ({"parameters": {"M": {"low": 0.8, "high": 1.2}}, "failure": {"mpa": 1e-3}}, "unknown key 'mpa'"),
     ({}, "nothing to vary"),
 ])
@@ -178,10 +179,11 @@ def test_failures_count_in_every_statistic_and_the_first_screen_says_so(tmp_path
     assert loaded["controllers"]["bs2"]["step"]["windows"]["entire"]["MPA"]["median"] is None
 
     report = (tmp_path / "report.md").read_text().splitlines()
-    assert report[0] == "# Robustness: BS1, BS2 on 12 plants" and "Failed runs count as worst" in report[2]
+    assert report[0] == "# Robustness: BS1, BS2 on 12 plants" and report[2] == "## The verdict"
+    assert any("Failed runs count as worst" in line for line in report[:120])
     header = report.index("| controller | reference | failed [95 %] | MPA median [95 %] (mm) | MPA p95 [95 %] (mm) "
                           "| matters most to MPA |")
-    assert header < 8  # on the first screen
+    assert header < 160  # after the verdict, before the study's description
     line = report[header + 2 + 2 + 1]  # BS2, point-to-point
     low, high = statistics.clopper_pearson(11, 12)
     assert line.startswith(f"| BS2 | point-to-point | 11/12 = 91.7 % [{100 * low:.3g}, {100 * high:.3g}] % | failed ")

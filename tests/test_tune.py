@@ -42,7 +42,7 @@ def test_a_failed_run_makes_a_candidate_infeasible_and_worse_than_any_feasible_o
     assert score(plants, robust=True)["objective"] == pytest.approx(9e-4)  # the 90th percentile of 10
     plants[-1] = dict(plants[-1], status="diverged")
     assert score(plants, robust=True)["objective"] == pytest.approx(9e-4)  # 1 of 10 failed: still feasible
-    plants[-2] = dict(plants[-2], status="tracking_lost")
+    plants[-2] = dict(plants[-2], status="runaway")
     assert score(plants, robust=True)["objective"] == math.inf  # the 90th percentile falls among the failures
 
 
