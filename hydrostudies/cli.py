@@ -6,7 +6,8 @@
     cosim compare [--controller NAME|FMU ...] [--map FILE ...] [--out DIR] [--jobs N] [--fmu-dir DIR]
                   [--engine fmu|core] [--params FILE ...] [--tuned DIR]
     cosim robustness [--controller NAME|FMU ...] --samples N [--design lhs|sobol] [--spec FILE] [--params FILE ...]
-    cosim tune --controller NAME|FMU [--map FILE] [--space FILE] [--objective MPA] [--budget N] [--plants K] ...
+    cosim tune --controller NAME|FMU [--map FILE] [--space FILE] [--objective MPA] [--budget-per-dim K | --budget N]
+               [--plants P] [--seeds S] [--seed S0] [--plant-seed S] ...
 
 A controller is a registered one by its name or any controller FMU by its path (hydrostudies.contenders); a
 foreign FMU's runs happen in a sandbox process, within ``--run-timeout`` seconds each.
@@ -203,11 +204,18 @@ def parser() -> Parser:
                            "search (default: the registry's, or a foreign FMU's Real parameters with a finite range)")
     tune.add_argument("--run-timeout", type=_positive_float, default=None, metavar="S", help=TIMEOUT_HELP)
     tune.add_argument("--objective", default="MPA", help="a run criterion (APA, MPA, WPA, SAT; default MPA)")
-    tune.add_argument("--budget", type=_positive_int, default=200, help="candidates evaluated (default 200)")
-    tune.add_argument("--plants", type=_natural, default=0,
-                      help="plants of the robustness spec per candidate (default 0: the nominal plant only); as "
+    tune.add_argument("--budget-per-dim", type=_positive_int, default=None, metavar="K",
+                      help="evaluations per tunable parameter for each seed (default 20): the same effort per "
+                           "dimension for every controller")
+    tune.add_argument("--budget", type=_positive_int, default=None, metavar="N",
+                      help="evaluations for each seed in all, in place of --budget-per-dim")
+    tune.add_argument("--plants", type=_natural, default=8,
+                      help="plants of the robustness spec per candidate (default 8; 0: the nominal plant only); as "
                            "many again are held out")
-    tune.add_argument("--seed", type=_seed, default=0, help="seed of the search and the plants (default 0)")
+    tune.add_argument("--seeds", type=_positive_int, default=3, help="optimiser seeds (default 3): --seed, --seed + 1, ...")
+    tune.add_argument("--seed", type=_seed, default=0, help="the first optimiser seed (default 0)")
+    tune.add_argument("--plant-seed", type=_seed, default=None,
+                      help="seed of the search and held-out plants, the same for every controller (default 20261)")
     tune.add_argument("--scheduler", default=None,
                       help="a Dask scheduler's address; 'none' runs in this process; default: a local Dask cluster")
     tune.add_argument("--workers", type=_positive_int, default=None, help="processes of the local Dask cluster")
@@ -550,8 +558,12 @@ def tune(args) -> int:
     from .tune import TuneError, Tuning, tune as run_tuning
     contender = _contender(args.controller, args.map, args.space)
     try:
+        from .tune import BUDGET_PER_DIM, PLANT_SEED
+        if args.budget is not None and args.budget_per_dim is not None:
+            raise UsageError("--budget and --budget-per-dim: give one (a total, or evaluations per dimension)")
         tuning = Tuning(contender, args.objective, args.budget, args.plants, args.seed, args.t_end,
-                        run_timeout=args.run_timeout)
+                        run_timeout=args.run_timeout, budget_per_dim=args.budget_per_dim or BUDGET_PER_DIM,
+                        seeds=args.seeds, plant_seed=PLANT_SEED if args.plant_seed is None else args.plant_seed)
         result = run_tuning(tuning, args.out, args.scheduler, args.workers, progress=progress_bar(unit="candidates"))
     except TuneError as err:
         raise UsageError(str(err)) from None
@@ -565,9 +577,13 @@ def tune(args) -> int:
     held = result["checks"].get("held_out_plants")
     held_text = (f"; held-out plants {text(held['default']['objective'])} -> {text(held['tuned']['objective'])}"
                  if held else "")
+    spread = result["spread"]["search"]
+    chosen = "the published values kept" if result["kept_published"] else f"seed {result['chosen_seed']} chosen"
     print(f"tune {contender.label}: {args.objective} {text(result['objective_default'])} -> "
-          f"{text(result['objective_tuned'])} in {result['evaluations']} evaluations{held_text}; "
-          f"{args.out / (contender.key + '.toml')}")
+          f"{text(result['objective_tuned'])} in {result['evaluations']} evaluations ({result['seeds_count']} seeds "
+          f"of {result['budget']}: {text(spread[0])} to {text(spread[1])}, "
+          f"{chosen})"
+          f"{held_text}; {args.out / (contender.key + '.toml')}")
     return 0
 
 

@@ -34,7 +34,7 @@ STARTUP = 1.0
 #: The criteria of the verdict: column of samples.csv -> name in the report.
 CRITERIA = {"entire_MPA": "MPA", "settled_APA": "APA after start-up", "entire_APA": "APA with start-up"}
 #: The pairs' headline criteria, in order.
-PAIRED = ("entire_MPA", "settled_APA")
+PAIRED = ("entire_MPA", "settled_APA", "entire_APA")
 #: The spec table's levels [m].
 LEVELS = {"entire_MPA": (0.1e-3, 0.5e-3, 1e-3), "settled_APA": (1e-3, 2e-3, 5e-3), "entire_APA": (1e-3, 2e-3, 5e-3)}
 #: The spec curves' grid [m]: 1 µm to 50 mm.

@@ -179,7 +179,7 @@ def test_a_foreign_fmus_fault_fails_its_run_with_its_message_and_keeps_the_rows(
 def test_compare_puts_foreign_controllers_beside_the_built_in_ones_with_their_provenance(foreign, capsys, tmp_path):
     status, out, err = run_cli(capsys, "compare", "--controller", "pi", "--controller", foreign["python"],
                                "--controller", foreign["segfault"], "--engine", "core", "--jobs", "2", "--out",
-                               tmp_path, "--plants", "0")
+                               tmp_path, "--plants", "2")
     assert status == 1  # the segfaulting FMU's runs failed; the comparison is whole
     assert "PD2_segfault" in err and "SIGSEGV" in err
     assert "compared PI, PD, PD2_segfault in 18 runs" in out
@@ -194,8 +194,17 @@ def test_compare_puts_foreign_controllers_beside_the_built_in_ones_with_their_pr
     pd = metrics["values"]["PD"]["step"]["entire"]
     assert 0 < pd["MPA"] < pd["APA"] < 0.05
     assert (tmp_path / "runs" / "PD_step.csv").stat().st_size > 0
+    # the paired study's verdict opens the report; the nominal tables follow
+    first_screen = report[:report.index("## On the nominal plant")]
+    assert "## The verdict" in first_screen and "Every controller on the same 2 plants" in first_screen
+    assert "### Spec curves" in first_screen and "Failures (losses of control) by kind" in first_screen
+    assert "| PD2_segfault | 2 `fmu_crashed` | 2 `fmu_crashed` |" in first_screen
+    assert "the paper’s criterion" in report and "CI ranks " in report
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["controllers"]["PD"]["provenance"]["model"] == "PD"
+    assert summary["plants"] == 2 and (tmp_path / "study" / "figures" / "spec_curves.png").is_file()
+    pair = summary["verdict"]["pairs"]["step/entire_MPA/PD/PD2_segfault"]
+    assert pair["share"] == 1.0 and pair["plants"] == 2  # a run that kept control beats every crash
     assert {f["job"] for f in summary["failed"]} == {f"PD2_segfault_{r}{v}" for r in ("sine", "step")
                                                      for v in ("", "_reduced_supply", "_sensors")}
 
@@ -259,13 +268,15 @@ def test_tune_searches_a_foreign_fmu_with_the_built_in_optimiser(foreign, capsys
     chosen = tmp_path / "space.toml"
     chosen.write_text('K_p = {low = 0.01, high = 1.0, scale = "log"}\nK_d = {low = 1e-5, high = 1e-2, scale = "log"}\n')
     status, out, err = run_cli(capsys, "tune", "--controller", foreign["standard3"], "--space", chosen, "--budget",
-                               "20", "--t-end", SHORT, "--scheduler", "none", "--out", tmp_path / "tune")
+                               "20", "--plants", "0", "--seeds", "1", "--t-end", SHORT, "--scheduler", "none",
+                               "--out", tmp_path / "tune")
     assert status == 0, err
     result = json.loads((tmp_path / "tune" / "PD3_standard.json").read_text())
     assert result["provenance"]["file"] == "PD3_standard.fmu" and result["provenance"]["fmi_version"] == "3.0"
     assert [s["name"] for s in result["space"]] == ["K_p", "K_d"] and result["evaluations"] == 20
-    assert result["history"][0]["values"] == {"K_p": 0.1, "K_d": 0.0005}  # its defaults, evaluated first
-    feasible = [h["objective"] for h in result["history"] if h["feasible"]]
+    history = result["seeds"][0]["history"]
+    assert history[0]["values"] == {"K_p": 0.1, "K_d": 0.0005}  # its defaults, evaluated first
+    feasible = [h["objective"] for h in history if h["feasible"]]
     assert feasible and result["objective_tuned"] == min(feasible)
     toml = (tmp_path / "tune" / "PD3_standard.toml").read_text()
     assert "[PD3_standard]" in toml and "K_p = " in toml
@@ -279,8 +290,8 @@ def test_tune_searches_a_foreign_fmu_with_the_built_in_optimiser(foreign, capsys
 def test_the_readme_example_tunes_with_its_space_file(foreign, capsys, tmp_path):
     from foreign.build import ROOT
     status, out, err = run_cli(capsys, "tune", "--controller", foreign["python"], "--space",
-                               ROOT / "examples" / "pd_controller" / "space.toml", "--budget", "20", "--t-end", SHORT,
-                               "--scheduler", "none", "--out", tmp_path)
+                               ROOT / "examples" / "pd_controller" / "space.toml", "--budget", "20", "--plants", "0",
+                               "--seeds", "1", "--t-end", SHORT, "--scheduler", "none", "--out", tmp_path)
     assert status == 0 and out.startswith("tune PD: MPA "), err
     result = json.loads((tmp_path / "PD.json").read_text())
     assert result["provenance"]["generation_tool"].startswith("PythonFMU") and result["evaluations"] == 20

@@ -13,7 +13,7 @@ import pytest
 from fmus.controller import CONTROLLERS, Tunable, register, unregister
 from hydrostudies import cli
 from hydrostudies.parameter_files import read_values
-from hydrostudies.tune import POPULATION, Space, Tuning, TuneError, score, tune
+from hydrostudies.tune import Space, Tuning, TuneError, score, tune
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = 2.0  # s per run
@@ -34,7 +34,7 @@ def test_every_controller_declares_its_space_and_the_unit_cube_maps_both_ways():
 def test_a_failed_run_makes_a_candidate_infeasible_and_worse_than_any_feasible_one():
     ok = [{"label": "sine", "status": "ok", "value": 2e-4}, {"label": "step", "status": "ok", "value": 1e-4}]
     assert score(ok, robust=False) == pytest.approx({"objective": 1.5e-4, "feasible": True, "failed": 0.0,
-                                                     "penalised": 1.5e-4})
+                                                     "severity": 0.0, "penalised": 1.5e-4})
     bad = [ok[0], {"label": "step", "status": "limit_cycle", "value": 1e-5}]
     s = score(bad, robust=False)
     assert s["objective"] == math.inf and not s["feasible"] and s["penalised"] == 1.5
@@ -49,7 +49,9 @@ def test_a_failed_run_makes_a_candidate_infeasible_and_worse_than_any_feasible_o
 @pytest.mark.parametrize("kwargs, culprit", [
     (dict(controller="nope"), "--controller 'nope'"),
     (dict(controller="pi", objective="RMS"), "--objective 'RMS'"),
-    (dict(controller="pi", budget=POPULATION - 1), "--budget"),
+    (dict(controller="pi", budget=3), "--budget 3"),
+    (dict(controller="pi", budget_per_dim=0), "--budget-per-dim"),
+    (dict(controller="pi", seeds=0), "--seeds"),
     (dict(controller="pi", plants=-1), "--plants"),
 ])
 def test_a_bad_tuning_is_refused_naming_the_option(kwargs, culprit):
@@ -58,18 +60,52 @@ def test_a_bad_tuning_is_refused_naming_the_option(kwargs, culprit):
 
 
 def test_the_same_seed_and_budget_give_the_same_bytes_on_any_number_of_workers(tmp_path):
-    tuning = Tuning("pi", budget=2 * POPULATION, plants=2, seed=4, t_end=SHORT)
+    tuning = Tuning("pi", budget_per_dim=10, plants=2, seed=4, seeds=2, t_end=SHORT)
     serial = tune(tuning, tmp_path / "serial", scheduler="none")
     tune(tuning, tmp_path / "dask", workers=2)
     for name in ("pi.toml", "pi.json", "pi_convergence.png"):
         assert (tmp_path / "serial" / name).read_bytes() == (tmp_path / "dask" / name).read_bytes(), name
-    assert serial["history"][0]["values"] == Space.of("pi").defaults()  # the defaults first
-    assert len(serial["history"]) == 2 * POPULATION == serial["evaluations"]
+    for s in serial["seeds"]:
+        assert s["history"][0]["values"] == Space.of("pi").defaults()  # the defaults first, for every seed
+        assert len(s["history"]) == 20 == s["evaluations"]  # 10 per dimension
+        assert {h["phase"] for h in s["history"]} == {"global", "local"}
+    assert serial["evaluations"] == 40 and [s["seed"] for s in serial["seeds"]] == [4, 5]
     assert serial["objective_tuned"] <= serial["objective_default"] or not math.isfinite(serial["objective_default"])
     assert set(serial["checks"]) == {"held_out_plants", "held_out_references"}
     assert read_values(tmp_path / "serial" / "pi.toml") == {"PI": serial["tuned"]}
     stored = json.loads((tmp_path / "serial" / "pi.json").read_text())
-    assert {"seed", "budget", "space", "history", "objective_default", "objective_tuned"} <= set(stored)
+    assert {"seed", "budget", "space", "seeds", "objective_default", "objective_tuned", "spread"} <= set(stored)
+    # the plants come from their own seed: the same whatever the optimiser's, disjoint
+    search = [p["sample"] for p in stored["search_plants"]]
+    held = [p["sample"] for p in stored["held_out_plants"]]
+    assert len(search) == len(held) == 2 and not set(search) & set(held)
+    other = tune(dataclasses.replace(tuning, seed=9, seeds=1, budget=8), tmp_path / "other", scheduler="none")
+    assert other["search_plants"] == stored["search_plants"] and other["held_out_plants"] == stored["held_out_plants"]
+
+
+def test_an_infeasible_plateau_has_a_slope_and_the_racing_saves_the_runs_of_a_lost_candidate():
+    from hydrostudies.failures import Criteria
+    from hydrostudies.tune import severity
+    limits = Criteria()
+    early = severity({"status": "diverged", "message": "BS2 at t = 0.4 s: diverged"}, 20.0, limits)
+    late = severity({"status": "diverged", "message": "BS2 at t = 18 s: diverged"}, 20.0, limits)
+    assert 0.97 < early < 1.0 and 0 < late < 0.11
+    assert severity({"status": "limit_cycle", "figure": 2e-5}, 20.0, limits) == pytest.approx(0.5)
+    one_failed = [{"label": "sine", "status": "ok", "value": 1e-4}, {"label": "step", "status": "diverged",
+                                                                      "value": math.nan, "severity": early}]
+    milder = [one_failed[0], dict(one_failed[1], severity=late)]
+    both = [dict(one_failed[1], label="sine"), one_failed[1]]
+    ranked = sorted([score(both, False), score(one_failed, False), score(milder, False)], key=lambda s: s["penalised"])
+    assert [r["failed"] for r in ranked] == [0.5, 0.5, 1.0]  # fewer failures first
+    assert ranked[0]["severity"] == late  # then the milder
+    # racing: PI with a tenth of the valve's gain runs away on the first plant, and its other plants are not run
+    from hydrostudies.tune import _loops, evaluate, evaluation_plants
+    tuning = Tuning("pi", plants=4, seeds=1, t_end=SHORT)
+    loops = _loops(evaluation_plants(4)[0], {"sine": ("sine", {}), "step": ("step", {})}, SHORT)
+    for loop in loops:
+        loop["parameters"]["Plant"]["K_v"] = 0.02
+    result = evaluate(tuning.task({"K_p": 0.01, "K_i": 0.001}, loops))
+    assert not result["feasible"] and result["skipped"] > 0 and len(result["runs"]) + result["skipped"] == 8
 
 
 def git_status() -> str:
@@ -82,11 +118,12 @@ def test_a_controller_defined_in_a_test_is_tuned_with_nothing_else_touched(tmp_p
     before = git_status()
     entry = register(dataclasses.replace(p_controller(tmp_path / "p"), tunable=(Tunable("K_p", 0.02, 2.0, "log"),)))
     try:
-        result = tune(Tuning("p", budget=POPULATION, t_end=SHORT), tmp_path / "out", scheduler="none")
+        result = tune(Tuning("p", budget=16, plants=0, seeds=1, t_end=SHORT), tmp_path / "out", scheduler="none")
     finally:
         unregister(entry.name)
-    assert result["history"][0]["values"] == {"K_p": 0.1} and len(result["history"]) == POPULATION
-    finite = [h["objective"] for h in result["history"] if h["feasible"]]
+    history = result["seeds"][0]["history"]
+    assert history[0]["values"] == {"K_p": 0.1} and len(history) == 16
+    finite = [h["objective"] for h in history if h["feasible"]]
     assert finite and result["objective_tuned"] == min(finite)
     assert read_values(tmp_path / "out" / "p.toml") == {"P": result["tuned"]}
     assert git_status() == before

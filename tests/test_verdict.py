@@ -1,11 +1,8 @@
-"""The verdict: paired comparisons plant by plant, who is best and how sure, spec curves at every level, and
-cosim compare's first screen."""
-import json
-import math
-
+"""The verdict: paired comparisons plant by plant, who is best and how sure, spec curves at every level (cosim
+compare's first screen: tests/test_contenders.py, beside a foreign controller)."""
 import pytest
 
-from hydrostudies import cli, verdict
+from hydrostudies import verdict
 
 
 def _rows(values: dict, status=None):
@@ -67,17 +64,15 @@ def test_spec_curves_count_the_plants_that_meet_each_level_and_the_rankings_chan
     assert v["failures"][("fast", "step")] == {"limit_cycle": 1}
 
 
-def test_compare_opens_its_report_with_the_paired_verdict(capsys, tmp_path):
-    status = cli.main(["compare", "--controller", "pi", "--controller", "bs2of", "--engine", "core", "--jobs", "1",
-                       "--plants", "3", "--out", str(tmp_path)])
-    assert status == 0, capsys.readouterr().err
-    report = (tmp_path / "report.md").read_text()
-    first_screen = report[:report.index("## On the nominal plant")]
-    assert "## The verdict" in first_screen and "Every controller on the same 3 plants" in first_screen
-    assert "**sinusoidal, MPA: BS2OF is best**" in first_screen and "### Spec curves" in first_screen
-    assert "Failures (losses of control) by kind" in first_screen
-    assert "the paper’s criterion" in report and "The verdict above does not use CI." in report
-    summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["plants"] == 3 and summary["verdict"]["best"]["sine/entire_MPA"]["best"] == "bs2of"
-    assert (tmp_path / "study" / "samples.csv").is_file() and (tmp_path / "study" / "figures" / "spec_curves.png").is_file()
-    assert not math.isnan(summary["verdict"]["pairs"]["step/settled_APA/bs2of/pi"]["ratio"])
+def test_the_report_says_why_the_papers_composite_index_ranks_bs1_first():
+    from hydrostudies.compare import ci_sentence
+
+    def cell(apa, mpa, wpa, ri, ci):
+        return {"entire": {"APA": apa, "MPA": mpa, "WPA": wpa, "RI": ri, "CI": ci}}
+    t = {"pi": {r: cell(5e-3, 2.6e-3, 2.5e-3, 0.5, 1.0) for r in ("sine", "step")},
+         "bs1": {r: cell(2e-3, 0.24e-3, 0.2e-3, 1.9, 0.64) for r in ("sine", "step")},
+         "bs2of": {r: cell(1.4e-3, 0.015e-3, 0.01e-3, 8.1, 1.42) for r in ("sine", "step")}}
+    text = ci_sentence(t, {"pi": "PI", "bs1": "BS1", "bs2of": "BS2OF"})
+    assert "ranks BS1 first (0.64 on the sine against BS2OF's 1.42)" in text
+    assert "BS2OF's MPA of 0.015 mm grows by a factor 9.1 at half supply (RI 8.1" in text
+    assert text.endswith("The verdict above does not use CI.")
