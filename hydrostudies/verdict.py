@@ -3,9 +3,9 @@
 Every controller of a study runs on the same plants (common random numbers), so two controllers are compared
 **paired**, plant by plant, never through their marginal figures:
 
-* :func:`paired`: on each reference, the share of plants where A beats B (the lower MPA, or APA), with its 95 %
-  Wilson interval, and the median paired ratio A / B with its percentile-bootstrap interval.  A run that
-  failed (lost control: :mod:`hydrostudies.failures`) is beaten by every run that did not; two failed runs tie,
+* :func:`paired`: on each reference, the share of plants where A beats B (the lower MPA, or APA after and with
+  the start-up), with its 95 % Wilson interval, and the median paired ratio A / B with its percentile-bootstrap
+  interval.  A run that failed (lost control: :mod:`hydrostudies.failures`) is beaten by every run that did not; two failed runs tie,
   and a tie counts half;
 * :func:`best`: a controller is best on a reference where it beats every other on more than half the plants;
   *sure* where every one of those shares has its interval above one half;
@@ -172,7 +172,8 @@ def verdict(rows, controllers, references, spec_levels=None, seed: int = 0) -> d
     dict
         ``pairs`` {(reference, column, A, B): paired}, ``best`` {(reference, column): best}, ``spec``
         {(reference, column): {controller: [share at each level]}}, ``levels`` {column: levels},
-        ``curves`` {(reference, column, controller): shares on :data:`GRID`}, ``changes``
+        ``curves`` {(reference, column, controller): shares on :data:`GRID`}, ``rankings`` {(reference, column):
+        [the ranking at each level, ties grouped]}, ``changes``
         {(reference, column): [levels where the ranking changes]}, ``failures`` {(controller, reference):
         {kind: count}}.
     """
