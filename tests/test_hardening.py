@@ -231,8 +231,8 @@ def test_a_run_ended_by_a_signal_keeps_its_rows_and_says_so(native_dir, tmp_path
 
 
 def test_the_workers_of_a_comparison_end_with_it(native_dir, tmp_path):
-    proc = subprocess.Popen([*COSIM, "compare", "--out", str(tmp_path), "--jobs", "2", "--fmu-dir", str(native_dir)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen([*COSIM, "compare", "--out", str(tmp_path), "--jobs", "2", "--fmu-dir", str(native_dir),
+                             "--plants", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     children = []
     deadline = time.time() + 60
     while time.time() < deadline and len(children) < 2:
@@ -242,10 +242,21 @@ def test_the_workers_of_a_comparison_end_with_it(native_dir, tmp_path):
     assert children
     proc.kill()
     proc.wait()
-    time.sleep(2.0)
-    alive = [p for p in children if Path(f"/proc/{p}").exists() and "zombie" not in
-             Path(f"/proc/{p}/status").read_text().lower()]
-    assert not alive
+
+    def alive():
+        out = []
+        for p in children:
+            try:
+                if "zombie" not in Path(f"/proc/{p}/status").read_text().lower():
+                    out.append(p)
+            except OSError:  # gone
+                pass
+        return out
+    # the parent-death signal ends them at once; on a loaded machine that may take a while: poll until a deadline
+    deadline = time.time() + 60
+    while alive() and time.time() < deadline:
+        time.sleep(0.1)
+    assert not alive()
 
 
 def test_a_tiny_adaptation_gain_runs(tmp_path):
