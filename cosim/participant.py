@@ -304,8 +304,8 @@ class FmuParticipant:
         discrete = v.causality == "output" and v.variability == "discrete"
         renamed = self.ports.get(v.name)
         if renamed is None:
-            return Port(v.name, v.valueReference, _unit(v), discrete)
-        return Port(renamed.name, v.valueReference, renamed.unit if renamed.unit is not None else _unit(v), discrete,
+            return Port(v.name, v.valueReference, declared_unit(v), discrete)
+        return Port(renamed.name, v.valueReference, renamed.unit if renamed.unit is not None else declared_unit(v), discrete,
                     float(renamed.scale))
 
     def describe(self) -> dict:
@@ -660,8 +660,30 @@ def enumeration_items(variable) -> dict | None:
     return {item.name: int(item.value) for item in declared.items}
 
 
-def _unit(variable) -> str:
-    return variable.unit or (variable.declaredType.unit if variable.declaredType is not None else "") or ""
+def declared_unit(variable) -> str:
+    """The unit an FMU's variable declares (its own, else its declared type's; "" for none).
+
+    Returns
+    -------
+    str
+    """
+    declared = getattr(variable, "declaredType", None)
+    return variable.unit or (declared.unit if declared is not None else "") or ""
+
+
+def declared_range(variable) -> tuple[float | None, float | None]:
+    """The (min, max) a variable declares, its own or its declared type's (fmpy's model description, or the core's
+    table); (None, None) where it declares not both.
+
+    Returns
+    -------
+    tuple
+    """
+    low, high = getattr(variable, "min", None), getattr(variable, "max", None)
+    declared = getattr(variable, "declaredType", None)
+    if low is None and declared is not None:
+        low, high = getattr(declared, "min", None), getattr(declared, "max", None)
+    return (None, None) if low is None or high is None else (float(low), float(high))
 
 
 def _raw(dll, name, argtypes):

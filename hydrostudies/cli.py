@@ -29,7 +29,7 @@ import sys
 from pathlib import Path
 
 from cosim import recording as rec_io
-from cosim.participant import CoSimulationError, Interrupted, coerce, enumeration_items
+from cosim.participant import CoSimulationError, Interrupted, coerce, declared_range, enumeration_items
 from fmus.controller import CONTROLLERS
 
 from .scenarios import DEFAULT_FMU_DIR, ENGINES, PACKAGES, REFERENCES, STEP_SIZE, T_END, Scenario, SummarySink
@@ -348,20 +348,6 @@ def checked_parameters(paths, contenders, engine: str, fmu_dir: Path, allowed=No
         for key, values in parameters_of([entry], scenario).items():
             out.setdefault(key, {}).update(values)
     return out
-
-
-def declared_range(var) -> tuple[float | None, float | None]:
-    """The range a variable declares, from fmpy's model description or the core's table.
-
-    Returns
-    -------
-    tuple
-    """
-    low, high = getattr(var, "min", None), getattr(var, "max", None)
-    declared = getattr(var, "declaredType", None)
-    if low is None and declared is not None:
-        low, high = getattr(declared, "min", None), getattr(declared, "max", None)
-    return (None, None) if low is None or high is None else (float(low), float(high))
 
 
 def _core_items(var) -> dict | None:

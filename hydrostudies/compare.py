@@ -135,8 +135,6 @@ def run_job(job: Job) -> dict:
     -------
     dict
     """
-    result = {"job": job.name, "controller": job.controller, "label": job.label, "reference": job.reference,
-              "reduced": job.reduced, "sensors": job.sensors, "held_out": job.held_out, "error": None}
     scenario = Scenario(**job.scenario)
     if scenario.foreign:  # a foreign FMU's run in this process's sandbox: a crash or hang is the run's alone
         from . import isolation
@@ -144,8 +142,14 @@ def run_job(job: Job) -> dict:
             return isolation.call(run_job_here, job, who=Path(scenario.controller_file).name,
                                   timeout=job.run_timeout)
         except isolation.RunFailed as err:
-            return dict(result, error=str(err), status=err.status)
+            return dict(_result(job), error=str(err), status=err.status)
     return run_job_here(job)
+
+
+def _result(job: Job) -> dict:
+    """A job's result before its run: what it was, and no error yet."""
+    return {"job": job.name, "controller": job.controller, "label": job.label, "reference": job.reference,
+            "reduced": job.reduced, "sensors": job.sensors, "held_out": job.held_out, "error": None}
 
 
 def run_job_here(job: Job) -> dict:
@@ -157,8 +161,7 @@ def run_job_here(job: Job) -> dict:
     """
     from cosim import recording as rec_io
     from cosim.participant import CoSimulationError
-    result = {"job": job.name, "controller": job.controller, "label": job.label, "reference": job.reference,
-              "reduced": job.reduced, "sensors": job.sensors, "held_out": job.held_out, "error": None}
+    result = _result(job)
     runs = Path(job.out_dir) / "runs"
     scenario = Scenario(**job.scenario)
     sink = rec_io.CsvSink(runs / f"{job.name}.csv", scenario.describe(), PACKAGES)
@@ -298,12 +301,11 @@ def ci_sentence(t: dict, labels: dict | None = None) -> str:
     -------
     str
     """
-    cases = [(ref, "entire") for ref in REFERENCES]
-    ranked = {ref: sorted((c for c in t if not c.endswith(TUNED) and math.isfinite(t[c][ref]["entire"]["CI"])),
-                          key=lambda c: t[c][ref]["entire"]["CI"]) for ref, _ in cases}
-    if not all(ranked.values()):
+    by_ci = sorted((c for c in t if not c.endswith(TUNED) and math.isfinite(t[c]["sine"]["entire"]["CI"])),
+                   key=lambda c: t[c]["sine"]["entire"]["CI"])
+    if not by_ci:
         return "CI needs the PI in the comparison (it is relative to the PI)."
-    first = ranked["sine"][0]
+    first = by_ci[0]
     by_mpa = sorted((c for c in t if not c.endswith(TUNED) and math.isfinite(t[c]["sine"]["entire"]["MPA"])),
                     key=lambda c: t[c]["sine"]["entire"]["MPA"])[0]
     if first == by_mpa:

@@ -30,7 +30,12 @@ import zipfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from cosim.participant import declared_range, declared_unit
 from fmus.controller import CONTROLLERS, Tunable
+from hydroservo.units import BASE_UNITS
+
+#: FMI's base units.
+BASES = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 #: The FMUs of the loop besides the controller: a foreign controller takes another instance name.
 LOOP = ("Reference", "Plant")
@@ -275,24 +280,6 @@ def resolve(text: str, map_file: Path | None = None, space_file: Path | None = N
     return contender
 
 
-def _unit(variable) -> str:
-    declared = getattr(variable, "declaredType", None)
-    return variable.unit or (declared.unit if declared is not None else "") or ""
-
-
-def _range(variable) -> tuple[float | None, float | None]:
-    low, high = getattr(variable, "min", None), getattr(variable, "max", None)
-    declared = getattr(variable, "declaredType", None)
-    if low is None and declared is not None:
-        low = getattr(declared, "min", None)
-    if high is None and declared is not None:
-        high = getattr(declared, "max", None)
-    try:
-        return (None if low is None else float(low)), (None if high is None else float(high))
-    except (TypeError, ValueError):
-        return None, None
-
-
 def _same_unit(theirs: str, ours: str, md) -> bool:
     """Whether the FMU's unit is the loop's: the same name, or a unit definition with the same base units, a
     factor of 1 and no offset (``m/s`` spelt otherwise)."""
@@ -305,24 +292,12 @@ def _same_unit(theirs: str, ours: str, md) -> bool:
         b = getattr(u, "baseUnit", None) if u is not None else None
         if b is None:
             return None
-        exponents = tuple(int(getattr(b, k, 0) or 0) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad"))
+        exponents = {k: int(getattr(b, k, 0) or 0) for k in BASES if int(getattr(b, k, 0) or 0)}
         return exponents, float(getattr(b, "factor", 1.0) or 1.0), float(getattr(b, "offset", 0.0) or 0.0)
-    a, b = base(theirs), base(ours)
-    if a is None:
+    a = base(theirs)
+    if a is None or ours not in BASE_UNITS:
         return False
-    if b is None:  # ours in SI by name: m, m/s, m/s2 ..., Pa, A, s
-        b = (_si_exponents(ours), 1.0, 0.0)
-    return a[0] == b[0] and math.isclose(a[1], b[1], rel_tol=1e-12) and a[2] == b[2]
-
-
-def _si_exponents(unit: str):
-    """The base units of the loop's own units (kg, m, s, A, K, mol, cd, rad)."""
-    table = {"m": (0, 1, 0, 0), "m/s": (0, 1, -1, 0), "Pa": (1, -1, -2, 0), "A": (0, 0, 0, 1), "s": (0, 0, 1, 0)}
-    match = re.fullmatch(r"m/s(\d)", unit)
-    if match:
-        return (0, 1, -int(match.group(1)), 0, 0, 0, 0, 0)
-    e = table.get(unit)
-    return None if e is None else (*e, 0, 0, 0, 0)
+    return a[0] == BASE_UNITS[ours] and math.isclose(a[1], 1.0, rel_tol=1e-12) and a[2] == 0.0
 
 
 def _platform_binary(names: list[str], identifier: str, fmi3: bool) -> tuple[bool, list[str]]:
@@ -408,8 +383,8 @@ def foreign(path: Path, map_file: Path | None = None, taken=()) -> Contender:
             else:
                 unit_ours = None
             outputs.append(ours)
-        if unit_ours is not None and scale is None and not _same_unit(_unit(v), unit_ours, md):
-            raise ContenderError(f"{name}: port {v.name} is declared in {_unit(v)!r}, the loop's {ours} in "
+        if unit_ours is not None and scale is None and not _same_unit(declared_unit(v), unit_ours, md):
+            raise ContenderError(f"{name}: port {v.name} is declared in {declared_unit(v)!r}, the loop's {ours} in "
                                  f"{unit_ours!r}; map it with a scale (--map: {v.name} = {{name = \"{ours}\", scale "
                                  f"= ...}}, the loop's value per unit of the FMU's)")
         if ours != v.name or scale is not None:
@@ -466,7 +441,7 @@ def declared_space(md, sample_period: str | None) -> tuple:
             continue
         if (v.variability or "fixed") not in ("fixed", "tunable"):
             continue
-        low, high = _range(v)
+        low, high = declared_range(v)
         if low is None or high is None or not (math.isfinite(low) and math.isfinite(high) and low < high):
             continue
         if v.start is None or not low <= float(v.start) <= high:
@@ -594,7 +569,7 @@ def _declared_ranges(contender: Contender) -> list:
     from fmpy import read_model_description
     out = []
     for v in read_model_description(contender.path).modelVariables:
-        low, high = _range(v)
+        low, high = declared_range(v)
         if v.causality == "parameter" and low is not None and high is not None:
             out.append(SimpleNamespace(name=v.name, low=low, high=high))
     return out
@@ -614,9 +589,6 @@ def shipped(blob: bytes, digest: str, name: str) -> Path:
     """
     import os
     from cosim.participant import default_cache
-    known = _SHIPPED.get((digest, name))
-    if known is not None and known.is_file():
-        return known
     if hashlib.sha256(blob).hexdigest() != digest:
         raise ContenderError(f"{name}: the shipped bytes are not those of its sha256 {digest[:12]}")
     folder = default_cache().parent / "shipped" / digest[:16]
@@ -626,12 +598,7 @@ def shipped(blob: bytes, digest: str, name: str) -> Path:
         tmp = folder / f".{name}.{os.getpid()}.tmp"
         tmp.write_bytes(blob)
         os.replace(tmp, path)
-    _SHIPPED[(digest, name)] = path
     return path
-
-
-#: The shipped FMUs this process has written or checked: (sha256, file name) -> path.
-_SHIPPED: dict = {}
 
 
 def contenders_of(controllers=None) -> list[Contender]:

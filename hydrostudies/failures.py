@@ -112,6 +112,16 @@ class Kind:
     unit: str = ""
     crash: bool = False           # the run did not reach its end: it has no criteria
 
+    def limit(self, criteria: Criteria) -> float | None:
+        """The limit its figure must pass (None for a crash, which has no figure).
+
+        Returns
+        -------
+        float or None
+        """
+        return {"runaway": criteria.divergence, "limit_cycle": criteria.oscillation,
+                "saturated": criteria.saturation}.get(self.name)
+
     def tripped(self, figures: dict, criteria: Criteria) -> bool:
         """Whether a run that reached its end trips this kind.
 
@@ -119,8 +129,7 @@ class Kind:
         -------
         bool
         """
-        threshold = {"runaway": criteria.divergence, "limit_cycle": criteria.oscillation,
-                     "saturated": criteria.saturation}.get(self.name)
+        threshold = self.limit(criteria)
         value = figures.get(self.figure, math.nan)
         return threshold is not None and math.isfinite(value) and value > threshold
 

@@ -73,6 +73,9 @@ SECTIONS = ("parameters", "sensors", "reference", "failure", "spec")
 SPEC_KEYS = {"APA": "settled_APA", "APA_with_startup": "entire_APA", "MPA": "entire_MPA"}
 #: Plants per task: about 2 s of work on the core engine, so that Dask's overhead per task is small.
 BATCH = 8
+#: The numbers of a row of samples.csv, in its columns' order (``figure`` after the status): empty for a crash.
+NUMBERS = (*(f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA), "settled_APA", "oscillation",
+           "oscillation_frequency", "figure")
 #: The signals a run records: the criteria and the oscillation detector read them.
 RECORDED = ("y_r", "y_r_d1", "y", "x_v")
 
@@ -715,8 +718,7 @@ class Study:
         list of str
         """
         return (["sample", "controller", "reference"] + [f"factor_{n}" for n in self.spec.names] +
-                [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["settled_APA", "oscillation", "oscillation_frequency",
-                                                                "status", "figure", "message"])
+                list(NUMBERS[:-1]) + ["status", "figure", "message"])
 
     def tasks(self, factors: np.ndarray, skip=(), batch: int = BATCH) -> list[dict]:
         """The work, ``batch`` samples per task, without the samples in ``skip``.
@@ -817,8 +819,7 @@ class SampleTable:
             return False
         if any(row[f"factor_{n}"] != repr(float(x)) for n, x in zip(self.study.spec.names, self.factors[sample])):
             return False
-        numbers = [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["settled_APA", "oscillation",
-                                                                          "oscillation_frequency", "figure"]
+        numbers = NUMBERS
         crashed = row["status"] in failures.KINDS and failures.KINDS[row["status"]].crash
         try:
             values = [float(row[k]) if row[k] != "" else None for k in numbers]
@@ -883,8 +884,7 @@ class SampleTable:
                "status": row["status"], "message": row["message"].replace("\n", " ")}
         for name, x in zip(self.study.spec.names, self.factors[row["sample"]]):
             out[f"factor_{name}"] = repr(float(x))
-        for key in [f"{w}_{c}" for w in WINDOWS for c in RUN_CRITERIA] + ["settled_APA", "oscillation",
-                                                                         "oscillation_frequency", "figure"]:
+        for key in NUMBERS:
             out[key] = repr(float(row[key])) if key in row else ""
         if failures.KINDS.get(row["status"]) is not None and failures.KINDS[row["status"]].crash:
             out["figure"] = ""

@@ -18,6 +18,7 @@ import numpy as np
 from fmus.plant import PLANT
 
 from . import failures, statistics
+from .verdict import failed as _failed, value as _value
 from .criteria import WINDOWS
 from .scenarios import REFERENCE_FACTORS, REFERENCE_LABELS
 
@@ -29,13 +30,6 @@ RANKING = "entire_MPA"
 BINS = 5
 
 
-def _value(row: dict, key: str) -> float:
-    text = row.get(key, "")
-    return float(text) if text not in ("", None) else math.nan
-
-
-def _failed(row: dict) -> bool:
-    return row["status"] != "ok"
 
 
 def _quantiles(values: np.ndarray, seed: int) -> dict:
@@ -164,13 +158,11 @@ def _worst(study, controller: str, by) -> dict:
     its threshold, else the largest entire-run MPA."""
     runs = [r for ref in study.references for r in by.get((controller, ref), [])]
     failed = [r for r in runs if _failed(r)]
-    limits = study.spec.failure
-    threshold = {"runaway": limits.divergence, "limit_cycle": limits.oscillation, "saturated": limits.saturation}
-
     def severity(r):
-        if failures.KINDS[r["status"]].crash:
+        kind = failures.KINDS[r["status"]]
+        if kind.crash:
             return (1, -int(r["sample"]))
-        return (0, _value(r, "figure") / threshold[r["status"]])
+        return (0, _value(r, "figure") / kind.limit(study.spec.failure))
     if failed:
         row = max(failed, key=severity)
     elif runs:

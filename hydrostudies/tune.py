@@ -258,10 +258,10 @@ def severity(row: dict, t_end: float, limits) -> float:
     if status == "ok":
         return 0.0
     figure = float(row.get("figure", math.nan))
-    if status == "limit_cycle" and figure > 0:
-        return float(1.0 - limits.oscillation / figure) if figure > limits.oscillation else 0.0
-    if status == "saturated" and figure > 0:
-        return float(1.0 - limits.saturation / figure) if figure > limits.saturation else 0.0
+    kind = failures.KINDS[status]
+    if status in ("limit_cycle", "saturated") and figure > 0:  # how far past its limit
+        limit = kind.limit(limits)
+        return float(1.0 - limit / figure) if figure > limit else 0.0
     import re
     found = re.search(r"at t = ([0-9.eE+-]+) s", row.get("message", ""))
     if found:

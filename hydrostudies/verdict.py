@@ -41,11 +41,15 @@ LEVELS = {"entire_MPA": (0.1e-3, 0.5e-3, 1e-3), "settled_APA": (1e-3, 2e-3, 5e-3
 GRID = np.geomspace(1e-6, 5e-2, 200)
 
 
-def _value(row: dict, key: str) -> float:
-    try:
-        return float(row.get(key, "") or "nan")
-    except ValueError:
-        return math.nan
+def value(row: dict, key: str) -> float:
+    """A number of a row of samples.csv (text), NaN where it is empty (a crashed run's criteria).
+
+    Returns
+    -------
+    float
+    """
+    text = row.get(key, "")
+    return float(text) if text not in ("", None) else math.nan
 
 
 def failed(row: dict) -> bool:
@@ -82,8 +86,8 @@ def paired(table: dict, a: str, b: str, reference: str, column: str, seed: int =
     """
     rows_a, rows_b = table.get((a, reference), {}), table.get((b, reference), {})
     samples = sorted(set(rows_a) & set(rows_b))
-    xa = statistics.censored([_value(rows_a[k], column) for k in samples], [failed(rows_a[k]) for k in samples])
-    xb = statistics.censored([_value(rows_b[k], column) for k in samples], [failed(rows_b[k]) for k in samples])
+    xa = statistics.censored([value(rows_a[k], column) for k in samples], [failed(rows_a[k]) for k in samples])
+    xb = statistics.censored([value(rows_b[k], column) for k in samples], [failed(rows_b[k]) for k in samples])
     n = len(samples)
     wins = float(np.sum(xa < xb) + 0.5 * np.sum(xa == xb))
     ok = np.isfinite(xa) & np.isfinite(xb) & (xb > 0)
@@ -105,7 +109,7 @@ def spec_curve(table: dict, controller: str, reference: str, column: str, levels
         ``level``, ``met``, ``plants``, ``share``, ``ci``.
     """
     rows = list(table.get((controller, reference), {}).values())
-    x = statistics.censored([_value(r, column) for r in rows], [failed(r) for r in rows])
+    x = statistics.censored([value(r, column) for r in rows], [failed(r) for r in rows])
     n = len(x)
     out = []
     for level in levels:
