@@ -1,9 +1,10 @@
-"""Build the project's FMUs, both sets, and the packages that ship them.
+"""Build the project's FMUs, the four sets, and the packages that ship them.
 
     python build_fmus.py [--force] [--out DIR]
 
-1. ``DIR/fmus-native/`` and ``DIR/fmus/``: the native and the pythonfmu FMU of every model,
-   each validated (:mod:`fmus.build`: per model, rebuilt only where its sources changed);
+1. the four FMU sets of every model, each FMU validated: ``DIR/fmus-native/`` (FMI 2.0,
+   the Plant also Model Exchange), ``DIR/fmus-fmi3/`` (FMI 3.0), ``DIR/fmus-fmi3-clocked/`` (FMI 3.0
+   Scheduled Execution of the controllers and the Reference) and ``DIR/fmus/`` (pythonfmu) (:mod:`fmus.build`: per model, rebuilt only where its sources changed);
 2. ``DIR/ssp/``, ``DIR/ssp-native/`` and ``DIR/cross-check/``: the SSP packages of the loops
    and the reference results in the FMI cross-check's layout, written by the studies
    (``python -m hydrostudies.packages``, run here as a command: this orchestrator imports
@@ -25,7 +26,7 @@ DEFAULT_OUT = ROOT / "build"
 
 
 def build(out: Path = DEFAULT_OUT, force: bool = False, quiet: bool = False) -> dict:
-    """Both FMU sets, then the packages, into ``out``.
+    """The four FMU sets, then the packages, into ``out``.
 
     Returns
     -------

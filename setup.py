@@ -35,7 +35,7 @@ core = Extension(
     "hydroservo._core",
     sources=core_sources(),
     include_dirs=[str(FOLDER)],
-    extra_compile_args=list(sources.FLAGS),
+    extra_compile_args=list(sources.FLAGS + sources.LIBRARY),
     libraries=["m"],
 )
 shortest.write(ROOT / STEPPER_FOLDER / "cs_pow5.h")

@@ -4,8 +4,9 @@
  * It knows FMI 2.0 and 3.0 co-simulation functions and columns of a table, nothing of what
  * the participants model: each participant is a component pointer with its fmi2SetReal,
  * fmi2DoStep and fmi2GetReal (an FMU's, or anything with their shapes) or, where its abi is
- * 3, its fmi3SetFloat64, fmi3DoStep and fmi3GetFloat64 (4: fmi3ActivateModelPartition of its
- * clock in place of fmi3DoStep, a Scheduled Execution FMU ticked once per step), the columns its
+ * CS_ABI_FMI3, its fmi3SetFloat64, fmi3DoStep and fmi3GetFloat64 (CS_ABI_CLOCKED:
+ * fmi3ActivateModelPartition of its clock in place of fmi3DoStep, a Scheduled Execution FMU
+ * ticked once per step), the columns its
  * inputs read and the column where its outputs start.  cosim/master.py plans the columns
  * and calls this function chunk by chunk.
  *
@@ -37,6 +38,10 @@ typedef int (*cs_do_step3)(void *c, double t, double h, _Bool no_set_state_prior
                            _Bool *terminate, _Bool *early_return, double *last_successful_time);
 typedef int (*cs_activate)(void *c, unsigned int clock, double t);
 
+/* the shapes of a participant's functions (cosim.master.ABI: the same numbers): fmi2's; fmi3's; fmi3's with
+   a clock's activation (Scheduled Execution) in place of its step */
+typedef enum { CS_ABI_FMI2 = 2, CS_ABI_FMI3 = 3, CS_ABI_CLOCKED = 4 } cs_abi;
+
 typedef struct {
     void *component;
     cs_set_real set_real;
@@ -50,8 +55,8 @@ typedef struct {
     int64_t output_column;        /* the outputs fill columns output_column ... + n_outputs - 1 */
     int64_t n_discrete;
     const int64_t *discrete_column;
-    int64_t abi;                  /* 2: the fmi2 functions' shapes, 3: fmi3's, 4: fmi3's with a clock's activation */
-    int64_t clock;                /* abi 4: the value reference of the clock do_step activates */
+    int64_t abi;                  /* the shapes of its functions: one of cs_abi */
+    int64_t clock;                /* CS_ABI_CLOCKED: the value reference of the clock do_step activates */
     const int64_t *output_columns; /* the column of each output read, where the master reads only some of them
                                       (nothing records or consumes the others); NULL: all, from output_column on */
     const double *input_scale;    /* per input, the participant's value per unit of the connection's (a port
@@ -62,7 +67,7 @@ typedef struct {
 
 static int set_inputs(const cs_participant *q, const double *values)
 {
-    if (q->abi >= 3)
+    if (q->abi != CS_ABI_FMI2)
         return ((cs_set_float64)(void *)q->set_real)(q->component, q->input_vr, (size_t)q->n_inputs, values,
                                                     (size_t)q->n_inputs);
     return q->set_real(q->component, q->input_vr, (size_t)q->n_inputs, values);
@@ -70,8 +75,8 @@ static int set_inputs(const cs_participant *q, const double *values)
 
 static int do_step(const cs_participant *q, double t, double h)
 {
-    if (q->abi == 4) return ((cs_activate)(void *)q->do_step)(q->component, (unsigned int)q->clock, t);
-    if (q->abi == 3) {
+    if (q->abi == CS_ABI_CLOCKED) return ((cs_activate)(void *)q->do_step)(q->component, (unsigned int)q->clock, t);
+    if (q->abi == CS_ABI_FMI3) {
         _Bool event, terminate, early;
         double last;
         return ((cs_do_step3)(void *)q->do_step)(q->component, t, h, 1, &event, &terminate, &early, &last);
@@ -81,7 +86,7 @@ static int do_step(const cs_participant *q, double t, double h)
 
 static int get_outputs(const cs_participant *q, double *values)
 {
-    if (q->abi >= 3)
+    if (q->abi != CS_ABI_FMI2)
         return ((cs_get_float64)(void *)q->get_real)(q->component, q->output_vr, (size_t)q->n_outputs, values,
                                                     (size_t)q->n_outputs);
     return q->get_real(q->component, q->output_vr, (size_t)q->n_outputs, values);

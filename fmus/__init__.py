@@ -4,7 +4,7 @@
   where it has one, its symbolic model or derivation and the C generated from it;
 * ``native/fmi2.c`` (native FMUs) and ``python/`` (pythonfmu FMUs): the FMI glue over the
   core's component layer (``hydroservo/csrc``);
-* :mod:`.model_description`, :mod:`.build`: the modelDescription and the builds of both sets;
+* :mod:`.model_description`, :mod:`.build`: the modelDescription and the builds of the four sets;
 * :mod:`.generate`: ``python -m fmus.generate`` writes every model's generated C.
 """
 

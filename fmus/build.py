@@ -1,4 +1,4 @@
-"""The builds of both FMU sets, from the models' folders and the core, and their validation.
+"""The builds of the four FMU sets, from the models' folders and the core, and their validation.
 
 For every model (:func:`fmus.specs`: the Plant, the Reference, every registered controller):
 
@@ -13,7 +13,7 @@ For every model (:func:`fmus.specs`: the Plant, the Reference, every registered 
   (``python/status_shim.c``) in front of pythonfmu's export library, so that bad input is
   answered with fmi2Error.
 
-Both sets have the same variables (one generator, :mod:`.model_description`).  Every FMU must
+Every set has the same variables (one generator, :mod:`.model_description`).  Every FMU must
 pass ``fmpy.validation.validate_fmu`` with zero problems, or the build fails.
 
 Builds are per model and content-addressed: a model's FMUs are rebuilt when the digest of the
@@ -297,7 +297,7 @@ def python_bundle(spec: ModelSpec, variant: Variant = RELEASE) -> tuple[dict, by
     description = md.to_bytes(root)
     digest = sources.digest(files, description, PYTHON_GLUE.read_bytes(), BINDING.read_bytes(), SHIM.read_bytes(),
                             documentation_page(spec, "pythonfmu"), sources.compiler_versions(), pythonfmu_version(),
-                            variant.key())
+                            variant.key(sources.LIBRARY))
     return files, description, f"hydroservo_{spec.name.lower()}_{digest[:10]}"
 
 
@@ -328,7 +328,7 @@ def build_python(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELE
     for p in _platforms(variant):
         library = "hscore.dll" if p.name == "win64" else "libhscore.so"
         sources.compile_library(work / "python-sources" / spec.name, c_files, bundle / p.name / library, p,
-                                _platform_flags(p, variant), objects)
+                                sources.LIBRARY + _platform_flags(p, variant), objects)
     (bundle / "__init__.py").write_text(f'"""The code the {spec.name} FMU runs (build {build})."""\n')
     shutil.copyfile(PYTHON_GLUE, bundle / "slave.py")
     shutil.copyfile(BINDING, bundle / "core.py")
@@ -418,7 +418,7 @@ def validate(fmu: Path) -> None:
         raise SystemExit(f"{fmu} fails validation:\n  " + "\n  ".join(problems))
 
 
-# -- both sets, incrementally --------------------------------------------------------------------
+# -- every set, incrementally -------------------------------------------------------------------
 
 def build_clocked(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEASE,
                   objects: Path | None = None) -> Path:
@@ -468,7 +468,8 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
     """
     from . import specs as all_specs
     out = Path(out)
-    models = models or all_specs()
+    all_models = all_specs() if models is None else None
+    models = models or all_models
     folders = {kind: out / name for kind, name in SETS.items()}
     stamp = out / STAMP
     try:
@@ -478,6 +479,16 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
     jobs = [(kind, s) for kind, (_, _, which) in BUILDERS.items() for s in models
             if (which is None or which(s)) and (kinds is None or kind in kinds)]
     wanted = {f"{kind}/{s.name}": BUILDERS[kind][1](s, variant) for kind, s in jobs}
+    if models is all_models:  # a whole build: the FMUs of a model whose folder is gone go with it
+        gone = [fmu for kind, folder in folders.items() if kinds is None or kind in kinds
+                for fmu in (sorted(folder.glob("*.fmu")) if folder.is_dir() else ()) if f"{kind}/{fmu.stem}" not in wanted]
+        for fmu in gone:
+            fmu.unlink()
+            built.pop(f"{next(k for k, f in folders.items() if f == fmu.parent)}/{fmu.stem}", None)
+            if log:
+                log(f"removed {fmu}: its model is no longer registered")
+        if gone:
+            stamp.write_text(json.dumps(dict(sorted(built.items())), indent=1))
     stale = [(kind, s) for kind, s in jobs
              if built.get(f"{kind}/{s.name}") != wanted[f"{kind}/{s.name}"]
              or not (folders[kind] / f"{s.name}.fmu").is_file()]
@@ -502,11 +513,3 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
     return folders
 
 
-def file_digest(path: Path) -> str:
-    """sha256 of a file's bytes.
-
-    Returns
-    -------
-    str
-    """
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

@@ -1,4 +1,5 @@
-"""Write the models' generated C: the Plant's equations and every registered controller's law.
+"""Write the models' generated C: the Plant's equations, every registered controller's law, and each model's
+variable header.
 
     python -m fmus.generate                 # regenerate what differs
     python -m fmus.generate --only BS2OF    # one model (its name, or its controller's)
@@ -8,8 +9,9 @@ Each generated file lies in its model's folder (``fmus/plant/plant_equations.[ch
 ``fmus/controller/<name>/<law>.[ch]``), written by :mod:`hydroservo.codegen` from the
 symbolic model or the derivation; everything takes about 11 s (BS2OF's derivation 6 s, with
 sympy's ``free_symbols`` memoized: :func:`hydroservo.codegen.memoized_free_symbols`), and
-``--only`` takes one model.  The variable tables are not generated here but at build time
-(:mod:`hydroservo.tables`).
+``--only`` takes one model.  Each model's ``<name>_vars.h`` (its variables' index constants and
+value references, :mod:`hydroservo.tables`) is written beside its C file too, for reading: the
+builds write their own from the declaration.
 """
 from __future__ import annotations
 
@@ -17,11 +19,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from hydroservo import codegen
+from hydroservo import codegen, tables
 
 from .controller import CONTROLLERS
 from .plant import PLANT
 from .plant import generate as plant_generate
+from .reference import REFERENCE
 
 
 def targets(only: str | None = None) -> dict[Path, object]:
@@ -36,14 +39,15 @@ def targets(only: str | None = None) -> dict[Path, object]:
     KeyError
         ``only`` names no model that has generated files.
     """
-    owners = {PLANT.name.lower(): plant_generate.files}
+    owners = {PLANT.name.lower(): lambda: {**plant_generate.files(), **_variables(PLANT)},
+              REFERENCE.name.lower(): lambda: _variables(REFERENCE)}
     for c in CONTROLLERS.values():
-        if c.derivation:
-            owners[c.fmu.lower()] = owners[c.name.lower()] = (lambda c=c: _law_files(c))
+        owners[c.fmu.lower()] = owners[c.name.lower()] = (lambda c=c: {**(_law_files(c) if c.derivation else {}),
+                                                                      **_variables(c.spec)})
     if only is not None:
         if only.lower() not in owners:
-            raise KeyError(f"--only {only}: no model with generated files is called so (those with some: "
-                           f"{', '.join(sorted({PLANT.name, *(c.fmu for c in CONTROLLERS.values() if c.derivation)}))})")
+            raise KeyError(f"--only {only}: no model is called so (the models: "
+                           f"{', '.join([PLANT.name, REFERENCE.name, *(c.fmu for c in CONTROLLERS.values())])})")
         return dict(owners[only.lower()]())
     out = {}
     for files in dict.fromkeys(owners.values()):
@@ -59,6 +63,20 @@ def law_stem(controller) -> str:
     str
     """
     return f"{controller.name}_law"
+
+
+def variables_header(spec) -> Path:
+    """Where a model's variable header is kept beside its C file (``fmus/controller/pi/pi_vars.h``).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return spec.sources[0].parent / f"{spec.stem}.h"
+
+
+def _variables(spec) -> dict:
+    return {variables_header(spec): lambda: tables.variables_c(spec)[0]}
 
 
 def _law_files(controller) -> dict:

@@ -1,4 +1,4 @@
-"""modelDescription.xml of an FMU, from the model's spec (one generator for both FMU sets).
+"""modelDescription.xml of an FMU, from the model's spec (one generator for every FMU set).
 
 Both sets have the same variables, value references, units, display units
 (mm, bar, mA, mm/s, L/min), descriptions, start values, ranges and
@@ -37,10 +37,9 @@ def _units(root: Element, spec: ModelSpec, extra: tuple[str, ...] = ()) -> None:
     unit_definitions = SubElement(root, "UnitDefinitions")
     for name in used:
         unit = SubElement(unit_definitions, "Unit", {"name": name})
-        if units.BASE_UNITS.get(name):
-            SubElement(unit, "BaseUnit", {k: str(e) for k, e in units.BASE_UNITS[name].items()})
-        elif name in units.BASE_UNITS:
-            SubElement(unit, "BaseUnit", {})
+        base = units.fmi_base_units(name)  # None: a fractional power, declared by its name only
+        if base is not None:
+            SubElement(unit, "BaseUnit", {k: str(e) for k, e in base.items()})
         if name in units.DISPLAY_UNITS:
             shown, factor = units.DISPLAY_UNITS[name]
             SubElement(unit, "DisplayUnit", {"name": shown, "factor": repr(factor)})

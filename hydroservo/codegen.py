@@ -399,6 +399,7 @@ def law_c(law: Law) -> tuple[str, str]:
         h.append(f"enum {{ {', '.join(f'HS_{up}_OUT_{n} = {i}' for i, n in enumerate(names))}, "
                  f"HS_{up}_N_OUTPUTS = {len(names)} }};")
     h.append("")
+    h.append("HS_HIDDEN_BEGIN")
     h.append(f"void hs_{law.name}_constants(const double *gains, double *c);")
     for function in functions:
         h.append(f"void hs_{function}(const double *in, const double *c, double *out);")
@@ -407,7 +408,7 @@ def law_c(law: Law) -> tuple[str, str]:
     if law.state:
         h.insert(h.index('#include "hs_law.h"') + 1, f'#include "{law.state[1]}"')
     h += [signature + ";" for signature, _ in copies]
-    h += ["", "#endif", ""]
+    h += ["HS_HIDDEN_END", "", "#endif", ""]
 
     c = [f"/* {law.title}.\n * {notice} */", f'#include "{law.name}.h"']
     if law.model is not None:

@@ -8,8 +8,10 @@ install``) holds the physics and the laws.  This module calls it:
   step, terminate, reset, state).  The co-simulation master drives it like an
   FMU (:meth:`Instance.stepper_functions`), which is how the in-process studies
   run the same code as the FMUs;
-* :class:`Law`: a generated control law, evaluated on arrays;
-* the plant's equations of one variant (:func:`plant_rhs`, :func:`plant_jacobian`).
+* :class:`Law`: a generated control law, evaluated on arrays.
+
+A model's own functions are bound in its folder (the Plant's equations: :mod:`fmus.plant.binding`);
+the libraries built on demand for models the installed core does not hold are :mod:`hydroservo.ondemand`'s.
 
 ctypes rather than a compiled extension: the same library, without any Python
 API in it, is bundled into the pythonfmu FMUs, and one binary then serves
@@ -23,8 +25,6 @@ from __future__ import annotations
 import ctypes
 import functools
 import importlib.machinery
-import os
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -168,18 +168,6 @@ class Library:
         for name, (restype, argtypes) in declarations.items():
             f = getattr(self.dll, name)
             f.restype, f.argtypes = restype, argtypes
-        if hasattr(self.dll, "hs_plant_rhs"):
-            for name in ("hs_plant_rhs", "hs_plant_jacobian"):
-                f = getattr(self.dll, name)
-                f.restype, f.argtypes = None, [i, ctypes.POINTER(d), ctypes.POINTER(d), ctypes.POINTER(d)]
-            self.dll.hs_plant_outputs.restype = None
-            self.dll.hs_plant_outputs.argtypes = [i, ctypes.POINTER(d), ctypes.POINTER(d)]
-            self.dll.hs_plant_state.restype = i
-            self.dll.hs_plant_state.argtypes = [p, ctypes.POINTER(d), ctypes.POINTER(ctypes.c_int64)]
-            self.dll.hs_plant_signed_sqrt.restype = d
-            self.dll.hs_plant_signed_sqrt.argtypes = [d, d]
-            self.dll.hs_plant_exp.restype = d
-            self.dll.hs_plant_exp.argtypes = [d]
         self.models = {}
         self.digests = {}
         digests = None
@@ -238,67 +226,6 @@ def library() -> Library:
     Library
     """
     return load(str(library_path()))
-
-
-def cache_dir() -> Path:
-    """Where the libraries built on demand are kept (``$HYDROSERVO_CACHE/core`` or ~/.cache/hydroservo/core).
-
-    Returns
-    -------
-    pathlib.Path
-    """
-    root = os.environ.get("HYDROSERVO_CACHE") or Path.home() / ".cache" / "hydroservo"
-    return Path(root) / "core"
-
-
-def library_for(spec) -> Library:
-    """A core library holding the model ``spec`` as its sources are now.
-
-    This package's library when it was built from the same sources (its digest of the model is
-    :func:`hydroservo.sources.model_digest`); else a library of that one model, compiled once per
-    content into :func:`cache_dir` (a controller registered since the install, or a C file changed
-    since: no reinstall is needed).
-
-    Returns
-    -------
-    Library
-    """
-    from . import sources
-    wanted = sources.model_digest(spec)
-    try:
-        installed = library()
-    except FileNotFoundError:
-        installed = None
-    if installed is not None and installed.digests.get(spec.name) == wanted:
-        return installed
-    return _built(spec.name, wanted, spec)
-
-
-_BUILT: dict = {}
-#: What a cached library holds beyond its model's sources (2: its generated laws listed too).
-CACHE_LAYOUT = 2
-
-
-def _built(name: str, digest: str, spec) -> Library:
-    if digest in _BUILT:
-        return _BUILT[digest]
-    from . import sources
-    folder = cache_dir() / f"{name}-{digest[:16]}-{CACHE_LAYOUT}"
-    path = folder / f"lib{name.lower()}.so"
-    if not path.is_file():
-        tmp = cache_dir() / f".{name}-{digest[:16]}.{os.getpid()}.tmp"
-        shutil.rmtree(tmp, ignore_errors=True)
-        files = sources.model_sources(spec, laws=sources.laws_of([spec]), digests=True)  # its laws for the tests
-        c_files = sources.write_sources(tmp / "sources", files)
-        sources.compile_library(tmp / "sources", c_files, tmp / path.name, sources.PLATFORMS["linux64"],
-                                flags=("-fvisibility=default",))
-        folder.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            tmp.rename(folder)
-        except OSError:  # another process was faster: its library is the same
-            shutil.rmtree(tmp, ignore_errors=True)
-    _BUILT[digest] = load(str(path))
-    return _BUILT[digest]
 
 
 class Instance:
@@ -672,101 +599,6 @@ class Law:
 
 def _ptr(array: np.ndarray):
     return array.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-
-
-# -- the plant's equations ------------------------------------------------------------------------
-
-def plant_real_values(values: dict, lib: Library | None = None) -> np.ndarray:
-    """The Plant's Real storage (parameters, inputs, outputs) in the core's order, from named values.
-
-    Names not in ``values`` take their start values.
-
-    Returns
-    -------
-    numpy.ndarray
-    """
-    info = (lib or library()).model("Plant")
-    reals = [v for v in info.variables if v.type == "Real"]
-    r = np.zeros(len(reals))
-    for v in reals:
-        r[v.index] = float(values.get(v.name, v.start if v.causality != "output" else 0.0))
-    return r
-
-
-def plant_rhs(variant: int, s, r, lib: Library | None = None) -> np.ndarray:
-    """ds/dt of the generated equations of ``variant`` at state ``s`` with the Real storage ``r``.
-
-    Returns
-    -------
-    numpy.ndarray
-    """
-    s = np.ascontiguousarray(s, dtype=float)
-    r = np.ascontiguousarray(r, dtype=float)
-    out = np.zeros(len(s))
-    (lib or library()).dll.hs_plant_rhs(variant, _ptr(s), _ptr(r), _ptr(out))
-    return out
-
-
-def plant_jacobian(variant: int, s, r, lib: Library | None = None) -> np.ndarray:
-    """The analytic Jacobian d(rhs)/ds of ``variant``.
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape (n, n).
-    """
-    s = np.ascontiguousarray(s, dtype=float)
-    r = np.ascontiguousarray(r, dtype=float)
-    out = np.zeros((len(s), len(s)))
-    (lib or library()).dll.hs_plant_jacobian(variant, _ptr(s), _ptr(r), _ptr(out))
-    return out
-
-
-def plant_outputs(variant: int, s, r, lib: Library | None = None) -> np.ndarray:
-    """``r`` with the Plant's outputs at state ``s`` written into it.
-
-    Returns
-    -------
-    numpy.ndarray
-    """
-    s = np.ascontiguousarray(s, dtype=float)
-    r = np.array(r, dtype=float)
-    (lib or library()).dll.hs_plant_outputs(variant, _ptr(s), _ptr(r))
-    return r
-
-
-def plant_exp(x: float) -> float:
-    """The Plant's equations' exp (its Taylor polynomial near 0, +0 far below; libm's between), for the tests.
-
-    Returns
-    -------
-    float
-    """
-    return library().dll.hs_plant_exp(x)
-
-
-def signed_sqrt(dp: float, dp_lam: float) -> float:
-    """The orifice's signed square root, laminar below ``dp_lam`` (as the plant's equations call it).
-
-    Returns
-    -------
-    float
-    """
-    return library().dll.hs_plant_signed_sqrt(dp, dp_lam)
-
-
-def plant_state(instance: Instance) -> tuple[np.ndarray, int, int]:
-    """The state vector of a Plant instance, and its integrator's accepted and rejected steps.
-
-    Returns
-    -------
-    tuple
-    """
-    s = np.zeros(7)
-    counters = (ctypes.c_int64 * 2)()
-    instance._check(instance.lib.dll.hs_plant_state(instance.handle, _ptr(s), counters))
-    return s, counters[0], counters[1]
-
 
 
 def simulate(model: str, step_size: float, n_steps: int, parameters: dict | None = None, inputs=None,

@@ -36,6 +36,9 @@ INCLUDE = (CSRC / "include", CSRC / "src")
 FLAGS = ("-std=c99", "-O3", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno")
 #: Only the FMI functions are exported from a library built here (hs_* stay inside it).
 VISIBILITY = ("-fvisibility=hidden",)
+#: A library of the core (the in-process core, a pythonfmu FMU's bundle, one built on demand): its hs_* functions
+#: are its interface, exported (hs_component.h; without it the sources build an FMU's binary, hs_* hidden).
+LIBRARY = ("-DHS_LIBRARY",)
 
 
 @dataclass(frozen=True)
@@ -109,7 +112,7 @@ def model_sources(specs, laws=(), fmu_guid: str | None = None, digests: bool = F
         The GUID of the native FMU this library is the binary of (one model).
     digests : bool
         List each model's :func:`model_digest` in the library (the in-process core: a model whose
-        sources have changed since is then built anew, :func:`hydroservo.core.library_for`).
+        sources have changed since is then built anew, :func:`hydroservo.ondemand.library_for`).
 
     Returns
     -------
@@ -167,7 +170,7 @@ def model_digest(spec: ModelSpec) -> str:
     str
     """
     files = {k: v for k, v in model_sources(spec).items() if k != "models.c"}
-    return digest(files, " ".join(FLAGS), compiler_versions().split("\n")[0])
+    return digest(files, " ".join(FLAGS + LIBRARY), compiler_versions().split("\n")[0])
 
 
 def file_bytes(content: str | Path) -> bytes:

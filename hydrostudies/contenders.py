@@ -32,7 +32,7 @@ from pathlib import Path
 
 from cosim.participant import declared_range, declared_unit
 from fmus.controller import CONTROLLERS, Tunable
-from hydroservo.units import BASE_UNITS
+from hydroservo.units import fmi_base_units
 
 #: FMI's base units.
 BASES = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
@@ -295,9 +295,10 @@ def _same_unit(theirs: str, ours: str, md) -> bool:
         exponents = {k: int(getattr(b, k, 0) or 0) for k in BASES if int(getattr(b, k, 0) or 0)}
         return exponents, float(getattr(b, "factor", 1.0) or 1.0), float(getattr(b, "offset", 0.0) or 0.0)
     a = base(theirs)
-    if a is None or ours not in BASE_UNITS:
+    mine = fmi_base_units(ours)
+    if a is None or mine is None:
         return False
-    return a[0] == BASE_UNITS[ours] and math.isclose(a[1], 1.0, rel_tol=1e-12) and a[2] == 0.0
+    return a[0] == mine and math.isclose(a[1], 1.0, rel_tol=1e-12) and a[2] == 0.0
 
 
 def _platform_binary(names: list[str], identifier: str, fmi3: bool) -> tuple[bool, list[str]]:

@@ -3,11 +3,13 @@
     python -m hydrostudies.docs [--fmu-dir build/fmus]
 
 rewrites the section between the ``fmu-tables`` markers from the FMUs' modelDescriptions
-(``cosim describe``); ``tests/test_readme.py`` checks that the page matches both FMU sets.
+(``cosim describe``); ``tests/test_readme.py`` checks that the tables of the FMUs the page lists match
+the FMU sets.
 """
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
@@ -19,7 +21,8 @@ START, END = "<!-- fmu-tables:start -->\n", "<!-- fmu-tables:end -->"
 
 
 def names() -> list[str]:
-    """The FMUs of the page, in its order.
+    """Every FMU of the project, in the page's order (the Reference, the registered controllers, the Plant): what
+    ``python -m hydrostudies.docs`` writes.
 
     Returns
     -------
@@ -28,14 +31,25 @@ def names() -> list[str]:
     return ["Reference", *(c.fmu for c in CONTROLLERS.values()), "Plant"]
 
 
-def section(fmu_dir: Path) -> str:
-    """The variable tables of the FMUs in ``fmu_dir``.
+def listed(text: str | None = None) -> list[str]:
+    """The FMUs the page has tables of, in its order: the published ones.  A controller whose folder was added
+    since is not among them until the page is rewritten (so adding it touches nothing outside its folder).
+
+    Returns
+    -------
+    list of str
+    """
+    return re.findall(r"^#### (\w+)\.fmu$", written() if text is None else text, flags=re.M)
+
+
+def section(fmu_dir: Path, models=None) -> str:
+    """The variable tables of the FMUs in ``fmu_dir`` (``models``, or :func:`names`).
 
     Returns
     -------
     str
     """
-    return tables([Path(fmu_dir) / f"{n}.fmu" for n in names()])
+    return tables([Path(fmu_dir) / f"{n}.fmu" for n in (names() if models is None else models)])
 
 
 def written() -> str:

@@ -91,6 +91,13 @@ def write_ssps(ssp_dir: Path, fmu_dir: Path, done: dict, log=print) -> list[Path
         if log:
             log(f"built {path}: valid")
         written.append(path)
+    current = {f"HydraulicServo_{c.fmu}.ssp" for c in CONTROLLERS.values()}
+    for path in sorted(ssp_dir.glob("HydraulicServo_*.ssp")):
+        if path.name not in current:  # its controller's folder is gone
+            path.unlink()
+            done.pop(str(path.relative_to(ssp_dir.parent)), None)
+            if log:
+                log(f"removed {path}: its controller is no longer registered")
     return written
 
 

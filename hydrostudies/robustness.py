@@ -706,7 +706,7 @@ class Study:
         if self.engine != "core":
             return None
         import fmus
-        from hydroservo.core import library_for
+        from hydroservo.ondemand import library_for
         names = ("Reference", "Plant", *(c.fmu for c in self.contenders if not c.foreign))
         return {name: str(library_for(fmus.spec(name)).path) for name in names}
 

@@ -65,7 +65,7 @@ class Scenario:
         built from plain data runs in a process where the controller is not registered.
     libraries : dict, optional
         Engine "core": the core library of each participant, model -> path
-        (:func:`hydroservo.core.library_for`); found from the models' declarations if not given,
+        (:func:`hydroservo.ondemand.library_for`); found from the models' declarations if not given,
         so that a scenario handed to another process carries them as plain data.
     controller_file : str, optional
         A foreign controller's FMU (:mod:`hydrostudies.contenders`): it runs as that FMU whatever the
@@ -113,7 +113,7 @@ class Scenario:
             raise ValueError(f"engine {self.engine!r} is not one of {ENGINES}")
         if self.engine == "core" and self.libraries is None:
             import fmus
-            from hydroservo.core import library_for
+            from hydroservo.ondemand import library_for
             self.libraries = {name: str(library_for(fmus.spec(name)).path) for name in self.names
                               if not (self.controller_file and name == self.controller_fmu)}
 

@@ -385,7 +385,7 @@ class Tuning:
         -------
         dict
         """
-        from hydroservo.core import library_for
+        from hydroservo.ondemand import library_for
         import fmus
         from .robustness import controller_entry
         c = self.controller

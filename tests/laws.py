@@ -34,7 +34,7 @@ def load(text: str, name: str):
 def current(model: str, **kwargs) -> Instance:
     """An instance of ``model`` as its sources are now (not as the installed package's library was built)."""
     import fmus
-    from hydroservo.core import library_for
+    from hydroservo.ondemand import library_for
     return Instance(model, lib=library_for(fmus.spec(model)), **kwargs)
 
 
@@ -58,7 +58,8 @@ def compiled_and_rendered_agree(name: str, cases: int = 100, seed: int = 5) -> N
     floats, bit for bit, at random gains and inputs."""
     import random
 
-    from hydroservo.core import Law, library_for
+    from hydroservo.core import Law
+    from hydroservo.ondemand import library_for
     functions = load(source(name), name)
     constants_fn, rendered = functions[0], functions[1:]
     lib = library_for(law(name).model)  # the law as its sources are now

@@ -134,9 +134,10 @@ def test_every_fmu_refuses_misuse_the_same_way(built, tmp_path, name):
 def test_the_core_refuses_an_instance_not_instantiated_or_freed_by_name(call):
     """The in-process core's instances are handed to C as addresses: before instantiate() and after
     free_instance() a call is a CoreError naming the instance, never a null pointer in the core."""
+    from fmus.plant import binding
     from hydroservo import core
     calls = {"do_step": lambda i: i.do_step(0.0, 1e-3), "get_real": lambda i: i.get_real([0]),
-             "terminate": lambda i: i.terminate(), "plant_state": core.plant_state,
+             "terminate": lambda i: i.terminate(), "plant_state": binding.state,
              "stepper_functions": lambda i: i.stepper_functions()}
     fresh = core.Instance("Plant", name="plant_a")
     with pytest.raises(core.CoreError, match="plant_a: the Plant instance does not exist in the core"):

@@ -38,4 +38,4 @@ def test_the_fmu_reproduces_its_reference_result_as_fmpy_s_runner_simulates_it(b
     for column in reference.dtype.names[1:]:
         np.testing.assert_allclose(result[column], reference[column], rtol=1e-12, atol=0.0, err_msg=column)
         moving += np.ptp(reference[column]) > 0
-    assert moving >= 3
+    assert moving >= 1  # a result that shows something: the Plant's and the Reference's several, a controller's command

@@ -15,7 +15,7 @@ LAYERS = {
                              ("fmus.build", "fmus.model_description", "fmus.python", "fmus.native", "fmus.generate",
                               "cosim", "hydrostudies", "build_fmus", "fmpy", "pythonfmu")),
     "the FMU glue and builds (layer 2)": (["fmus"], ("cosim", "hydrostudies", "build_fmus")),
-    "the generic master (layer 3)": (["cosim"], ("hydroservo", "fmus", "hydrostudies", "build_fmus")),
+    "the generic master (beside the models, under the studies)": (["cosim"], ("hydroservo", "fmus", "hydrostudies", "build_fmus")),
     "the build's orchestrator": (["build_fmus.py"], ("hydrostudies", "cosim")),
 }
 
@@ -82,10 +82,13 @@ def test_a_pythonfmu_fmu_bundles_only_what_it_runs(fmu_dir):
 
 def test_every_core_function_called_through_ctypes_is_declared():
     """An undeclared ctypes function takes its arguments as C ints, which truncates pointers."""
-    core = (ROOT / "hydroservo" / "core.py").read_text()
-    declared = set(re.findall(r'"(hs_\w+)": \(', core)) | set(re.findall(r'for name in \(([^)]*)\)', core)[0]
-                                                             .replace('"', "").replace(" ", "").split(","))
-    declared |= set(re.findall(r"self\.dll\.(hs_\w+)\.(?:restype|argtypes)", core))
-    for path in (ROOT / "hydroservo" / "core.py", ROOT / "fmus" / "python" / "slave.py"):
+    bindings = {"core": ROOT / "hydroservo" / "core.py", "plant": ROOT / "fmus" / "plant" / "binding.py"}
+    declared = set()
+    for path in bindings.values():
+        declared |= set(re.findall(r'"(hs_\w+)": \(', path.read_text()))
+    for path in (*bindings.values(), ROOT / "fmus" / "python" / "slave.py"):
         called = set(re.findall(r"dll\.(hs_\w+)\(", path.read_text()))
         assert called <= declared, f"{path.name} calls undeclared {sorted(called - declared)}"
+    # the Plant's functions are called through the table they are declared with
+    assert set(re.findall(r'functions\([^)]*\)\["(\w+)"\]', bindings["plant"].read_text())) == \
+        {name[len("hs_plant_"):] for name in re.findall(r'"(hs_plant_\w+)": \(', bindings["plant"].read_text())}

@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from fmus.plant import layout
-from hydroservo import core
+from fmus.plant import binding, layout
 from hydroservo.core import CoreError
 from fmus.plant import REALISTIC, VALVE
 from fmus.plant.equations import Equations, Plant
@@ -93,16 +92,16 @@ def test_two_chamber_model_reduces_to_load_pressure_model(plant_values):
 
 def test_signed_square_root_is_odd_monotone_and_c1():
     dp_lam = 1e4
-    assert core.signed_sqrt(-4e6, dp_lam) == -core.signed_sqrt(4e6, dp_lam) == -2000.0
-    assert core.signed_sqrt(0.0, dp_lam) == 0.0
+    assert binding.signed_sqrt(-4e6, dp_lam) == -binding.signed_sqrt(4e6, dp_lam) == -2000.0
+    assert binding.signed_sqrt(0.0, dp_lam) == 0.0
     grid = np.linspace(-3 * dp_lam, 3 * dp_lam, 60001)
-    values = np.array([core.signed_sqrt(x, dp_lam) for x in grid])
+    values = np.array([binding.signed_sqrt(x, dp_lam) for x in grid])
     assert np.all(np.diff(values) > 0)
     for edge in (dp_lam, -dp_lam):
         h = math.copysign(1e-6 * dp_lam, edge)
-        assert core.signed_sqrt(edge - h, dp_lam) == pytest.approx(core.signed_sqrt(edge + h, dp_lam), rel=1e-5)
-        slope_inside = (core.signed_sqrt(edge, dp_lam) - core.signed_sqrt(edge - h, dp_lam)) / h
-        slope_outside = (core.signed_sqrt(edge + h, dp_lam) - core.signed_sqrt(edge, dp_lam)) / h
+        assert binding.signed_sqrt(edge - h, dp_lam) == pytest.approx(binding.signed_sqrt(edge + h, dp_lam), rel=1e-5)
+        slope_inside = (binding.signed_sqrt(edge, dp_lam) - binding.signed_sqrt(edge - h, dp_lam)) / h
+        slope_outside = (binding.signed_sqrt(edge + h, dp_lam) - binding.signed_sqrt(edge, dp_lam)) / h
         assert slope_inside == pytest.approx(0.5 / math.sqrt(dp_lam), rel=1e-4)
         assert slope_outside == pytest.approx(slope_inside, rel=1e-4)
 
@@ -258,11 +257,11 @@ def test_the_equations_exp_is_within_an_ulp_and_libm_s_where_it_calls_libm():
     with mpmath.workdps(40):
         for x in small:
             exact = mpmath.exp(mpmath.mpf(float(x)))
-            got = core.plant_exp(float(x))
+            got = binding.exp(float(x))
             worst = max(worst, float(abs(mpmath.mpf(got) - exact) / np.spacing(got)))
     assert worst <= 0.6, worst  # libm's own exp is within 0.51 ulp
     beyond = np.concatenate([rng.uniform(2 ** -5, 700, 2000), -rng.uniform(2 ** -5, 745.9, 2000),
                              [np.nextafter(2 ** -5, 1), np.nextafter(-2 ** -5, -1), -745.9]])
-    assert all(core.plant_exp(float(x)) == math.exp(x) for x in beyond)
-    assert all(core.plant_exp(x) == 0.0 and math.copysign(1, core.plant_exp(x)) == 1 for x in (-746.5, -1e4, -1e300))
-    assert math.isnan(core.plant_exp(math.nan)) and core.plant_exp(-math.inf) == 0.0 and core.plant_exp(math.inf) == math.inf
+    assert all(binding.exp(float(x)) == math.exp(x) for x in beyond)
+    assert all(binding.exp(x) == 0.0 and math.copysign(1, binding.exp(x)) == 1 for x in (-746.5, -1e4, -1e300))
+    assert math.isnan(binding.exp(math.nan)) and binding.exp(-math.inf) == 0.0 and binding.exp(math.inf) == math.inf

@@ -1,4 +1,5 @@
 """The README's commands and tables agree with the project."""
+import ast
 import re
 from pathlib import Path
 
@@ -17,8 +18,13 @@ def test_ci_runs_the_readme_test_command():
 
 def test_the_variable_tables_match_the_fmus(fmu_dir, native_dir):
     from hydrostudies import docs
-    assert docs.written() == docs.section(fmu_dir), "run python -m hydrostudies.docs"
-    assert docs.written() == docs.section(native_dir)
+    listed = docs.listed()
+    # the published models, at least: the Plant, the Reference and every controller of the stored comparison
+    published = {row.split(",")[0] for row in (ROOT / "tests/reference/compare/metrics.csv").read_text().splitlines()[1:]}
+    fmus = {c.name: c.fmu for c in CONTROLLERS.values()}
+    assert {"Plant", "Reference", *(fmus[name] for name in published)} <= set(listed)
+    assert docs.written() == docs.section(fmu_dir, listed), "run python -m hydrostudies.docs"
+    assert docs.written() == docs.section(native_dir, listed)
 
 
 def test_the_fmpy_command_of_the_docs_simulates_the_plant_alone(fmu_dir, tmp_path):
@@ -50,5 +56,7 @@ def test_the_readme_is_a_page_a_newcomer_reads_first():
     assert sum(c.startswith("tools/system-packages.sh") for c in commands) == 2  # the two commands
     for doc in re.findall(r"docs/\w+\.md", README):
         assert (ROOT / doc).is_file(), doc
+    # a controller is introduced by its own folder: its package's docstring says what it is
     for controller in CONTROLLERS.values():
-        assert f"`{controller.label}`" in README
+        doc = ast.get_docstring(ast.parse((controller.folder / "__init__.py").read_text()))
+        assert doc and len(doc.split()) >= 5, f"{controller.folder}/__init__.py says nothing of its controller"

@@ -1,26 +1,27 @@
-"""The recipe for a new controller, end to end: a registry entry and a C file, and nothing else touched.
+"""The recipe for a new controller, end to end: one folder in fmus/controller/, and nothing else touched.
 
-A P controller defined here (its folder outside the tree) builds its own FMUs and only those, runs on all
-three engines to the same bit, and takes its place in ``cosim compare``.  The comparison it runs is the
-suite's one comparison: it also checks the report's parts, and that the built-in controllers' tables and
-trajectories are those shipped in tests/reference/compare (python tests/reference/update.py rewrites them,
-when a change of behaviour is meant).
+A copy of the tree (committed in a git repository of its own) gets the folder of tests/new_controller/pd (a PD
+controller: its ``__init__.py`` and ``pd.c``, with a unit of its own, A.s/m, composed of known ones).  In the
+copy, the build builds its FMUs and only those, it runs on all three engines to the same bit, takes its place in
+``cosim compare``, and the tests that read the tree (documentation, generated files, layers, cross-check, FMUs)
+pass; git status then shows the folder and nothing else.  Deleting the folder removes its FMUs and packages at the
+next build.  The comparison it runs is the suite's one comparison: it also checks the report's parts, and that
+the built-in controllers' tables and trajectories are those shipped in tests/reference/compare (python
+tests/reference/update.py rewrites them, when a change of behaviour is meant).
 """
 import hashlib
 import json
 import math
+import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from fmus import build as fmu_build
-from fmus.controller import CONTROLLERS, Controller, register, unregister
-from fmus.controller.blocks import command_output, current_limit, measurement_inputs, reference_inputs, \
-    sample_period
-from hydroservo.spec import ModelSpec, real
-from hydrostudies import cli
+from fmus.controller import CONTROLLERS
 from hydrostudies.criteria import CRITERIA
 
 # one worker takes the module, so that the recipe (a module fixture: a build, runs and a comparison) runs once
@@ -28,100 +29,109 @@ pytestmark = pytest.mark.xdist_group("registry")
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "tests" / "reference" / "compare"
-
-P_LAW = r'''/* A proportional position controller: i_v = sat(K_p (y_r - y)). */
-#include "hs_component.h"
-#include "p_vars.h"
-
-static int initialize(hs_instance *c)
-{
-    hs_real(c)[HS_P_i_v] = 0.0;
-    return HS_OK;
-}
-
-static int sample(hs_instance *c)
-{
-    double *r = hs_real(c);
-    const double u = r[HS_P_K_p] * (r[HS_P_y_r] - r[HS_P_y_m]);
-    r[HS_P_i_v] = u > r[HS_P_i_max] ? r[HS_P_i_max] : (u < -r[HS_P_i_max] ? -r[HS_P_i_max] : u);
-    return HS_OK;
-}
-
-const hs_model hs_model_p = {"P", HS_P_N_VARIABLES, hs_p_variables, HS_P_N_REAL, HS_P_N_INTEGER, HS_P_N_STRING, 0,
-                             initialize, hs_sampled_step, sample};
-'''
+FOLDER = ROOT / "tests" / "new_controller" / "pd"
+#: the tests that read the tree, run in the copy with the new folder in it
+TREE_TESTS = ["tests/test_readme.py", "tests/test_codegen.py", "tests/test_layers.py", "tests/test_cross_check.py",
+              "tests/test_fmus.py", "-k", "not reproduced_by_its_generator and not only_regenerates and not wine"]
 
 
-def p_controller(folder: Path) -> Controller:
-    """The recipe: a C file in the controller's folder and one registry entry."""
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "p.c").write_text(P_LAW)
-    spec = ModelSpec(name="P", description="proportional position controller i_v = K_p (y_r - y), sampled",
-                     variables=(sample_period(), real("K_p", "parameter", "A/m", "proportional gain", 0.1, 0.0, 1e3),
-                                current_limit(), *measurement_inputs(("y",)), *reference_inputs(1),
-                                command_output()),
-                     sources=(folder / "p.c",))
-    return Controller("p", spec, "P", "a proportional controller, for the registry's test")
+def git(*args, cwd) -> str:
+    return subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True, check=True).stdout
 
 
-def git_status() -> str:
-    return subprocess.run(["git", "status", "--porcelain", "--untracked-files=all"], cwd=ROOT, capture_output=True,
-                          text=True).stdout
+def tree_copy(dest: Path, build: Path) -> Path:
+    """The tree as it is (committed or not, without what git ignores), its compiled parts and its build, in a git
+    repository of its own with everything committed."""
+    files = git("ls-files", "-co", "--exclude-standard", "-z", cwd=ROOT).split("\0")
+    for name in filter(None, files):
+        if (ROOT / name).is_file():
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, dest / name)
+    for compiled in [*ROOT.glob("hydroservo/_core*"), *ROOT.glob("cosim/_stepper*")]:
+        shutil.copy2(compiled, dest / compiled.relative_to(ROOT))
+    shutil.copytree(build, dest / "build", ignore=shutil.ignore_patterns(".lock", "other-plant", "sanitized*"))
+    git("init", "-q", cwd=dest)
+    git("add", "-A", cwd=dest)
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "tree", cwd=dest)
+    return dest
 
 
 @pytest.fixture(scope="module")
 def recipe(built, tmp_path_factory):
-    """Everything the recipe does, with the P controller registered for that time only."""
+    """Everything the recipe does, in a copy of the tree with the PD folder dropped into fmus/controller/."""
     tmp = tmp_path_factory.mktemp("recipe")
-    before = git_status()
-    shutil.copytree(built["python"].parent, tmp / "build", ignore=shutil.ignore_patterns(".lock"))
-    stamp = json.loads((tmp / "build" / fmu_build.STAMP).read_text())
-    mtimes = {f.name: f.stat().st_mtime_ns for f in (tmp / "build" / "fmus-native").glob("*.fmu")}
-    entry = register(p_controller(tmp / "p"))
-    try:
-        folders = fmu_build.build(tmp / "build", log=None)
-        out = {"stamp": stamp, "mtimes": mtimes, "folders": folders, "tmp": tmp, "runs": {}}
-        out["after"] = json.loads((tmp / "build" / fmu_build.STAMP).read_text())
-        for engine, fmu_dir in (("python", folders["python"]), ("native", folders["native"]), ("core", None)):
-            argv = ["run", "--controller", "p", "--reference", "step", "--t-end", "3", "--out", str(tmp / engine)]
-            argv += ["--engine", "core"] if fmu_dir is None else ["--fmu-dir", str(fmu_dir)]
-            out["runs"][engine] = cli.main(argv)
-        out["compare"] = cli.main(["compare", "--out", str(tmp / "compare"), "--jobs", "2", "--fmu-dir",
-                                   str(folders["native"]), "--plants", "0"])
-        out["controllers"] = list(CONTROLLERS)
-    finally:
-        unregister(entry.name)
-    out["touched"] = git_status() != before
+    tree = tree_copy(tmp / "tree", built["python"].parent)
+    env = {**os.environ, "PYTHONPATH": str(tree)}  # the copy's modules, not those of the installed checkout
+
+    def python(*args, timeout=900):
+        return subprocess.run([sys.executable, *args], cwd=tree, env=env, capture_output=True, text=True,
+                              timeout=timeout)
+
+    stamp = json.loads((tree / "build" / fmu_build.STAMP).read_text())
+    mtimes = {f.name: f.stat().st_mtime_ns for f in (tree / "build" / "fmus-native").glob("*.fmu")}
+    shutil.copytree(FOLDER, tree / "fmus" / "controller" / "pd", ignore=shutil.ignore_patterns("__pycache__"))
+    out = {"stamp": stamp, "mtimes": mtimes, "tmp": tmp, "tree": tree, "runs": {}}
+    out["build"] = python("build_fmus.py", "--out", "build")
+    out["after"] = json.loads((tree / "build" / fmu_build.STAMP).read_text())
+    folders = {kind: tree / "build" / name for kind, name in fmu_build.SETS.items()}
+    out["folders"] = folders
+    for engine, fmu_dir in (("python", folders["python"]), ("native", folders["native"]), ("core", None)):
+        argv = ["run", "--controller", "pd", "--reference", "step", "--t-end", "3", "--out", str(tmp / engine)]
+        argv += ["--engine", "core"] if fmu_dir is None else ["--fmu-dir", str(fmu_dir)]
+        out["runs"][engine] = python("-m", "hydrostudies", *argv).returncode
+    compared = python("-m", "hydrostudies", "compare", "--out", str(tmp / "compare"), "--jobs", "2", "--fmu-dir",
+                      str(folders["native"]), "--plants", "0")
+    out["compare"] = compared.returncode
+    out["compare_stderr"] = compared.stderr
+    out["controllers"] = [*CONTROLLERS, "pd"]
+    out["tests"] = python("-m", "pytest", "-q", "-p", "no:cacheprovider", "-n", "0", *TREE_TESTS)
+    out["status"] = git("status", "--porcelain", "--untracked-files=normal", cwd=tree)
+    shutil.rmtree(tree / "fmus" / "controller" / "pd")
+    out["removed"] = python("build_fmus.py", "--out", "build")
+    out["left"] = sorted(str(p.relative_to(tree / "build")) for p in (tree / "build").rglob("*PD*"))
     return out
 
 
 def test_a_new_controller_builds_its_own_fmus_and_nothing_else(recipe):
+    assert recipe["build"].returncode == 0, recipe["build"].stderr[-2000:]
     folders = recipe["folders"]
-    assert {f.name: f.stat().st_mtime_ns for f in folders["native"].glob("*.fmu") if f.name != "P.fmu"} == \
+    assert {f.name: f.stat().st_mtime_ns for f in folders["native"].glob("*.fmu") if f.name != "PD.fmu"} == \
         recipe["mtimes"]
-    assert set(recipe["after"]) == set(recipe["stamp"]) | {"native/P", "python/P", "fmi3/P", "clocked/P"}
-    assert {k: v for k, v in recipe["after"].items() if not k.endswith("/P")} == recipe["stamp"]
-    for kind in ("python", "native"):
-        assert (folders[kind] / "P.fmu").exists()
-    assert not recipe["touched"], "the recipe wrote into the tree"
+    assert set(recipe["after"]) == set(recipe["stamp"]) | {"native/PD", "python/PD", "fmi3/PD", "clocked/PD"}
+    assert {k: v for k, v in recipe["after"].items() if not k.endswith("/PD")} == recipe["stamp"]
+
+
+def test_the_folder_is_the_whole_change_and_the_tree_s_tests_pass_with_it(recipe):
+    tests = recipe["tests"]
+    assert tests.returncode == 0, tests.stdout[-3000:]
+    assert " passed" in tests.stdout and "PD-native" not in tests.stdout  # nothing of PD failed or was skipped
+    assert recipe["status"] == "?? fmus/controller/pd/\n", recipe["status"]
+
+
+def test_deleting_the_folder_removes_its_fmus_and_packages_at_the_next_build(recipe):
+    assert recipe["removed"].returncode == 0, recipe["removed"].stderr[-2000:]
+    assert "removed" in recipe["removed"].stdout
+    assert recipe["left"] == []
+    stamp = json.loads((recipe["tree"] / "build" / fmu_build.STAMP).read_text())
+    assert stamp == recipe["stamp"]
 
 
 def test_a_new_controller_runs_on_all_three_engines_to_the_same_bit(recipe):
     assert recipe["runs"] == {"python": 0, "native": 0, "core": 0}
-    csv = {engine: (recipe["tmp"] / engine / "p_step.csv").read_bytes() for engine in recipe["runs"]}
+    csv = {engine: (recipe["tmp"] / engine / "pd_step.csv").read_bytes() for engine in recipe["runs"]}
     assert csv["python"] == csv["native"] == csv["core"]
-    sidecar = json.loads((recipe["tmp"] / "core" / "p_step.json").read_text())
+    sidecar = json.loads((recipe["tmp"] / "core" / "pd_step.json").read_text())
     assert sidecar["complete"] and sidecar["summary"]["rms_error"] < 0.05
 
 
 def test_a_new_controller_takes_its_place_in_the_comparison(recipe):
-    assert recipe["compare"] == 0
+    assert recipe["compare"] == 0, recipe["compare_stderr"][-2000:]
     out = recipe["tmp"] / "compare"
     values = json.loads((out / "metrics.json").read_text())["values"]
-    assert set(values) == set(recipe["controllers"]) and "p" in values
-    assert 0 < values["p"]["step"]["entire"]["MPA"] < values["pi"]["step"]["entire"]["MPA"] * 20
+    assert set(values) == set(recipe["controllers"]) and "pd" in values
+    assert 0 < values["pd"]["step"]["entire"]["MPA"] < values["pi"]["step"]["entire"]["MPA"] * 20
     report = (out / "report.md").read_text()
-    assert "a proportional controller, for the registry's test" in report and "### P, point-to-point" in report
+    assert "PD on the measured velocity" in report and "### PD, point-to-point" in report
 
 
 def test_the_comparison_writes_the_report_and_its_parts(recipe):
@@ -152,8 +162,10 @@ def test_the_comparison_writes_the_report_and_its_parts(recipe):
 def test_the_built_in_controllers_compare_as_shipped_to_the_bit(recipe):
     out = recipe["tmp"] / "compare"
     shipped = (REFERENCE / "metrics.csv").read_text().splitlines()
-    ours = [row for row in (out / "metrics.csv").read_text().splitlines() if not row.startswith("p,")]
-    assert ours == shipped
+    built_in = {row.split(",")[0] for row in shipped[1:]}  # the controllers the references were stored for
+    ours = (out / "metrics.csv").read_text().splitlines()
+    assert built_in <= set(recipe["controllers"])
+    assert [ours[0]] + [row for row in ours[1:] if row.split(",")[0] in built_in] == shipped
     differ = []
     for line in (REFERENCE / "runs.sha256").read_text().splitlines():
         digest, name = line.split()

@@ -10,7 +10,7 @@ import numpy as np
 
 from hydroservo import core
 
-from . import REALISTIC, layout
+from . import REALISTIC, binding, layout
 
 
 class Plant:
@@ -58,7 +58,7 @@ class Plant:
         -------
         numpy.ndarray
         """
-        return core.plant_state(self.instance)[0]
+        return binding.state(self.instance)[0]
 
     @property
     def steps(self) -> int:
@@ -68,7 +68,7 @@ class Plant:
         -------
         int
         """
-        return core.plant_state(self.instance)[1]
+        return binding.state(self.instance)[1]
 
 
 class Equations:
@@ -84,7 +84,7 @@ class Equations:
 
     def __init__(self, values: dict, friction: int, hydraulics: int, valve: int):
         self.variant = layout.variant_index(friction, hydraulics, valve)
-        self.r = core.plant_real_values(values)
+        self.r = binding.real_values(values)
         self._input = {v.name: v.index for v in core.library().model("Plant").variables
                        if v.causality == "input"}
 
@@ -101,7 +101,7 @@ class Equations:
         -------
         numpy.ndarray
         """
-        return core.plant_rhs(self.variant, s, self._with(i_v, f_ext))
+        return binding.rhs(self.variant, s, self._with(i_v, f_ext))
 
     def jacobian(self, s, i_v: float = 0.0, f_ext: float = 0.0) -> np.ndarray:
         """d(ds/dt)/ds.
@@ -110,7 +110,7 @@ class Equations:
         -------
         numpy.ndarray
         """
-        return core.plant_jacobian(self.variant, s, self._with(i_v, f_ext))
+        return binding.jacobian(self.variant, s, self._with(i_v, f_ext))
 
     def outputs(self, s, i_v: float = 0.0, f_ext: float = 0.0) -> dict:
         """The Plant's outputs at state ``s``, by name.
@@ -119,6 +119,6 @@ class Equations:
         -------
         dict
         """
-        r = core.plant_outputs(self.variant, s, self._with(i_v, f_ext))
+        r = binding.outputs(self.variant, s, self._with(i_v, f_ext))
         return {v.name: r[v.index] for v in core.library().model("Plant").variables
                 if v.causality == "output" and not v.name.endswith("_m")}  # the sensors are the instance's

@@ -196,7 +196,8 @@ def plant_equations() -> tuple[str, str]:
          "    void (*output_jacobian)(const double *s, const double *r, double *jac);",
          "    void (*switches)(const double *s, const double *r, double *z);",
          "} hs_plant_equations;", "",
-         "extern const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS];", "", "#endif", ""]
+         "HS_HIDDEN_BEGIN", "extern const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS];",
+         "HS_HIDDEN_END", "", "#endif", ""]
     c = [f"/* The plant's right-hand side, Jacobian and outputs, one set per variant.\n * {notice} */",
          '#include "hs_plant.h"', '#include "plant_vars.h"', '#include "plant_equations.h"', ""]
     table = []

@@ -419,9 +419,11 @@ static const hs_exchange plant_exchange = {
 };
 
 const hs_model hs_model_plant = {
-    "Plant", HS_PLANT_N_VARIABLES, hs_plant_variables, HS_PLANT_N_REAL, HS_PLANT_N_INTEGER, HS_PLANT_N_STRING,
-    sizeof(plant_state), plant_initialize, plant_step, NULL, plant_check_state, plant_refresh, plant_directional,
-    &plant_exchange,
+    .name = "Plant", .n_variables = HS_PLANT_N_VARIABLES, .variables = hs_plant_variables,
+    .n_real = HS_PLANT_N_REAL, .n_integer = HS_PLANT_N_INTEGER, .n_string = HS_PLANT_N_STRING,
+    .state_size = sizeof(plant_state), .initialize = plant_initialize, .step = plant_step,
+    .check_state = plant_check_state, .refresh = plant_refresh, .directional = plant_directional,
+    .exchange = &plant_exchange,
 };
 
 /* -- direct access for the tests and the Python binding: the equations of a variant -------------------- */

@@ -45,6 +45,8 @@ typedef struct {
     void (*switches)(const double *s, const double *r, double *z);
 } hs_plant_equations;
 
+HS_HIDDEN_BEGIN
 extern const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS];
+HS_HIDDEN_END
 
 #endif

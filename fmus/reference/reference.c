@@ -176,6 +176,8 @@ static int reference_check_state(hs_instance *c, hs_instance *fresh)
 }
 
 const hs_model hs_model_reference = {
-    "Reference", HS_REFERENCE_N_VARIABLES, hs_reference_variables, HS_REFERENCE_N_REAL, HS_REFERENCE_N_INTEGER,
-    HS_REFERENCE_N_STRING, sizeof(reference_state), reference_initialize, reference_step, NULL, reference_check_state,
+    .name = "Reference", .n_variables = HS_REFERENCE_N_VARIABLES, .variables = hs_reference_variables,
+    .n_real = HS_REFERENCE_N_REAL, .n_integer = HS_REFERENCE_N_INTEGER, .n_string = HS_REFERENCE_N_STRING,
+    .state_size = sizeof(reference_state), .initialize = reference_initialize, .step = reference_step,
+    .check_state = reference_check_state,
 };

@@ -42,6 +42,7 @@ typedef struct {
     double constants[HS_BS_MAX_CONSTANTS];
 } hs_bs_state;
 
+HS_HIDDEN_BEGIN
 /* theta and b of the design model (BS1: without valve dynamics, b includes K_v; BS2: with them) */
 void hs_design_parameters(const hs_design_model *m, int valve, double *theta, double *b);
 /* Table 1 as a design model */
@@ -57,5 +58,6 @@ int hs_bs_check_state(hs_instance *c, hs_instance *fresh, const hs_bs_state *p, 
 /* integrate the estimates over the sample, check they are finite, limit and store the output */
 int hs_bs_finish(hs_instance *c, hs_bs_state *p, double u, const double *theta_rates, double lambda_rate,
                  double period, double i_max);
+HS_HIDDEN_END
 
 #endif

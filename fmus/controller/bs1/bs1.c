@@ -85,6 +85,7 @@ static int bs1_check_state(hs_instance *c, hs_instance *fresh)
 }
 
 const hs_model hs_model_bs1 = {
-    "BS1", HS_BS1_N_VARIABLES, hs_bs1_variables, HS_BS1_N_REAL, HS_BS1_N_INTEGER, HS_BS1_N_STRING, sizeof(hs_bs_state),
-    bs1_initialize, hs_sampled_step, bs1_sample, bs1_check_state,
+    .name = "BS1", .n_variables = HS_BS1_N_VARIABLES, .variables = hs_bs1_variables, .n_real = HS_BS1_N_REAL,
+    .n_integer = HS_BS1_N_INTEGER, .n_string = HS_BS1_N_STRING, .state_size = sizeof(hs_bs_state),
+    .initialize = bs1_initialize, .step = hs_sampled_step, .sample = bs1_sample, .check_state = bs1_check_state,
 };

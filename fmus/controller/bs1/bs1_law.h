@@ -11,6 +11,7 @@ enum { HS_BS1_LAW_G_L1 = 0, HS_BS1_LAW_G_L2 = 1, HS_BS1_LAW_G_L3 = 2, HS_BS1_LAW
 enum { HS_BS1_LAW_IN_x1 = 0, HS_BS1_LAW_IN_x2 = 1, HS_BS1_LAW_IN_x3 = 2, HS_BS1_LAW_IN_theta_hat1 = 3, HS_BS1_LAW_IN_theta_hat2 = 4, HS_BS1_LAW_IN_theta_hat3 = 5, HS_BS1_LAW_IN_theta_hat4 = 6, HS_BS1_LAW_IN_lambda_hat = 7, HS_BS1_LAW_IN_yr0 = 8, HS_BS1_LAW_IN_yr1 = 9, HS_BS1_LAW_IN_yr2 = 10, HS_BS1_LAW_IN_yr3 = 11 };
 enum { HS_BS1_LAW_OUT_v = 0, HS_BS1_LAW_OUT_z1 = 1, HS_BS1_LAW_OUT_z2 = 2, HS_BS1_LAW_OUT_z3 = 3, HS_BS1_LAW_OUT_theta_hat_dot1 = 4, HS_BS1_LAW_OUT_theta_hat_dot2 = 5, HS_BS1_LAW_OUT_theta_hat_dot3 = 6, HS_BS1_LAW_OUT_theta_hat_dot4 = 7, HS_BS1_LAW_OUT_lambda_hat_dot = 8, HS_BS1_LAW_N_OUTPUTS = 9 };
 
+HS_HIDDEN_BEGIN
 void hs_bs1_law_constants(const double *gains, double *c);
 void hs_bs1_law(const double *in, const double *c, double *out);
 extern const hs_law hs_law_bs1_law;
@@ -18,5 +19,6 @@ extern const hs_law hs_law_bs1_law;
 void hs_bs1_law_gains(const double *r, double *g);
 /* the BS1 model's outputs of the run-time state p */
 void hs_bs1_law_publish(const hs_bs_state *p, double *r);
+HS_HIDDEN_END
 
 #endif

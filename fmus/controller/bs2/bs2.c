@@ -128,6 +128,7 @@ static int bs2_check_state(hs_instance *c, hs_instance *fresh)
 }
 
 const hs_model hs_model_bs2 = {
-    "BS2", HS_BS2_N_VARIABLES, hs_bs2_variables, HS_BS2_N_REAL, HS_BS2_N_INTEGER, HS_BS2_N_STRING, sizeof(bs2_state),
-    bs2_initialize, hs_sampled_step, bs2_sample, bs2_check_state,
+    .name = "BS2", .n_variables = HS_BS2_N_VARIABLES, .variables = hs_bs2_variables, .n_real = HS_BS2_N_REAL,
+    .n_integer = HS_BS2_N_INTEGER, .n_string = HS_BS2_N_STRING, .state_size = sizeof(bs2_state),
+    .initialize = bs2_initialize, .step = hs_sampled_step, .sample = bs2_sample, .check_state = bs2_check_state,
 };

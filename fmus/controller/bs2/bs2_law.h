@@ -12,6 +12,7 @@ enum { HS_BS2_LAW_IN_x1 = 0, HS_BS2_LAW_IN_x2 = 1, HS_BS2_LAW_IN_x3 = 2, HS_BS2_
 enum { HS_BS2_LAW_OUT_u = 0, HS_BS2_LAW_OUT_z1 = 1, HS_BS2_LAW_OUT_z2 = 2, HS_BS2_LAW_OUT_z3 = 3, HS_BS2_LAW_OUT_z4 = 4, HS_BS2_LAW_OUT_z5 = 5, HS_BS2_LAW_OUT_theta_hat_dot1 = 6, HS_BS2_LAW_OUT_theta_hat_dot2 = 7, HS_BS2_LAW_OUT_theta_hat_dot3 = 8, HS_BS2_LAW_OUT_theta_hat_dot4 = 9, HS_BS2_LAW_OUT_theta_hat_dot5 = 10, HS_BS2_LAW_OUT_theta_hat_dot6 = 11, HS_BS2_LAW_OUT_b_hat_dot = 12, HS_BS2_LAW_OUT_lambda_hat_dot = 13, HS_BS2_LAW_N_OUTPUTS = 14 };
 enum { HS_BS2_LAW_BRANCH_OUT_v = 0, HS_BS2_LAW_BRANCH_N_OUTPUTS = 1 };
 
+HS_HIDDEN_BEGIN
 void hs_bs2_law_constants(const double *gains, double *c);
 void hs_bs2_law(const double *in, const double *c, double *out);
 extern const hs_law hs_law_bs2_law;
@@ -21,5 +22,6 @@ extern const hs_law hs_law_bs2_law_branch;
 void hs_bs2_law_gains(const double *r, double *g);
 /* the BS2 model's outputs of the run-time state p */
 void hs_bs2_law_publish(const hs_bs_state *p, double *r);
+HS_HIDDEN_END
 
 #endif

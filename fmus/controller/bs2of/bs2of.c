@@ -384,6 +384,8 @@ static int bs2of_check_state(hs_instance *c, hs_instance *fresh)
 }
 
 const hs_model hs_model_bs2of = {
-    "BS2OF", HS_BS2OF_N_VARIABLES, hs_bs2of_variables, HS_BS2OF_N_REAL, HS_BS2OF_N_INTEGER, HS_BS2OF_N_STRING,
-    sizeof(bs2of_state), bs2of_initialize, hs_sampled_step, bs2of_sample, bs2of_check_state,
+    .name = "BS2OF", .n_variables = HS_BS2OF_N_VARIABLES, .variables = hs_bs2of_variables,
+    .n_real = HS_BS2OF_N_REAL, .n_integer = HS_BS2OF_N_INTEGER, .n_string = HS_BS2OF_N_STRING,
+    .state_size = sizeof(bs2of_state), .initialize = bs2of_initialize, .step = hs_sampled_step,
+    .sample = bs2of_sample, .check_state = bs2of_check_state,
 };

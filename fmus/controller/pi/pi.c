@@ -52,6 +52,7 @@ static int pi_check_state(hs_instance *c, hs_instance *fresh)
 }
 
 const hs_model hs_model_pi = {
-    "PI", HS_PI_N_VARIABLES, hs_pi_variables, HS_PI_N_REAL, HS_PI_N_INTEGER, HS_PI_N_STRING, sizeof(pi_state),
-    pi_initialize, hs_sampled_step, pi_sample, pi_check_state,
+    .name = "PI", .n_variables = HS_PI_N_VARIABLES, .variables = hs_pi_variables, .n_real = HS_PI_N_REAL,
+    .n_integer = HS_PI_N_INTEGER, .n_string = HS_PI_N_STRING, .state_size = sizeof(pi_state),
+    .initialize = pi_initialize, .step = hs_sampled_step, .sample = pi_sample, .check_state = pi_check_state,
 };

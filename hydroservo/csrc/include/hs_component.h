@@ -27,16 +27,31 @@
 extern "C" {
 #endif
 
-/* The core's functions are exported from the in-process library (the Python binding calls them) and hidden in
-   an FMU's binary, which exports its fmi2 functions only (HS_FMU): two FMUs of different builds in one process,
-   loaded with RTLD_GLOBAL, then never bind to each other's core. */
-#if defined(HS_FMU)
-#define HS_EXPORT
-#elif defined(_WIN32)
+/* The core's functions are exported from a library of the core (HS_LIBRARY: the in-process core, the pythonfmu
+   FMUs' bundles; the Python binding calls them) and hidden in an FMU's binary, which exports its FMI functions
+   only, whatever flags it is compiled with (a plain `cc -shared` of its sources/ too): two FMUs of different
+   builds in one process, loaded with RTLD_GLOBAL, then never bind to each other's core.  HS_HIDDEN_BEGIN and
+   HS_HIDDEN_END enclose the core's declarations in each of its headers; the linker gives a symbol the most
+   constraining visibility of any declaration of it, so one hidden declaration hides it. */
+#if defined(HS_LIBRARY)
+#if defined(_WIN32)
 #define HS_EXPORT __declspec(dllexport)
 #else
 #define HS_EXPORT __attribute__((visibility("default")))
 #endif
+#define HS_HIDDEN_BEGIN
+#define HS_HIDDEN_END
+#elif defined(__GNUC__) && !defined(_WIN32)
+#define HS_EXPORT __attribute__((visibility("hidden")))
+#define HS_HIDDEN_BEGIN _Pragma("GCC visibility push(hidden)")
+#define HS_HIDDEN_END _Pragma("GCC visibility pop")
+#else /* a Windows DLL exports what is marked dllexport (the FMI functions) only */
+#define HS_EXPORT
+#define HS_HIDDEN_BEGIN
+#define HS_HIDDEN_END
+#endif
+
+HS_HIDDEN_BEGIN
 
 /* status codes: those of fmi2Status */
 enum { HS_OK = 0, HS_WARNING = 1, HS_DISCARD = 2, HS_ERROR = 3, HS_FATAL = 4 };
@@ -201,6 +216,8 @@ int hs_check_derived(hs_instance *c, hs_instance *fresh, const char *field, cons
 int hs_refuse_field(hs_instance *c, const char *field, const char *why);
 /* the sample clock of every sampled controller (model.step of a model with a sample function) */
 int hs_sampled_step(hs_instance *c, double t, double h);
+
+HS_HIDDEN_END
 
 #ifdef __cplusplus
 }
