@@ -87,8 +87,8 @@ def main() -> None:
                 for plants in (4, args.cluster_plants):
                     with tempfile.TemporaryDirectory() as out:
                         start = time.perf_counter()
-                        R.study(R.Spec.read(None), Path(out), plants, engine=engine, fmu_dir=native,
-                                t_end=args.t_end, controllers=(contender,), figures=False)
+                        R.study(R.Study(R.Spec.read(None), plants, 0, engine=engine, fmu_dir=native,
+                                        t_end=args.t_end, controllers=(contender,)), Path(out), figures=False)
                         walls.append(time.perf_counter() - start)
                 marginal = (walls[1] - walls[0]) / ((args.cluster_plants - 4) * 2)
                 print(f"  {name:22} {1e3 * marginal:7.1f}")

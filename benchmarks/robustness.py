@@ -94,7 +94,8 @@ def sobol_on_a_scheduler(base: int, workers: int) -> tuple[int, float]:
             client.wait_for_workers(workers, timeout=60)
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()
-            summary = R.study(R.Spec.read(None), Path(out), base, design="sobol", scheduler=f"tcp://127.0.0.1:{port}")
+            summary = R.study(R.Study(R.Spec.read(None), base, 0, design="sobol"), Path(out),
+                              scheduler=f"tcp://127.0.0.1:{port}")
             return summary["runs"], time.perf_counter() - start
     finally:
         for p in procs:

@@ -63,14 +63,14 @@ def main() -> None:
     if args.verdict:
         import csv
         from hydrostudies import verdict
-        from hydrostudies.robustness import Spec, study
+        from hydrostudies.robustness import Spec, Study, study
         from hydrostudies.scenarios import REFERENCE_LABELS, REFERENCES
         labels = {n: CONTROLLERS[n].label for n in names}
         for what, parameters in (("published", {}), ("tuned", tuned)):
             out = args.out / f"verdict-{what}"
             start = time.perf_counter()
-            study(Spec.read(None), out, args.verdict, 0, controllers=names, parameters=parameters, figures=False,
-                  workers=args.workers)
+            study(Study(Spec.read(None), args.verdict, 0, controllers=names, parameters=parameters), out,
+                  figures=False, workers=args.workers)
             with open(out / "samples.csv", newline="") as f:
                 found = verdict.verdict(list(csv.DictReader(f)), names, list(REFERENCES))
             print(f"The verdict with the {what} values ({args.verdict} plants, {time.perf_counter() - start:.0f} s; "

@@ -22,7 +22,7 @@ import ctypes
 
 import numpy as np
 
-from .participant import CoSimulationError, FmuParticipant, _raw
+from .participant import ABI_FMI2, CoSimulationError, FmuParticipant, _raw
 
 _SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint32), ctypes.c_size_t,
                         ctypes.POINTER(ctypes.c_double))
@@ -46,7 +46,7 @@ class ExchangeParticipant(FmuParticipant):
 
     def __init__(self, name, path, parameters=None, logger=None, cache=None, rtol: float = 1e-8):
         super().__init__(name, path, parameters, logger, cache)
-        self.stepper_abi = 2  # its callbacks have fmi2's shapes, whatever the FMU's version
+        self.stepper_abi = ABI_FMI2  # its callbacks have fmi2's shapes, whatever the FMU's version
         self.rtol = float(rtol)
         self._error: str | None = None
 

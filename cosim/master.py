@@ -46,14 +46,16 @@ import time
 import numpy as np
 
 from . import compiled
-from .participant import STATUS, CoSimulationError, Interrupted, Participant
+from .participant import ABI_CLOCKED, ABI_FMI2, ABI_FMI3, STATUS, CoSimulationError, Interrupted, Participant
 from .recording import Recording, Signal
 
 SCHEMES = ("gauss-seidel", "jacobi")
 CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
-#: the same calls of an FMI 3 participant (its ``stepper_abi`` is 3), and of one its clock drives (4)
+#: the same calls of an FMI 3 participant (ABI_FMI3), and of one its clock drives (ABI_CLOCKED)
 CALLS3 = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")
 CALLS_SCHEDULED = ("fmi3SetFloat64", "fmi3ActivateModelPartition", "fmi3GetFloat64")
+#: the calls' names for each ABI, for the messages of a run that stopped
+CALLS_OF = {ABI_FMI2: CALLS, ABI_FMI3: CALLS3, ABI_CLOCKED: CALLS_SCHEDULED}
 
 
 def connect_by_name(signatures):
@@ -328,7 +330,7 @@ class CoSimulation:
             stepped[j] = _Participant(component, set_real, get_real, do_step, len(in_vr),
                                            ctypes.addressof(a[0]), ctypes.addressof(a[1]), len(outputs),
                                            ctypes.addressof(a[2]), first, len(discrete), ctypes.addressof(a[3]),
-                                           getattr(s, "stepper_abi", 2), getattr(s, "stepper_clock", 0),
+                                           getattr(s, "stepper_abi", ABI_FMI2), getattr(s, "stepper_clock", 0),
                                            None if every else ctypes.addressof(a[4]),
                                            ctypes.addressof(a[5]) if scaled_in else None,
                                            ctypes.addressof(a[6]) if scaled_out else None)
@@ -370,7 +372,7 @@ class CoSimulation:
                     rows[0] = rows[finished]
                 if status:
                     s = self.participants[failure.participant]
-                    calls = {3: CALLS3, 4: CALLS_SCHEDULED}.get(getattr(s, "stepper_abi", 2), CALLS)
+                    calls = CALLS_OF[getattr(s, "stepper_abi", ABI_FMI2)]
                     raise _error_of(s, failure.status, calls[failure.call], (t0_ns + h_ns * failure.step) / 1e9)
                 if progress is not None:
                     progress(k, n_steps)

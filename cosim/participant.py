@@ -23,6 +23,9 @@ from typing import Protocol
 
 import numpy as np
 
+#: The shapes of a participant's functions the compiled stepper calls (its ``stepper_abi``; stepper.c's cs_abi):
+#: fmi2's; fmi3's; fmi3's with its clock's activation in place of its step (Scheduled Execution).
+ABI_FMI2, ABI_FMI3, ABI_CLOCKED = 2, 3, 4
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 #: FMI 3's types under the FMI 2 names the master uses
 TYPE_NAMES = {"Float64": "Real", "Int32": "Integer"}
@@ -195,7 +198,7 @@ class Participant(Protocol):
 
     def stepper_functions(self) -> tuple[int, int, int, int]:
         """(component, fmi2SetReal, fmi2GetReal, fmi2DoStep) addresses (their FMI 3 counterparts where the
-        participant's ``stepper_abi`` is 3)."""
+        participant's ``stepper_abi`` is ABI_FMI3)."""
 
     def get_real(self, value_references) -> list[float]:
         """The Real values of ``value_references``."""
@@ -248,7 +251,7 @@ class FmuParticipant:
             raise ValueError(f"{self.path} is not a {self.interface_name} FMU")
         self.fmi_version = 3 if self.md.fmiVersion.startswith("3") else 2
         #: which calls the compiled stepper makes (fmi2 or fmi3 shapes)
-        self.stepper_abi = self.fmi_version
+        self.stepper_abi = ABI_FMI3 if self.fmi_version == 3 else ABI_FMI2
         self.guid = self.md.guid
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.parameters = dict(parameters or {})

@@ -16,7 +16,7 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
-from .participant import CoSimulationError, FmuParticipant, _raw
+from .participant import ABI_CLOCKED, CoSimulationError, FmuParticipant, _raw
 
 
 class ScheduledParticipant(FmuParticipant):
@@ -37,7 +37,7 @@ class ScheduledParticipant(FmuParticipant):
             raise ValueError(f"{self.path} has {len(clocks)} input clocks; a participant the master ticks has one")
         self.clock = clocks[0]
         #: the compiled loop activates the clock in place of fmi3DoStep
-        self.stepper_abi = 4
+        self.stepper_abi = ABI_CLOCKED
         self.stepper_clock = self.clock.valueReference
         #: the clock's interval, known after initialisation
         self.clock_interval: float | None = None

@@ -47,6 +47,8 @@ NATIVE_GLUE = HERE / "native" / "fmi2.c"
 FMI3_GLUE = HERE / "native" / "fmi3.c"
 #: what both glues share: the FMU states
 STATE_GLUE = HERE / "native" / "hs_fmu_state.h"
+#: the FMI 2 glue's and the status shim's message to the host before there is an instance
+LOG_GLUE = HERE / "native" / "hs_fmi2_log.h"
 SHIM = HERE / "python" / "status_shim.c"
 PYTHON_GLUE = HERE / "python" / "slave.py"
 BINDING = sources.HERE / "core.py"
@@ -164,6 +166,7 @@ def native_files(spec: ModelSpec) -> tuple[dict, bytes, list[str]]:
     files = sources.model_sources(spec)  # the list of models is written once the GUID is known
     files["fmi2.c"] = NATIVE_GLUE
     files[STATE_GLUE.name] = STATE_GLUE
+    files[LOG_GLUE.name] = LOG_GLUE
     for header in fmi_headers():
         files[header.name] = header
     c_files = sorted(n for n in files if n.endswith(".c"))
@@ -295,7 +298,7 @@ def python_bundle(spec: ModelSpec, variant: Variant = RELEASE) -> tuple[dict, by
     root = md.model_description(spec, version(), f"hydroservo {version()} (pythonfmu {pythonfmu_version()} over "
                                 "the core)", True)
     description = md.to_bytes(root)
-    digest = sources.digest(files, description, PYTHON_GLUE.read_bytes(), BINDING.read_bytes(), SHIM.read_bytes(),
+    digest = sources.digest(files, description, PYTHON_GLUE.read_bytes(), BINDING.read_bytes(), SHIM.read_bytes(), LOG_GLUE.read_bytes(),
                             documentation_page(spec, "pythonfmu"), sources.compiler_versions(), pythonfmu_version(),
                             variant.key(sources.LIBRARY))
     return files, description, f"hydroservo_{spec.name.lower()}_{digest[:10]}"
@@ -366,7 +369,7 @@ def _shim_platform(p: sources.Platform) -> sources.Platform:
     """The shim's compile: FMI headers from FMPy, dlopen's library on Linux."""
     headers = fmi_headers()[0].parent
     extra = ("-ldl",) if p.name == "linux64" else ()
-    return replace(p, flags=p.flags + (f"-I{headers}", f'-DINNER_NAME="{INNER[p.name]}"'),
+    return replace(p, flags=p.flags + (f"-I{headers}", f"-I{LOG_GLUE.parent}", f'-DINNER_NAME="{INNER[p.name]}"'),
                    libraries=p.libraries + extra)
 
 

@@ -73,7 +73,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hydrostudies.agreement",
                                      description=agreement.__doc__.splitlines()[0])
     parser.add_argument("--t-end", type=float, default=5.0)
-    parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus")
+    parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus-native")
     args = parser.parse_args(argv)
     rows = agreement(args.fmu_dir, args.t_end)
     columns = ["libcosim", "fmpy.ssp", "fmpy.ssp binary", "gauss-seidel", "gauss-seidel, y"]

@@ -489,16 +489,16 @@ def robustness(args) -> int:
     int
         The exit status.
     """
-    from .robustness import BATCH, Spec, StudyError, study
+    from .robustness import BATCH, Spec, Study, StudyError, study
     contenders = _bench(args)
     parameters = checked_parameters(args.params, contenders, args.engine, args.fmu_dir,
                                     allowed={c.fmu for c in contenders}) if args.params else {}
     try:
         spec = Spec.read(args.spec)
-        summary = study(spec, args.out, args.samples, args.seed, args.engine, args.fmu_dir, args.scheduler,
-                        args.workers, args.resume, args.t_end, args.batch or BATCH,
-                        progress=progress_bar(unit="plants"), design=args.design, parameters=parameters,
-                        controllers=contenders, run_timeout=args.run_timeout)
+        plan = Study(spec, args.samples, args.seed, args.engine, args.fmu_dir, args.t_end, controllers=contenders,
+                     design=args.design, parameters=parameters, run_timeout=args.run_timeout)
+        summary = study(plan, args.out, resume=args.resume, scheduler=args.scheduler, workers=args.workers,
+                        batch=args.batch or BATCH, progress=progress_bar(unit="plants"))
     except StudyError as err:
         raise UsageError(str(err)) from None
     except KeyboardInterrupt:

@@ -674,13 +674,11 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     verdict_lines, study_summary = None, None
     if plants:
         from . import verdict
-        from .robustness import Spec, study
-        spec = Spec.read(None)
-        study_summary = study(spec, out / "study", plants, seed, "core", fmu_dir, controllers=contenders,
-                              parameters={k: v for k, v in (parameters or {}).items() if k not in ("Plant",
-                                                                                                  "Reference")},
-                              run_timeout=run_timeout, workers=jobs_count,
-                              scheduler="none" if jobs_count == 1 else None)
+        from .robustness import Spec, Study, study
+        plan = Study(Spec.read(None), plants, seed, "core", fmu_dir, controllers=contenders,
+                     parameters={k: v for k, v in (parameters or {}).items() if k not in ("Plant", "Reference")},
+                     run_timeout=run_timeout)
+        study_summary = study(plan, out / "study", workers=jobs_count, scheduler="none" if jobs_count == 1 else None)
         with open(out / "study" / "samples.csv", newline="") as f:
             import csv
             study_rows = list(csv.DictReader(f))

@@ -1,6 +1,6 @@
 """The generated parts of the documentation: the FMU variable tables of docs/variables.md.
 
-    python -m hydrostudies.docs [--fmu-dir build/fmus]
+    python -m hydrostudies.docs [--fmu-dir build/fmus-native]
 
 rewrites the section between the ``fmu-tables`` markers from the FMUs' modelDescriptions
 (``cosim describe``); ``tests/test_readme.py`` checks that the tables of the FMUs the page lists match
@@ -64,7 +64,7 @@ def written() -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description="Rewrite the FMU variable tables of docs/variables.md.")
-    parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus")
+    parser.add_argument("--fmu-dir", type=Path, default=Path("build") / "fmus-native")
     args = parser.parse_args(argv)
     text = PAGE.read_text()
     head, rest = text.split(START)

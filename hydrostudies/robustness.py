@@ -624,6 +624,7 @@ class Study:
             raise StudyError(f"--engine {self.engine!r} is not one of {', '.join(ENGINES)}")
         if self.design not in DESIGNS:
             raise StudyError(f"--design {self.design!r} is not one of {', '.join(DESIGNS)}")
+        self.fmu_dir, self.references, self.parameters = Path(self.fmu_dir), tuple(self.references), dict(self.parameters)
         if not self.controllers:
             self.controllers = tuple(CONTROLLERS)
         contenders = []
@@ -958,13 +959,25 @@ def _short(value) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def study(spec: Spec, out: Path, samples: int, seed: int = 0, engine: str = "core", fmu_dir: Path = DEFAULT_FMU_DIR,
-          scheduler: str | None = None, workers: int | None = None, resume: bool = False, t_end: float = T_END,
-          batch: int = BATCH, progress=None, controllers=(), design: str = "lhs", references=None,
-          parameters: dict | None = None, figures: bool = True, run_timeout: float | None = None) -> dict:
-    """Run the study, write samples.csv, summary.json and report.md into ``out`` (with its figures in
+def study(plan: Study, out: Path, *, resume: bool = False, scheduler: str | None = None, workers: int | None = None,
+          batch: int = BATCH, progress=None, figures: bool = True) -> dict:
+    """Run the study ``plan``, write samples.csv, summary.json and report.md into ``out`` (with its figures in
     ``out/figures`` unless ``figures`` is false: some 2 s of matplotlib, which the tests of rows and
     tables skip).
+
+    Parameters
+    ----------
+    plan : Study
+        What the study is (its spec, plants, controllers, references, engine, ...): what ``--resume`` checks.
+    resume : bool
+        Continue the study in ``out`` (its finished rows checked and kept).
+    scheduler, workers : optional
+        Where it runs (:class:`hydrostudies.cluster.Cluster`): a scheduler's address, ``"none"`` (in this
+        process), or a local cluster of ``workers``.
+    batch : int
+        Plants per task.
+    progress : callable, optional
+        ``progress(done, total)`` as plants finish.
 
     Returns
     -------
@@ -979,9 +992,7 @@ def study(spec: Spec, out: Path, samples: int, seed: int = 0, engine: str = "cor
         Ctrl-C: the rows of every finished batch are in samples.csv.
     """
     from .robustness_report import report, summarise
-    s = Study(spec, samples, seed, engine, Path(fmu_dir), t_end, controllers=tuple(controllers), design=design,
-              references=tuple(references or REFERENCES), parameters=dict(parameters or {}),
-              run_timeout=run_timeout)
+    s = plan
     table, done, commit = prepare(s, out, resume)
     tasks = s.tasks(table.factors, skip=done, batch=batch)
     wall = time.perf_counter()
@@ -1002,17 +1013,17 @@ def study(spec: Spec, out: Path, samples: int, seed: int = 0, engine: str = "cor
     summary = summarise(s, rows)
     summary["wall_time"] = time.perf_counter() - wall
     summary["resumed_samples"] = len(done)
-    (Path(out) / "summary.json").write_text(json.dumps(_clean(summary), indent=2, allow_nan=False))
+    (Path(out) / "summary.json").write_text(json.dumps(jsonable(summary), indent=2, allow_nan=False))
     report(s, rows, summary, Path(out), draw=figures)
     return summary
 
 
-def _clean(x):
+def jsonable(x):
     """JSON-ready: NaN and infinities become null (JSON has no such numbers)."""
     if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, (float, np.floating)):
         return float(x) if math.isfinite(x) else None
     if isinstance(x, np.integer):

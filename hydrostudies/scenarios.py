@@ -33,8 +33,10 @@ HELD_OUT = {
 REFERENCE_FACTORS = {"amplitude": "the amplitude of the sine and of the point-to-point levels",
                      "frequency": "the sine's frequency", "hold": "the length of the point-to-point holds",
                      "transition": "the duration of the point-to-point transitions"}
-DEFAULT_FMU_DIR = Path("build") / "fmus"
-NATIVE_FMU_DIR = Path("build") / "fmus-native"
+#: The FMUs the commands run by default: the native FMI 2.0 set (what users drop into other tools, and some 14x
+#: faster in our loop than the pythonfmu set, which stays for Python hosts: PYTHON_FMU_DIR).
+DEFAULT_FMU_DIR = NATIVE_FMU_DIR = Path("build") / "fmus-native"
+PYTHON_FMU_DIR = Path("build") / "fmus"
 ENGINES = ("fmu", "core")
 T_END = 20.0
 STEP_SIZE = 1e-3

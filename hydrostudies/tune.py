@@ -60,7 +60,7 @@ from fmus.controller import CONTROLLERS
 
 from . import criteria, failures, statistics
 from .cluster import Cluster, ClusterError
-from .robustness import Spec, draw, run_one, sample_parameters
+from .robustness import Spec, draw, jsonable, run_one, sample_parameters
 from .scenarios import HELD_OUT, REFERENCES, STEP_SIZE, T_END  # noqa: F401 (HELD_OUT: tune's)
 
 #: The largest population of the global search (:func:`population`).
@@ -601,22 +601,12 @@ def write(result: dict, out: Path) -> None:
                  f"--budget {result['budget']} --plants {result['plants']} --seeds {result['seeds_count']} --seed "
                  f"{result['seed']} --plant-seed {result['plant_seed']}: {result['objective']} "
                  f"{_text(result['objective_default'])} -> {_text(result['objective_tuned'])}")
-    (out / f"{name}.json").write_text(json.dumps(_clean(result), indent=2, allow_nan=False))
+    (out / f"{name}.json").write_text(json.dumps(jsonable(result), indent=2, allow_nan=False))
     convergence(result, out / f"{name}_convergence.png")
 
 
 def _text(x: float) -> str:
     return f"{x:.6g}" if math.isfinite(x) else "infeasible"
-
-
-def _clean(x):
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
 
 
 def convergence(result: dict, path: Path) -> Path:

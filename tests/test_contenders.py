@@ -211,14 +211,15 @@ def test_compare_puts_foreign_controllers_beside_the_built_in_ones_with_their_pr
 
 def test_robustness_runs_foreign_controllers_on_the_same_plants_in_process_and_on_a_cluster(foreign, tmp_path):
     from hydrostudies.contenders import bench
-    from hydrostudies.robustness import Spec, study
+    from hydrostudies.robustness import Spec
+    from studies import run_study
     spec = Spec.read(None)
     rows = {}
     for where, extra in (("none", [str(foreign["python"]), [str(foreign["mapped3"]), foreign["map"]]]),
                          ("local", [str(foreign["hang"])])):
         contenders = bench(["pi", str(foreign["standard2"]), str(foreign["error3"]), str(foreign["segfault"]), *extra])
         out = tmp_path / where
-        summary = study(spec, out, 2, seed=3, engine="core", scheduler=where, workers=2, t_end=1.0, batch=1,
+        summary = run_study(spec, out, samples=2, seed=3, engine="core", scheduler=where, workers=2, t_end=1.0, batch=1,
                         controllers=contenders, references=("step",), figures=False, run_timeout=3.0)
         with open(out / "samples.csv") as f:
             rows[where] = list(csv.DictReader(f))

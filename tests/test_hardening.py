@@ -176,6 +176,47 @@ def test_a_native_binary_exports_its_fmi_functions_only(built, tmp_path, model, 
     assert names and all(n.startswith(prefix) for n in names), names
 
 
+def rebuilt_from_sources(fmu: Path, folder: Path, kind: str) -> Path:
+    """``fmu`` extracted into ``folder``, its linux binary compiled anew from its sources/ with a plain
+    ``cc -shared -fPIC -I.``: the files its modelDescription (FMI 2) or buildDescription (FMI 3) lists, no flag of
+    ours, no preprocessor definition."""
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(folder)
+    if kind == "native":
+        listed = ET.parse(folder / "modelDescription.xml").getroot().iter("File")
+    else:
+        listed = ET.parse(folder / "sources" / "buildDescription.xml").getroot().iter("SourceFile")
+    c_files = list(dict.fromkeys(f.get("name") for f in listed))  # co-simulation and Model Exchange list the same
+    binary = folder / "binaries" / ("linux64" if kind == "native" else "x86_64-linux") / f"{fmu.stem}.so"
+    binary.unlink()
+    subprocess.run(["cc", "-shared", "-fPIC", "-I.", *c_files, "-o", str(binary), "-lm"], cwd=folder / "sources",
+                   check=True, capture_output=True, timeout=300)
+    return binary
+
+
+@pytest.mark.parametrize("model", ["Plant", "PI"])
+@pytest.mark.parametrize("kind", ["native", "fmi3"])
+def test_a_binary_rebuilt_from_the_sources_with_plain_flags_exports_its_fmi_functions_only(built, tmp_path, model,
+                                                                                           kind):
+    binary = rebuilt_from_sources(built[kind] / f"{model}.fmu", tmp_path, kind)
+    exported = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True,
+                              check=True).stdout.split()[2::3]
+    prefix = "fmi2" if kind == "native" else "fmi3"
+    assert exported and all(name.startswith(prefix) for name in exported), [n for n in exported
+                                                                            if not n.startswith(prefix)]
+
+
+def test_two_plants_rebuilt_from_their_sources_loaded_globally_each_run_their_own_core(built, other_build, tmp_path):
+    first = rebuilt_from_sources(built["native"] / "Plant.fmu", tmp_path / "first", "native").parents[2]
+    second = rebuilt_from_sources(other_build["native"] / "Plant.fmu", tmp_path / "second", "native").parents[2]
+    script = ROOT / "tests" / "hosts" / "global_load.py"
+    out = subprocess.run([sys.executable, str(script), str(first), str(second), str(tmp_path)], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    light, heavy_y = json.loads(out.stdout)
+    assert light != heavy_y
+
+
 def test_two_builds_loaded_globally_each_run_their_own_core(built, other_build, tmp_path):
     """RTLD_GLOBAL: the first library's symbols would bind the second's calls, were its core exported."""
     other = other_build["native"] / "Plant.fmu"

@@ -21,7 +21,8 @@ from fmus.controller import CONTROLLERS
 from fmus.plant import PLANT
 from hydrostudies import cli, criteria, failures, statistics
 from hydrostudies.cluster import Cluster
-from hydrostudies.robustness import Spec, StudyError, draw, plants, sample_parameters, study
+from hydrostudies.robustness import Spec, StudyError, draw, plants, sample_parameters
+from studies import run_study
 from hydrostudies.robustness_report import RANKING
 
 SHORT = 2.0  # s per run in the tests: the steady window (from 10 s) is then empty, "—"
@@ -126,9 +127,9 @@ def test_a_design_s_bad_size_is_refused_before_its_sampler_is_imported():
 
 def test_rows_are_the_same_to_the_bit_serially_on_two_workers_and_in_any_batch(tmp_path):
     kwargs = dict(spec=Spec.read(None), samples=7, seed=3, t_end=SHORT, figures=False)
-    study(out=tmp_path / "serial", scheduler="none", batch=3, **kwargs)
-    study(out=tmp_path / "dask", workers=2, batch=2, **kwargs)
-    study(out=tmp_path / "one", scheduler="none", batch=1, **kwargs)
+    run_study(out=tmp_path / "serial", scheduler="none", batch=3, **kwargs)
+    run_study(out=tmp_path / "dask", workers=2, batch=2, **kwargs)
+    run_study(out=tmp_path / "one", scheduler="none", batch=1, **kwargs)
     serial = (tmp_path / "serial" / "samples.csv").read_bytes()
     assert serial == (tmp_path / "dask" / "samples.csv").read_bytes() == (tmp_path / "one" / "samples.csv").read_bytes()
     rows = _rows(tmp_path / "serial")
@@ -142,16 +143,16 @@ def test_rows_are_the_same_to_the_bit_serially_on_two_workers_and_in_any_batch(t
 
 def test_the_fmu_engine_gives_the_core_engines_rows_resetting_its_fmus_between_plants(native_dir, fmu_dir, tmp_path):
     kwargs = dict(spec=Spec.read(None), samples=3, seed=1, t_end=SHORT, scheduler="none", figures=False)
-    study(out=tmp_path / "core", **kwargs)
-    study(out=tmp_path / "native", engine="fmu", fmu_dir=native_dir, **kwargs)
-    study(out=tmp_path / "python", engine="fmu", fmu_dir=fmu_dir, controllers=("bs2",), **kwargs)
+    run_study(out=tmp_path / "core", **kwargs)
+    run_study(out=tmp_path / "native", engine="fmu", fmu_dir=native_dir, **kwargs)
+    run_study(out=tmp_path / "python", engine="fmu", fmu_dir=fmu_dir, controllers=("bs2",), **kwargs)
     core = _rows(tmp_path / "core")
     assert _rows(tmp_path / "native") == core
     assert _rows(tmp_path / "python") == [r for r in core if r["controller"] == "bs2"]
 
 
 def test_failures_count_in_every_statistic_and_the_first_screen_says_so(tmp_path):
-    summary = study(LOW_SUPPLY, tmp_path, samples=12, seed=3, t_end=SHORT, scheduler="none",
+    summary = run_study(LOW_SUPPLY, tmp_path, samples=12, seed=3, t_end=SHORT, scheduler="none",
                     controllers=("bs1", "bs2"))
     rows = _rows(tmp_path)
     # BS2 fails on samples 1-11 (the nominal plant, sample 0, has the full supply), on both references, and nearly
@@ -194,7 +195,7 @@ def test_failures_count_in_every_statistic_and_the_first_screen_says_so(tmp_path
 def test_the_worst_case_command_reproduces_the_worst_run_and_prints_its_apa_and_mpa(tmp_path, monkeypatch, capsys):
     spec = Spec.from_dict({"parameters": {"M": {"low": 0.8, "high": 1.2}, "omega_v": {"low": 0.8, "high": 1.2}},
                            "sensors": {"on": 0.5}, "reference": {"amplitude": {"low": 0.8, "high": 1.2}}})
-    summary = study(spec, tmp_path / "study", samples=5, seed=2, t_end=3.0, scheduler="none", controllers=("bs1",),
+    summary = run_study(spec, tmp_path / "study", samples=5, seed=2, t_end=3.0, scheduler="none", controllers=("bs1",),
                     figures=False)
     worst = summary["worst"]["bs1"]
     assert worst["command"].startswith("cosim run --controller bs1 --reference")
@@ -228,22 +229,22 @@ def _corrupt(path: Path) -> None:
 
 def test_resume_checks_every_row_and_reruns_the_torn_and_foreign_ones(tmp_path):
     spec = Spec.read(None)
-    whole = study(spec, tmp_path / "whole", samples=6, seed=4, t_end=SHORT, scheduler="none", batch=2, figures=False)
+    whole = run_study(spec, tmp_path / "whole", samples=6, seed=4, t_end=SHORT, scheduler="none", batch=2, figures=False)
 
     def interrupt(done, total):
         if done >= 4:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        study(spec, tmp_path / "cut", samples=6, seed=4, t_end=SHORT, scheduler="none", batch=2, progress=interrupt)
+        run_study(spec, tmp_path / "cut", samples=6, seed=4, t_end=SHORT, scheduler="none", batch=2, progress=interrupt)
     kept = _rows(tmp_path / "cut")
     assert {int(r["sample"]) for r in kept} == {0, 1, 2, 3}
     _corrupt(tmp_path / "cut" / "samples.csv")
     with pytest.raises(StudyError, match="already holds a study .3 samples done.: give --resume"):
-        study(spec, tmp_path / "cut", samples=6, seed=4, t_end=SHORT, scheduler="none")
+        run_study(spec, tmp_path / "cut", samples=6, seed=4, t_end=SHORT, scheduler="none")
     with pytest.raises(StudyError, match="holds a different study .seed: 4 there, 5 here"):
-        study(spec, tmp_path / "cut", samples=6, seed=5, t_end=SHORT, scheduler="none", resume=True)
-    resumed = study(spec, tmp_path / "cut", samples=6, seed=4, t_end=SHORT, scheduler="none", resume=True,
+        run_study(spec, tmp_path / "cut", samples=6, seed=5, t_end=SHORT, scheduler="none", resume=True)
+    resumed = run_study(spec, tmp_path / "cut", samples=6, seed=4, t_end=SHORT, scheduler="none", resume=True,
                     figures=False)
     assert resumed["resumed_samples"] == 3  # sample 0 lost its rows: it is run again
     assert (tmp_path / "cut" / "samples.csv").read_bytes() == (tmp_path / "whole" / "samples.csv").read_bytes()
@@ -330,7 +331,7 @@ def test_a_sobol_study_runs_on_a_real_dask_scheduler_and_worker_processes(tmp_pa
         status = cli.main(["robustness", "--scheduler", address, "--samples", "2", "--seed", "9", "--t-end", "0.5",
                            "--design", "sobol", "--out", str(tmp_path / "cluster"), "--batch", "4"])
         assert status == 0
-        summary = study(out=tmp_path / "serial", scheduler="none", figures=False, **kwargs)
+        summary = run_study(out=tmp_path / "serial", scheduler="none", figures=False, **kwargs)
     finally:
         for p in (*workers, scheduler):
             p.kill()
@@ -358,10 +359,10 @@ def test_a_study_survives_a_worker_killed_in_the_middle(tmp_path):
                 os.kill(pids[0], signal.SIGKILL)
                 killed.append(pids[0])
 
-        summary = study(spec, tmp_path / "cluster", samples=12, seed=7, t_end=SHORT,
+        summary = run_study(spec, tmp_path / "cluster", samples=12, seed=7, t_end=SHORT,
                         scheduler=cluster.scheduler_address, batch=1, progress=kill_one, figures=False)
     finally:
         cluster.close()
     assert killed and summary["runs"] == 12 * 2 * len(CONTROLLERS)
-    study(spec, tmp_path / "serial", samples=12, seed=7, t_end=SHORT, scheduler="none", figures=False)
+    run_study(spec, tmp_path / "serial", samples=12, seed=7, t_end=SHORT, scheduler="none", figures=False)
     assert (tmp_path / "cluster" / "samples.csv").read_bytes() == (tmp_path / "serial" / "samples.csv").read_bytes()

@@ -10,7 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmus.controller import CONTROLLERS, Tunable, register, unregister
+from fmus.controller import CONTROLLERS, Controller, Tunable, register, unregister
+from fmus.controller.blocks import command_output, current_limit, measurement_inputs, reference_inputs, \
+    sample_period
+from hydroservo.spec import ModelSpec, real
 from hydrostudies import cli
 from hydrostudies.parameter_files import read_values
 from hydrostudies.tune import Space, Tuning, TuneError, score, tune
@@ -108,13 +111,53 @@ def test_an_infeasible_plateau_has_a_slope_and_the_racing_saves_the_runs_of_a_lo
     assert not result["feasible"] and result["skipped"] > 0 and len(result["runs"]) + result["skipped"] == 8
 
 
+
+
+
+P_LAW = r'''/* A proportional position controller: i_v = sat(K_p (y_r - y)). */
+#include "hs_component.h"
+#include "p_vars.h"
+
+static int initialize(hs_instance *c)
+{
+    hs_real(c)[HS_P_i_v] = 0.0;
+    return HS_OK;
+}
+
+static int sample(hs_instance *c)
+{
+    double *r = hs_real(c);
+    const double u = r[HS_P_K_p] * (r[HS_P_y_r] - r[HS_P_y_m]);
+    r[HS_P_i_v] = u > r[HS_P_i_max] ? r[HS_P_i_max] : (u < -r[HS_P_i_max] ? -r[HS_P_i_max] : u);
+    return HS_OK;
+}
+
+const hs_model hs_model_p = {
+    .name = "P", .n_variables = HS_P_N_VARIABLES, .variables = hs_p_variables, .n_real = HS_P_N_REAL,
+    .n_integer = HS_P_N_INTEGER, .n_string = HS_P_N_STRING, .initialize = initialize, .step = hs_sampled_step,
+    .sample = sample,
+};
+'''
+
+
+def p_controller(folder: Path) -> Controller:
+    """The recipe: a C file in the controller's folder and one registry entry."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "p.c").write_text(P_LAW)
+    spec = ModelSpec(name="P", description="proportional position controller i_v = K_p (y_r - y), sampled",
+                     variables=(sample_period(), real("K_p", "parameter", "A/m", "proportional gain", 0.1, 0.0, 1e3),
+                                current_limit(), *measurement_inputs(("y",)), *reference_inputs(1),
+                                command_output()),
+                     sources=(folder / "p.c",))
+    return Controller("p", spec, "P", "a proportional controller, for the registry's test")
+
+
 def git_status() -> str:
     return subprocess.run(["git", "status", "--porcelain", "--untracked-files=all"], cwd=ROOT, capture_output=True,
                           text=True).stdout
 
 
 def test_a_controller_defined_in_a_test_is_tuned_with_nothing_else_touched(tmp_path):
-    from test_registry import p_controller
     before = git_status()
     entry = register(dataclasses.replace(p_controller(tmp_path / "p"), tunable=(Tunable("K_p", 0.02, 2.0, "log"),)))
     try:
@@ -154,11 +197,12 @@ def test_parameter_files_are_applied_and_checked_by_every_command(tmp_path, caps
 
 
 def test_a_robustness_study_runs_the_controllers_of_a_parameter_file(tmp_path):
-    from hydrostudies.robustness import Spec, study
+    from hydrostudies.robustness import Spec
+    from studies import run_study
     spec = Spec.from_dict({"parameters": {"M": {"low": 0.9, "high": 1.1}}})
     kwargs = dict(samples=2, seed=1, t_end=SHORT, scheduler="none", controllers=("pi",), figures=False)
-    plain = study(spec, tmp_path / "plain", **kwargs)
-    tuned = study(spec, tmp_path / "tuned", parameters={"PI": {"K_p": 0.2, "K_i": 0.5}}, **kwargs)
+    plain = run_study(spec, tmp_path / "plain", **kwargs)
+    tuned = run_study(spec, tmp_path / "tuned", parameters={"PI": {"K_p": 0.2, "K_i": 0.5}}, **kwargs)
     assert plain["controllers"]["pi"]["step"]["windows"]["entire"]["MPA"]["median"] != \
         tuned["controllers"]["pi"]["step"]["windows"]["entire"]["MPA"]["median"]
     assert "--set PI.K_p=0.2" in tuned["worst"]["pi"]["command"]

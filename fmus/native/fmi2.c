@@ -16,6 +16,7 @@
 
 #include "fmi2Functions.h"
 #include "hs_component.h"
+#include "hs_fmi2_log.h"
 #include "hs_fmu_state.h"
 
 extern const char hs_fmu_guid[];
@@ -42,26 +43,6 @@ static void forward(void *env, const char *instance, int status, const char *cat
     if (f->logger != NULL) f->logger(f->env, instance, (fmi2Status)status, category, message);
 }
 
-/* A message to the host's logger as formatted text, every '%' of it written "%%" (the logger may take it as its
-   format, as FMI has it, or print it as it is) */
-static void log_text(fmi2CallbackLogger logger, fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                     const char *category, const char *format, ...)
-{
-    char text[2048], escaped[4096];
-    size_t j = 0;
-    va_list args;
-    if (logger == NULL) return;
-    va_start(args, format);
-    vsnprintf(text, sizeof text, format, args);
-    va_end(args);
-    for (const char *p = text; *p != '\0' && j + 2 < sizeof escaped; p++) {
-        escaped[j++] = *p;
-        if (*p == '%') escaped[j++] = '%';
-    }
-    escaped[j] = '\0';
-    logger(env, name, status, category, escaped);
-}
-
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
@@ -76,12 +57,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     const char *name = instanceName != NULL ? instanceName : "";
     const hs_model *model = hs_fmu_model();
     if (fmuType != fmi2CoSimulation && !(fmuType == fmi2ModelExchange && model->exchange != NULL)) {
-        log_text(logger, env, name, fmi2Error, "logStatusError", "%s: fmi2Instantiate: this FMU supports "
+        hs_fmi2_log_text(logger, env, name, fmi2Error, "logStatusError", "%s: fmi2Instantiate: this FMU supports "
                  "co-simulation only (fmuType must be fmi2CoSimulation)", name);
         return NULL;
     }
     if (fmuGUID == NULL || strcmp(fmuGUID, hs_fmu_guid) != 0) {
-        log_text(logger, env, name, fmi2Error, "logStatusError", "%s: fmi2Instantiate: the GUID %s is not this "
+        hs_fmi2_log_text(logger, env, name, fmi2Error, "logStatusError", "%s: fmi2Instantiate: the GUID %s is not this "
                  "FMU's (%s): the modelDescription.xml and the binary come from different builds", name,
                  fmuGUID ? fmuGUID : "(null)", hs_fmu_guid);
         return NULL;

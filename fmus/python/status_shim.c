@@ -28,6 +28,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "hs_fmi2_log.h"
 
 /* the value reference on which the Python glue checks serialised bytes (slave.py) */
 #define STATE_CHECK_VR 0xFFFFFFFEu
@@ -181,26 +182,6 @@ static int open_inner(void)
     return api.instantiate != NULL && api.doStep != NULL;
 }
 
-/* A message to the host's logger as formatted text, every '%' of it written "%%" (the logger may take it as its
-   format, as FMI has it, or print it as it is) */
-static void log_text(fmi2CallbackLogger logger, fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                     const char *category, const char *format, ...)
-{
-    char text[2048], escaped[4096];
-    size_t j = 0;
-    va_list args;
-    if (logger == NULL) return;
-    va_start(args, format);
-    vsnprintf(text, sizeof text, format, args);
-    va_end(args);
-    for (const char *p = text; *p != '\0' && j + 2 < sizeof escaped; p++) {
-        escaped[j++] = *p;
-        if (*p == '%') escaped[j++] = '%';
-    }
-    escaped[j] = '\0';
-    logger(env, name, status, category, escaped);
-}
-
 /* The inner library logs through this; it passes the message on formatted. */
 static void shim_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                         fmi2String category, fmi2String message, ...)
@@ -230,7 +211,7 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Statu
    fmi2Error with a message naming the instance and the call. */
 static fmi2Status refuse(Shim *s, const char *function, const char *why)
 {
-    log_text(s->outer_logger, s->outer_env, s->name, fmi2Error, "logStatusError", "%s: %s refused: %s", s->name,
+    hs_fmi2_log_text(s->outer_logger, s->outer_env, s->name, fmi2Error, "logStatusError", "%s: %s refused: %s", s->name,
              function, why);
     return fmi2Error;
 }
@@ -268,7 +249,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     /* the modelDescription and the binary must be of one build (pythonfmu's library does not check) */
     if (fmuGUID == NULL || strcmp(fmuGUID, FMU_GUID) != 0) {
         if (functions)
-            log_text(functions->logger, functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
+            hs_fmi2_log_text(functions->logger, functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
                      "%s: fmi2Instantiate: the GUID %s is not this FMU's (%s): the modelDescription.xml and the binary "
                      "come from different builds", instanceName ? instanceName : "", fmuGUID ? fmuGUID : "(null)",
                      FMU_GUID);
@@ -278,7 +259,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (functions == NULL) return NULL;
     if (!open_inner()) {
         if (functions)
-            log_text(functions->logger, functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal",
+            hs_fmi2_log_text(functions->logger, functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal",
                               "cannot load " INNER_NAME " beside the FMU's binary (%s). This is a pythonfmu FMU: its "
                               "code runs in a Python 3 interpreter with numpy, which the host process must provide "
                               "(libpython loaded, e.g. LD_PRELOAD of libpython3.so, and numpy on PYTHONPATH). For an "

@@ -1,6 +1,6 @@
 """Two native Plant binaries loaded with RTLD_GLOBAL, as some hosts load them, each stepped for 1 s.
 
-    python global_load.py FIRST.fmu SECOND.fmu SCRATCH
+    python global_load.py FIRST.fmu SECOND.fmu SCRATCH     (an FMU may be the folder it was extracted into)
 
 Prints the position each reached, as JSON: were the second binary's calls bound to the first's core, both
 would be the same.
@@ -15,9 +15,12 @@ from fmpy import read_model_description
 
 
 def run(fmu: Path, folder: Path) -> float:
-    with zipfile.ZipFile(fmu) as zf:
-        zf.extractall(folder)
-    md = read_model_description(str(fmu))
+    if fmu.is_dir():  # an FMU extracted already (its binary rebuilt from its sources, say)
+        folder = fmu
+    else:
+        with zipfile.ZipFile(fmu) as zf:
+            zf.extractall(folder)
+    md = read_model_description(str(folder / "modelDescription.xml"))
     lib = ctypes.CDLL(str(folder / "binaries" / "linux64" / "Plant.so"), mode=ctypes.RTLD_GLOBAL)
     for name in ("fmi2Instantiate",):
         getattr(lib, name).restype = ctypes.c_void_p
