@@ -15,7 +15,7 @@ from fmus import plant, reference
 _T1 = table_1_si()
 #: The current that puts the spool at its 5 mm limit: every controller's output limit.
 I_MAX = _T1["x_v_max"] / _T1["K_v"]
-#: The most sample instants one fmi2DoStep takes (the component layer's HS_SAMPLE_BUDGET): a longer step is refused.
+#: The most sample instants one communication step takes (the component layer's HS_SAMPLE_BUDGET): a longer step is refused.
 SAMPLE_BUDGET = core_constant("HS_SAMPLE_BUDGET")
 #: Wide enough for any estimate that has not diverged; beyond it the run ends naming the estimate.
 ESTIMATE_RANGE = (-1e30, 1e30)
@@ -29,7 +29,7 @@ def sample_period() -> Variable:
     Variable
     """
     return real("T_s", "parameter", "s", "sample period of the controller: it samples its inputs at k T_s, "
-                f"held across a longer communication step (at most {SAMPLE_BUDGET:.0e} samples in one fmi2DoStep)",
+                f"held across a longer communication step (at most {SAMPLE_BUDGET:.0e} samples in one step)",
                 1e-3, 1e-6, 1.0)
 
 

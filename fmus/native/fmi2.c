@@ -26,21 +26,33 @@ typedef struct {
     hs_instance *core;
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
+    const char *call;         /* the fmi2 function running: its name heads the core's messages */
 } fmu;
 
 #define CORE(c) (((fmu *)(c))->core)
-/* a call on a null instance: nothing to log to, an error all the same */
-#define GUARD(c)                        \
-    do {                                \
+/* a call on a null instance: nothing to log to, an error all the same; else the call is named for the messages */
+#define GUARD(c)                           \
+    do {                                   \
         if ((c) == NULL) return fmi2Error; \
+        ((fmu *)(c))->call = __func__;     \
     } while (0)
 
 /* the core's message is formatted text with every '%' written "%%": the logger may take it as its format, as the
-   standard has it, or print it as it is (the Reference FMUs pass their messages so too) */
+   standard has it, or print it as it is (the Reference FMUs pass their messages so too).  It names the operation
+   ("Plant: step refused: ..."); the function called is put after the instance ("Plant: fmi2DoStep: step
+   refused: ..."), unless the message names it already. */
 static void forward(void *env, const char *instance, int status, const char *category, const char *message)
 {
     const fmu *f = (const fmu *)env;
-    if (f->logger != NULL) f->logger(f->env, instance, (fmi2Status)status, category, message);
+    const size_t n = strlen(instance);
+    char text[4096];
+    if (f->logger == NULL) return;
+    if (f->call != NULL && strncmp(message, instance, n) == 0 && strncmp(message + n, ": ", 2) == 0 &&
+        strncmp(message + n + 2, f->call, strlen(f->call)) != 0) {
+        snprintf(text, sizeof text, "%.*s: %s: %s", (int)n, message, f->call, message + n + 2);
+        message = text;
+    }
+    f->logger(f->env, instance, (fmi2Status)status, category, message);
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -70,6 +82,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     fmu *f = (fmu *)calloc(1, sizeof(fmu));
     if (f == NULL) return NULL;
     f->logger = logger;
+    f->call = "fmi2Instantiate";
     f->env = env;
     f->core = hs_instantiate_model(model, name, forward, f, loggingOn == fmi2True);
     if (f->core == NULL) {
@@ -174,42 +187,43 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     GUARD(c);
-    return (fmi2Status)hs_fmu_get_state(CORE(c), state, "fmi2GetFMUstate");
+    return (fmi2Status)hs_fmu_get_state(CORE(c), state, "get the state");
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
     GUARD(c);
-    return (fmi2Status)hs_fmu_set_state(CORE(c), state, "fmi2SetFMUstate");
+    return (fmi2Status)hs_fmu_set_state(CORE(c), state, "set the state");
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     GUARD(c);
-    return (fmi2Status)hs_fmu_free_state(CORE(c), state, "fmi2FreeFMUstate");
+    return (fmi2Status)hs_fmu_free_state(CORE(c), state, "free a state");
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
     GUARD(c);
-    return (fmi2Status)hs_fmu_serialized_size(CORE(c), state, size, "fmi2SerializedFMUstateSize");
+    return (fmi2Status)hs_fmu_serialized_size(CORE(c), state, size, "size the serialised state");
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
     GUARD(c);
-    return (fmi2Status)hs_fmu_serialize(CORE(c), state, (char *)bytes, size, "fmi2SerializeFMUstate");
+    return (fmi2Status)hs_fmu_serialize(CORE(c), state, (char *)bytes, size, "serialise the state");
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
 {
     GUARD(c);
-    return (fmi2Status)hs_fmu_deserialize(CORE(c), (const char *)bytes, size, state, "fmi2DeSerializeFMUstate");
+    return (fmi2Status)hs_fmu_deserialize(CORE(c), (const char *)bytes, size, state, "deserialise a state");
 }
 
 static fmi2Status unsupported(fmi2Component c, const char *function, const char *why)
 {
-    GUARD(c);
+    if (c == NULL) return fmi2Error;
+    ((fmu *)c)->call = function;
     return (fmi2Status)hs_error(CORE(c), "%s is not supported: %s", function, why);
 }
 

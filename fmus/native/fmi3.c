@@ -38,12 +38,15 @@ typedef struct {
     fmi3InstanceEnvironment env;
     int scheduled;            /* instantiated for Scheduled Execution: activated by its sample clock */
     int interval_reported;    /* fmi3GetIntervalDecimal has told the clock's interval since initialisation */
+    const char *call;         /* the fmi3 function running: its name heads the core's messages */
 } fmu;
 
 #define CORE(c) (((fmu *)(c))->core)
+/* a call on a null instance: nothing to log to, an error all the same; else the call is named for the messages */
 #define GUARD(c)                              \
     do {                                      \
         if ((c) == NULL) return fmi3Error;    \
+        ((fmu *)(c))->call = __func__;        \
     } while (0)
 /* the value reference of the independent variable time: after every variable of the model; then the event
    indicators of a model with Model Exchange */
@@ -54,51 +57,26 @@ typedef struct {
 /* variables no bigger than this many event indicators */
 #define MAX_INDICATORS 64
 
-/* the FMI 2 names in the core's messages and the FMI 3 names of the same calls, the longer first */
-static const char *const renamed[][2] = {
-    {"fmi2SetupExperiment", "fmi3EnterInitializationMode"},
-    {"fmi2DeSerializeFMUstate", "fmi3DeserializeFMUState"},
-    {"fmi2SerializedFMUstateSize", "fmi3SerializedFMUStateSize"},
-    {"fmi2SerializeFMUstate", "fmi3SerializeFMUState"},
-    {"fmi2GetFMUstate", "fmi3GetFMUState"},
-    {"fmi2SetFMUstate", "fmi3SetFMUState"},
-    {"fmi2FreeFMUstate", "fmi3FreeFMUState"},
-    {"fmi2GetReal", "fmi3GetFloat64"},
-    {"fmi2SetReal", "fmi3SetFloat64"},
-    {"fmi2GetInteger", "fmi3GetInt32"},
-    {"fmi2SetInteger", "fmi3SetInt32"},
-    {"fmi2FreeInstance", "fmi3FreeInstance"},
-    {"fmi2GetDerivatives", "fmi3GetContinuousStateDerivatives"},
-    {"fmi2NewDiscreteStates", "fmi3UpdateDiscreteStates"},
-    {"fmi2", "fmi3"},
-};
-
-/* the core's message (every '%' written "%%") as FMI 3 takes it: plain text, FMI 3's names (a Scheduled
-   Execution instance's steps are its activations) */
+/* the core's message (every '%' written "%%") as FMI 3 takes it: plain text.  It names the operation ("Plant: step
+   refused: ..."); the function called is put after the instance ("Plant: fmi3DoStep: step refused: ..."; a
+   Scheduled Execution instance's steps are its activations), unless the message names it already. */
 static void forward(void *env, const char *instance, int status, const char *category, const char *message)
 {
     const fmu *f = (const fmu *)env;
-    static const char *const activation[2] = {"fmi2DoStep", "fmi3ActivateModelPartition"};
+    const size_t n = strlen(instance);
     char text[4096];
     size_t j = 0;
-    (void)instance;
+    const char *p = message;
     if (f->logger == NULL) return;
-    for (const char *p = message; *p != '\0' && j + 1 < sizeof text;) {
-        if (p[0] == '%' && p[1] == '%') {
-            text[j++] = '%';
-            p += 2;
-            continue;
-        }
-        if (strncmp(p, "fmi2", 4) != 0) {
-            text[j++] = *p++;
-            continue;
-        }
-        const char *const *pair = renamed[0];
-        if (f->scheduled && strncmp(p, activation[0], strlen(activation[0])) == 0) pair = activation;
-        else
-            for (size_t k = 0; strncmp(p, renamed[k][0], strlen(renamed[k][0])) != 0; k++) pair = renamed[k + 1];
-        for (const char *to = pair[1]; *to != '\0' && j + 1 < sizeof text;) text[j++] = *to++;
-        p += strlen(pair[0]);
+    if (f->call != NULL && strncmp(message, instance, n) == 0 && strncmp(message + n, ": ", 2) == 0 &&
+        strncmp(message + n + 2, f->call, strlen(f->call)) != 0) {
+        j = (size_t)snprintf(text, sizeof text, "%.*s: %s: ", (int)n, message, f->call);
+        if (j >= sizeof text) j = sizeof text - 1;
+        p = message + n + 2;
+    }
+    for (; *p != '\0' && j + 1 < sizeof text; p++) {
+        text[j++] = *p;
+        if (p[0] == '%' && p[1] == '%') p++;
     }
     text[j] = '\0';
     f->logger(f->env, (fmi3Status)status, category, text);
@@ -142,6 +120,8 @@ static fmi3Instance instantiate(fmi3String instanceName, fmi3String token, fmi3B
     f->logger = logger;
     f->env = env;
     f->scheduled = exchange == 2;
+    f->call = exchange == 1 ? "fmi3InstantiateModelExchange" : exchange == 2 ? "fmi3InstantiateScheduledExecution"
+                                                                            : "fmi3InstantiateCoSimulation";
     f->core = hs_instantiate_model(hs_fmu_model(), name, forward, f, loggingOn);
     if (f->core == NULL) {
         free(f);
@@ -248,7 +228,8 @@ fmi3Status fmi3Reset(fmi3Instance c)
 
 static fmi3Status unsupported(fmi3Instance c, const char *function, const char *why)
 {
-    GUARD(c);
+    if (c == NULL) return fmi3Error;
+    ((fmu *)c)->call = function;
     return (fmi3Status)hs_error(CORE(c), "%s is not supported: %s", function, why);
 }
 
@@ -425,7 +406,8 @@ fmi3Status fmi3SetString(fmi3Instance c, const fmi3ValueReference vr[], size_t n
 static fmi3Status no_such_type(fmi3Instance c, const char *function, const char *type,
                                const fmi3ValueReference vr[], size_t nvr)
 {
-    GUARD(c);
+    if (c == NULL) return fmi3Error;
+    ((fmu *)c)->call = function;
     if (nvr == 0) return fmi3OK;
     if (vr == NULL) return (fmi3Status)hs_error(CORE(c), "%s refused: the value references' array is a null pointer",
                                                 function);
@@ -508,37 +490,37 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference depend
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state)
 {
     GUARD(c);
-    return (fmi3Status)hs_fmu_get_state(CORE(c), state, "fmi3GetFMUState");
+    return (fmi3Status)hs_fmu_get_state(CORE(c), state, "get the state");
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
 {
     GUARD(c);
-    return (fmi3Status)hs_fmu_set_state(CORE(c), state, "fmi3SetFMUState");
+    return (fmi3Status)hs_fmu_set_state(CORE(c), state, "set the state");
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state)
 {
     GUARD(c);
-    return (fmi3Status)hs_fmu_free_state(CORE(c), state, "fmi3FreeFMUState");
+    return (fmi3Status)hs_fmu_free_state(CORE(c), state, "free a state");
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState state, size_t *size)
 {
     GUARD(c);
-    return (fmi3Status)hs_fmu_serialized_size(CORE(c), state, size, "fmi3SerializedFMUStateSize");
+    return (fmi3Status)hs_fmu_serialized_size(CORE(c), state, size, "size the serialised state");
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState state, fmi3Byte bytes[], size_t size)
 {
     GUARD(c);
-    return (fmi3Status)hs_fmu_serialize(CORE(c), state, (char *)bytes, size, "fmi3SerializeFMUState");
+    return (fmi3Status)hs_fmu_serialize(CORE(c), state, (char *)bytes, size, "serialise the state");
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte bytes[], size_t size, fmi3FMUState *state)
 {
     GUARD(c);
-    return (fmi3Status)hs_fmu_deserialize(CORE(c), (const char *)bytes, size, state, "fmi3DeserializeFMUState");
+    return (fmi3Status)hs_fmu_deserialize(CORE(c), (const char *)bytes, size, state, "deserialise a state");
 }
 
 /* -- what this co-simulation FMU does not do ---------------------------------------------------------- */

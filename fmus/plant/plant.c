@@ -381,11 +381,11 @@ static int plant_directional(hs_instance *c, const unsigned int *unknown, size_t
     double s[HS_N_STATES], ds[HS_N_STATES], jx[HS_N_STATES * HS_N_STATES], ju[HS_N_STATES * HS_PLANT_N_INPUTS];
     double jy[HS_PLANT_N_OUTPUT_ROWS * W];
     int columns[64];
-    if (n_known > 64) return hs_error(c, "fmi2GetDirectionalDerivative refused: %zu knowns, at most 64", n_known);
+    if (n_known > 64) return hs_error(c, "get a directional derivative refused: %zu knowns, at most 64", n_known);
     for (size_t k = 0; k < n_known; k++) {
         columns[k] = role(c, known[k]);
         if (columns[k] < 0 || columns[k] >= W)
-            return hs_error(c, "fmi2GetDirectionalDerivative refused: %s is not a known of the equations (a state "
+            return hs_error(c, "get a directional derivative refused: %s is not a known of the equations (a state "
                                "s_* or an input)", vars[known[k]].name);
     }
     inside(p, s);
@@ -395,7 +395,7 @@ static int plant_directional(hs_instance *c, const unsigned int *unknown, size_t
     for (size_t i = 0; i < n_unknown; i++) {
         const int row = role(c, unknown[i]);
         if (row < 0 || (row >= HS_N_STATES && row < 100))
-            return hs_error(c, "fmi2GetDirectionalDerivative refused: %s is not an unknown of the equations (a "
+            return hs_error(c, "get a directional derivative refused: %s is not an unknown of the equations (a "
                                "derivative der(s_*), an output%s or a state)", vars[unknown[i]].name,
                             p->sensor.modelled ? " other than the sensors' *_m with sensors = modelled" : "");
         double sum = 0.0;

@@ -72,57 +72,71 @@ class CoreSlave(Fmi2Slave):
         return parse(_bundle(self.resources) / "modelDescription.xml").getroot()
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._call = "fmi2SetupExperiment"
         self._dll.hs_setup_experiment(self._handle, tolerance is not None, 0.0 if tolerance is None else tolerance,
                                       start_time, stop_time is not None, 0.0 if stop_time is None else stop_time)
 
     def enter_initialization_mode(self):
+        self._call = "fmi2EnterInitializationMode"
         self._dll.hs_enter_initialization_mode(self._handle)
 
     def exit_initialization_mode(self):
+        self._call = "fmi2ExitInitializationMode"
         self._dll.hs_exit_initialization_mode(self._handle)
 
     def do_step(self, current_time, step_size):
+        self._call = "fmi2DoStep"
         return self._dll.hs_do_step(self._handle, current_time, step_size, 1) <= 1
 
     def terminate(self):
+        self._call = "fmi2Terminate"
         self._dll.hs_terminate(self._handle)
 
     def get_real(self, vrs):
+        self._call = "fmi2GetReal"
         n = self._fill(vrs)
         self._dll.hs_get_real(self._handle, self._vr, n, self._reals)
         return self._reals[:n]
 
     def set_real(self, vrs, values):
+        self._call = "fmi2SetReal"
         n = self._fill(vrs)
         self._reals[:n] = values
         self._dll.hs_set_real(self._handle, self._vr, n, self._reals)
 
     def get_integer(self, vrs):
+        self._call = "fmi2GetInteger"
         n = self._fill(vrs)
         self._dll.hs_get_integer(self._handle, self._vr, n, self._integers)
         return self._integers[:n]
 
     def set_integer(self, vrs, values):
+        self._call = "fmi2SetInteger"
         n = self._fill(vrs)
         self._integers[:n] = values
         self._dll.hs_set_integer(self._handle, self._vr, n, self._integers)
 
     def get_boolean(self, vrs):
+        self._call = "fmi2GetBoolean"
         n = self._fill(vrs)
         self._dll.hs_get_boolean(self._handle, self._vr, n, self._integers)
         return [False] * n
 
     def set_boolean(self, vrs, values):
+        self._call = "fmi2SetBoolean"
         n = self._fill(vrs)
         self._dll.hs_set_boolean(self._handle, self._vr, n, self._integers)
 
     def get_string(self, vrs):
+        self._call = "fmi2GetString"
         n = self._fill(vrs)
         self._dll.hs_get_string(self._handle, self._vr, n, self._strings)
         return [(s or b"").decode() for s in self._strings[:n]]
 
     def set_string(self, vrs, values):
+        self._call = "fmi2SetString"
         if len(vrs) == 1 and vrs[0] & 0xFFFFFFFF == STATE_CHECK_VR:  # pythonfmu may pass it as a signed int
+            self._call = "fmi2DeSerializeFMUstate"
             try:
                 self._core.check_state(bytes.fromhex(values[0]))
             except Exception:
@@ -136,9 +150,11 @@ class CoreSlave(Fmi2Slave):
     # as it would any state from outside, where they are deserialised and again where they are set, and logs why
     # it refuses them: fmi2Error through the status shim
     def _get_fmu_state(self):
+        self._call = "fmi2GetFMUstate"
         return self._core.get_state()
 
     def _set_fmu_state(self, state):
+        self._call = "fmi2SetFMUstate"
         try:
             self._core.set_state(bytes(state))
         except Exception:
@@ -169,5 +185,8 @@ class CoreSlave(Fmi2Slave):
         return n
 
     def _forward(self, instance, status, message):
-        # named in the text, as the native FMUs do, for hosts that print the text alone
-        self.log(f"{instance}: {message}".replace("%", " percent"), Fmi2Status(status))
+        # named in the text, as the native FMUs do, for hosts that print the text alone; the core names the
+        # operation ("step refused: ..."), this glue the fmi2 function called
+        call = getattr(self, "_call", "fmi2Instantiate")
+        text = message if message.startswith(call) else f"{call}: {message}"
+        self.log(f"{instance}: {text}".replace("%", " percent"), Fmi2Status(status))

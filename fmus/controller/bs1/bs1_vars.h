@@ -8,7 +8,7 @@
 enum { HS_BS1_N_VARIABLES = 41, HS_BS1_N_REAL = 41, HS_BS1_N_INTEGER = 1, HS_BS1_N_STRING = 1 };
 /* each variable's position in the instance's array of its type; the comment gives its value reference
    (its place in the modelDescription), causality, type, unit and description */
-#define HS_BS1_T_s 0          /* vr 0, parameter Real [s]: sample period of the controller: it samples its inputs at k T_s, held across a longer communication step (at most 1e+06 samples in one fmi2DoStep) */
+#define HS_BS1_T_s 0          /* vr 0, parameter Real [s]: sample period of the controller: it samples its inputs at k T_s, held across a longer communication step (at most 1e+06 samples in one step) */
 #define HS_BS1_L1 1           /* vr 1, parameter Real [1/s]: backstepping gain L1 */
 #define HS_BS1_L2 2           /* vr 2, parameter Real [1/s]: backstepping gain L2 */
 #define HS_BS1_L3 3           /* vr 3, parameter Real [1/s]: backstepping gain L3 */

@@ -8,7 +8,7 @@
 enum { HS_PI_N_VARIABLES = 9, HS_PI_N_REAL = 9, HS_PI_N_INTEGER = 1, HS_PI_N_STRING = 1 };
 /* each variable's position in the instance's array of its type; the comment gives its value reference
    (its place in the modelDescription), causality, type, unit and description */
-#define HS_PI_T_s 0    /* vr 0, parameter Real [s]: sample period of the controller: it samples its inputs at k T_s, held across a longer communication step (at most 1e+06 samples in one fmi2DoStep) */
+#define HS_PI_T_s 0    /* vr 0, parameter Real [s]: sample period of the controller: it samples its inputs at k T_s, held across a longer communication step (at most 1e+06 samples in one step) */
 #define HS_PI_K_p 1    /* vr 1, parameter Real [A/m]: proportional gain */
 #define HS_PI_K_i 2    /* vr 2, parameter Real [A/(m.s)]: integral gain */
 #define HS_PI_i_max 3  /* vr 3, parameter Real [A]: current limit (anti-windup): the current of the 5 mm spool limit */

@@ -32,7 +32,7 @@ typedef struct {
     int64_t steps;            /* completed doSteps */
 } hs_common;
 
-/* A Real variable's place and range where fmi2GetReal and fmi2SetReal look them up at every step (a
+/* A Real variable's place and range where getting and setting a Real look them up at every step (a
    variable that is not Real has real = -1; every other case takes the slow path, which checks everything
    and names the culprit). */
 typedef struct {
@@ -65,7 +65,7 @@ struct hs_instance {
     const char *checking;     /* the call whose state the checks of a candidate state refer to */
     int n_outputs;            /* the Real outputs, in declaration order: what each step checks */
     hs_output_check *output_check; /* theirs */
-    hs_access *access;        /* per value reference: what fmi2GetReal/SetReal's fast paths need of it */
+    hs_access *access;        /* per value reference: what the fast paths of getting and setting a Real need of it */
     int exchange;             /* a Model Exchange instance (hs_use_model_exchange): integrated by the importer */
     int event_mode;           /* Model Exchange: in event mode (else continuous-time mode) */
     int stale;                /* Model Exchange: the states, time or inputs changed since the values were computed */
@@ -176,11 +176,11 @@ static int fail(hs_instance *c, int status)
 static const char *mode_name(int mode)
 {
     switch (mode) {
-    case HS_MODE_INSTANTIATED: return "instantiated (before fmi2EnterInitializationMode)";
+    case HS_MODE_INSTANTIATED: return "instantiated (before entering initialisation)";
     case HS_MODE_INITIALIZATION: return "initialisation mode";
-    case HS_MODE_STEP: return "step mode (after fmi2ExitInitializationMode)";
+    case HS_MODE_STEP: return "step mode (after exiting initialisation)";
     case HS_MODE_TERMINATED: return "terminated";
-    default: return "error (after an earlier error; only fmi2Reset, fmi2SetFMUstate or fmi2FreeInstance help)";
+    default: return "error (after an earlier error; only a reset, a state set or freeing the instance help)";
     }
 }
 
@@ -334,14 +334,14 @@ int hs_setup_experiment(hs_instance *c, int tolerance_defined, double tolerance,
                         int stop_time_defined, double stop_time)
 {
     if (c->common->mode != HS_MODE_INSTANTIATED)
-        return refuse(c, "fmi2SetupExperiment", "it must come before fmi2EnterInitializationMode");
-    if (!isfinite(start_time)) return refuse(c, "fmi2SetupExperiment", "the start time is not a finite number");
+        return refuse(c, "set up the experiment", "it must come before entering initialisation");
+    if (!isfinite(start_time)) return refuse(c, "set up the experiment", "the start time is not a finite number");
     if (stop_time_defined && !(isfinite(stop_time) && stop_time >= start_time))
-        return refuse(c, "fmi2SetupExperiment", "the stop time is not a finite number at or after the start time");
+        return refuse(c, "set up the experiment", "the stop time is not a finite number at or after the start time");
     if (tolerance_defined && !(isfinite(tolerance) && tolerance > 0.0)) {
         char why[160];
         snprintf(why, sizeof why, "the tolerance %g is not a positive number", tolerance);
-        return refuse(c, "fmi2SetupExperiment", why);
+        return refuse(c, "set up the experiment", why);
     }
     c->common->tolerance_defined = tolerance_defined;
     c->common->tolerance = tolerance;
@@ -354,7 +354,7 @@ int hs_setup_experiment(hs_instance *c, int tolerance_defined, double tolerance,
 int hs_enter_initialization_mode(hs_instance *c)
 {
     if (c->common->mode != HS_MODE_INSTANTIATED)
-        return refuse(c, "fmi2EnterInitializationMode", "initialisation can be entered once, after instantiation");
+        return refuse(c, "enter initialisation", "initialisation can be entered once, after instantiation");
     c->common->mode = HS_MODE_INITIALIZATION;
     return HS_OK;
 }
@@ -390,7 +390,7 @@ static int check_outputs(hs_instance *c, double when_t)
 int hs_exit_initialization_mode(hs_instance *c)
 {
     if (c->common->mode != HS_MODE_INITIALIZATION)
-        return refuse(c, "fmi2ExitInitializationMode", "it must follow fmi2EnterInitializationMode, once");
+        return refuse(c, "exit initialisation", "it must follow entering initialisation, once");
     int status = c->model->initialize(c);
     if (status >= HS_ERROR) return fail(c, status);
     if (c->exchange) {
@@ -410,7 +410,7 @@ int hs_exit_initialization_mode(hs_instance *c)
 int hs_terminate(hs_instance *c)
 {
     if (c->common->mode != HS_MODE_STEP && c->common->mode != HS_MODE_ERROR)
-        return refuse(c, "fmi2Terminate", "only an initialised instance can be terminated");
+        return refuse(c, "terminate", "only an initialised instance can be terminated");
     if (c->common->mode == HS_MODE_STEP) c->common->mode = HS_MODE_TERMINATED;
     return HS_OK;
 }
@@ -433,14 +433,14 @@ int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
     (void)no_set_state_prior;
     hs_common *k = c->common;
     if (c->exchange)
-        return hs_error(c, "fmi2DoStep refused: the instance was instantiated for Model Exchange, which the importer "
-                           "integrates (fmi2SetContinuousStates, fmi2GetDerivatives)");
+        return hs_error(c, "step refused: the instance was instantiated for Model Exchange, which the importer "
+                           "integrates (it sets the continuous states and gets the derivatives)");
     if (k->mode != HS_MODE_STEP)
-        return refuse(c, "fmi2DoStep", "stepping needs an initialised instance that is not terminated");
+        return refuse(c, "step", "stepping needs an initialised instance that is not terminated");
     if (!(isfinite(h) && h > 0.0)) {
         char why[160];
         snprintf(why, sizeof why, "the communication step size %g s must be a positive number", h);
-        return refuse(c, "fmi2DoStep", why);
+        return refuse(c, "step", why);
     }
     /* a communication point must follow the previous step (or be the start time); a millionth of a step
        of slack absorbs the rounding of hosts that add up their steps */
@@ -449,13 +449,13 @@ int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
         char why[240];
         snprintf(why, sizeof why, "the communication point t = %.17g s does not follow the previous step, which "
                  "ended at t = %.17g s", t, k->t_next);
-        return refuse(c, "fmi2DoStep", why);
+        return refuse(c, "step", why);
     }
     if (k->stop_defined && t + h > k->t_stop + slack) {
         char why[240];
-        snprintf(why, sizeof why, "the step from t = %.17g s over %.17g s ends after the stop time %.17g s that "
-                 "fmi2SetupExperiment set", t, h, k->t_stop);
-        return refuse(c, "fmi2DoStep", why);
+        snprintf(why, sizeof why, "the step from t = %.17g s over %.17g s ends after the stop time %.17g s "
+                 "the experiment was set up with", t, h, k->t_stop);
+        return refuse(c, "step", why);
     }
     int status = c->model->step(c, t, h);
     if (status >= HS_ERROR) return fail(c, status);
@@ -469,7 +469,7 @@ int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
 
 /* -- variables --------------------------------------------------------------------------------- */
 
-/* inlined where it is called: it is most of fmi2GetReal's work per value */
+/* inlined where it is called: it is most of getting a Real's work per value */
 static inline __attribute__((always_inline)) const hs_variable *variable(hs_instance *c, const char *function,
                                                                       unsigned int vr, int type)
 {
@@ -510,7 +510,7 @@ static int settable(hs_instance *c, const char *function, const hs_variable *v)
         return refuse(c, function, "no variable can be set now");
     if (v->causality == HS_PARAMETER && mode == HS_MODE_STEP)
         return hs_error(c, "%s refused: parameter %s has variability fixed, so it can be set only before "
-                           "fmi2ExitInitializationMode (%s)", function, v->name, v->description);
+                           "initialisation is exited (%s)", function, v->name, v->description);
     return HS_OK;
 }
 
@@ -527,7 +527,7 @@ static int refresh(hs_instance *c, int outputs_too)
 
 int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
 {
-    if (arrays_missing(c, "fmi2GetReal", n, vr, value)) return HS_ERROR;
+    if (arrays_missing(c, "get a Real", n, vr, value)) return HS_ERROR;
     unsigned int first_local = UINT_MAX;  /* co-simulation: a local at or past it is refreshed before it is read */
     if (c->model->refresh != NULL && c->common->mode == HS_MODE_STEP) {
         if (!c->exchange) first_local = c->first_local;
@@ -544,7 +544,7 @@ int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
     if (i == n) return HS_OK;
     /* the rest one by one: a local refreshed before it is read, an error named */
     for (; i < n; i++) {
-        const hs_variable *v = variable(c, "fmi2GetReal", vr[i], HS_REAL);
+        const hs_variable *v = variable(c, "get a Real", vr[i], HS_REAL);
         if (v == NULL) return HS_ERROR;
         if (vr[i] >= first_local && v->causality == HS_LOCAL) {
             if (refresh(c, 0) != HS_OK) return HS_ERROR;
@@ -557,7 +557,7 @@ int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value)
 
 int hs_set_real(hs_instance *c, const unsigned int *vr, size_t n, const double *value)
 {
-    if (arrays_missing(c, "fmi2SetReal", n, vr, value)) return HS_ERROR;
+    if (arrays_missing(c, "set a Real", n, vr, value)) return HS_ERROR;
     size_t i = 0;
     if (c->common->mode == HS_MODE_STEP) {  /* the inputs of every step, in range, by the packed table */
         for (; i < n; i++) {
@@ -571,9 +571,9 @@ int hs_set_real(hs_instance *c, const unsigned int *vr, size_t n, const double *
     }
     /* the rest one by one, checked, the culprit named */
     for (; i < n; i++) {
-        const hs_variable *v = variable(c, "fmi2SetReal", vr[i], HS_REAL);
+        const hs_variable *v = variable(c, "set a Real", vr[i], HS_REAL);
         if (v == NULL) return HS_ERROR;
-        if (settable(c, "fmi2SetReal", v) != HS_OK) return HS_ERROR;
+        if (settable(c, "set a Real", v) != HS_OK) return HS_ERROR;
         if (hs_check_real(c, v, value[i]) != HS_OK) return fail(c, HS_ERROR);
         c->real[v->index] = value[i];
     }
@@ -583,9 +583,9 @@ int hs_set_real(hs_instance *c, const unsigned int *vr, size_t n, const double *
 
 int hs_get_integer(hs_instance *c, const unsigned int *vr, size_t n, int *value)
 {
-    if (arrays_missing(c, "fmi2GetInteger", n, vr, value)) return HS_ERROR;
+    if (arrays_missing(c, "get an Integer", n, vr, value)) return HS_ERROR;
     for (size_t i = 0; i < n; i++) {
-        const hs_variable *v = variable(c, "fmi2GetInteger", vr[i], HS_INTEGER);
+        const hs_variable *v = variable(c, "get an Integer", vr[i], HS_INTEGER);
         if (v == NULL) return HS_ERROR;
         value[i] = c->integer[v->index];
     }
@@ -594,11 +594,11 @@ int hs_get_integer(hs_instance *c, const unsigned int *vr, size_t n, int *value)
 
 int hs_set_integer(hs_instance *c, const unsigned int *vr, size_t n, const int *value)
 {
-    if (arrays_missing(c, "fmi2SetInteger", n, vr, value)) return HS_ERROR;
+    if (arrays_missing(c, "set an Integer", n, vr, value)) return HS_ERROR;
     for (size_t i = 0; i < n; i++) {
-        const hs_variable *v = variable(c, "fmi2SetInteger", vr[i], HS_INTEGER);
+        const hs_variable *v = variable(c, "set an Integer", vr[i], HS_INTEGER);
         if (v == NULL) return HS_ERROR;
-        if (settable(c, "fmi2SetInteger", v) != HS_OK) return HS_ERROR;
+        if (settable(c, "set an Integer", v) != HS_OK) return HS_ERROR;
         if (check_integer(c, v, value[i]) != HS_OK) return fail(c, HS_ERROR);
         c->integer[v->index] = value[i];
     }
@@ -608,24 +608,24 @@ int hs_set_integer(hs_instance *c, const unsigned int *vr, size_t n, const int *
 int hs_get_boolean(hs_instance *c, const unsigned int *vr, size_t n, int *value)
 {
     if (n == 0) return HS_OK;
-    if (arrays_missing(c, "fmi2GetBoolean", n, vr, value)) return HS_ERROR;
-    return hs_error(c, "fmi2GetBoolean refused: %s has no Boolean variables (value reference %u)", c->model->name,
+    if (arrays_missing(c, "get a Boolean", n, vr, value)) return HS_ERROR;
+    return hs_error(c, "get a Boolean refused: %s has no Boolean variables (value reference %u)", c->model->name,
                     vr[0]);
 }
 
 int hs_set_boolean(hs_instance *c, const unsigned int *vr, size_t n, const int *value)
 {
     if (n == 0) return HS_OK;
-    if (arrays_missing(c, "fmi2SetBoolean", n, vr, value)) return HS_ERROR;
-    return hs_error(c, "fmi2SetBoolean refused: %s has no Boolean variables (value reference %u)", c->model->name,
+    if (arrays_missing(c, "set a Boolean", n, vr, value)) return HS_ERROR;
+    return hs_error(c, "set a Boolean refused: %s has no Boolean variables (value reference %u)", c->model->name,
                     vr[0]);
 }
 
 int hs_get_string(hs_instance *c, const unsigned int *vr, size_t n, const char **value)
 {
-    if (arrays_missing(c, "fmi2GetString", n, vr, value)) return HS_ERROR;
+    if (arrays_missing(c, "get a String", n, vr, value)) return HS_ERROR;
     for (size_t i = 0; i < n; i++) {
-        const hs_variable *v = variable(c, "fmi2GetString", vr[i], HS_STRING);
+        const hs_variable *v = variable(c, "get a String", vr[i], HS_STRING);
         if (v == NULL) return HS_ERROR;
         value[i] = c->string + (size_t)v->index * HS_STRING_CAPACITY;
     }
@@ -634,11 +634,11 @@ int hs_get_string(hs_instance *c, const unsigned int *vr, size_t n, const char *
 
 int hs_set_string(hs_instance *c, const unsigned int *vr, size_t n, const char *const *value)
 {
-    if (arrays_missing(c, "fmi2SetString", n, vr, value)) return HS_ERROR;
+    if (arrays_missing(c, "set a String", n, vr, value)) return HS_ERROR;
     for (size_t i = 0; i < n; i++) {
-        const hs_variable *v = variable(c, "fmi2SetString", vr[i], HS_STRING);
+        const hs_variable *v = variable(c, "set a String", vr[i], HS_STRING);
         if (v == NULL) return HS_ERROR;
-        if (settable(c, "fmi2SetString", v) != HS_OK) return HS_ERROR;
+        if (settable(c, "set a String", v) != HS_OK) return HS_ERROR;
         if (value[i] == NULL) return fail(c, hs_error(c, "parameter %s: the string is a null pointer", v->name));
         if (strlen(value[i]) >= HS_STRING_CAPACITY)
             return fail(c, hs_error(c, "parameter %s: the string is longer than %d characters (%s)", v->name,
@@ -654,7 +654,7 @@ size_t hs_state_size(const hs_instance *c) { return c->data_size; }
 
 int hs_get_state(hs_instance *c, void *state)
 {
-    if (state == NULL) return hs_error(c, "fmi2GetFMUstate refused: the state is a null pointer");
+    if (state == NULL) return hs_error(c, "get the state refused: the state is a null pointer");
     memcpy(state, c->data, c->data_size);
     return HS_OK;
 }
@@ -807,8 +807,8 @@ static int check_block(hs_instance *c, const void *block, const char *function)
 
 int hs_set_state(hs_instance *c, const void *state)
 {
-    if (state == NULL) return hs_error(c, "fmi2SetFMUstate refused: the state is a null pointer");
-    if (check_block(c, state, "fmi2SetFMUstate") != HS_OK) return HS_ERROR;
+    if (state == NULL) return hs_error(c, "set the state refused: the state is a null pointer");
+    if (check_block(c, state, "set the state") != HS_OK) return HS_ERROR;
     memcpy(c->data, state, c->data_size);
     c->stale = 1;
     return HS_OK;
@@ -819,9 +819,9 @@ size_t hs_serialized_size(const hs_instance *c) { return sizeof(serial_header) +
 int hs_serialize(hs_instance *c, const void *state, char *bytes, size_t size)
 {
     if (state == NULL || bytes == NULL)
-        return hs_error(c, "fmi2SerializeFMUstate refused: the %s is a null pointer", state == NULL ? "state" : "buffer");
+        return hs_error(c, "serialise the state refused: the %s is a null pointer", state == NULL ? "state" : "buffer");
     if (size < hs_serialized_size(c))
-        return hs_error(c, "fmi2SerializeFMUstate refused: %zu bytes are too few (the state needs %zu)", size,
+        return hs_error(c, "serialise the state refused: %zu bytes are too few (the state needs %zu)", size,
                         hs_serialized_size(c));
     serial_header header = {SERIAL_MAGIC, 0, ((const hs_common *)state)->model_id, c->data_size, 0};
     header.checksum = fnv1a(state, c->data_size, 1469598103934665603ull);
@@ -834,19 +834,19 @@ int hs_deserialize(hs_instance *c, const char *bytes, size_t size, void *state)
 {
     serial_header header;
     if (bytes == NULL || state == NULL || size < sizeof header)
-        return hs_error(c, "fmi2DeSerializeFMUstate refused: %zu bytes are not a serialised state of %s", size,
+        return hs_error(c, "deserialise a state refused: %zu bytes are not a serialised state of %s", size,
                         c->model->name);
     memcpy(&header, bytes, sizeof header);
     if (header.magic != SERIAL_MAGIC || header.model_id != c->common->model_id || header.data_size != c->data_size ||
         size != sizeof header + c->data_size)
-        return hs_error(c, "fmi2DeSerializeFMUstate refused: the bytes are not a serialised state of this %s model "
+        return hs_error(c, "deserialise a state refused: the bytes are not a serialised state of this %s model "
                            "(another model, another build, or not a state at all)", c->model->name);
     /* the checksum finds a state damaged in storage; what a state holds is checked below, value by value */
     if (fnv1a(bytes + sizeof header, c->data_size, 1469598103934665603ull) != header.checksum)
-        return hs_error(c, "fmi2DeSerializeFMUstate refused: the serialised state is corrupted (checksum mismatch)");
+        return hs_error(c, "deserialise a state refused: the serialised state is corrupted (checksum mismatch)");
     /* an aligned copy, checked as if it came from the user, before it is handed out */
     memcpy(state, bytes + sizeof header, c->data_size);
-    return check_block(c, state, "fmi2DeSerializeFMUstate");
+    return check_block(c, state, "deserialise a state");
 }
 
 /* -- for the models' C files and the bindings ------------------------------------------------------ */
@@ -873,12 +873,12 @@ int hs_sampled_step(hs_instance *c, double t, double h)
        and so is a clock that cannot count to the step (the instants' numbers are 64-bit integers) */
     const double span = (end - k->t_start) / period;
     if (!(span < 9e18))
-        return hs_error(c, "fmi2DoStep refused: the step to t = %.9g s comes %.3g sample instants of T_s = %g s after "
+        return hs_error(c, "step refused: the step to t = %.9g s comes %.3g sample instants of T_s = %g s after "
                            "the start time %.9g s, more than the sample clock counts", t + h, span, period, k->t_start);
     const double first = fmax((double)k->samples, ceil((t - k->t_start) / period - 1e-9));
     const double count = ceil(span) - first;
     if (count > HS_SAMPLE_BUDGET)
-        return hs_error(c, "fmi2DoStep refused: the step from t = %.9g s over %g s holds %.3g sample instants of "
+        return hs_error(c, "step refused: the step from t = %.9g s over %g s holds %.3g sample instants of "
                            "T_s = %g s, more than the %d one step may take: take shorter communication steps",
                         t, h, count, period, HS_SAMPLE_BUDGET);
     for (;;) {
@@ -925,15 +925,15 @@ int hs_is_model_exchange(const hs_instance *c) { return c->exchange; }
 static int me_call(hs_instance *c, const char *function, int phase)
 {
     if (!c->exchange)
-        return hs_error(c, "%s refused: the instance was instantiated for co-simulation (fmi2DoStep)", function);
+        return hs_error(c, "%s refused: the instance was instantiated for co-simulation (it steps itself)", function);
     if (c->common->mode != HS_MODE_STEP)
         return refuse(c, function, "Model Exchange calls need an initialised instance that is not terminated");
     if (phase == 1 && !c->event_mode)
         return hs_error(c, "%s refused: it needs event mode (the instance is in continuous-time mode; call "
-                           "fmi2EnterEventMode first)", function);
+                           "enter event mode first)", function);
     if (phase == 2 && c->event_mode)
         return hs_error(c, "%s refused: it needs continuous-time mode (the instance is in event mode; call "
-                           "fmi2EnterContinuousTimeMode first)", function);
+                           "enter continuous-time mode first)", function);
     return HS_OK;
 }
 
@@ -948,7 +948,7 @@ static int me_count(hs_instance *c, const char *function, const void *array, siz
 
 int hs_me_enter_event_mode(hs_instance *c)
 {
-    if (me_call(c, "fmi2EnterEventMode", 0) != HS_OK) return HS_ERROR;
+    if (me_call(c, "enter event mode", 0) != HS_OK) return HS_ERROR;
     c->event_mode = 1;
     return HS_OK;
 }
@@ -960,7 +960,7 @@ int hs_me_enter_event_mode(hs_instance *c)
 int hs_me_new_discrete_states(hs_instance *c, int *needs_update, int *terminate, int *nominals_changed,
                               int *values_changed, int *next_time_defined, double *next_time)
 {
-    if (me_call(c, "fmi2NewDiscreteStates", 1) != HS_OK) return HS_ERROR;
+    if (me_call(c, "update the discrete states", 1) != HS_OK) return HS_ERROR;
     *needs_update = *terminate = *nominals_changed = *next_time_defined = 0;
     *values_changed = 1;
     *next_time = 0.0;
@@ -969,14 +969,14 @@ int hs_me_new_discrete_states(hs_instance *c, int *needs_update, int *terminate,
 
 int hs_me_enter_continuous_time_mode(hs_instance *c)
 {
-    if (me_call(c, "fmi2EnterContinuousTimeMode", 1) != HS_OK) return HS_ERROR;
+    if (me_call(c, "enter continuous-time mode", 1) != HS_OK) return HS_ERROR;
     c->event_mode = 0;
     return HS_OK;
 }
 
 int hs_me_completed_integrator_step(hs_instance *c, int *enter_event_mode, int *terminate)
 {
-    if (me_call(c, "fmi2CompletedIntegratorStep", 2) != HS_OK) return HS_ERROR;
+    if (me_call(c, "complete an integrator step", 2) != HS_OK) return HS_ERROR;
     *enter_event_mode = *terminate = 0;
     int status = c->model->exchange->completed_step(c);
     if (status >= HS_ERROR) return fail(c, status);
@@ -989,9 +989,9 @@ int hs_me_completed_integrator_step(hs_instance *c, int *enter_event_mode, int *
 
 int hs_me_set_time(hs_instance *c, double t)
 {
-    if (me_call(c, "fmi2SetTime", 0) != HS_OK) return HS_ERROR;
+    if (me_call(c, "set the time", 0) != HS_OK) return HS_ERROR;
     if (!isfinite(t) || t < c->common->t_start)
-        return hs_error(c, "fmi2SetTime refused: t = %.17g s is not a finite time at or after the start time %.17g s",
+        return hs_error(c, "set the time refused: t = %.17g s is not a finite time at or after the start time %.17g s",
                         t, c->common->t_start);
     /* past the stop time is allowed: a variable-step solver's internal steps may overshoot the last output */
     c->common->t_next = t;
@@ -1003,12 +1003,12 @@ int hs_me_set_time(hs_instance *c, double t)
 int hs_me_set_states(hs_instance *c, const double *x, size_t n)
 {
     const hs_exchange *e = c->model->exchange;
-    if (me_call(c, "fmi2SetContinuousStates", 0) != HS_OK ||
-        me_count(c, "fmi2SetContinuousStates", x, n, e->n_states, "states") != HS_OK)
+    if (me_call(c, "set the continuous states", 0) != HS_OK ||
+        me_count(c, "set the continuous states", x, n, e->n_states, "states") != HS_OK)
         return HS_ERROR;
     for (size_t i = 0; i < n; i++)
         if (!isfinite(x[i]))
-            return hs_error(c, "fmi2SetContinuousStates refused: state %s = %g is not a finite number",
+            return hs_error(c, "set the continuous states refused: state %s = %g is not a finite number",
                             state_name(c, (int)i), x[i]);
     e->set_states(c, x);
     c->stale = 1;
@@ -1018,8 +1018,8 @@ int hs_me_set_states(hs_instance *c, const double *x, size_t n)
 int hs_me_get_states(hs_instance *c, double *x, size_t n)
 {
     const hs_exchange *e = c->model->exchange;
-    if (me_call(c, "fmi2GetContinuousStates", 0) != HS_OK ||
-        me_count(c, "fmi2GetContinuousStates", x, n, e->n_states, "states") != HS_OK)
+    if (me_call(c, "get the continuous states", 0) != HS_OK ||
+        me_count(c, "get the continuous states", x, n, e->n_states, "states") != HS_OK)
         return HS_ERROR;
     e->get_states(c, x);
     return HS_OK;
@@ -1028,10 +1028,10 @@ int hs_me_get_states(hs_instance *c, double *x, size_t n)
 int hs_me_nominals(hs_instance *c, double *x, size_t n)
 {
     if (!c->exchange)
-        return hs_error(c, "fmi2GetNominalsOfContinuousStates refused: the instance was instantiated for "
+        return hs_error(c, "get the states' nominals refused: the instance was instantiated for "
                            "co-simulation");
     const hs_exchange *e = c->model->exchange;
-    if (me_count(c, "fmi2GetNominalsOfContinuousStates", x, n, e->n_states, "states") != HS_OK) return HS_ERROR;
+    if (me_count(c, "get the states' nominals", x, n, e->n_states, "states") != HS_OK) return HS_ERROR;
     e->nominals(c, x);
     return HS_OK;
 }
@@ -1039,8 +1039,8 @@ int hs_me_nominals(hs_instance *c, double *x, size_t n)
 int hs_me_derivatives(hs_instance *c, double *dx, size_t n)
 {
     const hs_exchange *e = c->model->exchange;
-    if (me_call(c, "fmi2GetDerivatives", 0) != HS_OK ||
-        me_count(c, "fmi2GetDerivatives", dx, n, e->n_states, "derivatives") != HS_OK)
+    if (me_call(c, "get the derivatives", 0) != HS_OK ||
+        me_count(c, "get the derivatives", dx, n, e->n_states, "derivatives") != HS_OK)
         return HS_ERROR;
     const int status = e->derivatives(c, dx);
     return status >= HS_ERROR ? fail(c, status) : status;
@@ -1051,12 +1051,12 @@ int hs_me_event_indicators(hs_instance *c, double *z, size_t n)
     /* also of a co-simulation instance of such a model (FMI 3 declares event indicators as variables) */
     const hs_exchange *e = c->model->exchange;
     if (e == NULL)
-        return hs_error(c, "fmi2GetEventIndicators refused: %s has no event indicators (co-simulation only)",
+        return hs_error(c, "get the event indicators refused: %s has no event indicators (co-simulation only)",
                         c->model->name);
     if (c->common->mode != HS_MODE_STEP)
-        return refuse(c, "fmi2GetEventIndicators", "event indicators need an initialised instance that is not "
+        return refuse(c, "get the event indicators", "event indicators need an initialised instance that is not "
                                                    "terminated");
-    if (me_count(c, "fmi2GetEventIndicators", z, n, e->n_event_indicators, "event indicators") != HS_OK)
+    if (me_count(c, "get the event indicators", z, n, e->n_event_indicators, "event indicators") != HS_OK)
         return HS_ERROR;
     const int status = e->event_indicators(c, z);
     return status >= HS_ERROR ? fail(c, status) : status;
@@ -1065,7 +1065,7 @@ int hs_me_event_indicators(hs_instance *c, double *z, size_t n)
 int hs_directional_derivative(hs_instance *c, const unsigned int *unknown, size_t n_unknown,
                               const unsigned int *known, size_t n_known, const double *seed, double *out)
 {
-    const char *function = "fmi2GetDirectionalDerivative";
+    const char *function = "get a directional derivative";
     if (c->model->directional == NULL)
         return hs_error(c, "%s is not supported: %s has no directional derivatives", function, c->model->name);
     if (c->common->mode != HS_MODE_STEP)
