@@ -9,6 +9,7 @@ import json
 import math
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -86,6 +87,31 @@ def test_a_huge_step_reports_a_sane_budget():
         controller.do_step(0.0, 1e6)
 
 
+def test_a_subnormal_step_leaves_the_state_as_it_is_and_the_instance_usable():
+    plant = Instance("Plant")
+    plant.start()
+    plant.set("i_v", 1e-3)
+    plant.do_step(0.0, 1e-3)
+    before = plant.output_values().copy()
+    t = 1e-3
+    for h in (5e-324, 1e-310, 1e-300):  # 1/(h gamma) would overflow below some 1e-308: such a step moves nothing
+        plant.do_step(t, h)
+        t += h
+        assert np.array_equal(plant.output_values(), before)
+    plant.do_step(t, 1e-3)
+    assert plant.output_values()[0] != before[0]
+
+
+def test_a_start_time_where_the_sample_clock_cannot_advance_is_refused():
+    for model in ("PI", "BS2OF"):
+        controller = Instance(model)
+        with pytest.raises(CoreError, match="sample clock cannot count its instants"):
+            controller.start(1e15)  # doubles 0.125 s apart: t + T_s == t
+    fine = Instance("PI")
+    fine.start(1e9)  # doubles 1.2e-7 s apart: a ten-thousandth of T_s
+    fine.do_step(1e9, 1e-3)
+
+
 # -- states -----------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("kind", ["native", "python"])
@@ -116,6 +142,109 @@ def _raw(s, name):
     f = getattr(s.dll, name)
     f.restype = ctypes.c_int
     return f
+
+
+HEADER = 32  # the serialised state's header (magic, reserved, model id, size, checksum): then the data block
+SAMPLES = 56  # hs_common.samples within the data block
+
+
+def forged(blob: bytes, offset: int, value: bytes) -> bytes:
+    """A serialised state with ``value`` at ``offset`` of its data block, its checksum written anew (FNV-1a)."""
+    data = bytearray(blob[HEADER:])
+    data[offset:offset + len(value)] = value
+    h = 1469598103934665603
+    for byte in data:
+        h = ((h ^ byte) * 1099511628211) % (1 << 64)
+    return blob[:24] + struct.pack("<Q", h) + bytes(data)
+
+
+def test_a_forged_sample_counter_is_refused_by_name():
+    controller = Instance("PI")
+    controller.start()
+    controller.set("y_r", 1e-3)
+    for k in range(100):
+        controller.do_step(k * 1e-3, 1e-3)
+    blob = controller.get_state()
+    assert struct.unpack_from("<q", blob, HEADER + SAMPLES)[0] == 100
+    controller.set_state(forged(blob, SAMPLES, struct.pack("<q", 100)))  # the counter as it is: taken
+    for wrong in (2 ** 31, 102, 0):
+        with pytest.raises(CoreError, match=r"samples = %d is not the 100 sample instants" % wrong):
+            controller.set_state(forged(blob, SAMPLES, struct.pack("<q", wrong)))
+
+
+def _offset(blob: bytes, values) -> int:
+    """Where the model's own state holds ``values``: their first copy (the integrator's workspace, after it, keeps
+    another, which it overwrites before it reads it)."""
+    pattern = struct.pack(f"<{len(values)}d", *values)
+    assert pattern in blob
+    return blob.index(pattern) - HEADER
+
+
+def test_a_forged_integrator_step_below_its_floor_is_refused_by_name():
+    from fmus.plant import binding
+    plant = Instance("Plant")
+    plant.start()
+    plant.set("i_v", 1e-3)
+    plant.do_step(0.0, 1e-3)
+    blob = plant.get_state()
+    s = binding.state(plant)[0]
+    at = _offset(blob, s)
+    # the integrator's step-size proposal is the one field of the state that a step below its floor makes refused
+    # with its name: every double after the state vector forged in turn
+    for h in (1e-300, 1e-15):
+        named = []
+        for o in range(at, len(blob) - HEADER - 7, 8):
+            try:
+                plant.check_state(forged(blob, o, struct.pack("<d", h)))
+            except CoreError as err:
+                if "rodas.h" in err.message:
+                    named.append(o)
+        assert len(named) == 1, named
+    plant.check_state(forged(blob, named[0], struct.pack("<d", 1e-14)))  # the floor itself: taken
+
+
+def test_a_forged_spool_state_beyond_where_the_valve_can_take_it_is_refused():
+    from fmus.plant import binding
+    plant = Instance("Plant")  # the realistic plant: second-order valve, 5 mm stop
+    plant.start()
+    plant.set("i_v", 1e-3)
+    plant.do_step(0.0, 1e-3)
+    blob = plant.get_state()
+    s = binding.state(plant)[0]
+    at = _offset(blob, s)
+    plant.check_state(forged(blob, at + 8 * 4, struct.pack("<d", 0.012)))  # within 5 mm (1 + 2 L1) at D = 0.7
+    with pytest.raises(CoreError, match=r"s\[x_v\] = 0.5 m is beyond where the valve's commands can take it"):
+        plant.check_state(forged(blob, at + 8 * 4, struct.pack("<d", 0.5)))
+    with pytest.raises(CoreError, match=r"s\[v_v\] = 1000 m/s is beyond"):
+        plant.check_state(forged(blob, at + 8 * 5, struct.pack("<d", 1e3)))
+
+
+def test_model_exchange_refuses_a_spool_state_out_of_its_range_and_stops_one_beyond_reach(built, tmp_path):
+    from fmpy.fmi3 import FMU3Model
+    fmu = built["fmi3"] / "Plant.fmu"
+    md = read_model_description(str(fmu))
+    messages = []
+    model = FMU3Model(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp_path)),
+                      modelIdentifier=md.modelExchange.modelIdentifier, instanceName="plant")
+    model.instantiate(logMessage=lambda env, status, category, message: messages.append(message.decode()))
+    model.enterInitializationMode()
+    model.exitInitializationMode()
+    model.enterContinuousTimeMode()
+    x = (ctypes.c_double * 7)()
+    model.getContinuousStates(x, 7)
+    names = [v.name for v in md.modelVariables if v.name.startswith("s_")]
+    spool = names.index("s_x_v")
+    x[spool] = 2.0
+    with pytest.raises(Exception):
+        model.setContinuousStates(x, 7)
+    assert "state s_x_v = 2 m is outside its range [-1, 1]" in messages[-1]
+    x[spool] = 0.05  # inside its declared range, beyond where 5 mm commands take the spool
+    model.setContinuousStates(x, 7)
+    with pytest.raises(Exception):
+        model.completedIntegratorStep()
+    assert "fmi3CompletedIntegratorStep: the valve spool's x_v = 0.05" in messages[-1]
+    assert "take a smaller step" in messages[-1]
+    model.freeInstance()
 
 
 @pytest.mark.parametrize("kind", ["native", "python"])

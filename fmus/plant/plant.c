@@ -45,6 +45,38 @@ typedef struct {
 
 static const char *const state_names[HS_N_STATES] = {"y", "v", "p_A", "p_B", "x_v", "v_v", "z"};
 
+/* Where the second-order valve's spool can be.  Its command u = clip(K_v i_v, x_v_max) moves within
+   a = x_v_max; from rest at one command (as initialisation puts it) and every later command within +-a,
+   |x_v| <= a (1 + 2 L1) and |v_v| <= 2 a TV, where L1 is the L1 norm of the spool's impulse response h from
+   command to position (unit static gain) and TV that of its derivative (h's total variation): for D < 1,
+   with q = sqrt(1 - D^2), L1 = coth(pi D / (2 q)) and TV = 2 omega_v exp(-D atan(q/D)/q) / (1 - exp(-pi D/q));
+   for D >= 1, L1 = 1 and TV <= 2 omega_v / e.  A state beyond, by 1 percent, no command history reaches: a
+   forged state, or an integrator's step too long for the valve. */
+#define HS_PI 3.14159265358979323846
+static void spool_bounds(const double *r, double *x_max, double *v_max)
+{
+    const double a = r[HS_PLANT_x_v_max], d = r[HS_PLANT_D], w = r[HS_PLANT_omega_v];
+    double l1 = 1.0, tv = 2.0 * w / exp(1.0);
+    if (d < 1.0) {
+        const double q = sqrt(1.0 - d * d);
+        l1 = 1.0 / tanh(HS_PI * d / (2.0 * q));
+        tv = 2.0 * w * exp(-d * atan2(q, d) / q) / (1.0 - exp(-HS_PI * d / q));
+    }
+    *x_max = 1.01 * a * (1.0 + 2.0 * l1);
+    *v_max = 1.01 * 2.0 * a * tv;
+}
+
+/* 0 if the spool is where it can be (or has no dynamics), else 1 + the state beyond */
+static int spool_beyond(const hs_instance *c, const double *s)
+{
+    if (hs_integer((hs_instance *)c)[HS_PLANT_valve] != HS_VALVEMODEL_SECOND_ORDER) return 0;
+    double x_max, v_max;
+    spool_bounds(hs_real((hs_instance *)c), &x_max, &v_max);
+    if (!(fabs(s[HS_S_X_V]) <= x_max)) return 1 + HS_S_X_V;
+    if (!(fabs(s[HS_S_V_V]) <= v_max)) return 1 + HS_S_V_V;
+    return 0;
+}
+
 static int beyond_stroke(const double *s, const void *context)
 {
     return fabs(s[HS_S_Y]) >= ((const plant_state *)context)->stroke;
@@ -220,11 +252,21 @@ static int plant_check_state(hs_instance *c, hs_instance *fresh)
                         hs_check_doubles(c, "s[p_B]", &p->s[HS_S_P_B], 1, nextafter(p->floor, HUGE_VAL), DBL_MAX))) ||
         hs_check_doubles(c, "sensor.lagged", p->sensor.lagged, HS_PLANT_N_SENSED, -DBL_MAX, DBL_MAX) ||
         hs_check_doubles(c, "sensor.before", p->sensor.before, HS_PLANT_N_SENSED, -DBL_MAX, DBL_MAX) ||
-        hs_check_doubles(c, "rodas.h", &p->rodas.h, 1, DBL_MIN, DBL_MAX) ||
+        hs_check_doubles(c, "rodas.h", &p->rodas.h, 1, HS_RODAS_H_MIN, DBL_MAX) ||
         hs_check_int(c, "rodas.accepted", p->rodas.accepted, 0, INT64_MAX) ||
         hs_check_int(c, "rodas.rejected", p->rodas.rejected, 0, INT64_MAX) ||
         hs_check_int(c, "rodas.worst", p->rodas.worst, 0, HS_N_STATES - 1))
         return HS_ERROR;
+    const int spool = spool_beyond(c, p->s);
+    if (spool) {
+        double x_max, v_max;
+        spool_bounds(hs_real(c), &x_max, &v_max);
+        char why[200];
+        snprintf(why, sizeof why, "= %.6g %s is beyond where the valve's commands can take it (at most %.6g %s from "
+                 "commands within +-x_v_max, omega_v and D)", p->s[spool - 1], spool - 1 == HS_S_X_V ? "m" : "m/s",
+                 spool - 1 == HS_S_X_V ? x_max : v_max, spool - 1 == HS_S_X_V ? "m" : "m/s");
+        return hs_refuse_field(c, spool - 1 == HS_S_X_V ? "s[x_v]" : "s[v_v]", why);
+    }
     return HS_OK;
 }
 
@@ -334,12 +376,18 @@ static int plant_event_indicators(hs_instance *c, double *z)
 static int plant_completed_step(hs_instance *c)
 {
     const plant_state *p = (const plant_state *)hs_model_state(c);
+    const int spool = spool_beyond(c, p->s);
+    if (spool)
+        return hs_error(c, "the valve spool's %s = %.6g at t = %.9g s is beyond where its commands can take it: the "
+                           "integrator's step is too long for the valve's dynamics (omega_v = %g rad/s): take a "
+                           "smaller step (a fixed-step solver) or a tighter tolerance", state_names[spool - 1],
+                        p->s[spool - 1], hs_time(c), hs_real(c)[HS_PLANT_omega_v]);
     if (!beyond_stroke(p->s, p)) {
         const int chamber = outside_domain(p->s, p);
         if (chamber == 0) return HS_OK;
         return hs_error(c, "chamber %s reached the oil's vapour pressure at t = %.9g s (%s = %.6g Pa, the floor is "
                            "p_vap - p_atm = %.6g Pa): the integrator stepped out of the equations' domain; take a "
-                           "tighter tolerance", chamber == 1 + HS_S_P_A ? "A" : "B", hs_time(c),
+                           "tighter tolerance (a variable-step solver) or a smaller step (a fixed-step one)", chamber == 1 + HS_S_P_A ? "A" : "B", hs_time(c),
                         chamber == 1 + HS_S_P_A ? "p_A" : "p_B", p->s[chamber - 1], p->floor);
     }
     return hs_error(c, "the piston reached the end of the stroke at y = %.6g m, t = %.9g s (a chamber kept less "

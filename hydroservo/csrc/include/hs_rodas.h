@@ -12,6 +12,11 @@
 
 #include <stdint.h>
 
+/* the step size below which error control has failed (a step needed shorter than this is an error) */
+#define HS_RODAS_H_MIN 1e-14
+/* a communication step shorter than this leaves the state as it is (subnormal steps included) */
+#define HS_RODAS_NEGLIGIBLE 1e-250
+
 #define HS_RODAS_MAX_N 8
 
 enum { HS_RODAS_OK = 0, HS_RODAS_STEP_UNDERFLOW = 1, HS_RODAS_STOPPED = 2, HS_RODAS_WORK_BUDGET = 3 };
@@ -217,6 +222,9 @@ static inline __attribute__((always_inline)) int hs_rodas_advance(
 {
     double t = 0.0;
     double h = w->h;
+    /* a step so short that 1/(h gamma) would overflow moves no state by a bit (|f| h < 1e-230 of any state's
+       scale): the state stays as it is, exactly what the integration would give */
+    if (duration < HS_RODAS_NEGLIGIBLE) return HS_RODAS_OK;
     int jac_current = 0;
     int64_t work = 0;
     /* the step-size proposal of an earlier call: finite and positive, or started anew */
@@ -224,7 +232,7 @@ static inline __attribute__((always_inline)) int hs_rodas_advance(
     while (duration - t > 1e-12 * duration) {
         /* error control failing: the step needed is below 1e-14 s while more than that remains to go (a short
            step that ends the interval is not a failure, whatever its size) */
-        if (h < 1e-14 && duration - t > h) {
+        if (h < HS_RODAS_H_MIN && duration - t > h) {
             w->h = h;
             return HS_RODAS_STEP_UNDERFLOW;
         }

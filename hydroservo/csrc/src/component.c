@@ -391,6 +391,20 @@ int hs_exit_initialization_mode(hs_instance *c)
 {
     if (c->common->mode != HS_MODE_INITIALIZATION)
         return refuse(c, "exit initialisation", "it must follow entering initialisation, once");
+    if (c->model->sample != NULL) {
+        /* the sample clock counts t_start + k T_s: where the doubles are coarser than a thousandth of T_s, its
+           instants are not where they should be, and at 1e15 s (doubles 0.125 s apart) t + T_s is t */
+        const hs_common *k = c->common;
+        const double far = fmax(fabs(k->t_start), k->stop_defined ? fabs(k->t_stop) : 0.0);
+        const double spacing = nextafter(far, HUGE_VAL) - far, period = c->real[0];
+        if (!(spacing <= 1e-3 * period)) {
+            char why[240];
+            snprintf(why, sizeof why, "at t = %.9g s the times a double can hold are %.3g s apart, more than a "
+                     "thousandth of the sample period T_s = %g s: the sample clock cannot count its instants "
+                     "there (start nearer t = 0)", far, spacing, period);
+            return refuse(c, "exit initialisation", why);
+        }
+    }
     int status = c->model->initialize(c);
     if (status >= HS_ERROR) return fail(c, status);
     if (c->exchange) {
@@ -711,6 +725,26 @@ static int check_common(hs_instance *view)
     return HS_OK;
 }
 
+/* A sampled model's sample counter is derived: it counts the instants t_start + k T_s before t_next (the clock
+   samples every instant of a step, hs_sampled_step), so a state's counter must be that count, within the one
+   instant rounding may put on either side of t_next.  A counter beyond it would stop the controller silently
+   (no instant ever comes), one short of it would sample again what was sampled. */
+static int check_sample_counter(hs_instance *view)
+{
+    const hs_common *k = view->common;
+    if (view->model->sample == NULL || view->common->mode == HS_MODE_ERROR) return HS_OK;
+    const double period = view->real[0];
+    const double elapsed = k->started ? k->t_next - k->t_start : 0.0;
+    const double expected = elapsed > 0.0 ? ceil(elapsed / period - 1e-9) : 0.0;
+    if (!(fabs((double)k->samples - expected) <= 1.0)) {
+        char why[200];
+        snprintf(why, sizeof why, "= %lld is not the %.0f sample instants of T_s = %g s from t_start = %.9g s to "
+                 "t_next = %.9g s", (long long)k->samples, expected, period, k->t_start, k->t_next);
+        return hs_refuse_field(view, "samples", why);
+    }
+    return HS_OK;
+}
+
 static int check_variables(hs_instance *view)
 {
     const hs_model *m = view->model;
@@ -794,7 +828,7 @@ static int check_block(hs_instance *c, const void *block, const char *function)
     int status = HS_OK;
     if (view.common->model_id != c->common->model_id)
         status = hs_error(&view, "%s refused: the state belongs to another model than %s", function, c->model->name);
-    else if (check_common(&view) != HS_OK || check_variables(&view) != HS_OK)
+    else if (check_common(&view) != HS_OK || check_variables(&view) != HS_OK || check_sample_counter(&view) != HS_OK)
         status = HS_ERROR;
     else if (view.common->mode == HS_MODE_STEP && c->model->check_state != NULL) {
         hs_instance *fresh = initialised_from(&view);
@@ -899,13 +933,20 @@ int hs_sampled_step(hs_instance *c, double t, double h)
 /* -- Model Exchange ------------------------------------------------------------------------------ */
 
 /* the name of the local variable of state i */
-static const char *state_name(hs_instance *c, int i)
+/* the local variable of state i (NULL: none, a model's table that lost it) */
+static const hs_variable *state_variable(hs_instance *c, int i)
 {
     const hs_model *m = c->model;
     const int index = m->exchange->state_index[i];
     for (int k = 0; k < m->n_variables; k++)
-        if (m->variables[k].type == HS_REAL && m->variables[k].index == index) return m->variables[k].name;
-    return "?";
+        if (m->variables[k].type == HS_REAL && m->variables[k].index == index) return &m->variables[k];
+    return NULL;
+}
+
+static const char *state_name(hs_instance *c, int i)
+{
+    const hs_variable *v = state_variable(c, i);
+    return v != NULL ? v->name : "?";
 }
 
 int hs_use_model_exchange(hs_instance *c)
@@ -1006,10 +1047,15 @@ int hs_me_set_states(hs_instance *c, const double *x, size_t n)
     if (me_call(c, "set the continuous states", 0) != HS_OK ||
         me_count(c, "set the continuous states", x, n, e->n_states, "states") != HS_OK)
         return HS_ERROR;
-    for (size_t i = 0; i < n; i++)
+    for (size_t i = 0; i < n; i++) {
         if (!isfinite(x[i]))
             return hs_error(c, "set the continuous states refused: state %s = %g is not a finite number",
                             state_name(c, (int)i), x[i]);
+        const hs_variable *v = state_variable(c, (int)i);
+        if (v != NULL && (x[i] < v->min || x[i] > v->max))
+            return hs_error(c, "set the continuous states refused: state %s = %.17g %s is outside its range "
+                               "[%g, %g] (%s)", v->name, x[i], v->unit, v->min, v->max, v->description);
+    }
     e->set_states(c, x);
     c->stale = 1;
     return HS_OK;
