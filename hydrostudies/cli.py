@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -63,6 +64,47 @@ def _positive_float(text: str) -> float:
     if not (math.isfinite(value) and value > 0.0):
         raise argparse.ArgumentTypeError(f"{text} must be a positive number")
     return value
+
+
+def _step_size(text: str) -> float:
+    """A communication step: positive, on the master's nanosecond clock (cosim.master counts time in ns)."""
+    value = _positive_float(text)
+    if not (value >= 1e-9 and abs(value * 1e9 - round(value * 1e9)) <= 1e-6 * value * 1e9):
+        raise argparse.ArgumentTypeError(f"{text} s is not a whole number (>= 1) of nanoseconds")
+    return value
+
+
+def _folder(text: str) -> Path:
+    """An existing folder (of FMUs)."""
+    path = Path(text)
+    if not path.exists():
+        raise argparse.ArgumentTypeError(f"{text}: no such folder")
+    if not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    return path
+
+
+def _output_folder(text: str) -> Path:
+    """A folder to write into: absent (it is made) or a folder, never a file."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    return path
+
+
+#: a number with a minus sign, which argparse would take for an option: "--step-size -1e-3" is read as
+#: "--step-size=-1e-3", so that the option's own check says what is wrong with it
+_NEGATIVE = re.compile(r"-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|-inf|-nan", re.IGNORECASE)
+
+
+def _joined(argv: list[str]) -> list[str]:
+    out = []
+    for token in argv:
+        if out and _NEGATIVE.fullmatch(token) and out[-1].startswith("--") and "=" not in out[-1]:
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
 
 
 def _positive_int(text: str) -> int:
@@ -137,11 +179,11 @@ def parser() -> Parser:
     run.add_argument("--run-timeout", type=_positive_float, default=None, metavar="S", help=TIMEOUT_HELP)
     run.add_argument("--reference", choices=sorted(REFERENCES), required=True)
     run.add_argument("--t-end", type=_positive_float, default=T_END, help=f"duration [s] (default {T_END})")
-    run.add_argument("--step-size", type=_positive_float, default=STEP_SIZE,
+    run.add_argument("--step-size", type=_step_size, default=STEP_SIZE,
                      help=f"communication step = controller sample period [s] (default {STEP_SIZE})")
     run.add_argument("--scheme", choices=["gauss-seidel", "jacobi"], default="gauss-seidel")
-    run.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
-    run.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
+    run.add_argument("--out", type=_output_folder, default=Path("out"), help="output folder (default out)")
+    run.add_argument("--fmu-dir", type=_folder, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
     run.add_argument("--engine", choices=ENGINES, default="fmu",
                      help="fmu: the FMUs of --fmu-dir; core: the same compiled core in this process")
     run.add_argument("--plot", action="store_true", help="write PNG figures of tracking, error and valve input")
@@ -158,9 +200,9 @@ def parser() -> Parser:
                       help="plants of the paired study whose verdict opens the report (default 64, the default spec, "
                            "seeded; 0: the nominal plant alone)")
     comp.add_argument("--seed", type=_seed, default=0, help="seed of the paired study's plants (default 0)")
-    comp.add_argument("--out", type=Path, default=Path("out") / "compare", help="output folder (default out/compare)")
+    comp.add_argument("--out", type=_output_folder, default=Path("out") / "compare", help="output folder (default out/compare)")
     comp.add_argument("--jobs", type=_positive_int, default=None, help="parallel processes (default: one per CPU)")
-    comp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
+    comp.add_argument("--fmu-dir", type=_folder, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
     comp.add_argument("--engine", choices=ENGINES, default="fmu")
     comp.add_argument("--params", type=Path, action="append", default=[], metavar="FILE",
                       help="a TOML file of [FMU] tables of name = value applied to every run (repeatable)")
@@ -178,14 +220,14 @@ def parser() -> Parser:
     rob.add_argument("--design", choices=["lhs", "sobol"], default="lhs",
                      help="lhs (default): a Latin hypercube; sobol: Saltelli's design, with Sobol indices of MPA")
     rob.add_argument("--seed", type=_seed, default=0, help="seed of the design (default 0)")
-    rob.add_argument("--out", type=Path, default=Path("out") / "robustness",
+    rob.add_argument("--out", type=_output_folder, default=Path("out") / "robustness",
                      help="output folder (default out/robustness)")
     rob.add_argument("--spec", type=Path, default=None,
                      help="TOML or JSON file of what varies (Plant parameters, sensors, references) and of the "
                           "failure criteria (default: docs/studies.md)")
     rob.add_argument("--engine", choices=ENGINES, default="core",
                      help="core (default): the compiled core in each worker; fmu: the FMUs of --fmu-dir")
-    rob.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
+    rob.add_argument("--fmu-dir", type=_folder, default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR})")
     rob.add_argument("--scheduler", default=None,
                      help="a Dask scheduler's address (tcp://HOST:PORT); 'none' runs in this process; "
                           "default: a local Dask cluster")
@@ -219,7 +261,7 @@ def parser() -> Parser:
     tune.add_argument("--scheduler", default=None,
                       help="a Dask scheduler's address; 'none' runs in this process; default: a local Dask cluster")
     tune.add_argument("--workers", type=_positive_int, default=None, help="processes of the local Dask cluster")
-    tune.add_argument("--out", type=Path, default=Path("out") / "tune", help="output folder (default out/tune)")
+    tune.add_argument("--out", type=_output_folder, default=Path("out") / "tune", help="output folder (default out/tune)")
     tune.add_argument("--t-end", type=_positive_float, default=T_END, help=f"duration of each run [s] (default {T_END})")
     describe = sub.add_parser("describe", help="print markdown tables of the variables of FMUs")
     describe.add_argument("fmus", nargs="+", type=Path)
@@ -441,6 +483,11 @@ def run(args) -> int:
     base = Scenario.of(contender, args.reference, **options)
     scenario = Scenario.of(contender, args.reference, **options,
                            parameters=parameters_of([*file_assignments(args.params), *args.set], base))
+    h = args.step_size
+    n_whole = round(args.t_end / h)
+    if n_whole < 1 or abs(n_whole * h - args.t_end) > 1e-9 * max(1.0, args.t_end):
+        raise UsageError(f"--step-size {h:g} s does not divide --t-end {args.t_end:g} s into whole steps "
+                         f"({args.t_end / h:.6g} of them)")
     simulation = scenario.simulation()
     n_steps = simulation.grid(scenario.t_end)[0]
     if n_steps > MAX_STEPS:
@@ -603,6 +650,18 @@ def compare(args) -> int:
     return 1 if failed else 0
 
 
+def _check_fmu(path: Path, where: str) -> None:
+    """Refuse, naming it, a file that is no FMU: missing, not a zip archive, or without a modelDescription.xml."""
+    import zipfile
+    if not path.is_file():
+        raise UsageError(f"{where} {path}: no such file" if not path.exists() else f"{where} {path}: not a file")
+    if not zipfile.is_zipfile(path):
+        raise UsageError(f"{where} {path}: not an FMU (an FMU is a zip archive; this file is not one)")
+    with zipfile.ZipFile(path) as archive:
+        if "modelDescription.xml" not in archive.namelist():
+            raise UsageError(f"{where} {path}: not an FMU (its archive has no modelDescription.xml)")
+
+
 def main(argv=None) -> int:
     """The command line: one line on stderr and a non-zero status for every failure, never a traceback.
 
@@ -612,7 +671,7 @@ def main(argv=None) -> int:
         The exit status.
     """
     try:
-        args = parser().parse_args(argv)
+        args = parser().parse_args(_joined(list(sys.argv[1:] if argv is None else argv)))
         if args.command == "run":
             return run(args)
         if args.command == "compare":
@@ -622,6 +681,8 @@ def main(argv=None) -> int:
         if args.command == "tune":
             return tune(args)
         from cosim.describe import tables
+        for path in args.fmus:
+            _check_fmu(path, "describe")
         print(tables(args.fmus), end="")
         return 0
     except UsageError as err:

@@ -942,6 +942,9 @@ def prepare(study: Study, out: Path, resume: bool):
         done = table.done()
     elif resume and (out / "samples.csv").exists():
         raise StudyError(f"--resume: {out} holds no study.json, so nothing says what its samples are")
+    elif resume:
+        raise StudyError(f"--resume: {out} holds no study to continue (no study.json); leave out --resume to start "
+                         "one there")
 
     def commit():
         try:

@@ -91,14 +91,38 @@ def _command_line_cases(native):
         ("a hexadecimal level", ("--reference", "step", "--set", "Reference.levels=0 0x10"), "0x10", ()),
         ("an enumeration by a wrong name", ("--set", "Plant.friction=dry"), "lugre", ()),
     ]
-    for name, extra, culprit, prepare in special:
+    # usage errors: exit 2, one line naming the option or the file
+    usage = [
+        ("--step-size 1e-300", ("--step-size", "1e-300"), "--step-size", ()),
+        ("--step-size -1e-3 (a negative number, not an option)", ("--step-size", "-1e-3"), "--step-size", ()),
+        ("a step that does not divide --t-end", ("--step-size", "0.0007"), "--t-end", ()),
+        ("--fmu-dir that does not exist", ("--fmu-dir", "nowhere"), "nowhere", ()),
+        ("--fmu-dir that is a file", ("--fmu-dir", "afile"), "afile", (("file", "afile", "text"),)),
+        ("--out that is a file", ("--out", "afile"), "afile", (("file", "afile", "text"),)),
+    ]
+    for name, extra, culprit, prepare in special + usage:
         argv = ("run", "--controller", "pi", "--reference", "sine", "--t-end", "0.05", "--fmu-dir", fmus, *extra)
-        wanted = 2 if name in ("a number with an underscore", "an enumeration by a wrong name") else None
+        wanted = 2 if name in ("a number with an underscore", "an enumeration by a wrong name") or \
+            (name, extra, culprit, prepare) in usage else None
         cases.append(catalogue.CommandLine(name, argv, culprit, prepare, exit=wanted))
+    for name, argv, culprit, prepare in (
+            ("robustness --fmu-dir that does not exist", ("robustness", "--samples", "2", "--fmu-dir", "nowhere"),
+             "nowhere", ()),
+            ("robustness --fmu-dir that is a file", ("robustness", "--samples", "2", "--fmu-dir", "afile"), "afile",
+             (("file", "afile", "text"),)),
+            ("robustness --out that is a file", ("robustness", "--samples", "2", "--out", "afile"), "afile",
+             (("file", "afile", "text"),)),
+            ("robustness --resume of a folder with no study",
+             ("robustness", "--samples", "2", "--t-end", "0.05", "--resume", "--out", "empty"), "empty",
+             (("folder_of", "empty", "/nonexistent"),)),
+            ("describe a file that is no FMU", ("describe", "afile"), "afile", (("file", "afile", "text"),)),
+            ("describe a zip without a modelDescription", ("describe", "z.fmu"), "z.fmu",
+             (("file", "z.fmu", "PK\x05\x06" + "\0" * 18),))):
+        cases.append(catalogue.CommandLine(name, argv, culprit, prepare, exit=2))
     cases.append(catalogue.CommandLine("compare into a regular file", ("compare", "--out", "afile/x",
                                                                       "--fmu-dir", fmus),
                                        "afile", (("file", "afile", "text"),)))
-    cases.append(catalogue.CommandLine("describe a missing FMU", ("describe", "missing.fmu"), "missing.fmu"))
+    cases.append(catalogue.CommandLine("describe a missing FMU", ("describe", "missing.fmu"), "missing.fmu", exit=2))
     return cases
 
 

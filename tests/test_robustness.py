@@ -102,7 +102,7 @@ def test_a_bad_spec_is_refused_naming_the_culprit(table, culprit):
     (["--samples", "2", "--spec", "bad.toml"], "bad.toml"),
     (["--samples", "2", "--spec", "reversed.json"], "Plant.M: the bounds are reversed"),
     (["--samples", "2", "--scheduler", "tcp://127.0.0.1:9"], "--scheduler tcp://127.0.0.1:9"),
-    (["--samples", "2", "--engine", "fmu", "--fmu-dir", "nowhere"], "nowhere/"),
+    (["--samples", "2", "--engine", "fmu", "--fmu-dir", "nowhere"], "--fmu-dir: nowhere: no such folder"),
 ])
 def test_bad_command_lines_get_one_line_naming_the_option(tmp_path, capsys, monkeypatch, args, culprit):
     monkeypatch.chdir(tmp_path)
