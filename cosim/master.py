@@ -248,6 +248,9 @@ class CoSimulation:
             err.recording = recording()
             _close(opened, err.recording.metadata, str(err))
             raise
+        except OSError as err:  # a sink could not write (a full disk): every sink closes with the error recorded
+            _close(opened, recording().metadata, str(err))
+            raise
         except KeyboardInterrupt:
             rec = recording()
             t = (t0_ns + h_ns * max(self._written - 1, 0)) / 1e9  # the last communication point of the rows kept

@@ -12,6 +12,7 @@ why.
 from __future__ import annotations
 
 import json
+import os
 import platform
 import queue
 import sys
@@ -161,8 +162,10 @@ class CsvSink:
         check_writable(self.path)
         self.rows = 0
         self._writer, self._queue, self._failed = None, None, None
-        # the CSV is locked from now until its sidecar is written: two runs on one file never mix their rows
-        self._file = open(self.path, "ab")
+        self._whole = 0  # the CSV's length up to its last whole row: a failed write (a full disk) is cut back to it
+        # the CSV is locked from now until its sidecar is written: two runs on one file never mix their rows.
+        # Unbuffered: each block goes to the file in one write whose failure leaves no buffer behind
+        self._file = open(self.path, "ab", buffering=0)
         try:
             _lock(self._file)
         except OSError:
@@ -177,8 +180,11 @@ class CsvSink:
         self._file.truncate()
         names = column_names(self.signals)
         header = ",".join(["time [s]"] + [f"{n} [{s.unit}]" for n, s in zip(names, self.signals)]) + "\n"
-        self._file.write(header.encode())
-        self._file.flush()  # a run whose process dies at once (a foreign FMU's crash) still leaves a valid CSV
+        # written at once: a run whose process dies then (a foreign FMU's crash) still leaves a valid CSV
+        self._write_whole(header.encode())
+        # and a sidecar that says the run has not ended: whatever becomes of the process or the disk, one is there
+        write_sidecar(self.path, self.signals, meta, self.scenario,
+                      "the run did not end: it is running, or its process died", packages=self.packages)
         self._queue = queue.Queue(maxsize=self.QUEUE)
         self._writer = threading.Thread(target=self._write_blocks, name=f"CsvSink {self.path.name}", daemon=True)
         self._writer.start()
@@ -192,8 +198,27 @@ class CsvSink:
         raised here, at the next block, and by :meth:`close`.
         """
         if self._failed is not None:
-            raise self._failed
+            raise self._failed_error()
         self._queue.put((np.array(times, dtype=float), np.array(rows, dtype=float)))
+
+    def _write_whole(self, data: bytes) -> None:
+        """Write ``data`` whole, or cut the file back to its last whole row and raise."""
+        view = memoryview(data)
+        try:
+            while view:
+                view = view[self._file.write(view):]  # a raw file's write may take part of it
+        except OSError:
+            try:
+                os.ftruncate(self._file.fileno(), self._whole)  # the torn row goes: the CSV ends with its last whole row
+            except OSError:
+                pass  # a file that cannot be cut (a device): what it holds stays
+            raise
+        self._whole += len(data)
+
+    def _failed_error(self) -> OSError:
+        err = self._failed
+        why = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        return OSError(f"writing {self.path} failed after {self.rows} rows: {why} (the rows written whole are kept)")
 
     def _write_blocks(self) -> None:
         while True:
@@ -206,9 +231,8 @@ class CsvSink:
             try:
                 for first in range(0, len(times), 4096):  # the text of 4096 rows at a time: memory stays small
                     part = slice(first, first + 4096)
-                    self._file.write(compiled.format_rows(times[part], rows[part]))
+                    self._write_whole(compiled.format_rows(times[part], rows[part]))
                     self.rows += len(times[part])
-                self._file.flush()
             except Exception as err:  # noqa: BLE001 (handed to the master's thread, raised there)
                 self._failed = err
 
@@ -226,15 +250,20 @@ class CsvSink:
         self._finish()
         own = error
         if self._failed is not None and error is None:
-            error = f"writing {self.path} failed: {self._failed}"
-        if self._file is not None and self._failed is None:
-            self._file.flush()
-        write_sidecar(self.path, self.signals, meta, self.scenario, error, packages=self.packages)
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+            error = str(self._failed_error())
+        try:
+            write_sidecar(self.path, self.signals, meta, self.scenario, error, packages=self.packages)
+        except OSError:
+            if self._failed is None and own is None:
+                raise
+            # the disk that failed the rows fails the sidecar too: the one written at the start stays, and says
+            # the run did not end
+        finally:
+            if self._file is not None:
+                self._file.close()
+                self._file = None
         if self._failed is not None and own is None:
-            raise OSError(f"writing {self.path} failed: {self._failed}") from self._failed
+            raise self._failed_error() from self._failed
 
     def __del__(self):
         writer = getattr(self, "_writer", None)
@@ -268,8 +297,20 @@ def write_sidecar(csv_path: Path, signals, meta: dict, scenario: dict | None = N
         "versions": package_versions(packages),
     }
     json_path = Path(csv_path).with_suffix(".json")
-    json_path.write_text(json.dumps(sidecar, indent=2, default=_jsonable))
+    _replace(json_path, json.dumps(sidecar, indent=2, default=_jsonable))
     return json_path
+
+
+def _replace(path: Path, text: str) -> None:
+    """``path`` holds ``text``, written whole beside it and moved over it: a write that fails (a full disk)
+    leaves the file as it was."""
+    part = path.with_name(f".{path.name}.{os.getpid()}.part")
+    try:
+        part.write_text(text)
+        os.replace(part, path)
+    except OSError as err:
+        part.unlink(missing_ok=True)
+        raise OSError(f"cannot write {path}: {err.strerror or err}") from None
 
 
 def add_summary(csv_path: Path, summary: dict) -> None:
@@ -277,7 +318,7 @@ def add_summary(csv_path: Path, summary: dict) -> None:
     json_path = Path(csv_path).with_suffix(".json")
     sidecar = json.loads(json_path.read_text())
     sidecar["summary"] = summary
-    json_path.write_text(json.dumps(sidecar, indent=2, default=_jsonable))
+    _replace(json_path, json.dumps(sidecar, indent=2, default=_jsonable))
 
 
 def write(recording: Recording, csv_path: Path, scenario: dict | None = None, error: str | None = None,
@@ -292,6 +333,9 @@ def write(recording: Recording, csv_path: Path, scenario: dict | None = None, er
     sink = CsvSink(csv_path, scenario, packages)
     sink.open(recording.signals, recording.metadata)
     sink.write(recording.time, recording.data)
+    sink._finish()
+    if sink._failed is not None:
+        raise sink._failed_error()
     json_path = write_sidecar(csv_path, recording.signals, recording.metadata, scenario, error, summary, packages)
     sink._file.close()
     sink._file = None

@@ -359,6 +359,27 @@ def test_two_builds_loaded_globally_each_run_their_own_core(built, other_build, 
 
 # -- the command line -------------------------------------------------------------------------------
 
+def test_a_full_disk_names_the_file_keeps_whole_rows_and_the_sidecar_records_it(tmp_path):
+    """RLIMIT_FSIZE fails a write past 300 kB as a full disk fails it: part of a block written, then an error."""
+    import resource
+
+    def limited():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
+    out = subprocess.run([*COSIM, "run", "--controller", "bs2", "--reference", "sine", "--engine", "core", "--t-end",
+                          "20", "--out", str(tmp_path)], preexec_fn=limited, capture_output=True, text=True,
+                         timeout=300)
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == 1 and len(lines) == 1, out.stderr
+    assert f"writing {tmp_path / 'bs2_sine.csv'} failed after" in lines[0] and "File too large" in lines[0]
+    text = (tmp_path / "bs2_sine.csv").read_text()
+    assert text.endswith("\n") and len({row.count(",") for row in text.splitlines()}) == 1  # no torn row
+    sidecar = json.loads((tmp_path / "bs2_sine.json").read_text())
+    assert not sidecar["complete"] and "File too large" in sidecar["error"]
+    rows = len(text.splitlines()) - 1
+    assert rows > 100 and f"after {rows} rows" in sidecar["error"]
+
+
 def test_two_runs_on_one_file_never_mix(native_dir, tmp_path):
     argv = [*COSIM, "run", "--controller", "pi", "--reference", "sine", "--fmu-dir", str(native_dir), "--out",
             str(tmp_path)]

@@ -71,10 +71,11 @@ class _FullDisk:
         self.file, self.room = file, room
 
     def write(self, data):
-        if len(data) > self.room:
+        if self.room == 0:
             raise OSError(28, "No space left on device")
-        self.room -= len(data)
-        return self.file.write(data)
+        part = bytes(data[:self.room])  # as a disk that fills: part of the write, then the error
+        self.room -= len(part)
+        return self.file.write(part)
 
     def __getattr__(self, name):
         return getattr(self.file, name)
@@ -96,8 +97,9 @@ def test_the_writer_thread_writes_every_block_in_order_and_its_failure_is_raised
     rows = np.arange(10, dtype=float)[:, None]
     sink.write(rows[:, 0] * 1e-3, rows)  # its text fits
     sink.write(rows[:, 0] * 1e-3 + 0.01, rows)  # its text does not: the writer fails with it
-    with pytest.raises(OSError, match=r"writing .*full.csv failed: .*No space left"):
+    with pytest.raises(OSError, match=r"writing .*full.csv failed after 10 rows: No space left"):
         sink.close({}, None)
     sidecar = json.loads((tmp_path / "full.json").read_text())
     assert not sidecar["complete"] and "No space left" in sidecar["error"]
-    assert np.array_equal(read(tmp_path / "full.csv")["s"], np.arange(10.0))  # what fitted is kept
+    assert np.array_equal(read(tmp_path / "full.csv")["s"], np.arange(10.0))  # what fitted whole is kept
+    assert (tmp_path / "full.csv").read_text().endswith("\n")  # the part of the next block that fitted is cut
