@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import signal
 import sys
 from pathlib import Path
 
@@ -528,6 +529,18 @@ def run(args) -> int:
     return 0
 
 
+class Terminated(KeyboardInterrupt):
+    """A signal that ends a study as Ctrl-C does (``signal``: its number)."""
+
+    def __init__(self, number: int):
+        super().__init__(signal.Signals(number).name)
+        self.signal = number
+
+
+def _terminated(number, frame):
+    raise Terminated(number)
+
+
 def robustness(args) -> int:
     """``cosim robustness``.
 
@@ -540,6 +553,9 @@ def robustness(args) -> int:
     contenders = _bench(args)
     parameters = checked_parameters(args.params, contenders, args.engine, args.fmu_dir,
                                     allowed={c.fmu for c in contenders}) if args.params else {}
+    # SIGTERM (a scheduler's, a kill) ends the study as Ctrl-C does: the cluster shut down (no worker, semaphore or
+    # socket left behind), the finished rows kept, and one line saying so
+    previous = signal.signal(signal.SIGTERM, _terminated)
     try:
         spec = Spec.read(args.spec)
         plan = Study(spec, args.samples, args.seed, args.engine, args.fmu_dir, args.t_end, controllers=contenders,
@@ -548,10 +564,14 @@ def robustness(args) -> int:
                         batch=args.batch or BATCH, progress=progress_bar(unit="plants"))
     except StudyError as err:
         raise UsageError(str(err)) from None
-    except KeyboardInterrupt:
-        print(f"error: interrupted by the user; the finished samples are in {args.out / 'samples.csv'} "
+    except KeyboardInterrupt as err:
+        number = getattr(err, "signal", signal.SIGINT)
+        by = "the user" if number == signal.SIGINT else signal.Signals(number).name
+        print(f"error: interrupted by {by}; the finished samples are in {args.out / 'samples.csv'} "
               f"(continue with --resume)", file=sys.stderr)
-        return 130
+        return 128 + number
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     cells = summary["controllers"]
     labels = {c.key: c.label for c in contenders}
     failed = ", ".join(f"{labels[c]} " + " / ".join(f"{cells[c][r]['failures']}" for r in cells[c]) for c in cells)

@@ -288,17 +288,20 @@ def test_the_local_cluster_serves_no_dashboard_and_leaves_malloc_its_thresholds(
         assert environ["OMP_NUM_THREADS"] == "1"
 
 
-def test_ctrl_c_on_the_command_line_says_where_the_rows_are(tmp_path):
-    process = subprocess.Popen([sys.executable, "-m", "hydrostudies", "robustness", "--samples", "400",
-                                "--scheduler", "none", "--batch", "1", "--out", "study"], cwd=tmp_path,
-                               stderr=subprocess.PIPE, text=True)
+@pytest.mark.parametrize("number,where", [(signal.SIGINT, ["--scheduler", "none"]), (signal.SIGTERM, ["--workers", "2"])])
+def test_ctrl_c_or_sigterm_on_the_command_line_says_where_the_rows_are(tmp_path, number, where):
+    process = subprocess.Popen([sys.executable, "-m", "hydrostudies", "robustness", "--samples", "400", *where,
+                                "--batch", "1", "--out", "study"], cwd=tmp_path, stderr=subprocess.PIPE, text=True)
     csv_path = tmp_path / "study" / "samples.csv"
     deadline = time.time() + 120
     while time.time() < deadline and (not csv_path.exists() or len(csv_path.read_text().splitlines()) < 2 * 2 * len(CONTROLLERS) + 1):
         time.sleep(0.05)
-    process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=60)
-    assert process.returncode == 130 and err.strip().count("\n") == 0 and "--resume" in err
+    process.send_signal(number)
+    _, err = process.communicate(timeout=120)
+    by = "the user" if number == signal.SIGINT else "SIGTERM"
+    # one line, the same for both; no warning of a process or semaphore left behind (the local cluster shut down)
+    assert process.returncode == 128 + number and err.strip().count("\n") == 0, err
+    assert f"interrupted by {by}" in err and "--resume" in err and "leaked" not in err
     assert len(_rows(tmp_path / "study")) >= 2 * 2 * len(CONTROLLERS)
 
 
