@@ -40,8 +40,10 @@ def table(path: Path) -> str:
             span = ", ".join(f"{value} = {name}" for value, name in sorted(items.items()))
         elif v.min is not None and v.max is not None:
             span = f"[{_number(v.min)}, {_number(v.max)}]"
+        elif v.min is not None or v.max is not None:  # bounded on one side only
+            span = f">= {_number(v.min)}" if v.min is not None else f"<= {_number(v.max)}"
         else:
-            span = ""
+            span = "none" if v.type in ("Real", "Float64") else ""
         unit = v.unit or ""
         if v.displayUnit:
             unit += f" ({v.displayUnit})"

@@ -8,6 +8,7 @@ set, the ``<SourceFiles>`` any tool can compile.
 """
 from __future__ import annotations
 
+import math
 import hashlib
 from xml.etree.ElementTree import Element, SubElement, tostring
 
@@ -28,6 +29,14 @@ def _number(value) -> str:
     if isinstance(value, int) or float(value).is_integer() and abs(value) < 1e15:
         return repr(float(value)).rstrip("0").rstrip(".") if isinstance(value, float) else str(value)
     return repr(float(value))
+
+
+def _range(v) -> dict:
+    """A Real's min and max attributes (those sides of its physical range that are bounded), and its nominal."""
+    out = {k: repr(float(b)) for k, b in (("min", v.min), ("max", v.max)) if math.isfinite(b)}
+    if v.nominal is not None:
+        out["nominal"] = repr(float(v.nominal))
+    return out
 
 
 def _units(root: Element, spec: ModelSpec, extra: tuple[str, ...] = ()) -> None:
@@ -144,7 +153,7 @@ def model_description(spec: ModelSpec, version: str, generation_tool: str, needs
             typed = {"unit": v.unit}
             if v.display_unit:
                 typed["displayUnit"] = v.display_unit
-            typed.update(min=repr(float(v.min)), max=repr(float(v.max)))
+            typed.update(_range(v))
             if v.causality not in ("output", "local"):
                 typed["start"] = repr(float(v.start))
             if v.name in derivative_of:
@@ -263,7 +272,7 @@ def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, 
             attributes["unit"] = v.unit
             if v.display_unit:
                 attributes["displayUnit"] = v.display_unit
-            attributes.update(min=repr(float(v.min)), max=repr(float(v.max)))
+            attributes.update(_range(v))
             if v.causality not in ("output", "local"):
                 attributes["start"] = repr(float(v.start))
             if v.name in derivative_of:
@@ -290,12 +299,12 @@ def model_description_fmi3(spec: ModelSpec, version: str, generation_tool: str, 
                            "and computes the outputs held until the next"})
     indicators = range(time + 1, time + 1 + (exchange.n_event_indicators if exchange is not None else 0))
     for k, vr in enumerate(indicators):
+        what = exchange.indicator_descriptions[k] if k < len(exchange.indicator_descriptions) else \
+            "crosses zero where the right-hand side switches its form (docs/fmi.md)"
         SubElement(variables, "Float64", {
             "name": f"event_indicator[{k}]", "valueReference": str(vr), "causality": "local",
-            "variability": "continuous", "initial": "calculated", "unit": "1", "min": "-1e+30", "max": "1e+30",
-            "description": "Model Exchange event indicator: crosses zero where the right-hand side switches its form "
-                           "(docs/fmi.md), dimensionless (a pressure in MPa, a position in mm, a velocity in dm/s); "
-                           "1 where unused by the model's variant"})
+            "variability": "continuous", "initial": "calculated", "unit": "1",
+            "description": f"Model Exchange event indicator {k}: {what}"})
     structure = SubElement(root, "ModelStructure")
     outputs = [vr for vr, v in enumerate(spec.variables) if v.causality == "output"]
     depends = _known_names(spec) if exchange is not None else {}

@@ -62,11 +62,16 @@ class Variable:
     min, max : float
         The physical range, inclusive.  The core refuses a value outside it with an
         error naming the variable; outputs outside it end the run with such an error.
+        An output, local or input that no physics bounds (a reference's derivatives, an
+        adaptive estimate) takes -inf or inf on that side: it declares no min or max there,
+        and only a value that is not finite is refused.  A parameter's range is finite.
     type : {"Real", "Integer", "Enumeration", "String"}
     enumeration : Enumeration, optional
         The enumeration type of an ``"Enumeration"`` variable.
     discrete : bool
         An output that changes only at sample instants (a sampled controller's held value).
+    nominal : float, optional
+        The magnitude of a Real in normal operation (a continuous state's: what a solver scales its error by).
     """
 
     name: str
@@ -79,6 +84,7 @@ class Variable:
     type: str = "Real"
     enumeration: Enumeration | None = None
     discrete: bool = False
+    nominal: float | None = None
 
     def __post_init__(self):
         if self.causality not in CAUSALITIES:
@@ -93,9 +99,11 @@ class Variable:
             object.__setattr__(self, "min", 0)
             object.__setattr__(self, "max", len(self.enumeration.items) - 1)
         if self.type in ("Real", "Integer", "Enumeration"):
-            if self.min is None or self.max is None or not (math.isfinite(self.min) and math.isfinite(self.max)
-                                                            and self.min <= self.max):
-                raise ValueError(f"{self.name}: needs a finite physical range min <= max")
+            if self.min is None or self.max is None or not self.min <= self.max:
+                raise ValueError(f"{self.name}: needs a physical range min <= max")
+            finite = math.isfinite(self.min) and math.isfinite(self.max)
+            if not finite and (self.causality == "parameter" or self.type != "Real"):
+                raise ValueError(f"{self.name}: a {self.causality} {self.type} needs a finite physical range")
             if self.causality not in ("output", "local") and self.start is not None and not \
                     self.min <= self.start <= self.max:
                 raise ValueError(f"{self.name}: start {self.start} lies outside [{self.min}, {self.max}]")
@@ -136,11 +144,14 @@ class Exchange:
     dependencies : dict
         Each derivative's and each output's variable name -> the names of the states (their local
         variables) and inputs it depends on.
+    indicator_descriptions : tuple of str
+        What each event indicator is (the switch it crosses zero at), in their order.
     """
 
     states: tuple[tuple[str, str], ...]
     n_event_indicators: int
     dependencies: dict
+    indicator_descriptions: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ table from the declarations each time, so a declaration cannot drift from its ta
 """
 from __future__ import annotations
 
+import math
 import re
 
 from .parameters import table_1_si
@@ -54,6 +55,8 @@ def c_number(value: float) -> str:
     -------
     str
     """
+    if math.isinf(value):
+        return "HUGE_VAL" if value > 0 else "-HUGE_VAL"  # no bound on that side (math.h)
     text = repr(float(value))
     return text if any(ch in text for ch in ".en") else text + ".0"
 
@@ -91,7 +94,7 @@ def variables_c(spec: ModelSpec) -> tuple[str, str]:
         h.append(f"enum {{ {items} }};")
     h += ["", "HS_HIDDEN_BEGIN", f"extern const hs_variable hs_{spec.name.lower()}_variables[HS_{up}_N_VARIABLES];",
           f"extern const hs_model {spec.symbol};", "HS_HIDDEN_END", "", "#endif", ""]
-    c = [f"/* Variables of the {spec.name} model.\n * {notice} */", f'#include "{spec.stem}.h"', "",
+    c = [f"/* Variables of the {spec.name} model.\n * {notice} */", "#include <math.h>", "", f'#include "{spec.stem}.h"', "",
          f"const hs_variable hs_{spec.name.lower()}_variables[HS_{up}_N_VARIABLES] = {{"]
     for v, i in zip(spec.variables, index):
         if v.type == "String":

@@ -302,3 +302,15 @@ def test_model_exchange_misuse_is_refused_by_name(sets, tmp_path):
     assert read_model_description(str(sets[2] / "BS2.fmu")).modelExchange is None
     with pytest.raises(ValueError, match="is not a Model Exchange FMU"):
         ExchangeParticipant("BS2", sets[2] / "BS2.fmu")
+
+
+def test_the_states_declare_their_nominals_and_each_event_indicator_says_which_switch_it_is(built):
+    from fmus.plant.layout import STATE_SCALE, STATES
+    for kind in ("native", "fmi3"):
+        md = read_model_description(str(built[kind] / "Plant.fmu"))
+        nominal = {v.name: float(v.nominal) for v in md.modelVariables if v.name.startswith("s_")}
+        assert nominal == {f"s_{name}": scale for name, scale in zip(STATES, STATE_SCALE)}, (kind, nominal)
+    md = read_model_description(str(built["fmi3"] / "Plant.fmu"))
+    texts = [v.description for v in md.modelVariables if v.name.startswith("event_indicator[")]
+    assert len(texts) == PLANT.exchange.n_event_indicators and len(set(texts)) >= len(texts) - 4
+    assert "x_v reaches its upper limit x_v_max" in " ".join(texts) and "end of the stroke at +y" in texts[-4]

@@ -9,7 +9,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from cosim.participant import CoSimulationError, FmuParticipant
-from fmus import specs as core_specs
+from fmus import spec, specs as core_specs
 from hydroservo.units import DISPLAY_UNITS
 
 FMU_NAMES = [s.name for s in core_specs()]
@@ -25,11 +25,19 @@ def test_fmu_validates_with_zero_problems(any_fmu_dir, name):
 def test_every_variable_is_declared_with_description_unit_display_unit_and_range(any_fmu_dir, name):
     md = read_model_description(str(any_fmu_dir / f"{name}.fmu"))
     units = {u.name: u for u in md.unitDefinitions}
+    declared = {v.name: v for v in spec(name).variables}
     for v in md.modelVariables:
         assert v.description, v.name
         if v.type == "Real":
             assert v.unit in units, v.name
-            assert v.min is not None and v.max is not None and float(v.min) <= float(v.max), v.name
+            # a physical range, or none on a side no physics bounds (the declaration's inf); never a placeholder
+            ours = declared.get(v.name)
+            if ours is not None:
+                assert (v.min is None) == math.isinf(ours.min) and (v.max is None) == math.isinf(ours.max), v.name
+            for bound in (v.min, v.max):
+                assert bound is None or abs(float(bound)) < 1e29, (v.name, bound)
+            if v.min is not None and v.max is not None:
+                assert float(v.min) <= float(v.max), v.name
             if v.unit in DISPLAY_UNITS:
                 assert v.displayUnit == DISPLAY_UNITS[v.unit][0], v.name
                 assert v.displayUnit in [d.name for d in units[v.unit].displayUnits]

@@ -6,6 +6,7 @@ those of the Plant's physical parameters.
 """
 from __future__ import annotations
 
+import math
 from hydroservo.parameters import UNCERTAINTY_FACTORS, table_1_si
 from hydroservo.sources import core_constant
 from hydroservo.spec import Variable, real
@@ -17,8 +18,9 @@ _T1 = table_1_si()
 I_MAX = _T1["x_v_max"] / _T1["K_v"]
 #: The most sample instants one communication step takes (the component layer's HS_SAMPLE_BUDGET): a longer step is refused.
 SAMPLE_BUDGET = core_constant("HS_SAMPLE_BUDGET")
-#: Wide enough for any estimate that has not diverged; beyond it the run ends naming the estimate.
-ESTIMATE_RANGE = (-1e30, 1e30)
+#: An adaptive estimate or an error of the design: no physics bounds it, so none is declared (a value that is not
+#: finite ends the run, naming it; the models' own state checks keep their divergence guards).
+ESTIMATE_RANGE = (-math.inf, math.inf)
 
 
 def sample_period() -> Variable:

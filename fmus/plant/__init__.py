@@ -13,6 +13,7 @@ obvious.
 """
 from __future__ import annotations
 
+import math
 import json
 from pathlib import Path
 
@@ -125,11 +126,16 @@ DOMAIN_INDICATORS = 4
 
 
 def _state_locals() -> tuple[Variable, ...]:
+    from dataclasses import replace
+
+    from .layout import STATE_SCALE, STATES
     states = []
     for name, (unit, bound, text) in STATE_VARIABLES.items():
-        states.append(real(f"s_{name}", "local", unit, f"continuous state: {text}", None, -bound, bound))
-    derivatives = [real(f"der(s_{name})", "local", _PER_SECOND[unit], f"time derivative of s_{name}", None, -1e30,
-                        1e30) for name, (unit, _, _) in STATE_VARIABLES.items()]
+        # nominal: the state's magnitude in normal operation, which the Plant's own integrator scales by too
+        states.append(replace(real(f"s_{name}", "local", unit, f"continuous state: {text}", None, -bound, bound),
+                              nominal=STATE_SCALE[STATES.index(name)]))
+    derivatives = [real(f"der(s_{name})", "local", _PER_SECOND[unit], f"time derivative of s_{name}", None, -math.inf,
+                        math.inf) for name, (unit, _, _) in STATE_VARIABLES.items()]
     return (*states, *derivatives)
 
 
@@ -143,8 +149,31 @@ def _exchange() -> Exchange:
     for name in MEASURED_SIGNALS:  # a measured output depends on what its physical output depends on
         dependencies[f"{name}_m"] = dependencies[name]
     return Exchange(tuple((f"s_{n}", f"der(s_{n})") for n in STATE_VARIABLES),
-                    STRUCTURE["n_switches"] + DOMAIN_INDICATORS, dependencies)
+                    STRUCTURE["n_switches"] + DOMAIN_INDICATORS, dependencies, _indicator_descriptions())
 
+
+def _indicator_descriptions() -> tuple[str, ...]:
+    """Each event indicator's switch in the default (realistic) variant, then the domain's four; another variant's
+    switches are listed in plant_structure.json."""
+    from .layout import variant_name
+    default = variant_name(REALISTIC["friction"], REALISTIC["hydraulics"], REALISTIC["valve"])
+    found = STRUCTURE["switches"][default]
+    texts = [f"{text}; scaled dimensionless (a pressure in MPa, a position in mm, a velocity in dm/s). In the "
+             f"default variant; plant_structure.json lists every variant's" for text in found]
+    texts += ["1: the default variant has no such switch (another variant's is in plant_structure.json)"] * (
+        STRUCTURE["n_switches"] - len(found))
+    texts += ["the piston's distance to the end of the stroke at +y (mm): zero where it reaches it",
+              "the piston's distance to the end of the stroke at -y (mm): zero where it reaches it",
+              "chamber A's pressure above the oil's vapour pressure (MPa; 1 without aerated chambers): zero where it "
+              "cavitates",
+              "chamber B's pressure above the oil's vapour pressure (MPa; 1 without aerated chambers): zero where it "
+              "cavitates"]
+    return tuple(texts)
+
+
+#: The realistic plant of section 5.1: the default variant.
+REALISTIC = {"friction": FRICTION.value("lugre"), "hydraulics": HYDRAULICS.value("two_chamber_aerated"),
+             "valve": VALVE.value("second_order")}
 
 PLANT = ModelSpec(
     name="Plant",
@@ -203,9 +232,7 @@ PLANT = ModelSpec(
     exchange=_exchange(),
 )
 
-#: The realistic plant of section 5.1 is the default; the design model is that of eqs. (2)-(4).
-REALISTIC = {"friction": FRICTION.value("lugre"), "hydraulics": HYDRAULICS.value("two_chamber_aerated"),
-             "valve": VALVE.value("second_order")}
+#: The design model, that of eqs. (2)-(4).
 DESIGN = {"friction": FRICTION.value("linear"), "hydraulics": HYDRAULICS.value("load_pressure"),
           "valve": VALVE.value("second_order")}
 

@@ -97,10 +97,13 @@ def plant_structure() -> str:
     for _, rhs, outputs in _variants():
         for name, known in model.dependencies(rhs, outputs).items():
             depends.setdefault(name, set()).update(known)
+    # what each event indicator is, variant by variant (the generated switches(), then 1 where a variant has fewer)
+    described = {name: [text for _, text in model.described_switches(rhs)] for name, rhs, _ in _variants()}
     return json.dumps({"notice": NOTICE.format(source="the symbolic plant in fmus/plant/model.py"),
                        "states": list(layout.STATES), "inputs": list(model.INPUTS),
                        "outputs": list(PHYSICAL_OUTPUTS), "n_switches": n_switches(),
-                       "dependencies": {name: sorted(known) for name, known in depends.items()}}, indent=1) + "\n"
+                       "dependencies": {name: sorted(known) for name, known in depends.items()},
+                       "switches": described}, indent=1) + "\n"
 
 
 @functools.cache

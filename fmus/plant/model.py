@@ -294,30 +294,44 @@ def switches(rhs: dict) -> list:
     -------
     list of sympy.Expr
     """
+    return [e for e, _ in described_switches(rhs)]
+
+
+def described_switches(rhs: dict) -> list:
+    """:func:`switches` with what each is, in words: the switch's kind, in which state's equation it was found
+    first, and where it crosses zero (the event indicators' descriptions).
+
+    Returns
+    -------
+    list of (sympy.Expr, str)
+    """
     found, seen = [], set()
 
-    def add(e):
+    def add(e, what):
         e = sp.expand(e.replace(Clip, lambda a, limit: a))
         key = sp.srepr(e)
         if key not in seen and not e.is_number:
             seen.add(key)
-            found.append(e)
+            found.append((e, f"{what} (zero where {sp.sstr(e)} = 0)"))
     for name in STATES:
+        where = f"in der({name})"
         for node in sp.preorder_traversal(rhs[name]):
             if isinstance(node, sp.Piecewise):
                 for _, condition in node.args:
                     if condition not in (True, sp.true):
-                        add(condition.lhs - condition.rhs)
+                        add(condition.lhs - condition.rhs, f"a change of branch {where}: {sp.sstr(condition)}")
             elif isinstance(node, Clip):
                 argument, limit = node.args
-                add(argument - limit)
-                add(argument + limit)
+                add(argument - limit, f"{sp.sstr(argument)} reaches its upper limit {sp.sstr(limit)} {where}")
+                add(argument + limit, f"{sp.sstr(argument)} reaches its lower limit -{sp.sstr(limit)} {where}")
             elif isinstance(node, SignedSqrt):
                 drop, laminar = node.args
-                add(drop - laminar)
-                add(drop + laminar)
+                add(drop - laminar, f"an orifice's flow turns turbulent, pressure drop {sp.sstr(drop)} above "
+                                    f"+{sp.sstr(laminar)}, {where}")
+                add(drop + laminar, f"an orifice's flow turns turbulent, pressure drop {sp.sstr(drop)} below "
+                                    f"-{sp.sstr(laminar)}, {where}")
             elif isinstance(node, (sp.Abs, sp.sign)):
-                add(node.args[0])
+                add(node.args[0], f"{sp.sstr(node.args[0])} changes sign {where}")
     return found
 
 

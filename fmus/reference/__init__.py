@@ -4,6 +4,7 @@ Its C file (``reference.c``) evaluates a sine or a smooth point-to-point profile
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from hydroservo.spec import Enumeration, ModelSpec, enumeration, real, string
@@ -32,7 +33,8 @@ REFERENCE = ModelSpec(
                "1 3 5 7 9 11 13 15 17 19"),
         real("transition", "parameter", "s", "duration of each point-to-point transition", 0.5, 1e-3, 1e3),
         real("y_r", "output", "m", "reference position", None, -2.0, 2.0),
-        *(real(f"y_r_d{k}", "output", unit, f"time derivative {k} of the reference", None, -1e30, 1e30)
+        *(real(f"y_r_d{k}", "output", unit, f"time derivative {k} of the reference", None, -math.inf,
+               math.inf)
           for k, unit in zip(range(1, 6), ("m/s", "m/s2", "m/s3", "m/s4", "m/s5"))),
     ),
     sources=(HERE / "reference.c",),

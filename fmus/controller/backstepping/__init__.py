@@ -8,6 +8,7 @@ the estimates, the diagnostic V).  This folder is no controller itself: it defin
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from hydroservo.spec import Variable, real
@@ -57,7 +58,7 @@ def variables(gains, adapt, gamma, model_names, measurements, references, z_unit
         *extra_outputs,
         diagnostic("lambda_hat", lambda_unit, "estimate of lambda = 1/b"),
         diagnostic("V", "1", v_description or "Lyapunov function with Table 1's design model as the true parameters "
-                   "(SI values; the design mixes units; capped at 1e300)", 0.0, 1e300),
+                   "(SI values; the design mixes units; capped at 1e300)", 0.0, math.inf),
     )
 
 
