@@ -127,14 +127,36 @@ def test_fmpy_ssp_on_the_default_sine_differs_only_by_its_clock(fmu_dir, ssp_dir
         assert rel < 1e-9, (signal, rel)
 
 
-@pytest.mark.parametrize("kind", SETS)
-@pytest.mark.parametrize("controller", ["pi", "bs2of"])
-def test_ecos_runs_the_packages_as_our_jacobi_master(built, kind, controller):
-    """ecos couples the Jacobi way too; it counts its time in floating point (t += h), to which the agreement is
-    rounding, not the bit."""
-    signals = _signals(controller)
-    ours = Scenario(controller, "sine", t_end=2.0, scheme="jacobi", fmu_dir=built[kind]).run(
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_ecos_runs_the_packages_as_our_jacobi_master_for_20_s_and_agrees_in_what_its_clock_allows(built, controller):
+    """ecos couples the Jacobi way too, but counts its time in floating point (t += h): its communication points
+    lie up to 4e-15 s off k h, so the Reference's y_r differs from ours in its last bits (1e-11 of its peak over
+    20 s).  The loop carries that as rounding until the Plant's adaptive integrator, given inputs a bit apart,
+    takes a step of another size (between 2 and 8 s on the sine); from there the trajectories
+    differ at 1e-7 to 1e-5 of their peaks, and BS2's and BS2OF's commands, which switch between their branches
+    sample by sample, by up to their peaks.  What the run is judged by agrees: the largest tracking error to
+    1e-9, the RMS error to 1e-2 (docs/tools.md)."""
+    signals = ["Reference.y_r", *_signals(controller)]
+    ours = Scenario(controller, "sine", t_end=20.0, scheme="jacobi", fmu_dir=built["native"]).run(
         record=[s.split(".")[1] for s in signals])
-    theirs = run_ecos(built[SETS[kind]] / f"HydraulicServo_{CONTROLLERS[controller].fmu}.ssp", 2.0, 1e-3, signals)
+    theirs = run_ecos(built["ssp-native"] / f"HydraulicServo_{CONTROLLERS[controller].fmu}.ssp", 20.0, 1e-3,
+                      signals)
+    assert np.max(np.abs(theirs["time"] - ours.time)) < 1e-12
+    assert _relative(ours["y_r"], theirs["Reference.y_r"]) < 1e-10
+    first = slice(0, 2001)  # 2 s: before the integrator's steps part
+    for s in signals:
+        assert _relative(ours[s.split(".")[1]][first], theirs[s][first]) < 1e-9, s
+    error, peer_error = ours["y_r"] - ours["y"], theirs["Reference.y_r"] - theirs["Plant.y"]
+    assert abs(np.max(np.abs(peer_error)) / np.max(np.abs(error)) - 1) < 1e-9
+    assert abs(np.sqrt(np.mean(peer_error ** 2)) / np.sqrt(np.mean(error ** 2)) - 1) < 1e-2
+
+
+@pytest.mark.parametrize("controller", ["pi", "bs2of"])
+def test_ecos_runs_the_pythonfmu_packages_as_our_jacobi_master(built, controller):
+    """The pythonfmu set's packages: the same core, so the same agreement; 2 s, before the integrator's steps part."""
+    signals = _signals(controller)
+    ours = Scenario(controller, "sine", t_end=2.0, scheme="jacobi", fmu_dir=built["python"]).run(
+        record=[s.split(".")[1] for s in signals])
+    theirs = run_ecos(built["ssp"] / f"HydraulicServo_{CONTROLLERS[controller].fmu}.ssp", 2.0, 1e-3, signals)
     for s in signals:
         assert _relative(ours[s.split(".")[1]], theirs[s]) < 1e-9, s
