@@ -136,3 +136,12 @@ def test_the_plant_and_the_reference_have_no_scheduled_execution(built, tmp_path
     with pytest.raises(Exception):
         fmu.instantiate(logMessage=lambda env, status, category, message: messages.append(message.decode()))
     assert "has no sample clock" in messages[-1]
+
+
+def test_a_start_time_where_the_clock_cannot_advance_is_refused_by_the_scheduled_execution_fmu(built):
+    participants = [FmuParticipant("Reference", built["native"] / "Reference.fmu"),
+                    ScheduledParticipant("PI", built["clocked"] / "PI.fmu"),
+                    FmuParticipant("Plant", built["native"] / "Plant.fmu")]
+    # at 1e15 s the doubles are 0.125 s apart: t + T_s == t, and the clock would never sample
+    with pytest.raises(CoSimulationError, match="sample clock cannot count its instants"):
+        CoSimulation(participants, H).run(1e15 + 1.0, t_start=1e15)
