@@ -61,11 +61,15 @@ class CommandLine:
 
 
 def _bad_reals(v) -> list[float]:
-    lo, hi = float(v.min), float(v.max)
-    values = [math.nan, math.inf, -math.inf, lo - max(1.0, abs(lo)), hi + max(1.0, abs(hi)), 1e300, -1e300]
+    """Not a number, infinities, and beyond each bound it has (a side no physics bounds declares none)."""
+    lo = -math.inf if v.min is None else float(v.min)
+    hi = math.inf if v.max is None else float(v.max)
+    values = [math.nan, math.inf, -math.inf, 1e300, -1e300]
+    values += [lo - max(1.0, abs(lo))] if math.isfinite(lo) else []
+    values += [hi + max(1.0, abs(hi))] if math.isfinite(hi) else []
     seen, out = set(), []
     for x in values:
-        if (math.isnan(x) or not lo <= x <= hi) and repr(x) not in seen:
+        if (not math.isfinite(x) or not lo <= x <= hi) and repr(x) not in seen:
             seen.add(repr(x))
             out.append(x)
     return out
