@@ -235,6 +235,8 @@ def parser() -> Parser:
     rob.add_argument("--workers", type=_positive_int, default=None,
                      help="processes of the local Dask cluster (default: one per CPU)")
     rob.add_argument("--resume", action="store_true", help="continue the study in --out where it stopped")
+    rob.add_argument("--parquet", action="store_true",
+                     help="also write samples.parquet (pyarrow: pip install 'hydroservo[parquet]'), for large studies")
     rob.add_argument("--t-end", type=_positive_float, default=T_END, help=f"duration of each run [s] (default {T_END})")
     rob.add_argument("--batch", type=_positive_int, default=None, help="plants per Dask task (default 8)")
     rob.add_argument("--params", type=Path, action="append", default=[], metavar="FILE",
@@ -561,7 +563,7 @@ def robustness(args) -> int:
         plan = Study(spec, args.samples, args.seed, args.engine, args.fmu_dir, args.t_end, controllers=contenders,
                      design=args.design, parameters=parameters, run_timeout=args.run_timeout)
         summary = study(plan, args.out, resume=args.resume, scheduler=args.scheduler, workers=args.workers,
-                        batch=args.batch or BATCH, progress=progress_bar(unit="plants"))
+                        batch=args.batch or BATCH, progress=progress_bar(unit="plants"), parquet=args.parquet)
     except StudyError as err:
         raise UsageError(str(err)) from None
     except KeyboardInterrupt as err:

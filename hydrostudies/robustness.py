@@ -909,6 +909,39 @@ class SampleTable:
         return rows
 
 
+def write_parquet(rows: list[dict], columns: list[str], path: Path) -> Path:
+    """samples.csv's rows as a Parquet table at ``path``: the sample an int64, the names and statuses strings, every
+    number a float64 (an empty cell, a crashed run's criterion, is null).  For studies of 100,000 runs and more,
+    whose CSV is slow to read; samples.csv is written as always.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    StudyError
+        pyarrow is not installed.
+    """
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise StudyError("--parquet needs pyarrow (pip install 'hydroservo[parquet]')") from None
+    texts = {"controller", "reference", "status", "message"}
+    arrays = {}
+    for name in columns:
+        cells = [row.get(name, "") for row in rows]
+        if name == "sample":
+            arrays[name] = pa.array([int(x) for x in cells], type=pa.int64())
+        elif name in texts:
+            arrays[name] = pa.array(cells, type=pa.string())
+        else:
+            arrays[name] = pa.array([float(x) if x != "" else None for x in cells], type=pa.float64())
+    pq.write_table(pa.table(arrays), path)
+    return path
+
+
 def prepare(study: Study, out: Path, resume: bool):
     """Check the output folder and what it holds, writing nothing yet.
 
@@ -963,7 +996,7 @@ def _short(value) -> str:
 
 
 def study(plan: Study, out: Path, *, resume: bool = False, scheduler: str | None = None, workers: int | None = None,
-          batch: int = BATCH, progress=None, figures: bool = True) -> dict:
+          batch: int = BATCH, progress=None, figures: bool = True, parquet: bool = False) -> dict:
     """Run the study ``plan``, write samples.csv, summary.json and report.md into ``out`` (with its figures in
     ``out/figures`` unless ``figures`` is false: some 2 s of matplotlib, which the tests of rows and
     tables skip).
@@ -981,6 +1014,8 @@ def study(plan: Study, out: Path, *, resume: bool = False, scheduler: str | None
         Plants per task.
     progress : callable, optional
         ``progress(done, total)`` as plants finish.
+    parquet : bool
+        Write samples.parquet beside samples.csv (:func:`write_parquet`).
 
     Returns
     -------
@@ -996,6 +1031,11 @@ def study(plan: Study, out: Path, *, resume: bool = False, scheduler: str | None
     """
     from .robustness_report import report, summarise
     s = plan
+    if parquet:  # told before the study runs, not after it
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise StudyError("--parquet needs pyarrow (pip install 'hydroservo[parquet]')") from None
     table, done, commit = prepare(s, out, resume)
     tasks = s.tasks(table.factors, skip=done, batch=batch)
     wall = time.perf_counter()
@@ -1013,6 +1053,8 @@ def study(plan: Study, out: Path, *, resume: bool = False, scheduler: str | None
     except ClusterError as err:
         raise StudyError(str(err)) from None
     rows = table.finish()
+    if parquet:
+        write_parquet(rows, table.columns, Path(out) / "samples.parquet")
     summary = summarise(s, rows)
     summary["wall_time"] = time.perf_counter() - wall
     summary["resumed_samples"] = len(done)

@@ -3,7 +3,7 @@ and those of its run (hydrostudies.robustness.study) told apart."""
 from hydrostudies.robustness import Study, study
 
 #: the keywords of a study's run; every other is its plan's
-RUN = ("resume", "scheduler", "workers", "batch", "progress", "figures")
+RUN = ("resume", "scheduler", "workers", "batch", "progress", "figures", "parquet")
 
 
 def run_study(spec, out, **keywords) -> dict:

@@ -369,3 +369,24 @@ def test_a_study_survives_a_worker_killed_in_the_middle(tmp_path):
     assert killed and summary["runs"] == 12 * 2 * len(CONTROLLERS)
     run_study(spec, tmp_path / "serial", samples=12, seed=7, t_end=SHORT, scheduler="none", figures=False)
     assert (tmp_path / "cluster" / "samples.csv").read_bytes() == (tmp_path / "serial" / "samples.csv").read_bytes()
+
+
+def test_parquet_is_an_optional_second_copy_of_the_rows_and_the_csv_stays_byte_for_byte(tmp_path):
+    import pyarrow.parquet as pq
+    spec = Spec.read(None)
+    kwargs = dict(samples=3, seed=5, t_end=SHORT, scheduler="none", figures=False)
+    run_study(spec, tmp_path / "csv", **kwargs)
+    run_study(spec, tmp_path / "both", parquet=True, **kwargs)
+    assert (tmp_path / "both" / "samples.csv").read_bytes() == (tmp_path / "csv" / "samples.csv").read_bytes()
+    assert not (tmp_path / "csv" / "samples.parquet").exists()
+    table = pq.read_table(tmp_path / "both" / "samples.parquet").to_pylist()
+    rows = _rows(tmp_path / "both")
+    assert len(table) == len(rows) == 3 * 2 * len(CONTROLLERS)
+    for ours, theirs in zip(rows, table):
+        assert theirs["sample"] == int(ours["sample"]) and theirs["controller"] == ours["controller"]
+        for key, text in ours.items():
+            if key not in ("sample", "controller", "reference", "status", "message"):
+                if text == "":
+                    assert theirs[key] is None, key
+                else:
+                    assert theirs[key] == float(text) or (math.isnan(theirs[key]) and math.isnan(float(text))), key
