@@ -1,0 +1,101 @@
+"""Study throughput against its loop: the targets of issue 38, as ratios measured in one run (not a test).
+
+    python benchmarks/throughput.py [--small 8] [--large 24] [--workers 2] [--full]
+
+Prints, on this machine, in one run:
+
+* the single-run loop: the CPU of one closed loop of 20 s at 1 kHz in this process (the in-process core, no
+  recording), averaged over every registered controller and both references;
+* a robustness study's CPU per run in process (``--scheduler none``) and on the local Dask cluster (``--workers``
+  processes), each the marginal of a ``--small`` and a ``--large`` study (start-up cancels), the cluster's CPU
+  counted over the whole process tree (this process and its reaped children);
+* the ratios the issue sets: the cluster's CPU per run <= 0.5 x the loop's, the cluster <= 1.1 x in process;
+* the default study (1000 plants, 8000 runs) on 2 cores: its bound 8000 x the loop / 2, and its wall from the
+  cluster's marginal wall (with ``--full``, the study itself) against the target of 90 s.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from fmus.controller import CONTROLLERS  # noqa: E402
+from hydrostudies import robustness as R  # noqa: E402
+from hydrostudies.scenarios import REFERENCES, Scenario  # noqa: E402
+
+TARGET_CLUSTER_TO_LOOP = 0.5
+TARGET_CLUSTER_TO_PROCESS = 1.1
+TARGET_DEFAULT_WALL = 90.0
+DEFAULT_RUNS = 8000
+
+
+def tree_cpu() -> float:
+    """CPU seconds of this process and of its children that have ended (user and system)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def loop_cpu(rounds: int = 3) -> float:
+    """CPU seconds of one closed loop, the best of ``rounds`` over every controller and reference."""
+    best = []
+    for _ in range(rounds):
+        start, runs = time.process_time(), 0
+        for controller in CONTROLLERS:
+            for reference in REFERENCES:
+                Scenario(controller, reference, engine="core").run(record=["y"])
+                runs += 1
+        best.append((time.process_time() - start) / runs)
+    return min(best)
+
+
+def study(samples: int, **where) -> tuple[float, float, int]:
+    """(CPU of the process tree, wall, runs) of a default study of ``samples`` plants, figures left out."""
+    with tempfile.TemporaryDirectory() as out:
+        cpu, wall = tree_cpu(), time.perf_counter()
+        summary = R.study(R.Study(R.Spec.read(None), samples, 0), Path(out), figures=False, **where)
+        return tree_cpu() - cpu, time.perf_counter() - wall, summary["runs"]
+
+
+def marginal(small: int, large: int, **where) -> tuple[float, float]:
+    """CPU and wall per run of the runs a larger study adds."""
+    cpu_s, wall_s, runs_s = study(small, **where)
+    cpu_l, wall_l, runs_l = study(large, **where)
+    return (cpu_l - cpu_s) / (runs_l - runs_s), (wall_l - wall_s) / (runs_l - runs_s)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--small", type=int, default=8)
+    parser.add_argument("--large", type=int, default=24)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--full", action="store_true", help="run the default study of 1000 plants too")
+    args = parser.parse_args(argv)
+    loop = loop_cpu()
+    process_cpu, process_wall = marginal(args.small, args.large, scheduler="none")
+    cluster_cpu, cluster_wall = marginal(args.small, args.large, workers=args.workers)
+    print(f"on {os.cpu_count()} CPUs, the marginal of {args.small}- and {args.large}-plant studies:")
+    print(f"  single-run loop (in process, no recording)  {1e3 * loop:7.1f} ms of CPU a run")
+    print(f"  study in process                             {1e3 * process_cpu:7.1f} ms of CPU a run "
+          f"({process_cpu / loop:.2f} x the loop)")
+    print(f"  study on the local cluster ({args.workers} workers)        {1e3 * cluster_cpu:7.1f} ms of CPU a run "
+          f"({cluster_cpu / loop:.2f} x the loop; target <= {TARGET_CLUSTER_TO_LOOP})")
+    print(f"  cluster against in process                   {cluster_cpu / process_cpu:7.2f} x "
+          f"(target <= {TARGET_CLUSTER_TO_PROCESS})")
+    bound = DEFAULT_RUNS * loop / 2
+    estimate = DEFAULT_RUNS * cluster_wall
+    print(f"the default study ({DEFAULT_RUNS} runs) on 2 cores: bound 8000 x the loop / 2 = {bound:.0f} s; "
+          f"from the cluster's marginal wall {estimate:.0f} s; target <= {TARGET_DEFAULT_WALL:.0f} s")
+    if args.full:
+        _, wall, runs = study(1000, workers=args.workers)
+        print(f"  measured: {runs} runs in {wall:.0f} s of wall")
+
+
+if __name__ == "__main__":
+    main()
