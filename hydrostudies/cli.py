@@ -1,6 +1,6 @@
 """Command line of the studies of the hydraulic servo.
 
-    cosim run --controller NAME|FMU [--map FILE] --reference sine|step [--t-end S] [--step-size S] [--out DIR] [--plot]
+    cosim run --controller NAME|FMU [--map FILE] --reference sine|step|FILE [--t-end S] [--step-size S] [--out DIR] [--plot]
               [--scheme gauss-seidel|jacobi] [--fmu-dir DIR] [--engine fmu|core] [--params FILE ...]
               [--set FMU.parameter=value ...]
     cosim compare [--controller NAME|FMU ...] [--map FILE ...] [--out DIR] [--jobs N] [--fmu-dir DIR]
@@ -178,7 +178,11 @@ def parser() -> Parser:
     run.add_argument("--controller", required=True, metavar="NAME|PATH", help=CONTROLLER_HELP)
     run.add_argument("--map", type=Path, default=None, metavar="FILE", help=MAP_HELP)
     run.add_argument("--run-timeout", type=_positive_float, default=None, metavar="S", help=TIMEOUT_HELP)
-    run.add_argument("--reference", choices=sorted(REFERENCES), required=True)
+    run.add_argument("--reference", required=True, metavar="sine|step|FILE",
+                     help="the sine, the point-to-point steps, or a CSV of time [s], position [m] (and velocity "
+                          "[m/s]): a duty cycle, interpolated by a quintic spline (hydrostudies/duty_cycle.py)")
+    run.add_argument("--check-feasible", action="store_true",
+                     help="refuse a --reference FILE whose velocity exceeds what the valve delivers at full stroke")
     run.add_argument("--t-end", type=_positive_float, default=T_END, help=f"duration [s] (default {T_END})")
     run.add_argument("--step-size", type=_step_size, default=STEP_SIZE,
                      help=f"communication step = controller sample period [s] (default {STEP_SIZE})")
@@ -483,9 +487,27 @@ def run(args) -> int:
     contender = _contender(args.controller, args.map)
     options = dict(t_end=args.t_end, step_size=args.step_size, scheme=args.scheme, fmu_dir=args.fmu_dir,
                    engine=args.engine)
-    base = Scenario.of(contender, args.reference, **options)
-    scenario = Scenario.of(contender, args.reference, **options,
+    reference, duty = args.reference, None
+    if reference not in REFERENCES:  # a duty cycle from a file
+        from . import duty_cycle
+        try:
+            duty = duty_cycle.read(Path(reference))
+        except duty_cycle.DutyCycleError as err:
+            raise UsageError(str(err)) from None
+        reference = duty.name
+        options.update(reference_table=duty.parameters(), reference_file=duty.describe())
+    elif args.check_feasible:
+        raise UsageError("--check-feasible checks a --reference FILE; sine and step are feasible by design")
+    base = Scenario.of(contender, reference, **options)
+    scenario = Scenario.of(contender, reference, **options,
                            parameters=parameters_of([*file_assignments(args.params), *args.set], base))
+    if duty is not None and args.check_feasible:
+        from fmus.plant import PLANT
+        from . import duty_cycle
+        try:
+            duty.check_feasible({**PLANT.defaults(), **scenario.parameter_sets()["Plant"]})
+        except duty_cycle.DutyCycleError as err:
+            raise UsageError(str(err)) from None
     h = args.step_size
     n_whole = round(args.t_end / h)
     if n_whole < 1 or abs(n_whole * h - args.t_end) > 1e-9 * max(1.0, args.t_end):

@@ -91,6 +91,10 @@ class Scenario:
     controller_file: str | None = None
     ports: list | None = None
     sample_period: str | None = "T_s"
+    #: a reference from a file (hydrostudies.duty_cycle): the Reference's table parameters, ``reference`` its name
+    reference_table: dict | None = None
+    #: what the recording's sidecar records of that file (its path, sha256, length, peaks)
+    reference_file: dict | None = None
 
     @classmethod
     def of(cls, contender, reference: str, **kwargs) -> "Scenario":
@@ -109,7 +113,7 @@ class Scenario:
             if self.controller not in CONTROLLERS:
                 raise ValueError(f"controller {self.controller!r} is not one of {sorted(CONTROLLERS)}")
             self.controller_fmu = registered(self.controller).fmu
-        if self.reference not in REFERENCES:
+        if self.reference_table is None and self.reference not in REFERENCES:
             raise ValueError(f"reference {self.reference!r} is not one of {sorted(REFERENCES)}")
         if self.engine not in ENGINES:
             raise ValueError(f"engine {self.engine!r} is not one of {ENGINES}")
@@ -147,7 +151,8 @@ class Scenario:
         dict
         """
         names = self.names
-        sets = {"Reference": dict(REFERENCES[self.reference]),
+        sets = {"Reference": dict(self.reference_table if self.reference_table is not None
+                                  else REFERENCES[self.reference]),
                 names[1]: {self.sample_period: self.step_size} if self.sample_period else {}, "Plant": {}}
         for fmu, values in self.parameters.items():
             if fmu not in sets:
@@ -242,6 +247,8 @@ class Scenario:
                "engine": self.engine}
         if self.controller_file:
             out["controller_file"] = self.controller_file
+        if self.reference_file:
+            out["reference_file"] = self.reference_file
         return out
 
     def plain(self) -> dict:

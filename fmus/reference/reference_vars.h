@@ -5,24 +5,26 @@
 
 #include "hs_component.h"
 
-enum { HS_REFERENCE_N_VARIABLES = 14, HS_REFERENCE_N_REAL = 11, HS_REFERENCE_N_INTEGER = 1, HS_REFERENCE_N_STRING = 2 };
+enum { HS_REFERENCE_N_VARIABLES = 16, HS_REFERENCE_N_REAL = 11, HS_REFERENCE_N_INTEGER = 1, HS_REFERENCE_N_STRING = 4 };
 /* each variable's position in the instance's array of its type; the comment gives its value reference
    (its place in the modelDescription), causality, type, unit and description */
-#define HS_REFERENCE_shape 0       /* vr 0, parameter Enumeration: reference shape */
-#define HS_REFERENCE_amplitude 0   /* vr 1, parameter Real [m]: sine amplitude */
-#define HS_REFERENCE_frequency 1   /* vr 2, parameter Real [Hz]: sine frequency */
-#define HS_REFERENCE_offset 2      /* vr 3, parameter Real [m]: sine offset (mean position) */
-#define HS_REFERENCE_phase 3       /* vr 4, parameter Real [rad]: sine phase at t = 0 */
-#define HS_REFERENCE_levels 0      /* vr 5, parameter String: point-to-point position levels [m], separated by spaces or commas, each within [-1, 1] m, at most 256 */
-#define HS_REFERENCE_times 1       /* vr 6, parameter String: point-to-point switching times [s], increasing, one fewer than the levels */
-#define HS_REFERENCE_transition 4  /* vr 7, parameter Real [s]: duration of each point-to-point transition */
-#define HS_REFERENCE_y_r 5         /* vr 8, output Real [m]: reference position */
-#define HS_REFERENCE_y_r_d1 6      /* vr 9, output Real [m/s]: time derivative 1 of the reference */
-#define HS_REFERENCE_y_r_d2 7      /* vr 10, output Real [m/s2]: time derivative 2 of the reference */
-#define HS_REFERENCE_y_r_d3 8      /* vr 11, output Real [m/s3]: time derivative 3 of the reference */
-#define HS_REFERENCE_y_r_d4 9      /* vr 12, output Real [m/s4]: time derivative 4 of the reference */
-#define HS_REFERENCE_y_r_d5 10     /* vr 13, output Real [m/s5]: time derivative 5 of the reference */
-enum { HS_REFERENCESHAPE_SINE = 0, HS_REFERENCESHAPE_POINT_TO_POINT = 1 };
+#define HS_REFERENCE_shape 0         /* vr 0, parameter Enumeration: reference shape */
+#define HS_REFERENCE_amplitude 0     /* vr 1, parameter Real [m]: sine amplitude */
+#define HS_REFERENCE_frequency 1     /* vr 2, parameter Real [Hz]: sine frequency */
+#define HS_REFERENCE_offset 2        /* vr 3, parameter Real [m]: sine offset (mean position) */
+#define HS_REFERENCE_phase 3         /* vr 4, parameter Real [rad]: sine phase at t = 0 */
+#define HS_REFERENCE_levels 0        /* vr 5, parameter String: point-to-point position levels [m], separated by spaces or commas, each within [-1, 1] m, at most 256 */
+#define HS_REFERENCE_times 1         /* vr 6, parameter String: point-to-point switching times [s], increasing, one fewer than the levels */
+#define HS_REFERENCE_transition 4    /* vr 7, parameter Real [s]: duration of each point-to-point transition */
+#define HS_REFERENCE_table_times 2   /* vr 8, parameter String: table reference: its times [s], increasing (by 1e-6 s at least), at most 256, separated by spaces or commas */
+#define HS_REFERENCE_table_values 3  /* vr 9, parameter String: table reference: the position [m] at each of table_times, each within [-1, 1] m; y_r is their quintic spline (y_r to its fourth derivative continuous, at rest at both ends), held before the first time and after the last */
+#define HS_REFERENCE_y_r 5           /* vr 10, output Real [m]: reference position */
+#define HS_REFERENCE_y_r_d1 6        /* vr 11, output Real [m/s]: time derivative 1 of the reference */
+#define HS_REFERENCE_y_r_d2 7        /* vr 12, output Real [m/s2]: time derivative 2 of the reference */
+#define HS_REFERENCE_y_r_d3 8        /* vr 13, output Real [m/s3]: time derivative 3 of the reference */
+#define HS_REFERENCE_y_r_d4 9        /* vr 14, output Real [m/s4]: time derivative 4 of the reference */
+#define HS_REFERENCE_y_r_d5 10       /* vr 15, output Real [m/s5]: time derivative 5 of the reference */
+enum { HS_REFERENCESHAPE_SINE = 0, HS_REFERENCESHAPE_POINT_TO_POINT = 1, HS_REFERENCESHAPE_TABLE = 2 };
 
 HS_HIDDEN_BEGIN
 extern const hs_variable hs_reference_variables[HS_REFERENCE_N_VARIABLES];
