@@ -314,3 +314,13 @@ def test_the_states_declare_their_nominals_and_each_event_indicator_says_which_s
     texts = [v.description for v in md.modelVariables if v.name.startswith("event_indicator[")]
     assert len(texts) == PLANT.exchange.n_event_indicators and len(set(texts)) >= len(texts) - 4
     assert "x_v reaches its upper limit x_v_max" in " ".join(texts) and "end of the stroke at +y" in texts[-4]
+
+
+def test_fmpy_s_euler_at_a_step_too_long_for_the_plant_is_told_to_take_a_smaller_step(built):
+    messages = []
+    with pytest.raises(Exception):
+        simulate_fmu(str(built["native"] / "Plant.fmu"), fmi_type="ModelExchange", solver="Euler", step_size=1e-3,
+                     stop_time=0.2, start_values={"i_v": 2e-3},
+                     logger=lambda *args: messages.append(args[-1].decode() if isinstance(args[-1], bytes) else
+                                                          str(args[-1])))
+    assert any("take a smaller step" in m for m in messages), messages[-3:]

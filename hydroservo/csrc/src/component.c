@@ -1054,7 +1054,9 @@ int hs_me_set_states(hs_instance *c, const double *x, size_t n)
         const hs_variable *v = state_variable(c, (int)i);
         if (v != NULL && (x[i] < v->min || x[i] > v->max))
             return hs_error(c, "set the continuous states refused: state %s = %.17g %s is outside its range "
-                               "[%g, %g] (%s)", v->name, x[i], v->unit, v->min, v->max, v->description);
+                               "[%g, %g] (%s): an integrator whose step is too long for the model's dynamics "
+                               "puts a state there; take a smaller step (or, variable-step, a tighter tolerance)",
+                            v->name, x[i], v->unit, v->min, v->max, v->description);
     }
     e->set_states(c, x);
     c->stale = 1;
