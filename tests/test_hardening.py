@@ -494,7 +494,7 @@ def test_the_ssp_packages_type_enumerations_as_enumerations(built, tmp_path):
                      ("Description", "Common", "ParameterValues"))
     assert not [c for c in root.iter(f"{ssd}Connector") if c.get("name") in ("shape", "friction", "hydraulics")]
     declared = {e.get("name"): [i.get("name") for i in e] for e in root.iter(f"{ssc}Enumeration") if len(e)}
-    assert declared["ReferenceShape"] == ["sine", "point_to_point"]
+    assert declared["ReferenceShape"] == ["sine", "point_to_point", "table"]
     shape = next(p for p in root.iter(f"{ssv}Parameter") if p.get("name") == "shape")
     value = shape.find(f"{ssv}Enumeration")
     assert value.get("value") == "point_to_point" and value.get("name") == "ReferenceShape"
