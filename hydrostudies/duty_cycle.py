@@ -11,7 +11,8 @@ conditions; the tests compare the two.
 
 Refused, each in one line naming the row (the file's line number): a row that is not two or three numbers,
 a time that is not larger than the one before, a number that is not finite, a position beyond [-1, 1] m,
-a gap between two rows of more than :data:`MAX_GAP` s, fewer than 2 or more than :data:`MAX_POINTS` rows; and
+a gap between two rows of more than :data:`MAX_GAP` s, fewer than 2 or more than :data:`MAX_POINTS` rows, a
+column whose numbers do not fit the Reference's String parameter (:data:`MAX_TEXT` characters); and
 with ``check_feasible`` a required velocity (the spline's, or the file's own column) beyond what the valve
 delivers at full stroke with no load, C_d w x_v_max sqrt(p_s / rho) / A, naming the row nearest its peak.
 """
@@ -26,11 +27,15 @@ from pathlib import Path
 import numpy as np
 
 from fmus.reference import MAX_TABLE, SHAPE
+from hydroservo.sources import core_constant
 
 #: The longest gap between two rows [s]: a longer one is more likely a missing stretch than a hold (a hold is two
 #: rows at the same position, any distance apart up to it).
 MAX_GAP = 10.0
 MAX_POINTS = MAX_TABLE
+#: The longest String parameter the core holds (HS_STRING_CAPACITY less its terminating zero): each of the table's
+#: two lists, its numbers written exactly (Python's repr) and separated by spaces, must fit.
+MAX_TEXT = core_constant("HS_STRING_CAPACITY") - 1
 #: Where the spline's peaks are looked for: this many points per piece.
 SAMPLES_PER_PIECE = 200
 
@@ -196,5 +201,11 @@ def read(path: Path) -> DutyCycle:
         raise DutyCycleError(f"{where}: line {lines[MAX_POINTS]}: more than {MAX_POINTS} rows (the Reference's table "
                              "holds at most that many)")
     table = np.array(rows, dtype=float)
-    return DutyCycle(path, table[:, 0], table[:, 1], table[:, 2] if table.shape[1] == 3 else None, tuple(lines),
-                     hashlib.sha256(data).hexdigest())
+    cycle = DutyCycle(path, table[:, 0], table[:, 1], table[:, 2] if table.shape[1] == 3 else None, tuple(lines),
+                      hashlib.sha256(data).hexdigest())
+    for name, text in cycle.parameters().items():
+        if isinstance(text, str) and len(text) > MAX_TEXT:
+            raise DutyCycleError(f"{where}: its {'times' if name == 'table_times' else 'positions'} take {len(text)} "
+                                 f"characters as the Reference's {name}, more than the {MAX_TEXT} a String "
+                                 "parameter holds: give fewer rows, or fewer digits")
+    return cycle

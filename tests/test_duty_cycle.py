@@ -87,6 +87,7 @@ def test_a_press_cycle_runs_on_the_fmus_and_in_the_core_to_the_same_bit_and_the_
     ("0,0\nabc,1\n", ["line 2", "is not numbers"]),
     ("".join(f"{0.01 * k},0\n" for k in range(300)), ["line 257", "more than 256 rows"]),
     ("0,0\n0.1,0.3\n0.2,0.3\n", ["--check-feasible", "line 2", "mm/s the valve delivers at full stroke"]),
+    ("".join(f"{k / 7},{k / 700}\n" for k in range(250)), ["more than the 4095 a String parameter holds"]),
 ])
 def test_a_reference_file_that_cannot_be_one_is_refused_in_one_line_naming_the_line(tmp_path, capsys, text, words):
     path = tmp_path / "bad.csv"
