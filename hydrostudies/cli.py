@@ -239,6 +239,9 @@ def parser() -> Parser:
     rob.add_argument("--workers", type=_positive_int, default=None,
                      help="processes of the local Dask cluster (default: one per CPU)")
     rob.add_argument("--resume", action="store_true", help="continue the study in --out where it stopped")
+    rob.add_argument("--reference", action="append", default=[], metavar="sine|step|FILE",
+                     help="a reference of the study (repeat it; default sine and step): a name, or a CSV duty cycle "
+                          "(as cosim run --reference FILE)")
     rob.add_argument("--parquet", action="store_true",
                      help="also write samples.parquet (pyarrow: pip install 'hydroservo[parquet]'), for large studies")
     rob.add_argument("--t-end", type=_positive_float, default=T_END, help=f"duration of each run [s] (default {T_END})")
@@ -553,6 +556,35 @@ def run(args) -> int:
     return 0
 
 
+def _references(given: list[str]) -> tuple[tuple, dict, dict]:
+    """The references of a study: the names given, or the built-in two; a CSV's table and its description by its
+    name (hydrostudies.duty_cycle).
+
+    Returns
+    -------
+    tuple
+        (names, tables, files)
+    """
+    from . import duty_cycle
+    names, tables, files = [], {}, {}
+    for text in given or list(REFERENCES):
+        if text in REFERENCES:
+            name = text
+        else:
+            try:
+                cycle = duty_cycle.read(Path(text))
+            except duty_cycle.DutyCycleError as err:
+                raise UsageError(str(err)) from None
+            name = cycle.name
+            if name in REFERENCES:
+                raise UsageError(f"--reference {text}: its name {name!r} is a built-in reference's; rename the file")
+            tables[name], files[name] = cycle.parameters(), cycle.describe()
+        if name in names:
+            raise UsageError(f"--reference {text}: given twice")
+        names.append(name)
+    return tuple(names), tables, files
+
+
 class Terminated(KeyboardInterrupt):
     """A signal that ends a study as Ctrl-C does (``signal``: its number)."""
 
@@ -582,8 +614,10 @@ def robustness(args) -> int:
     previous = signal.signal(signal.SIGTERM, _terminated)
     try:
         spec = Spec.read(args.spec)
+        references, tables, files = _references(args.reference)
         plan = Study(spec, args.samples, args.seed, args.engine, args.fmu_dir, args.t_end, controllers=contenders,
-                     design=args.design, parameters=parameters, run_timeout=args.run_timeout)
+                     design=args.design, parameters=parameters, run_timeout=args.run_timeout,
+                     references=references, reference_tables=tables, reference_files=files)
         summary = study(plan, args.out, resume=args.resume, scheduler=args.scheduler, workers=args.workers,
                         batch=args.batch or BATCH, progress=progress_bar(unit="plants"), parquet=args.parquet)
     except StudyError as err:

@@ -344,9 +344,10 @@ def _levels(amplitude: float, count: int) -> str:
     return " ".join(repr(pattern[k % 4] * amplitude) for k in range(count))
 
 
-def sample_parameters(spec: Spec, factors, sample: int, reference: str, t_end: float) -> dict:
+def sample_parameters(spec: Spec, factors, sample: int, reference: str, t_end: float, tables=None) -> dict:
     """The parameters of one sample's loop on ``reference``: the Plant's, and the Reference's where they differ
-    from its defaults, ``{"Plant": {...}, "Reference": {...}}``.
+    from its defaults, ``{"Plant": {...}, "Reference": {...}}``.  A reference from a file (``tables`` holds its
+    table) takes the amplitude factor on its positions; hold, transition and frequency are not its.
 
     Returns
     -------
@@ -361,7 +362,11 @@ def sample_parameters(spec: Spec, factors, sample: int, reference: str, t_end: f
         plant.update(sensors=1, noise_seed=sample + 1)
     amplitude = values.get("reference.amplitude", 1.0)
     nominal = REFERENCE.defaults()
-    if reference == "sine":
+    if tables and reference in tables:
+        if amplitude != 1.0:
+            positions = [float(y) * amplitude for y in tables[reference]["table_values"].split()]
+            ref["table_values"] = " ".join(repr(y) for y in positions)
+    elif reference == "sine":
         if amplitude != 1.0:
             ref["amplitude"] = nominal["amplitude"] * amplitude
         if values.get("reference.frequency", 1.0) != 1.0:
@@ -523,7 +528,8 @@ def simulate(task: dict, sample: int, parameters: dict, controller: dict, refere
                         Path(task["fmu_dir"]), {k: dict(v) for k, v in parameters.items() if v}, task["engine"],
                         controller["fmu"], task.get("libraries"), controller_file=contender.get("path"),
                         ports=contender.get("ports") or None,
-                        sample_period=contender.get("sample_period", "T_s") if contender else "T_s")
+                        sample_period=contender.get("sample_period", "T_s") if contender else "T_s",
+                        reference_table=(task.get("reference_tables") or {}).get(reference))
     used = []
     # a search (the tuning) ends a run once it has lost tracking: a failed run counts only as failed there
     monitor = failures.TrackingMonitor(criteria_.divergence) if task.get("stop_when_lost") else None
@@ -616,6 +622,10 @@ class Study:
     references: tuple = tuple(REFERENCES)
     design: str = "lhs"
     parameters: dict = field(default_factory=dict)  # the controllers' FMU -> name -> value (``--params``)
+    #: references from files (hydrostudies.duty_cycle): name -> the Reference's table parameters
+    reference_tables: dict = field(default_factory=dict)
+    #: and what the reports name of each file (its path, sha256, points, length, peaks)
+    reference_files: dict = field(default_factory=dict)
     run_timeout: float | None = None  # s: a foreign controller's run beyond it is hung (hydrostudies.isolation)
 
     def __post_init__(self):
@@ -641,6 +651,9 @@ class Study:
         if self.samples < 1:
             raise StudyError(f"--samples {self.samples}: a study needs at least 1 sample "
                              "(sample 0 is the nominal plant)")
+        for reference in self.references:
+            if reference not in REFERENCES and reference not in self.reference_tables:
+                raise StudyError(f"reference {reference!r} is not one of {', '.join(REFERENCES)} nor a file's")
 
     def contender(self, key: str):
         """The controller of a row's key.
@@ -683,6 +696,8 @@ class Study:
                                        else c.fmu) for c in self.contenders}, "references": list(self.references)}
         if self.parameters:
             out["parameters"] = self.parameters
+        if self.reference_tables:
+            out["reference_tables"] = self.reference_tables
         if self.engine == "fmu":
             out["fmus"] = {name: _guid(Path(self.fmu_dir) / f"{name}.fmu")
                            for name in ("Reference", "Plant", *(c.fmu for c in self.contenders if not c.foreign))}
@@ -733,8 +748,9 @@ class Study:
                 "step_size": self.step_size, "scheme": self.scheme, "references": list(self.references),
                 "controllers": [controller_entry(c, self.parameters.get(c.fmu, {})) for c in self.contenders],
                 "libraries": self.libraries(), "failure": self.spec.failure.as_dict(),
-                "run_timeout": self.run_timeout}
-        return [dict(base, samples=[(k, {ref: sample_parameters(self.spec, factors[k], k, ref, self.t_end)
+                "run_timeout": self.run_timeout, "reference_tables": self.reference_tables}
+        tables = self.reference_tables
+        return [dict(base, samples=[(k, {ref: sample_parameters(self.spec, factors[k], k, ref, self.t_end, tables)
                                           for ref in self.references}) for k in todo[i:i + batch]])
                 for i in range(0, len(todo), batch)]
 
@@ -748,10 +764,13 @@ class Study:
         import shlex
         sample = int(row["sample"])
         factors = [float(row[f"factor_{n}"]) for n in self.spec.names]
-        parameters = sample_parameters(self.spec, factors, sample, row["reference"], self.t_end)
+        parameters = sample_parameters(self.spec, factors, sample, row["reference"], self.t_end,
+                                       self.reference_tables)
         contender = self.contender(row["controller"])
+        reference = self.reference_files[row["reference"]]["file"] if row["reference"] in self.reference_files \
+            else row["reference"]
         argv = ["cosim", "run", "--controller", contender.path if contender.foreign else row["controller"],
-                "--reference", row["reference"]]
+                "--reference", reference]
         if contender.map_file:
             argv += ["--map", contender.map_file]
         if self.t_end != T_END:

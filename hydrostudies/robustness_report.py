@@ -73,6 +73,8 @@ def summarise(study, rows: list[dict]) -> dict:
            "treatment": "failed runs ranked worst (+inf) in every quantile, rank and comparison",
            "level": statistics.LEVEL, "failure": study.spec.failure.as_dict(), "provenance": study.provenance(),
            "controllers": {}, "worst": {}}
+    if study.reference_files:
+        out["reference_files"] = study.reference_files
     for c in study.controllers:
         entry = out["controllers"][c] = {}
         for ref in study.references:
@@ -255,6 +257,28 @@ def first_screen(study, summary: dict) -> list[str]:
     return lines
 
 
+def reference_lines(files: dict) -> list[str]:
+    """The report's table of the references read from files: file, sha256, points, length, peak velocity and
+    acceleration of the spline the Reference interpolates them by.
+
+    Returns
+    -------
+    list of str
+        Markdown lines (none without such a reference).
+    """
+    if not files:
+        return []
+    lines = ["", "## The references from files", "",
+             "| reference | file | sha256 | points | length | peak velocity | peak acceleration |",
+             "|---|---|---|---:|---:|---:|---:|"]
+    for name, f in files.items():
+        lines.append(f"| {name} | {f['file']} | {f['sha256'][:12]} | {f['points']} | {f['length']:g} s | "
+                     f"{1e3 * f['peak_velocity']:.4g} mm/s | {1e3 * f['peak_acceleration']:.4g} mm/s2 |")
+    lines += ["", "Each is the quintic spline through its points, at rest at both ends (docs/studies.md, \"A duty "
+                  "cycle from a file\"); the amplitude factor scales its positions."]
+    return lines
+
+
 def provenance_lines(contenders, provenance: dict) -> list[str]:
     """The report's table of what ran as each controller: a foreign FMU's file, sha256, FMI version,
     generationTool and model; a registered controller's FMU or core.
@@ -311,6 +335,7 @@ def report(study, rows: list[dict], summary: dict, out: Path, draw: bool = True)
               "references are drawn once and given to every controller, so the rows of samples.csv pair plant by "
               "plant.", ""]
     lines += provenance_lines(study.contenders, summary["provenance"])
+    lines += reference_lines(summary.get("reference_files") or {})
     lines += ["", f"{summary['runs']} runs in {summary.get('wall_time', math.nan):.1f} s"
               + (f" ({summary['resumed_samples']} samples resumed from an earlier run)"
                  if summary.get("resumed_samples") else "") + ".", "",

@@ -121,3 +121,34 @@ def test_the_reference_fmu_refuses_a_table_that_is_no_cycle_by_name(times, value
     with pytest.raises(CoreError, match="table_"):
         reference.start()
     assert words in reference.last_message()
+
+
+def test_a_robustness_study_runs_a_duty_cycle_on_the_same_plants_in_process_and_on_a_cluster(tmp_path, capsys):
+    (tmp_path / "press.csv").write_text(PRESS)
+    rows = {}
+    for where in (["--scheduler", "none"], ["--workers", "2"]):
+        out = tmp_path / where[0][2:]
+        status = cli.main(["robustness", "--samples", "3", "--seed", "4", "--t-end", "7", "--controller", "pi",
+                           "--controller", "bs2of", "--reference", str(tmp_path / "press.csv"), "--reference", "step",
+                           "--out", str(out), *where])
+        assert status == 0, capsys.readouterr().err
+        rows[where[0]] = (out / "samples.csv").read_text()
+    assert rows["--scheduler"] == rows["--workers"]  # the table travels with the tasks
+    lines = rows["--scheduler"].splitlines()
+    assert len(lines) == 1 + 3 * 2 * 2 and sum(",press," in row for row in lines) == 6
+    summary = json.loads((tmp_path / "scheduler" / "summary.json").read_text())
+    cycle = duty_cycle.read(tmp_path / "press.csv")
+    assert summary["reference_files"]["press"]["sha256"] == cycle.sha256
+    report = (tmp_path / "scheduler" / "report.md").read_text()
+    assert "## The references from files" in report and cycle.sha256[:12] in report
+
+
+def test_the_amplitude_factor_scales_a_duty_cycle_s_positions(tmp_path):
+    from hydrostudies.robustness import Spec, sample_parameters
+    (tmp_path / "spec.toml").write_text("[reference.amplitude]\nlow = 0.6\nhigh = 1.6\n")
+    spec = Spec.read(tmp_path / "spec.toml")
+    tables = {"press": table([0.0, 1.0, 2.0], [0.0, 0.04, 0.0])}
+    factors = [1.0] * len(spec.names)
+    factors[spec.names.index("reference.amplitude")] = 1.5
+    parameters = sample_parameters(spec, factors, 1, "press", 20.0, tables)
+    assert [float(y) for y in parameters["Reference"]["table_values"].split()] == [0.0, 0.04 * 1.5, 0.0]
