@@ -317,10 +317,15 @@ def test_the_states_declare_their_nominals_and_each_event_indicator_says_which_s
 
 
 def test_fmpy_s_euler_at_a_step_too_long_for_the_plant_is_told_to_take_a_smaller_step(built):
-    messages = []
-    with pytest.raises(Exception):
-        simulate_fmu(str(built["native"] / "Plant.fmu"), fmi_type="ModelExchange", solver="Euler", step_size=1e-3,
-                     stop_time=0.2, start_values={"i_v": 2e-3},
-                     logger=lambda *args: messages.append(args[-1].decode() if isinstance(args[-1], bytes) else
-                                                          str(args[-1])))
-    assert any("take a smaller step" in m for m in messages), messages[-3:]
+    # in a process of its own, with FMPy's own logger: a logger handed to simulate_fmu becomes the one FMPy's
+    # native proxy calls for the whole process, and is freed when the call returns (every FMU that logs after it,
+    # in this process, would call freed memory)
+    import sys
+    script = ("import sys; from fmpy import simulate_fmu\n"
+              "try:\n"
+              f"    simulate_fmu({str(built['native'] / 'Plant.fmu')!r}, fmi_type='ModelExchange', solver='Euler', "
+              "step_size=1e-3, stop_time=0.2, start_values={'i_v': 2e-3})\n"
+              "except Exception as err:\n"
+              "    print('failed:', err)\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert "failed:" in out.stdout and "take a smaller step" in out.stdout, out.stdout[-2000:] + out.stderr[-2000:]
