@@ -24,6 +24,7 @@ failed (its CSV keeps every row done, the sidecar says why it is incomplete),
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import re
 import signal
@@ -594,6 +595,9 @@ class Terminated(KeyboardInterrupt):
 
 
 def _terminated(number, frame):
+    # the Dask client may be waiting in distributed's sync(), whose cancellation after an interruption logs a
+    # NameError of its own through tornado (distributed.utils.sync): the study ends cleanly, and says so once
+    logging.getLogger("tornado.application").setLevel(logging.CRITICAL)
     raise Terminated(number)
 
 
@@ -609,9 +613,9 @@ def robustness(args) -> int:
     contenders = _bench(args)
     parameters = checked_parameters(args.params, contenders, args.engine, args.fmu_dir,
                                     allowed={c.fmu for c in contenders}) if args.params else {}
-    # SIGTERM (a scheduler's, a kill) ends the study as Ctrl-C does: the cluster shut down (no worker, semaphore or
-    # socket left behind), the finished rows kept, and one line saying so
-    previous = signal.signal(signal.SIGTERM, _terminated)
+    # SIGTERM (a scheduler's, a kill) ends the study as Ctrl-C does, and both alike: the cluster shut down (no
+    # worker, semaphore or socket left behind), the finished rows kept, and one line saying so
+    previous = {number: signal.signal(number, _terminated) for number in (signal.SIGTERM, signal.SIGINT)}
     try:
         spec = Spec.read(args.spec)
         references, tables, files = _references(args.reference)
@@ -629,7 +633,8 @@ def robustness(args) -> int:
               f"(continue with --resume)", file=sys.stderr)
         return 128 + number
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for number, handler in previous.items():
+            signal.signal(number, handler)
     cells = summary["controllers"]
     labels = {c.key: c.label for c in contenders}
     failed = ", ".join(f"{labels[c]} " + " / ".join(f"{cells[c][r]['failures']}" for r in cells[c]) for c in cells)
