@@ -6,8 +6,8 @@ without a header line.  The Reference FMU interpolates it (``shape = table``, it
 through the points: y_r and its first four derivatives (all BS2 and BS2OF read) continuous at every point,
 the fifth piecewise linear; at rest at the first and the last point (y_r' = y_r'' = 0: a cycle starts and
 ends standing); held at its first position before the first time and at its last after the last (there,
-y_r''' and y_r'''' may step).  The same spline is scipy's ``make_interp_spline(t, y, k=5)`` with those end
-conditions; the tests compare the two.
+y_r''' and y_r'''' may step).  The tests compare it with scipy's ``make_interp_spline(t, y, k=5)`` with
+those end conditions.
 
 Refused, each in one line naming the row (the file's line number): a row that is not two or three numbers,
 a time that is not larger than the one before, a number that is not finite, a position beyond [-1, 1] m,
@@ -36,8 +36,8 @@ MAX_POINTS = MAX_TABLE
 #: The longest String parameter the core holds (HS_STRING_CAPACITY less its terminating zero): each of the table's
 #: two lists, its numbers written exactly (Python's repr) and separated by spaces, must fit.
 MAX_TEXT = core_constant("HS_STRING_CAPACITY") - 1
-#: Where the spline's peaks are looked for: this many points per piece.
-SAMPLES_PER_PIECE = 200
+#: The steps the peaks of a reference are looked for on.
+PEAK_STEPS = 20_000
 
 
 class DutyCycleError(ValueError):
@@ -86,29 +86,22 @@ class DutyCycle:
         return {"shape": SHAPE.value("table"), "table_times": " ".join(repr(float(t)) for t in self.times),
                 "table_values": " ".join(repr(float(y)) for y in self.positions)}
 
-    def spline(self):
-        """The reference's spline, as the Reference FMU computes it (scipy's, for the checks and the peaks).
-
-        Returns
-        -------
-        scipy.interpolate.BSpline
-        """
-        from scipy.interpolate import make_interp_spline
-        rest = [(1, 0.0), (2, 0.0)]
-        return make_interp_spline(self.times, self.positions, k=5, bc_type=(rest, rest))
-
     def peaks(self) -> tuple[float, float, float]:
-        """(the largest |velocity|, the largest |acceleration|, the time of the first) over the spline.
+        """(the largest |velocity|, the largest |acceleration|, the time of the first) of the reference, as the
+        Reference model computes it (the in-process core: the one spline there is), on 20,000 steps across the
+        table.
 
         Returns
         -------
         tuple of float
         """
-        spline = self.spline()
-        grid = np.concatenate([np.linspace(a, b, SAMPLES_PER_PIECE, endpoint=False)
-                               for a, b in zip(self.times[:-1], self.times[1:])] + [self.times[-1:]])
-        velocity, acceleration = np.abs(spline(grid, nu=1)), np.abs(spline(grid, nu=2))
-        return float(velocity.max()), float(acceleration.max()), float(grid[int(np.argmax(velocity))])
+        from hydroservo.core import simulate
+        start, span = float(self.times[0]), float(self.times[-1] - self.times[0])
+        step = max(round(span / PEAK_STEPS * 1e9), 1) / 1e9
+        times, out = simulate("Reference", step, int(math.ceil(span / step)), parameters=self.parameters(),
+                              start_time=start)
+        velocity, acceleration = np.abs(out[:, 1]), np.abs(out[:, 2])
+        return float(velocity.max()), float(acceleration.max()), float(times[int(np.argmax(velocity))])
 
     def describe(self) -> dict:
         """What the sidecar and the reports record of it.
