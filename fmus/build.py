@@ -24,7 +24,6 @@ reproducible: the same sources give byte-identical files (fixed zip times and or
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 import os
