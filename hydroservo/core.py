@@ -569,7 +569,7 @@ class Law:
             raise TypeError(f"{self.name} takes the gains {self.gains}")
         g = np.array(gains, dtype=float)
         out = np.zeros(max(self.n_constants, 1))
-        self._constants(_ptr(g), _ptr(out))
+        self._constants(doubles(g), doubles(out))
         return out[:self.n_constants]
 
     def evaluate(self, inputs, constants) -> np.ndarray:
@@ -584,7 +584,7 @@ class Law:
         if x.shape != (len(self.inputs),):
             raise TypeError(f"{self.name} takes the inputs {self.inputs}")
         out = np.zeros(len(self.output_names))
-        self._evaluate(_ptr(x), _ptr(c), _ptr(out))
+        self._evaluate(doubles(x), doubles(c), doubles(out))
         return out
 
     def __call__(self, inputs: dict, constants) -> dict:
@@ -597,7 +597,13 @@ class Law:
         return dict(zip(self.output_names, self.evaluate([inputs[n] for n in self.inputs], constants)))
 
 
-def _ptr(array: np.ndarray):
+def doubles(array: np.ndarray):
+    """A contiguous float64 array as the ``double *`` a core function takes (the array must outlive the call).
+
+    Returns
+    -------
+    ctypes.POINTER(ctypes.c_double)
+    """
     return array.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 

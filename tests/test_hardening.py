@@ -180,15 +180,20 @@ def _offset(blob: bytes, values) -> int:
     return blob.index(pattern) - HEADER
 
 
-def test_a_forged_integrator_step_below_its_floor_is_refused_by_name():
+def _stepped_plant():
+    """A realistic Plant (second-order valve, 5 mm stop) one step in, its serialised state, and where its state
+    vector lies in the state's data block."""
     from fmus.plant import binding
     plant = Instance("Plant")
     plant.start()
     plant.set("i_v", 1e-3)
     plant.do_step(0.0, 1e-3)
     blob = plant.get_state()
-    s = binding.state(plant)[0]
-    at = _offset(blob, s)
+    return plant, blob, _offset(blob, binding.state(plant)[0])
+
+
+def test_a_forged_integrator_step_below_its_floor_is_refused_by_name():
+    plant, blob, at = _stepped_plant()
     # the integrator's step-size proposal is the one field of the state that a step below its floor makes refused
     # with its name: every double after the state vector forged in turn
     for h in (1e-300, 1e-15):
@@ -204,14 +209,7 @@ def test_a_forged_integrator_step_below_its_floor_is_refused_by_name():
 
 
 def test_a_forged_spool_state_beyond_where_the_valve_can_take_it_is_refused():
-    from fmus.plant import binding
-    plant = Instance("Plant")  # the realistic plant: second-order valve, 5 mm stop
-    plant.start()
-    plant.set("i_v", 1e-3)
-    plant.do_step(0.0, 1e-3)
-    blob = plant.get_state()
-    s = binding.state(plant)[0]
-    at = _offset(blob, s)
+    plant, blob, at = _stepped_plant()
     plant.check_state(forged(blob, at + 8 * 4, struct.pack("<d", 0.012)))  # within 5 mm (1 + 2 L1) at D = 0.7
     with pytest.raises(CoreError, match=r"s\[x_v\] = 0.5 m is beyond where the valve's commands can take it"):
         plant.check_state(forged(blob, at + 8 * 4, struct.pack("<d", 0.5)))

@@ -48,10 +48,6 @@ def functions(lib: core.Library | None = None) -> dict:
     return _DECLARED[key]
 
 
-def _ptr(array: np.ndarray):
-    return array.ctypes.data_as(_DOUBLES)
-
-
 def real_values(values: dict, lib: core.Library | None = None) -> np.ndarray:
     """The Plant's Real storage (parameters, inputs, outputs) in the core's order, from named values.
 
@@ -79,7 +75,7 @@ def rhs(variant: int, s, r, lib: core.Library | None = None) -> np.ndarray:
     s = np.ascontiguousarray(s, dtype=float)
     r = np.ascontiguousarray(r, dtype=float)
     out = np.zeros(len(s))
-    functions(lib)["rhs"](variant, _ptr(s), _ptr(r), _ptr(out))
+    functions(lib)["rhs"](variant, core.doubles(s), core.doubles(r), core.doubles(out))
     return out
 
 
@@ -94,7 +90,7 @@ def jacobian(variant: int, s, r, lib: core.Library | None = None) -> np.ndarray:
     s = np.ascontiguousarray(s, dtype=float)
     r = np.ascontiguousarray(r, dtype=float)
     out = np.zeros((len(s), len(s)))
-    functions(lib)["jacobian"](variant, _ptr(s), _ptr(r), _ptr(out))
+    functions(lib)["jacobian"](variant, core.doubles(s), core.doubles(r), core.doubles(out))
     return out
 
 
@@ -107,7 +103,7 @@ def outputs(variant: int, s, r, lib: core.Library | None = None) -> np.ndarray:
     """
     s = np.ascontiguousarray(s, dtype=float)
     r = np.array(r, dtype=float)
-    functions(lib)["outputs"](variant, _ptr(s), _ptr(r))
+    functions(lib)["outputs"](variant, core.doubles(s), core.doubles(r))
     return r
 
 
@@ -140,5 +136,5 @@ def state(instance: core.Instance) -> tuple[np.ndarray, int, int]:
     """
     s = np.zeros(7)
     counters = (ctypes.c_int64 * 2)()
-    instance._check(functions(instance.lib)["state"](instance.handle, _ptr(s), counters))
+    instance._check(functions(instance.lib)["state"](instance.handle, core.doubles(s), counters))
     return s, counters[0], counters[1]
