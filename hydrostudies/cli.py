@@ -2,15 +2,18 @@
 
     cosim run --controller NAME|FMU [--map FILE] --reference sine|step|FILE [--t-end S] [--step-size S] [--out DIR] [--plot]
               [--scheme gauss-seidel|jacobi] [--fmu-dir DIR] [--engine fmu|core] [--params FILE ...]
-              [--set FMU.parameter=value ...]
+              [--set FMU.parameter=value ...] [--plant FMU [--plant-map FILE]]
     cosim compare [--controller NAME|FMU ...] [--map FILE ...] [--out DIR] [--jobs N] [--fmu-dir DIR]
-                  [--engine fmu|core] [--params FILE ...] [--tuned DIR]
+                  [--engine fmu|core] [--params FILE ...] [--tuned DIR] [--reference FILE ...]
+                  [--plant FMU [--plant-map FILE]]
     cosim robustness [--controller NAME|FMU ...] --samples N [--design lhs|sobol] [--spec FILE] [--params FILE ...]
+                     [--reference sine|step|FILE ...] [--plant FMU [--plant-map FILE]]
     cosim tune --controller NAME|FMU [--map FILE] [--space FILE] [--objective MPA] [--budget-per-dim K | --budget N]
                [--plants P] [--seeds S] [--seed S0] [--plant-seed S] ...
 
-A controller is a registered one by its name or any controller FMU by its path (hydrostudies.contenders); a
-foreign FMU's runs happen in a sandbox process, within ``--run-timeout`` seconds each.
+A controller is a registered one by its name or any controller FMU by its path (hydrostudies.contenders); the
+plant is ours or, with ``--plant``, any plant FMU (hydrostudies.plants); a foreign FMU's runs happen in a sandbox
+process, within ``--run-timeout`` seconds each.
     cosim describe FMU...
 
 ``run`` prints one summary line and writes ``<out>/<controller>_<reference>.csv``
@@ -42,6 +45,10 @@ CONTROLLER_HELP = ("a registered controller (" + ", ".join(CONTROLLERS) + ") or 
 MAP_HELP = ("a TOML of the FMU's port names: their_name = \"our_name\", or {name = \"our_name\", scale = S} for "
             "another unit (S: ours per unit of theirs)")
 TIMEOUT_HELP = "seconds a run of a controller FMU may take before it counts as hung (default 300)"
+PLANT_HELP = ("a plant FMU from another tool (FMI 2.0 or 3.0 co-simulation, or pythonfmu) in place of ours: input "
+              "i_v, output y (the criteria's position) and whatever the controllers read (y_m, p_L_m, ...)")
+PLANT_MAP_HELP = ("a TOML of the plant FMU's port names: their_name = \"our_name\", or {name = \"our_name\", "
+                  "scale = S} for another unit (S: ours per unit of theirs)")
 
 #: The longest run the command line starts: beyond it the CSV alone would fill a disk.
 MAX_STEPS = 10 ** 8
@@ -179,6 +186,8 @@ def parser() -> Parser:
     run.add_argument("--controller", required=True, metavar="NAME|PATH", help=CONTROLLER_HELP)
     run.add_argument("--map", type=Path, default=None, metavar="FILE", help=MAP_HELP)
     run.add_argument("--run-timeout", type=_positive_float, default=None, metavar="S", help=TIMEOUT_HELP)
+    run.add_argument("--plant", type=Path, default=None, metavar="PATH", help=PLANT_HELP)
+    run.add_argument("--plant-map", type=Path, default=None, metavar="FILE", help=PLANT_MAP_HELP)
     run.add_argument("--reference", required=True, metavar="sine|step|FILE",
                      help="the sine, the point-to-point steps, or a CSV of time [s], position [m] (and velocity "
                           "[m/s]): a duty cycle, interpolated by a quintic spline (hydrostudies/duty_cycle.py)")
@@ -202,9 +211,15 @@ def parser() -> Parser:
                       help=CONTROLLER_HELP + "; repeatable (default: every registered controller)")
     comp.add_argument("--map", action=BenchMap, metavar="FILE", help=MAP_HELP + ", of the --controller it follows")
     comp.add_argument("--run-timeout", type=_positive_float, default=None, metavar="S", help=TIMEOUT_HELP)
-    comp.add_argument("--plants", type=_natural, default=64, metavar="N",
+    comp.add_argument("--plant", type=Path, default=None, metavar="PATH",
+                      help=PLANT_HELP + "; its runs are the nominal ones (the paired study: cosim robustness --plant)")
+    comp.add_argument("--plant-map", type=Path, default=None, metavar="FILE", help=PLANT_MAP_HELP)
+    comp.add_argument("--reference", action="append", default=[], metavar="FILE",
+                      help="a CSV duty cycle (as cosim run --reference FILE) every controller also runs on, beside "
+                           "the paper's sine and step (repeatable)")
+    comp.add_argument("--plants", type=_natural, default=None, metavar="N",
                       help="plants of the paired study whose verdict opens the report (default 64, the default spec, "
-                           "seeded; 0: the nominal plant alone)")
+                           "seeded; 0: the nominal plant alone; with --plant: 0)")
     comp.add_argument("--seed", type=_seed, default=0, help="seed of the paired study's plants (default 0)")
     comp.add_argument("--out", type=_output_folder, default=Path("out") / "compare", help="output folder (default out/compare)")
     comp.add_argument("--jobs", type=_positive_int, default=None, help="parallel processes (default: one per CPU)")
@@ -220,6 +235,9 @@ def parser() -> Parser:
                      help=CONTROLLER_HELP + "; repeatable (default: every registered controller)")
     rob.add_argument("--map", action=BenchMap, metavar="FILE", help=MAP_HELP + ", of the --controller it follows")
     rob.add_argument("--run-timeout", type=_positive_float, default=None, metavar="S", help=TIMEOUT_HELP)
+    rob.add_argument("--plant", type=Path, default=None, metavar="PATH",
+                     help=PLANT_HELP + "; --spec names its own parameters, each a factor on its start value")
+    rob.add_argument("--plant-map", type=Path, default=None, metavar="FILE", help=PLANT_MAP_HELP)
     rob.add_argument("--samples", type=_positive_int, required=True,
                      help="lhs: plants, sample 0 the nominal one and the others a Latin hypercube; sobol: the base "
                           "size N of Saltelli's design (a power of 2), N x (factors + 2) plants and the nominal one")
@@ -375,7 +393,7 @@ def file_assignments(paths) -> list:
         raise UsageError(str(err)) from None
 
 
-def checked_parameters(paths, contenders, engine: str, fmu_dir: Path, allowed=None) -> dict:
+def checked_parameters(paths, contenders, engine: str, fmu_dir: Path, allowed=None, plant=None) -> dict:
     """``--params`` files for a study of several controllers: every entry checked against the FMU it names, in a
     loop of the first controller that has that FMU (the Plant and the Reference are in every loop).
 
@@ -384,6 +402,8 @@ def checked_parameters(paths, contenders, engine: str, fmu_dir: Path, allowed=No
     contenders : list of hydrostudies.contenders.Contender
     allowed : collection of str, optional
         The FMUs a file may set (all of the loops' by default).
+    plant : hydrostudies.plants.ForeignPlant, optional
+        A foreign plant in the loops (its own parameters, for a ``[Plant]`` table).
 
     Returns
     -------
@@ -397,7 +417,8 @@ def checked_parameters(paths, contenders, engine: str, fmu_dir: Path, allowed=No
         if allowed is not None and fmu not in allowed:
             raise UsageError(f"--params {entry[3]}: [{fmu}] cannot be set here (only {', '.join(sorted(allowed))})")
         owner = next((c for c in contenders if c.fmu == fmu), contenders[0])
-        scenario = Scenario.of(owner, "sine", fmu_dir=fmu_dir, engine=engine)
+        scenario = Scenario.of(owner, "sine", fmu_dir=fmu_dir, engine=engine,
+                               plant=plant.plain() if plant is not None else None)
         for key, values in parameters_of([entry], scenario).items():
             out.setdefault(key, {}).update(values)
     return out
@@ -417,6 +438,22 @@ def _contender(text: str, map_file: Path | None = None, space_file: Path | None 
         return resolve(text, map_file, space_file)
     except ContenderError as err:
         raise UsageError(str(err)) from None
+
+
+def _plant(args, contenders):
+    """``--plant PATH`` (with ``--plant-map FILE``) as a foreign plant wired to every contender, or None (ours);
+    a bad one a usage error."""
+    from .plants import PlantError, check_wiring, resolve
+    if args.plant is None:
+        if args.plant_map is not None:
+            raise UsageError(f"--plant-map {args.plant_map}: a port map is for a --plant FMU, and none is given")
+        return None
+    try:
+        plant = resolve(args.plant, args.plant_map)
+        check_wiring(plant, contenders)
+    except PlantError as err:
+        raise UsageError(str(err)) from None
+    return plant
 
 
 def _bench(args):
@@ -489,8 +526,9 @@ def run(args) -> int:
         The exit status.
     """
     contender = _contender(args.controller, args.map)
+    plant = _plant(args, [contender])
     options = dict(t_end=args.t_end, step_size=args.step_size, scheme=args.scheme, fmu_dir=args.fmu_dir,
-                   engine=args.engine)
+                   engine=args.engine, plant=plant.plain() if plant is not None else None)
     reference, duty = args.reference, None
     if reference not in REFERENCES:  # a duty cycle from a file
         from . import duty_cycle
@@ -508,8 +546,14 @@ def run(args) -> int:
     if duty is not None and args.check_feasible:
         from fmus.plant import PLANT
         from . import duty_cycle
+        values = {**(PLANT.defaults() if plant is None else {k: v[0] for k, v in plant.parameters.items()}),
+                  **scenario.parameter_sets()["Plant"]}
+        missing = [k for k in duty_cycle.VALVE if k not in values]
+        if missing:
+            raise UsageError(f"--check-feasible: the plant {plant.name} has no parameter {missing[0]} (the check reads "
+                             f"its valve and cylinder: {', '.join(duty_cycle.VALVE)})")
         try:
-            duty.check_feasible({**PLANT.defaults(), **scenario.parameter_sets()["Plant"]})
+            duty.check_feasible(values)
         except duty_cycle.DutyCycleError as err:
             raise UsageError(str(err)) from None
     h = args.step_size
@@ -528,7 +572,7 @@ def run(args) -> int:
         from . import isolation
         try:
             outcome = isolation.call(record_run, scenario.plain(), str(csv_path), n_steps > 2000,
-                                     who=Path(contender.path).name, timeout=args.run_timeout)
+                                     who=scenario.who, timeout=args.run_timeout)
         except isolation.RunFailed as err:
             kept = _kept_after_crash(csv_path, simulation, scenario, str(err))
             print(f"error: {err}; kept {kept} rows in {csv_path} (its sidecar says it is incomplete; status: "
@@ -550,8 +594,9 @@ def run(args) -> int:
         plot_run(rec_io.read(csv_path), args.out, scenario.label)
     print(f"{scenario.label}: APA {1e3 * result['max_error']:.4g} mm, MPA {1e3 * result['mean_error']:.4g} mm, "
           f"RMS error {1e3 * result['rms_error']:.4g} mm (entire run), "
-          f"max |x_v| {1e3 * result['max_spool_opening']:.3f} mm"
-          f"{' (saturated)' if result['spool_saturated'] else ''}, wall {result['wall_time']:.2f} s, "
+          + (f"max |x_v| {1e3 * result['max_spool_opening']:.3f} mm" if math.isfinite(result["max_spool_opening"])
+             else "max |x_v| not measured (the plant gives no x_v and x_v_max)")
+          + f"{' (saturated)' if result['spool_saturated'] else ''}, wall {result['wall_time']:.2f} s, "
           f"real-time factor {result['real_time_factor']:.1f} -> {csv_path}")
     print(f"status: {result['status']}" + (f" {result['status_figure']}" if result["status_figure"] else ""))
     return 0
@@ -611,17 +656,18 @@ def robustness(args) -> int:
     """
     from .robustness import BATCH, Spec, Study, StudyError, study
     contenders = _bench(args)
+    plant = _plant(args, contenders)
     parameters = checked_parameters(args.params, contenders, args.engine, args.fmu_dir,
                                     allowed={c.fmu for c in contenders}) if args.params else {}
     # SIGTERM (a scheduler's, a kill) ends the study as Ctrl-C does, and both alike: the cluster shut down (no
     # worker, semaphore or socket left behind), the finished rows kept, and one line saying so
     previous = {number: signal.signal(number, _terminated) for number in (signal.SIGTERM, signal.SIGINT)}
     try:
-        spec = Spec.read(args.spec)
+        spec = Spec.read(args.spec, plant)
         references, tables, files = _references(args.reference)
         plan = Study(spec, args.samples, args.seed, args.engine, args.fmu_dir, args.t_end, controllers=contenders,
                      design=args.design, parameters=parameters, run_timeout=args.run_timeout,
-                     references=references, reference_tables=tables, reference_files=files)
+                     references=references, reference_tables=tables, reference_files=files, plant=plant)
         summary = study(plan, args.out, resume=args.resume, scheduler=args.scheduler, workers=args.workers,
                         batch=args.batch or BATCH, progress=progress_bar(unit="plants"), parquet=args.parquet)
     except StudyError as err:
@@ -711,19 +757,34 @@ def compare(args) -> int:
     int
         The exit status.
     """
-    from .compare import claims, compare as run_comparison, split_tuned
+    from .compare import PLANTS, claims, compare as run_comparison, split_tuned
     contenders = _bench(args)
-    parameters = checked_parameters(args.params, contenders, args.engine, args.fmu_dir) if args.params else {}
+    plant = _plant(args, contenders)
+    if plant is not None and args.plants:
+        raise UsageError(f"--plants {args.plants}: the paired study draws our Plant's parameters; with --plant "
+                         f"{args.plant} compare runs the nominal plant, and cosim robustness --plant --spec FILE "
+                         "draws the plant's own")
+    plants = (0 if plant is not None else PLANTS) if args.plants is None else args.plants
+    for text in args.reference:
+        if text in REFERENCES:
+            raise UsageError(f"--reference {text}: compare runs the paper's sine and step always; --reference adds a "
+                             "CSV duty cycle")
+    _, tables, files = _references(args.reference) if args.reference else ((), {}, {})
+    parameters = checked_parameters(args.params, contenders, args.engine, args.fmu_dir, plant=plant) \
+        if args.params else {}
     tuned = tuned_values(args.tuned, contenders, args.engine, args.fmu_dir) if args.tuned is not None else None
     table, results = run_comparison(args.out, args.jobs, args.fmu_dir, progress=progress_bar(unit="runs"),
                                     engine=args.engine, controllers=contenders,
                                     parameters=parameters, tuned=tuned, run_timeout=args.run_timeout,
-                                    plants=args.plants, seed=args.seed)
+                                    plants=plants, seed=args.seed, plant=plant, reference_tables=tables,
+                                    reference_files=files)
     failed = [r for r in results if r["error"]]
     published, tuned_table = split_tuned(table)
     verdicts = claims(published)
     text = f"{sum(v['reproduced'] for v in verdicts)} of {len(verdicts)} claims of the paper reproduced"
-    if tuned_table:
+    if plant is not None:
+        text = f"on the plant {plant.name} (the paper's claims are about its own plant)"
+    elif tuned_table:
         again = claims({c: tuned_table.get(c, v) for c, v in published.items()})
         text += f" ({sum(v['reproduced'] for v in again)} with the tuned gains)"
     labels = list(dict.fromkeys(r["label"] for r in results))

@@ -29,7 +29,8 @@ from fmus.controller import CONTROLLERS
 
 from . import criteria
 from .criteria import WINDOWS
-from .scenarios import DEFAULT_FMU_DIR, HELD_OUT, PACKAGES, REFERENCE_LABELS, REFERENCES, Scenario, spool_limit
+from .scenarios import (DEFAULT_FMU_DIR, HELD_OUT, PACKAGES, REFERENCE_LABELS, REFERENCES, STEP_SIZE, T_END,
+                        Scenario, spool_limit, spool_opening)
 
 #: Bonchis et al. halve the supply pressure for RI.
 REDUCED_SUPPLY = 0.5
@@ -71,10 +72,14 @@ class Job:
 
 
 def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu", parameters: dict | None = None,
-              tuned: dict | None = None, run_timeout: float | None = None) -> list[Job]:
+              tuned: dict | None = None, run_timeout: float | None = None, plant=None,
+              cycles: dict | None = None) -> list[Job]:
     """The comparison's runs: every controller on every reference, nominal, with half the supply pressure, and
     with the sensor models; with ``tuned`` (controller -> its tuned values) each tuned controller again as
-    ``<name>.tuned``, and both on the references the tuning never saw.
+    ``<name>.tuned``, and both on the references the tuning never saw.  On a foreign ``plant``
+    (:class:`hydrostudies.plants.ForeignPlant`) the nominal runs only: half the supply pressure and the sensor
+    models are our Plant's parameters.  Each duty cycle of ``cycles`` (its name -> the Reference's table
+    parameters and its run's duration [s], :func:`cycle_runs`) adds every controller's nominal run on it.
 
     Parameters
     ----------
@@ -102,8 +107,9 @@ def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu", p
                 out_.setdefault(fmu, {}).update(values)
         return out_
 
-    def add(key, label, c, reference, reduced, sensors, extra, figures, held_out=""):
-        scenario = Scenario.of(c, reference, fmu_dir=str(fmu_dir), parameters=merged(base, extra), engine=engine)
+    def add(key, label, c, reference, reduced, sensors, extra, figures, held_out="", **options):
+        scenario = Scenario.of(c, reference, fmu_dir=str(fmu_dir), parameters=merged(base, extra), engine=engine,
+                               plant=plant.plain() if plant is not None else None, **options)
         scenario.controller = key
         # plain data: the workers get the libraries as paths and a foreign FMU's file, and need nothing registered
         work.append(Job(key, label, reference, reduced, str(out), scenario.plain(), figures, sensors, held_out,
@@ -115,11 +121,13 @@ def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu", p
                  for name, values in (tuned or {}).items()]
     for c, key, label, values in variants:
         for reference in REFERENCES:
-            for reduced, sensors in ((False, False), (True, False), (False, True)):
+            for reduced, sensors in ((False, False), (True, False), (False, True))[:1 if plant else 3]:
                 extra = {"Plant": {"p_s": REDUCED_SUPPLY * supply}} if reduced else {}
                 if sensors:
                     extra = {"Plant": {"sensors": SENSORS.value("modelled")}}
                 add(key, label, c, reference, reduced, sensors, merged(values, extra), not (reduced or sensors))
+        for name, (table_, t_end) in (cycles or {}).items():
+            add(key, label, c, name, False, False, values, True, reference_table=table_, t_end=t_end)
         if tuned:
             for held, (shape, reference_parameters) in HELD_OUT.items():
                 add(key, label, c, shape, False, False, merged(values, {"Reference": reference_parameters}), False,
@@ -139,8 +147,7 @@ def run_job(job: Job) -> dict:
     if scenario.foreign:  # a foreign FMU's run in this process's sandbox: a crash or hang is the run's alone
         from . import isolation
         try:
-            return isolation.call(run_job_here, job, who=Path(scenario.controller_file).name,
-                                  timeout=job.run_timeout)
+            return isolation.call(run_job_here, job, who=scenario.who, timeout=job.run_timeout)
         except isolation.RunFailed as err:
             return dict(_result(job), error=str(err), status=err.status)
     return run_job_here(job)
@@ -173,10 +180,64 @@ def run_job_here(job: Job) -> dict:
     if job.figures:
         from .plots import plot_run
         plot_run(recording, Path(job.out_dir) / "figures", f"{job.controller}_{job.reference}")
-    run = criteria.Run(recording.time, recording["y_r"] - recording["y"], recording["x_v"], spool_limit(recording))
-    result["windows"] = {name: criteria.run_criteria(run, t_s) for name, t_s in WINDOWS.items()}
+    run = criteria.Run(recording.time, recording["y_r"] - recording["y"], spool_opening(recording), spool_limit(recording))
+    # a duty cycle shorter than a window's start has no value there (NaN: "—" in the report)
+    result["windows"] = {name: criteria.run_criteria(run, t_s) if t_s < recording.time[-1] else
+                         {c.name: math.nan for c in criteria.of_kind("run")} for name, t_s in WINDOWS.items()}
     result["wall_time"] = recording.metadata["wall_time"]
     return result
+
+
+def cycle_runs(files: dict, tables: dict, step_size: float = STEP_SIZE) -> dict:
+    """The duty cycles of ``--reference FILE`` as :func:`make_jobs` takes them: name -> (the Reference's table
+    parameters, the run's duration), each run as long as its cycle (to whole steps; 20 s where it is shorter, as the
+    paper's runs are).
+
+    Returns
+    -------
+    dict
+    """
+    out = {}
+    for name, table_ in tables.items():
+        length = float(table_["table_times"].split()[-1])
+        out[name] = (table_, max(T_END, round(math.ceil(length / step_size - 1e-9) * step_size, 9)))
+    return out
+
+
+def cycle_table(results: list[dict]) -> dict:
+    """The nominal runs on the duty cycles from files: controller -> cycle -> window -> criterion -> value.
+
+    Returns
+    -------
+    dict
+    """
+    out = {}
+    for r in results:
+        if r["reference"] in REFERENCES or r.get("held_out") or r["reduced"] or r.get("sensors"):
+            continue
+        windows = r["windows"] if not r["error"] else {w: {c.name: math.nan for c in criteria.of_kind("run")}
+                                                       for w in WINDOWS}
+        out.setdefault(r["controller"], {})[r["reference"]] = windows
+    return out
+
+
+def cycle_markdown(cycles: dict, labels: dict | None = None) -> str:
+    """:func:`cycle_table` as a markdown table (lengths in mm).
+
+    Returns
+    -------
+    str
+    """
+    columns = list(criteria.of_kind("run"))
+    lines = ["| controller | duty cycle | window | " + " | ".join(c.heading for c in columns) + " |",
+             "|---|---|---|" + "---|" * len(columns)]
+    for c, by_cycle in cycles.items():
+        for name, windows in by_cycle.items():
+            for w, v in windows.items():
+                lines.append(f"| {_label(c, labels)} | {name} | {w} | " + " | ".join(
+                    "—" if not math.isfinite(v[k.name]) else k.show(v[k.name]) if k.shown[0] else f"{v[k.name]:.3g}"
+                    for k in columns) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def table(results: list[dict]) -> dict:
@@ -331,12 +392,15 @@ def _label(c: str, labels: dict | None = None) -> str:
 
 
 def write_tables(t: dict, out: Path, sensed: dict | None = None, labels: dict | None = None,
-                 provenance: dict | None = None) -> None:
-    """metrics.json, metrics.csv and metrics.md (the runs with the sensor models as windows ``<window>_sensors``)."""
+                 provenance: dict | None = None, cycles: dict | None = None) -> None:
+    """metrics.json, metrics.csv and metrics.md (the runs with the sensor models as windows ``<window>_sensors``; the
+    duty cycles from files, ``cycles``, as their own references)."""
     units = {c.name: c.unit for c in criteria.CRITERIA.values()}
-    (out / "metrics.json").write_text(json.dumps({"units": units, "windows": WINDOWS, "values": t,
-                                                  "with_sensors": sensed or {}, "provenance": provenance or {}},
-                                                 indent=2, allow_nan=True))
+    tables = {"units": units, "windows": WINDOWS, "values": t, "with_sensors": sensed or {},
+              "provenance": provenance or {}}
+    if cycles:
+        tables["duty_cycles"] = cycles
+    (out / "metrics.json").write_text(json.dumps(tables, indent=2, allow_nan=True))
     rows = ["controller,reference,window,criterion,value,unit"]
     for c, refs in t.items():
         for ref, ws in refs.items():
@@ -348,6 +412,11 @@ def write_tables(t: dict, out: Path, sensed: dict | None = None, labels: dict | 
             for w, vs in ws.items():
                 for k, value in vs.items():
                     rows.append(f"{c},{ref},{w}_sensors,{k},{value:.10g},{criteria.CRITERIA[k].unit}")
+    for c, by_cycle in (cycles or {}).items():
+        for name, ws in by_cycle.items():
+            for w, vs in ws.items():
+                for k, value in vs.items():
+                    rows.append(f"{c},{name},{w},{k},{value:.10g},{criteria.CRITERIA[k].unit}")
     (out / "metrics.csv").write_text("\n".join(rows) + "\n")
     (out / "metrics.md").write_text(markdown_table(t, labels))
 
@@ -367,7 +436,8 @@ def markdown_table(t: dict, labels: dict | None = None) -> str:
             for w in WINDOWS:
                 v = t[c][ref][w]
                 lines.append(f"| {_label(c, labels)} | {REFERENCE_LABELS[ref]} | {w} | "
-                             + " | ".join(k.show(v[k.name]) if k.shown[0] else f"{v[k.name]:.3g}" for k in columns)
+                             + " | ".join("—" if not math.isfinite(v[k.name]) else k.show(v[k.name])
+                                          if k.shown[0] else f"{v[k.name]:.3g}" for k in columns)
                              + " |")
     return "\n".join(lines) + "\n"
 
@@ -425,11 +495,17 @@ def sensor_markdown(t: dict, sensed: dict, labels: dict | None = None) -> str:
 
 
 def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | None = None,
-           contenders=None, provenance: dict | None = None, verdict_lines=None) -> Path:
+           contenders=None, provenance: dict | None = None, verdict_lines=None, plant: dict | None = None,
+           cycles: dict | None = None, reference_files: dict | None = None) -> Path:
     """report.md: the criteria, the figures, the paper's claims.
 
     Parameters
     ----------
+    plant : dict, optional
+        What ran as the plant (:func:`hydrostudies.plants.our_provenance` or a foreign plant's provenance); a
+        foreign plant's comparison makes no claim of the paper's (they are about its plant).
+    cycles, reference_files : dict, optional
+        The runs on the duty cycles from files (:func:`cycle_table`) and what the report names of each file.
     contenders : list of hydrostudies.contenders.Contender, optional
         The controllers compared (every registered one by default): their labels, descriptions and provenance.
     verdict_lines : list of str, optional
@@ -440,8 +516,11 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
     pathlib.Path
     """
     from .contenders import contenders_of
-    from .robustness_report import provenance_lines
+    from .plants import our_provenance
+    from .robustness_report import plant_lines, provenance_lines, reference_lines
     contenders = contenders_of(contenders)
+    plant = plant or our_provenance()
+    foreign_plant = bool(plant.get("foreign"))
     labels = {c.key: c.label for c in contenders}
     failed = [r for r in results if r["error"]]
     described = "; ".join(f"{c.label}: {c.description}" for c in contenders if c.key in t)
@@ -450,8 +529,10 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
     if verdict_lines:
         lines += verdict_lines + ["The paired study's rows, report and figures: study/.  Below, the comparison "
                                   "of the paper on the nominal plant.", "", "## On the nominal plant", ""]
-    lines += [f"Controllers ({described}) on the realistic plant (LuGre friction, two compressible chambers with "
-             "leakage, second-order valve with the 5 mm spool limit), 20 s per run at a 1 ms sample period.  "
+    on = (f"the plant {plant['file']} (a foreign FMU, below; the nominal runs only: half the supply pressure and "
+          "the sensor models are our Plant's)" if foreign_plant else "the realistic plant (LuGre friction, two "
+          "compressible chambers with leakage, second-order valve with the 5 mm spool limit)")
+    lines += [f"Controllers ({described}) on {on}, 20 s per run at a 1 ms sample period.  "
              "References: a sine of 50 mm at 0.5 Hz and a point-to-point move between 0 and +-50 mm.  Windows: "
              "the entire run (t_s = 0) and the steady state (t_s = 10 s).", "",
              "The comparison is only as fair as the tuning: the PI gains come from the documented tuning on the "
@@ -461,12 +542,18 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
                 "sandbox process (a crash or hang of its binary fails its run alone)."
                 if any(c.foreign for c in contenders) else ""), ""]
     lines += provenance_lines(contenders, provenance or {c.key: c.provenance() for c in contenders})
+    lines += plant_lines(plant)
     lines += ["", "## Criteria", "", "| criterion | definition | unit |", "|---|---|---|"]
     lines += [f"| {c.name}, {c.title}{' (the paper’s criterion, Bonchis et al.)' if c.name == 'CI' else ''} | "
               f"{c.definition} | {c.unit} |" for c in criteria.CRITERIA.values()]
-    lines += ["", "RI halves the plant's supply pressure without telling the controllers.  CI is relative to the "
-              f"{_label(BASELINE, labels)}; below 1 is better.  docs/criteria.md has the details.  "
-              + ci_sentence(t, labels), "", markdown_table(t, labels)]
+    if foreign_plant:
+        lines += ["", "RI halves the supply pressure of our Plant, and CI is built on RI: on a foreign plant neither "
+                  "is measured (—), nor SAT where it gives no spool position.  docs/criteria.md has the details.",
+                  "", markdown_table(t, labels)]
+    else:
+        lines += ["", "RI halves the plant's supply pressure without telling the controllers.  CI is relative to "
+                  f"the {_label(BASELINE, labels)}; below 1 is better.  docs/criteria.md has the details.  "
+                  + ci_sentence(t, labels), "", markdown_table(t, labels)]
     if sensed:
         from fmus.plant import PLANT
         q, n, tau = (PLANT.variable(k).start for k in ("y_resolution", "p_noise", "tau_sensor"))
@@ -475,6 +562,18 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
                   f"quantised to {1e6 * q:g} µm, white noise of {n / 1e5:g} bar RMS on each chamber pressure "
                   f"(seeded), a first-order lag of {1e3 * tau:g} ms on every measurement.  The criteria are of the "
                   "true position.", "", sensor_markdown(t, sensed, labels)]
+    if cycles:
+        lines += ["## On the duty cycles from files", "",
+                  "Every controller, nominal, on each cycle (`--reference FILE`), interpolated by the Reference's "
+                  "quintic spline (at rest at both ends, held beyond), each run as long as its cycle and at least "
+                  f"{T_END:g} s.", "", cycle_markdown(cycles, labels)]
+        lines += reference_lines(reference_files or {}, study=False)[1:] + [""]
+        for c in cycles:
+            for name in cycles[c]:
+                lines.append(f"### {_label(c, labels)}, duty cycle {name}")
+                lines += [f"![{c}_{name} {kind}](figures/{c}_{name}_{kind}.png)" for kind in ("tracking", "error",
+                                                                                           "input")]
+                lines.append("")
     lines += ["## Figures 11 to 13", ""]
     lines += [f"![{c.name}]({c.name.lower()}.png)" for c in criteria.CRITERIA.values() if c.figure]
     lines += ["", "## Figures 5 to 10: tracking, tracking error and valve input", ""]
@@ -484,7 +583,7 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
             lines.append(f"### {_label(c, labels)}, {REFERENCE_LABELS[ref]} reference")
             lines += [f"![{label} {kind}](figures/{label}_{kind}.png)" for kind in ("tracking", "error", "input")]
             lines.append("")
-    verdicts = claims(published)
+    verdicts = [] if foreign_plant else claims(published)
     if verdicts:
         lines += ["## The paper's claims", ""]
         for item in verdicts:
@@ -494,7 +593,8 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
         if not all(item["reproduced"] for item in verdicts):
             lines += ["What was tried for the claims not reproduced, and why they may differ: the section "
                       "\"The paper's claims\" of docs/criteria.md (`python benchmarks/claims.py` reruns it).", ""]
-    beyond = beyond_the_paper(published, {c: v for c, v in (sensed or {}).items() if not c.endswith(TUNED)})
+    beyond = [] if foreign_plant else beyond_the_paper(published, {c: v for c, v in (sensed or {}).items()
+                                                                   if not c.endswith(TUNED)})
     if beyond:
         lines += ["## Beyond the paper: BS2OF's targets", ""]
         lines += [f"* **{'met' if item['reproduced'] else 'not met'}**: {item['claim']}. {item['evidence']}."
@@ -624,7 +724,8 @@ def tuned_section(t: dict, results: list[dict], labels: dict | None = None) -> l
 def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, progress=None,
             controllers=None, engine: str = "fmu", parameters: dict | None = None,
             tuned: dict | None = None, run_timeout: float | None = None, plants: int = 0,
-            seed: int = 0) -> tuple[dict, list]:
+            seed: int = 0, plant=None, reference_tables: dict | None = None,
+            reference_files: dict | None = None) -> tuple[dict, list]:
     """Run every job (in ``jobs_count`` processes), write everything; return (table, results).
 
     Parameters
@@ -636,6 +737,11 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     plants : int
         The paired study's plants (``--plants``; 0: the nominal plant alone): the default spec's plants, every
         controller on each, on the core engine, in ``out/study``; its verdict is the report's first screen.
+    plant : hydrostudies.plants.ForeignPlant, optional
+        A foreign plant in place of ours (its nominal runs; ``plants`` must be 0).
+    reference_tables, reference_files : dict, optional
+        Duty cycles from files (``--reference FILE``): name -> the Reference's table parameters, and what the
+        reports name of each file; every controller also runs on each, nominal.
 
     Returns
     -------
@@ -645,7 +751,10 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     out.mkdir(parents=True, exist_ok=True)
     from .contenders import contenders_of
     contenders = contenders_of(controllers)
-    work = make_jobs(out, fmu_dir, contenders, engine, parameters, tuned, run_timeout)
+    if plant is not None and plants:
+        raise ValueError("the paired study draws our Plant's parameters; a foreign plant's: cosim robustness --plant")
+    work = make_jobs(out, fmu_dir, contenders, engine, parameters, tuned, run_timeout, plant,
+                     cycle_runs(reference_files or {}, reference_tables or {}))
     if engine == "fmu":
         for job in work:
             Scenario(**job.scenario).participants()  # every FMU present and readable, before anything runs
@@ -671,6 +780,8 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     sensed = sensor_table(results)
     labels = {c.key: c.label for c in contenders}
     provenance = {c.key: c.provenance(engine, fmu_dir) for c in contenders}
+    from .plants import our_provenance
+    plant_provenance = plant.provenance() if plant is not None else our_provenance(engine, fmu_dir)
     verdict_lines, study_summary = None, None
     if plants:
         from . import verdict
@@ -685,15 +796,18 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
         found = verdict.verdict(study_rows, [c.key for c in contenders], list(REFERENCES))
         verdict_lines = verdict.lines(found, [c.key for c in contenders], list(REFERENCES), labels,
                                       REFERENCE_LABELS)
-    write_tables(t, out, sensed, labels, provenance)
+    cycles = cycle_table(results)
+    write_tables(t, out, sensed, labels, provenance, cycles)
     if tuned:
         (out / "held_out.json").write_text(json.dumps(held_out_table(results), indent=2, allow_nan=True))
     bar_charts(t, out, labels)
-    report(t, results, out, time.perf_counter() - wall0, sensed, contenders, provenance, verdict_lines)
+    report(t, results, out, time.perf_counter() - wall0, sensed, contenders, provenance, verdict_lines,
+           plant_provenance, cycles, reference_files)
     summary = {"verdict": study_summary["verdict"] if study_summary else None,
-               "plants": plants, "controllers": {c.key: {"label": c.label, "description": c.description, "provenance": provenance[c.key]}
+               "plants": plants, "plant": plant_provenance, "reference_files": reference_files or {},
+               "controllers": {c.key: {"label": c.label, "description": c.description, "provenance": provenance[c.key]}
                                for c in contenders},
                "runs": len(results), "failed": [{"job": r["job"], "error": r["error"]} for r in results if r["error"]],
-               "claims": claims(split_tuned(t)[0])}
+               "claims": [] if plant is not None else claims(split_tuned(t)[0])}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=True))
     return t, results

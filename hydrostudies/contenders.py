@@ -461,6 +461,37 @@ def _toml(path: Path, option: str) -> dict:
         raise ContenderError(f"{option} {path}: not valid TOML ({err})") from None
 
 
+def map_entry(where: str, entry) -> tuple[str, float | None]:
+    """One entry of a port map, ``"our_name"`` or ``{name = "our_name", scale = S}``: (the loop's name, scale or
+    None).
+
+    Returns
+    -------
+    tuple
+
+    Raises
+    ------
+    ContenderError
+        Naming ``where``: another shape, a name that is no string, a scale that is not a finite non-zero number.
+    """
+    scale = None
+    if isinstance(entry, str):
+        ours = entry
+    elif isinstance(entry, dict):
+        unknown = set(entry) - {"name", "scale"}
+        if unknown or "name" not in entry:
+            raise ContenderError(f"{where}: give {{name = \"...\", scale = ...}} (keys name and scale)")
+        ours, scale = entry["name"], entry.get("scale")
+        if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float))
+                                  or not math.isfinite(scale) or scale == 0):
+            raise ContenderError(f"{where}: scale = {scale!r} must be a finite, non-zero number")
+    else:
+        raise ContenderError(f"{where}: give the loop's name (a string) or {{name = ..., scale = ...}}")
+    if not isinstance(ours, str):
+        raise ContenderError(f"{where}: the loop's name must be a string")
+    return ours, scale
+
+
 def read_map(path: Path, md, name: str) -> dict:
     """``--map FILE``: the FMU's port names -> (the loop's name, scale or None).
 
@@ -486,21 +517,7 @@ def read_map(path: Path, md, name: str) -> dict:
         v = variables.get(theirs)
         if v is None:
             raise ContenderError(f"{where}: {name} has no variable {theirs!r}")
-        scale = None
-        if isinstance(entry, str):
-            ours = entry
-        elif isinstance(entry, dict):
-            unknown = set(entry) - {"name", "scale"}
-            if unknown or "name" not in entry:
-                raise ContenderError(f"{where}: give {{name = \"...\", scale = ...}} (keys name and scale)")
-            ours, scale = entry["name"], entry.get("scale")
-            if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float))
-                                      or not math.isfinite(scale) or scale == 0):
-                raise ContenderError(f"{where}: scale = {scale!r} must be a finite, non-zero number")
-        else:
-            raise ContenderError(f"{where}: give the loop's name (a string) or {{name = ..., scale = ...}}")
-        if not isinstance(ours, str):
-            raise ContenderError(f"{where}: the loop's name must be a string")
+        ours, scale = map_entry(where, entry)
         if v.causality == "parameter":
             if ours != SAMPLE_PERIOD:
                 raise ContenderError(f"{where}: a parameter maps only to {SAMPLE_PERIOD} (the sample period the "

@@ -16,6 +16,7 @@ depend on the sampling (beyond its accuracy) and hold for non-uniform grids.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -83,7 +84,10 @@ def sat(t, x_v, x_max: float, t_s: float = 0.0, rtol: float = 1e-6) -> float:
     Returns
     -------
     float
+        NaN where the limit is NaN: a plant that gives no spool position or limit (a foreign one) has no SAT.
     """
+    if math.isnan(x_max):
+        return math.nan
     if not x_max > 0:
         raise ValueError(f"spool limit x_max = {x_max} m must be > 0")
     tw, w = _window(t, x_v, t_s)

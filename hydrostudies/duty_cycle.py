@@ -40,6 +40,10 @@ MAX_TEXT = core_constant("HS_STRING_CAPACITY") - 1
 PEAK_STEPS = 20_000
 
 
+#: What the feasibility check reads of a plant: its valve and cylinder (C_d w x_v_max sqrt(p_s/rho) / A).
+VALVE = ("C_d", "w", "x_v_max", "p_s", "rho", "A")
+
+
 class DutyCycleError(ValueError):
     """A reference file that cannot be a reference, with the row that says why."""
 

@@ -38,7 +38,8 @@ def plot_run(recording: Recording, out_dir: Path, label: str) -> list[Path]:
     paths.append(_save(fig, out_dir / f"{label}_error.png"))
 
     fig, ax = plt.subplots(figsize=(7, 3.2))
-    ax.plot(*_envelope(t, 1e3 * recording["x_v"]), "g-", lw=1.0, label="spool opening $x_v$ [mm]")
+    if "x_v" in [s.name for s in recording.signals]:  # a foreign plant may not give its spool's position
+        ax.plot(*_envelope(t, 1e3 * recording["x_v"]), "g-", lw=1.0, label="spool opening $x_v$ [mm]")
     ax.plot(*_envelope(t, 1e3 * recording["i_v"]), "m:", lw=1.0, label="valve current $i_v$ [mA]")
     ax.set(xlabel="time [s]", ylabel="[mm], [mA]", title=f"{label}: valve input")
     ax.legend(loc="upper right")

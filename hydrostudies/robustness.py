@@ -47,7 +47,7 @@ from .cluster import Cluster, ClusterError
 from .criteria import WINDOWS
 from .verdict import STARTUP
 from .scenarios import (DEFAULT_FMU_DIR, ENGINES, REFERENCE_FACTORS, REFERENCES, STEP_SIZE, T_END, Scenario,
-                        spool_limit)
+                        spool_limit, spool_opening)
 
 #: The criteria of each run in the table, per window.
 RUN_CRITERIA = tuple(c.name for c in criteria.of_kind("run"))
@@ -170,10 +170,19 @@ class Spec:
     factors: tuple
     failure: failures.Criteria = field(default_factory=failures.Criteria)
     levels: tuple = ()  # a ``[spec]`` table's levels: (the verdict's column, level [m]) each
+    #: the nominal value of each Plant parameter a factor scales, (name, start, unit) each: our Plant's or a foreign
+    #: one's
+    starts: tuple = ()
 
     @classmethod
-    def from_dict(cls, table, source: str = "the spec") -> "Spec":
+    def from_dict(cls, table, source: str = "the spec", plant=None) -> "Spec":
         """Check and read a spec: its sections ``parameters``, ``sensors``, ``reference`` and ``failure``.
+
+        Parameters
+        ----------
+        plant : hydrostudies.plants.ForeignPlant, optional
+            A foreign plant: ``[parameters]`` names its own Real parameters, each a factor on its start value,
+            and ``[sensors]`` (our Plant's sensor models) is refused.
 
         Returns
         -------
@@ -196,24 +205,34 @@ class Spec:
         parameters = table.get("parameters", {})
         if not isinstance(parameters, dict):
             raise StudyError(f"{source}: [parameters] must be a table of parameters")
-        real = {v.name: v for v in PLANT.variables if v.causality == "parameter" and v.type == "Real"}
+        if plant is None:
+            real = {v.name: (v.start, v.min, v.max, v.unit) for v in PLANT.variables
+                    if v.causality == "parameter" and v.type == "Real"}
+            whose = "the Plant"
+        else:
+            real, whose = plant.real_parameters(), f"the plant {plant.name}"
+        starts = []
         for name, entry in parameters.items():
             where = f"{source}: Plant.{name}"
             if name not in real:
-                raise StudyError(f"{where} is not a Real parameter of the Plant (its Real parameters: "
-                                 f"{', '.join(sorted(real))})")
+                raise StudyError(f"{where} is not a Real parameter of {whose} (its Real parameters: "
+                                 f"{', '.join(sorted(real)) or 'none'})")
             f = _factor(name, entry, where)
-            v = real[name]
-            if v.start == 0:
+            start, low, high, unit = real[name]
+            if start == 0:
                 raise StudyError(f"{where}: its nominal value is 0, which no factor changes")
             for bound, value in (("low", f.low), ("high", f.high)):
-                if not v.min <= value * v.start <= v.max:
-                    raise StudyError(f"{where}: the factor {bound} = {value:g} makes it {value * v.start:g} "
-                                     f"{v.unit}, outside its physical range [{v.min:g}, {v.max:g}] {v.unit}")
+                if not low <= value * start <= high:
+                    raise StudyError(f"{where}: the factor {bound} = {value:g} makes it {value * start:g} "
+                                     f"{unit}, outside its physical range [{low:g}, {high:g}] {unit}")
             factors.append(f)
+            starts.append((name, float(start), unit))
         sensors = table.get("sensors", {})
         if not isinstance(sensors, dict):
             raise StudyError(f"{source}: [sensors] must be a table (on = the share of plants with sensor models)")
+        if sensors and plant is not None:
+            raise StudyError(f"{source}: [sensors] switches our Plant's sensor models; the plant {plant.name} has "
+                             "none (vary its own parameters under [parameters.NAME])")
         for key in sensors:
             if key != "on":
                 raise StudyError(f"{source}: [sensors] has no key {key!r} (only 'on': the share of plants with "
@@ -249,17 +268,27 @@ class Spec:
                 raise StudyError(f"{source}: [spec] has no key {key!r} (its keys: {', '.join(SPEC_KEYS)}, in m)")
             if _number(value, f"{source}: [spec] {key}") <= 0:
                 raise StudyError(f"{source}: [spec] {key} = {value!r} must be a positive level in m")
-        return cls(tuple(factors), criteria_, tuple((SPEC_KEYS[k], float(v)) for k, v in levels.items()))
+        return cls(tuple(factors), criteria_, tuple((SPEC_KEYS[k], float(v)) for k, v in levels.items()),
+                   tuple(starts))
 
     @classmethod
-    def read(cls, path: Path | None) -> "Spec":
-        """The spec in a TOML or JSON file, or the default.
+    def read(cls, path: Path | None, plant=None) -> "Spec":
+        """The spec in a TOML or JSON file, or the default (our Plant's parameters: not a foreign plant's).
+
+        Parameters
+        ----------
+        plant : hydrostudies.plants.ForeignPlant, optional
+            A foreign plant, whose own parameters the spec names.
 
         Returns
         -------
         Spec
         """
         if path is None:
+            if plant is not None:
+                listed = ", ".join(plant.parameters) or "none"
+                raise StudyError(f"--plant {plant.name}: the default spec varies our Plant's parameters; give "
+                                 f"--spec FILE with factors on the plant's own (its Real parameters: {listed})")
             return cls.from_dict(DEFAULT_SPEC, "the default spec")
         path = Path(path)
         try:
@@ -275,7 +304,7 @@ class Spec:
         except Exception as err:  # noqa: BLE001 (a parse error of either format: one line naming the file)
             raise StudyError(f"--spec {path}: not valid {'JSON' if path.suffix.lower() == '.json' else 'TOML'} "
                              f"({err})") from None
-        return cls.from_dict(table, f"--spec {path}")
+        return cls.from_dict(table, f"--spec {path}", plant)
 
     def as_dict(self) -> dict:
         """The spec as plain data (what study.json records).
@@ -355,9 +384,8 @@ def sample_parameters(spec: Spec, factors, sample: int, reference: str, t_end: f
     """
     plant, ref = {}, {}
     values = dict(zip(spec.names, (float(x) for x in factors)))
-    for f in spec.factors:
-        if f.name in PLANT.defaults():
-            plant[f.name] = float(PLANT.variable(f.name).start * values[f.name])
+    for name, start, _ in spec.starts:
+        plant[name] = float(start * values[name])
     if values.get("sensors", 0.0) == 1.0:
         plant.update(sensors=1, noise_seed=sample + 1)
     amplitude = values.get("reference.amplitude", 1.0)
@@ -408,7 +436,8 @@ def _participants(scenario: Scenario) -> list:
     out = []
     try:
         for name in scenario.names:
-            if scenario.engine == "core" and not (scenario.foreign and name == scenario.controller_fmu):
+            foreign = scenario.foreign_file(name)
+            if scenario.engine == "core" and foreign is None:
                 instance = scenario.participant(name)
                 out.append((None, instance))
                 try:
@@ -417,9 +446,9 @@ def _participants(scenario: Scenario) -> list:
                     raise CoSimulationError(name, 0.0, str(getattr(err, "message", err)),
                                             status=getattr(err, "status", 3)) from None
                 continue
-            path = Path(scenario.controller_file) if scenario.foreign and name == scenario.controller_fmu \
-                else scenario.fmu_path(name)
-            key = (name, str(path.resolve()), path.stat().st_mtime_ns, repr(scenario.ports))
+            path = foreign or scenario.fmu_path(name)
+            ports = scenario.plant.get("ports") if scenario.plant and name == "Plant" else scenario.ports
+            key = (name, str(path.resolve()), path.stat().st_mtime_ns, repr(ports))
             participant = _PARTICIPANTS.pop(key, None)
             if participant is not None:
                 try:
@@ -474,13 +503,17 @@ def run_one(task: dict, sample: int, parameters: dict, controller: dict, referen
         A row of samples.csv.
     """
     contender = controller.get("contender")
-    if contender is not None:
+    if contender is not None or task.get("plant"):
         from . import isolation
-        path, inner = _sandboxed(controller)
-        # the loop's own data only: not the batch's other samples, nor the FMU's bytes again
+        path, inner = _sandboxed(controller) if contender is not None else (None, controller)
+        # the loop's own data only: not the batch's other samples, nor the FMUs' bytes again
         loop = {k: v for k, v in task.items() if k not in ("samples", "controllers")}
+        plant = _shipped_plant(task["plant"]) if task.get("plant") else None
+        if plant is not None:
+            loop["plant"] = plant
+        who = " with ".join(Path(p).name for p in (path, plant and plant["path"]) if p)
         try:
-            outcome = isolation.call(simulate, loop, sample, parameters, inner, reference, who=path.name,
+            outcome = isolation.call(simulate, loop, sample, parameters, inner, reference, who=who,
                                      timeout=task.get("run_timeout"))
         except isolation.RunFailed as err:
             return failed_row(sample, controller, reference, err.status, str(err))
@@ -508,6 +541,20 @@ def _sandboxed(controller: dict) -> tuple[Path, dict]:
     return known[0], dict(known[1], parameters=controller.get("parameters", {}))
 
 
+#: The foreign plants this process has run: sha256 -> the plant as plain data, its FMU a file here.
+_SHIPPED_PLANTS: dict = {}
+
+
+def _shipped_plant(entry: dict) -> dict:
+    """A foreign plant's entry with its FMU a file of this machine (written from the task's bytes the first time),
+    without the bytes, once per process."""
+    from .plants import ForeignPlant
+    known = _SHIPPED_PLANTS.get(entry["sha256"])
+    if known is None or not Path(known["path"]).is_file():
+        known = _SHIPPED_PLANTS[entry["sha256"]] = ForeignPlant.from_plain(entry).plain()
+    return known
+
+
 def simulate(task: dict, sample: int, parameters: dict, controller: dict, reference: str) -> dict:
     """The loop of one sample, recording :data:`RECORDED`.
 
@@ -529,7 +576,8 @@ def simulate(task: dict, sample: int, parameters: dict, controller: dict, refere
                         controller["fmu"], task.get("libraries"), controller_file=contender.get("path"),
                         ports=contender.get("ports") or None,
                         sample_period=contender.get("sample_period", "T_s") if contender else "T_s",
-                        reference_table=(task.get("reference_tables") or {}).get(reference))
+                        reference_table=(task.get("reference_tables") or {}).get(reference),
+                        plant=task.get("plant"))
     used = []
     # a search (the tuning) ends a run once it has lost tracking: a failed run counts only as failed there
     monitor = failures.TrackingMonitor(criteria_.divergence) if task.get("stop_when_lost") else None
@@ -537,8 +585,10 @@ def simulate(task: dict, sample: int, parameters: dict, controller: dict, refere
     try:
         if task["engine"] == "fmu" or scenario.foreign:
             used = _participants(scenario)
+            # a foreign plant may give no spool position: SAT is then not measured
+            record = [n for n in RECORDED if n != "x_v" or not scenario.plant or "x_v" in scenario.plant["outputs"]]
             recording = CoSimulation([s for _, s in used], scenario.step_size, scenario.scheme).run(
-                scenario.t_end, record=RECORDED, start=False, free=False, sinks=sinks)
+                scenario.t_end, record=record, start=False, free=False, sinks=sinks)
             _release(used, failed=False)
         else:
             recording = scenario.run(record=RECORDED, sinks=sinks)
@@ -570,7 +620,7 @@ def judged(task: dict, sample: int, parameters: dict, controller: dict, referenc
                    message=f"ran away at t = {at:g} s (ended there): |y_r - y| = {worst:g} m")
         return row
     t = recording.time
-    run = criteria.Run(t, recording["y_r"] - recording["y"], recording["x_v"], spool_limit(recording))
+    run = criteria.Run(t, recording["y_r"] - recording["y"], spool_opening(recording), spool_limit(recording))
     for window, t_s in WINDOWS.items():
         # a run shorter than a window's start has no value there (NaN: "—" in the report)
         values = criteria.run_criteria(run, t_s) if t_s < t[-1] else dict.fromkeys(RUN_CRITERIA, math.nan)
@@ -627,6 +677,8 @@ class Study:
     #: and what the reports name of each file (its path, sha256, points, length, peaks)
     reference_files: dict = field(default_factory=dict)
     run_timeout: float | None = None  # s: a foreign controller's run beyond it is hung (hydrostudies.isolation)
+    #: a foreign plant (hydrostudies.plants.ForeignPlant) in place of ours, in every loop; None: ours
+    plant: object = None
 
     def __post_init__(self):
         from .contenders import Contender, registered
@@ -698,10 +750,16 @@ class Study:
             out["parameters"] = self.parameters
         if self.reference_tables:
             out["reference_tables"] = self.reference_tables
+        if self.plant is not None:
+            out["plant"] = f"{self.plant.model} ({self.plant.name}, sha256 {self.plant.sha256[:16]})"
         if self.engine == "fmu":
-            out["fmus"] = {name: _guid(Path(self.fmu_dir) / f"{name}.fmu")
-                           for name in ("Reference", "Plant", *(c.fmu for c in self.contenders if not c.foreign))}
+            out["fmus"] = {name: _guid(Path(self.fmu_dir) / f"{name}.fmu") for name in self._ours()}
         return out
+
+    def _ours(self) -> tuple:
+        """The models of the study that are ours (not a foreign FMU)."""
+        return ("Reference", *(("Plant",) if self.plant is None else ()),
+                *(c.fmu for c in self.contenders if not c.foreign))
 
     def provenance(self) -> dict:
         """What ran as each controller (:meth:`hydrostudies.contenders.Contender.provenance`).
@@ -711,6 +769,16 @@ class Study:
         dict
         """
         return {c.key: c.provenance(self.engine, self.fmu_dir) for c in self.contenders}
+
+    def plant_provenance(self) -> dict:
+        """What ran as the plant: a foreign FMU's file, sha256, FMI version and tool, or ours.
+
+        Returns
+        -------
+        dict
+        """
+        from .plants import our_provenance
+        return self.plant.provenance() if self.plant is not None else our_provenance(self.engine, self.fmu_dir)
 
     def libraries(self) -> dict | None:
         """Engine "core": the core library of every model of the study, model -> path (plain data for a worker).
@@ -723,8 +791,7 @@ class Study:
             return None
         import fmus
         from hydroservo.ondemand import library_for
-        names = ("Reference", "Plant", *(c.fmu for c in self.contenders if not c.foreign))
-        return {name: str(library_for(fmus.spec(name)).path) for name in names}
+        return {name: str(library_for(fmus.spec(name)).path) for name in self._ours()}
 
     def columns(self) -> list[str]:
         """The columns of samples.csv.
@@ -748,7 +815,8 @@ class Study:
                 "step_size": self.step_size, "scheme": self.scheme, "references": list(self.references),
                 "controllers": [controller_entry(c, self.parameters.get(c.fmu, {})) for c in self.contenders],
                 "libraries": self.libraries(), "failure": self.spec.failure.as_dict(),
-                "run_timeout": self.run_timeout, "reference_tables": self.reference_tables}
+                "run_timeout": self.run_timeout, "reference_tables": self.reference_tables,
+                "plant": self.plant.plain(ship=True) if self.plant is not None else None}
         tables = self.reference_tables
         return [dict(base, samples=[(k, {ref: sample_parameters(self.spec, factors[k], k, ref, self.t_end, tables)
                                           for ref in self.references}) for k in todo[i:i + batch]])
@@ -773,6 +841,8 @@ class Study:
                 "--reference", reference]
         if contender.map_file:
             argv += ["--map", contender.map_file]
+        if self.plant is not None:
+            argv += ["--plant", self.plant.path] + (["--plant-map", self.plant.map_file] if self.plant.map_file else [])
         if self.t_end != T_END:
             argv += ["--t-end", repr(self.t_end)]
         if self.engine == "core":

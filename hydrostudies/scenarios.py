@@ -9,6 +9,7 @@ generic master (:mod:`cosim.master`) runs them.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -76,6 +77,9 @@ class Scenario:
         A foreign controller's renamed ports, (FMU's name, loop's name, scale, loop's unit) each.
     sample_period : str, optional
         The controller's parameter set to the step size (``T_s``; None: it has none).
+    plant : dict, optional
+        A foreign plant (:class:`hydrostudies.plants.ForeignPlant`, as plain data): it runs as that FMU whatever
+        the engine, in place of our Plant.
     """
 
     controller: str
@@ -95,6 +99,7 @@ class Scenario:
     reference_table: dict | None = None
     #: what the recording's sidecar records of that file (its path, sha256, length, peaks)
     reference_file: dict | None = None
+    plant: dict | None = None
 
     @classmethod
     def of(cls, contender, reference: str, **kwargs) -> "Scenario":
@@ -121,7 +126,7 @@ class Scenario:
             import fmus
             from hydroservo.ondemand import library_for
             self.libraries = {name: str(library_for(fmus.spec(name)).path) for name in self.names
-                              if not (self.controller_file and name == self.controller_fmu)}
+                              if self.foreign_file(name) is None}
 
     @property
     def label(self) -> str:
@@ -193,6 +198,10 @@ class Scenario:
         sets = self.parameter_sets()
         if self.controller_file and name == self.controller_fmu:
             return FmuParticipant(name, Path(self.controller_file), sets[name], ports=self.renames())
+        if self.plant and name == "Plant":
+            from cosim.participant import Rename
+            ports = {p[0]: Rename(p[1], p[2], p[3]) for p in self.plant.get("ports", ())}
+            return FmuParticipant(name, Path(self.plant["path"]), sets[name], ports=ports)
         if self.engine == "core":
             from hydroservo.core import Instance, load
             return Instance(name, parameters=sets[name], lib=load(self.libraries[name]))
@@ -213,13 +222,36 @@ class Scenario:
 
     @property
     def foreign(self) -> bool:
-        """Whether the controller is a foreign FMU (its runs belong in a sandbox).
+        """Whether the controller or the plant is a foreign FMU (its runs belong in a sandbox).
 
         Returns
         -------
         bool
         """
-        return bool(self.controller_file)
+        return bool(self.controller_file or self.plant)
+
+    def foreign_file(self, name: str) -> Path | None:
+        """The FMU file of participant ``name`` where it is foreign (the controller's or the plant's), else None.
+
+        Returns
+        -------
+        pathlib.Path or None
+        """
+        if self.controller_file and name == self.controller_fmu:
+            return Path(self.controller_file)
+        if self.plant and name == "Plant":
+            return Path(self.plant["path"])
+        return None
+
+    @property
+    def who(self) -> str:
+        """The foreign FMUs' file names, as the sandbox names a crash or a hang.
+
+        Returns
+        -------
+        str
+        """
+        return " with ".join(str(p.name) for p in map(self.foreign_file, self.names) if p is not None)
 
     def write_ssp(self, path: Path) -> Path:
         """This loop as an SSP 1.0 package (the FMUs, connections by name, parameters, step size).
@@ -230,8 +262,7 @@ class Scenario:
         """
         from cosim.ssp import write_ssp
         sets = self.parameter_sets()
-        files = {n: (Path(self.controller_file) if self.controller_file and n == self.controller_fmu
-                     else self.fmu_path(n)) for n in self.names}
+        files = {n: self.foreign_file(n) or self.fmu_path(n) for n in self.names}
         return write_ssp(path, f"HydraulicServo_{self.controller}", files,
                          sets, self.step_size, self.t_end)
 
@@ -249,6 +280,9 @@ class Scenario:
             out["controller_file"] = self.controller_file
         if self.reference_file:
             out["reference_file"] = self.reference_file
+        if self.plant:
+            out["plant_file"] = {k: self.plant[k] for k in ("path", "sha256", "fmi_version", "generation_tool",
+                                                            "model")}
         return out
 
     def plain(self) -> dict:
@@ -293,8 +327,21 @@ def spool_limit(recording: Recording) -> float:
 
 
 def _spool_limit(meta: dict) -> float:
+    """x_v_max as the run used it; NaN for a plant without one (a foreign plant's SAT is then not measured)."""
     plant = meta["fmus"]["Plant"]
-    return float(plant["parameters"].get("x_v_max", plant["defaults"]["x_v_max"]))
+    value = plant["parameters"].get("x_v_max", plant.get("defaults", {}).get("x_v_max"))
+    return float("nan") if value is None else float(value)
+
+
+def spool_opening(recording: Recording) -> np.ndarray:
+    """The spool's position x_v of a run; NaN throughout for a plant that gives none (SAT not measured).
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    names = [s.name for s in recording.signals]
+    return recording["x_v"] if "x_v" in names else np.full(len(recording.time), np.nan)
 
 
 #: The signals the summary of a run reads.
@@ -318,8 +365,9 @@ class SummarySink:
     def open(self, signals, meta) -> None:
         """Find the columns of y_r, y and x_v and the spool limit the run uses."""
         names = [s.name for s in signals]
-        self._columns = [names.index(n) for n in SUMMARY_SIGNALS]
-        self._limit = _spool_limit(meta)
+        # a foreign plant without x_v: its column is the position's, and the limit NaN (SAT not measured)
+        self._columns = [names.index(n) if n in names else names.index("y") for n in SUMMARY_SIGNALS]
+        self._limit = _spool_limit(meta) if "x_v" in names else float("nan")
         self._rows, self._square, self._max_error, self._max_opening, self._saturated = 0, 0.0, 0.0, 0.0, 0
         self._first = self._last = None
         self._integral, self._last_error = 0.0, 0.0  # the trapezoidal integral of |e| (MPA), across blocks
@@ -363,15 +411,16 @@ class SummarySink:
             ``real_time_factor``.
         """
         n = max(self._rows, 1)
+        measured = not math.isnan(self._limit)  # a foreign plant without x_v or x_v_max: SAT not measured
         duration = (self._last - self._first) if self._rows else 0.0
         wall = self._wall
         return {
             "rms_error": float(np.sqrt(self._square / n)),
             "max_error": self._max_error,
             "mean_error": self._integral / duration if duration > 0 else float("nan"),
-            "max_spool_opening": self._max_opening,
+            "max_spool_opening": self._max_opening if measured else float("nan"),
             "spool_saturated": bool(self._max_opening >= self._limit * (1.0 - 1e-6)),
-            "saturated_fraction": self._saturated / n,
+            "saturated_fraction": self._saturated / n if measured else float("nan"),
             "wall_time": wall,
             "real_time_factor": float(duration / wall) if wall > 0 else float("nan"),
         }

@@ -77,6 +77,33 @@ def test_a_press_cycle_runs_on_the_fmus_and_in_the_core_to_the_same_bit_and_the_
     assert sidecar["summary"]["max_error"] < 1e-3  # BS2OF tracks the cycle within a millimetre
 
 
+def test_compare_runs_every_controller_on_a_duty_cycle_beside_the_paper_s_references(native_dir, tmp_path, capsys):
+    (tmp_path / "press.csv").write_text(PRESS)
+    argv = ["compare", "--controller", "pi", "--controller", "bs1", "--reference", str(tmp_path / "press.csv"),
+            "--plants", "0", "--jobs", "2", "--fmu-dir", str(native_dir), "--out", str(tmp_path / "compare")]
+    assert cli.main(argv) == 0, capsys.readouterr().err
+    assert "compared PI, BS1 in 14 runs" in capsys.readouterr().out  # 2 x (6 of the paper's + the cycle)
+    out = tmp_path / "compare"
+    cycles = json.loads((out / "metrics.json").read_text())["duty_cycles"]
+    assert set(cycles) == {"pi", "bs1"} and set(cycles["pi"]) == {"press"}
+    # the comparison's run on the cycle is cosim run's: the same loop, the same APA
+    assert cli.main(["run", "--controller", "bs1", "--reference", str(tmp_path / "press.csv"), "--t-end", "20",
+                     "--fmu-dir", str(native_dir), "--out", str(tmp_path / "run")]) == 0
+    single = json.loads((tmp_path / "run" / "bs1_press.json").read_text())["summary"]
+    assert cycles["bs1"]["press"]["entire"]["APA"] == pytest.approx(single["max_error"], rel=1e-12)
+    assert cycles["bs1"]["press"]["entire"]["MPA"] < cycles["pi"]["press"]["entire"]["MPA"]
+    report = (out / "report.md").read_text()
+    cycle = duty_cycle.read(tmp_path / "press.csv")
+    assert "## On the duty cycles from files" in report and f"| press | {tmp_path / 'press.csv'} | " \
+        f"{cycle.sha256[:12]} | 7 | 7 s |" in report
+    assert (out / "figures" / "bs1_press_tracking.png").is_file()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reference_files"]["press"]["sha256"] == cycle.sha256
+    # a built-in name is no file: compare runs those always
+    assert cli.main(["compare", "--reference", "sine", "--out", str(tmp_path / "x")]) == 2
+    assert "compare runs the paper's sine and step always" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("text, words", [
     ("0,0\n1,0.01\n0.9,0\n", ["line 3", "0.9 s does not follow 1 s"]),
     ("t,y\n0,0\n1,nan\n", ["line 3", "not a finite number"]),
