@@ -91,15 +91,21 @@ def test_pi_and_bs1_track_on_a_pythonfmu_linear_cylinder_judged_by_its_own_posit
     assert np.max(np.abs(np.array(y) - recording["y"])) < 1e-8
 
 
-def test_our_plant_copied_under_another_name_gives_the_built_in_loop_s_bits(plants, capsys, tmp_path):
-    for engine in ("fmu", "core"):
+def test_our_plant_copied_under_another_name_gives_the_built_in_loop_s_bits(plants, built, capsys, tmp_path):
+    fmi3 = tmp_path / "MyServo3.fmu"
+    shutil.copy(built["fmi3"] / "Plant.fmu", fmi3)
+    # the native FMI 2.0 Plant in place of the native set's and of the core's; the FMI 3.0 one in the FMI 3.0 set
+    for case, engine, folder, copy in (("fmu", "fmu", built["native"], plants["copy"]),
+                                       ("core", "core", built["native"], plants["copy"]),
+                                       ("fmi3", "fmu", built["fmi3"], fmi3)):
         runs = {}
-        for where, extra in (("ours", []), ("theirs", ["--plant", plants["copy"]])):
+        for where, extra in (("ours", []), ("theirs", ["--plant", copy])):
             status, _, err = run_cli(capsys, "run", "--controller", "bs2", "--reference", "step", "--t-end", "2",
-                                     "--engine", engine, "--out", tmp_path / engine / where, *extra)
+                                     "--engine", engine, "--fmu-dir", folder, "--out", tmp_path / case / where,
+                                     *extra)
             assert status == 0, err
-            runs[where] = (tmp_path / engine / where / "bs2_step.csv").read_bytes()
-        assert runs["ours"] == runs["theirs"], engine
+            runs[where] = (tmp_path / case / where / "bs2_step.csv").read_bytes()
+        assert runs["ours"] == runs["theirs"], case
     meta = json.loads((tmp_path / "core" / "theirs" / "bs2_step.json").read_text())
     assert meta["scenario"]["plant_file"]["path"].endswith("MyServo.fmu")
     assert "plant_file" not in json.loads((tmp_path / "core" / "ours" / "bs2_step.json").read_text())[
