@@ -66,6 +66,28 @@ def default_cache() -> Path:
     return Path(root) / "fmus"
 
 
+#: model descriptions parsed, by the sha256 of their FMU's bytes
+_DESCRIPTIONS: dict = {}
+
+
+def model_description(path: Path):
+    """The model description of the FMU ``path``, parsed once per content in a process (a comparison opens each
+    of its FMUs for every run: parsing its XML takes milliseconds, hashing its bytes a fraction of one).  Callers
+    read it and never change it.
+
+    Returns
+    -------
+    fmpy.model_description.ModelDescription
+    """
+    from fmpy import read_model_description
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    if digest not in _DESCRIPTIONS:
+        if len(_DESCRIPTIONS) >= 256:  # a study of many foreign FMUs: forget the oldest
+            del _DESCRIPTIONS[next(iter(_DESCRIPTIONS))]
+        _DESCRIPTIONS[digest] = read_model_description(str(path))
+    return _DESCRIPTIONS[digest]
+
+
 def extract_cached(path: Path, cache: Path) -> Path:
     """Extract the FMU ``path`` once per content into the folder ``cache`` and return its folder there.
 
@@ -238,13 +260,12 @@ class FmuParticipant:
 
     def __init__(self, name: str, path: Path, parameters: dict | None = None, logger=None, cache: Path | None = None,
                  ports: dict | None = None):
-        from fmpy import read_model_description
         self.name = name
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path} not found")
         try:
-            self.md = read_model_description(str(self.path))
+            self.md = model_description(self.path)
         except Exception as err:
             raise ValueError(f"{self.path} is not a readable FMU ({type(err).__name__}: {err})") from None
         if self._interface() is None:

@@ -11,6 +11,7 @@ why.
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
 import platform
@@ -102,13 +103,22 @@ def package_versions(packages=PACKAGES) -> dict[str, str]:
     -------
     dict
     """
-    versions = {"python": sys.version.split()[0], "platform": platform.platform()}
-    for name in packages:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = "not installed"
-    return versions
+    return {"python": sys.version.split()[0], "platform": _platform(), **{name: _version(name) for name in packages}}
+
+
+@functools.cache
+def _platform() -> str:
+    return platform.platform()
+
+
+@functools.cache
+def _version(name: str) -> str:
+    """A package's version, looked up once a process (each lookup scans the installed distributions: some
+    milliseconds, and every sidecar of a comparison asks for six)."""
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return "not installed"
 
 
 def check_writable(path: Path) -> None:

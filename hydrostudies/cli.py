@@ -230,6 +230,8 @@ def parser() -> Parser:
     comp.add_argument("--tuned", type=Path, default=None, metavar="DIR",
                       help="a folder of cosim tune results: every controller with a DIR/<name>.toml also runs tuned, "
                            "and both on the references the tuning never saw")
+    comp.add_argument("--no-figures", dest="figures", action="store_false",
+                      help="write the tables and the report without the PNG figures (about half the time)")
     rob = sub.add_parser("robustness", help="every controller on many plants drawn around Table 1 (Monte Carlo)")
     rob.add_argument("--controller", action=BenchController, default=[], metavar="NAME|PATH",
                      help=CONTROLLER_HELP + "; repeatable (default: every registered controller)")
@@ -777,7 +779,7 @@ def compare(args) -> int:
                                     engine=args.engine, controllers=contenders,
                                     parameters=parameters, tuned=tuned, run_timeout=args.run_timeout,
                                     plants=plants, seed=args.seed, plant=plant, reference_tables=tables,
-                                    reference_files=files)
+                                    reference_files=files, figures=args.figures)
     failed = [r for r in results if r["error"]]
     published, tuned_table = split_tuned(table)
     verdicts = claims(published)

@@ -12,6 +12,13 @@ import json
 import os
 
 
+#: Dask's settings for a local cluster: no profiler, and its periodic checks at intervals a study's tasks (tens
+#: of milliseconds each, a batch of them seconds) cannot tell from Dask's defaults
+QUIET = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "500ms",
+         "distributed.admin.system-monitor.interval": "2s", "distributed.admin.system-monitor.gil.enabled": False,
+         "distributed.worker.memory.monitor-interval": "1s"}
+
+
 class ClusterError(ValueError):
     """A scheduler that cannot be reached: the message names ``--scheduler``."""
 
@@ -37,11 +44,15 @@ class Cluster:
             # on a free loopback port, and it is stopped at once.  The workers' malloc keeps its own
             # thresholds: Dask's MALLOC_TRIM_THRESHOLD_ (65536) fixes them, so that every array above 128 kB
             # (a run's signals of 20,000 samples) is mapped and unmapped anew, 13 ms of system CPU a run
-            # (docs/studies.md); a run's memory is small and given back when the worker ends
+            # (docs/studies.md); a run's memory is small and given back when the worker ends.  And the cluster
+            # keeps quiet: Dask's defaults sample each worker's stack every 10 ms (its profiler), check every
+            # event loop every 20 ms and each worker's memory every 100 ms, so that an idle cluster of two
+            # workers takes 17 % of a core (5.1 s of CPU in 30 s, 0.6 s with these; docs/studies.md), on the
+            # cores its runs need
             import dask
             environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
                        if k != "MALLOC_TRIM_THRESHOLD_"}
-            with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": environ, **QUIET}):
                 self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
                                              dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
                                              silence_logs=logging.ERROR)
@@ -49,7 +60,8 @@ class Cluster:
             if server is not None:
                 server.stop()
                 self._cluster.scheduler.services.pop("dashboard", None)
-            self.client = Client(self._cluster)
+            with dask.config.set(QUIET):
+                self.client = Client(self._cluster)
         else:
             _reachable(self.scheduler)
             try:

@@ -73,13 +73,14 @@ class Job:
 
 def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu", parameters: dict | None = None,
               tuned: dict | None = None, run_timeout: float | None = None, plant=None,
-              cycles: dict | None = None) -> list[Job]:
+              cycles: dict | None = None, figures: bool = True) -> list[Job]:
     """The comparison's runs: every controller on every reference, nominal, with half the supply pressure, and
     with the sensor models; with ``tuned`` (controller -> its tuned values) each tuned controller again as
     ``<name>.tuned``, and both on the references the tuning never saw.  On a foreign ``plant``
     (:class:`hydrostudies.plants.ForeignPlant`) the nominal runs only: half the supply pressure and the sensor
     models are our Plant's parameters.  Each duty cycle of ``cycles`` (its name -> the Reference's table
     parameters and its run's duration [s], :func:`cycle_runs`) adds every controller's nominal run on it.
+    ``figures``: the nominal runs draw their tracking, error and input figures.
 
     Parameters
     ----------
@@ -125,9 +126,10 @@ def make_jobs(out: Path, fmu_dir: Path, controllers=None, engine: str = "fmu", p
                 extra = {"Plant": {"p_s": REDUCED_SUPPLY * supply}} if reduced else {}
                 if sensors:
                     extra = {"Plant": {"sensors": SENSORS.value("modelled")}}
-                add(key, label, c, reference, reduced, sensors, merged(values, extra), not (reduced or sensors))
+                add(key, label, c, reference, reduced, sensors, merged(values, extra),
+                    figures and not (reduced or sensors))
         for name, (table_, t_end) in (cycles or {}).items():
-            add(key, label, c, name, False, False, values, True, reference_table=table_, t_end=t_end)
+            add(key, label, c, name, False, False, values, figures, reference_table=table_, t_end=t_end)
         if tuned:
             for held, (shape, reference_parameters) in HELD_OUT.items():
                 add(key, label, c, shape, False, False, merged(values, {"Reference": reference_parameters}), False,
@@ -496,11 +498,13 @@ def sensor_markdown(t: dict, sensed: dict, labels: dict | None = None) -> str:
 
 def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | None = None,
            contenders=None, provenance: dict | None = None, verdict_lines=None, plant: dict | None = None,
-           cycles: dict | None = None, reference_files: dict | None = None) -> Path:
+           cycles: dict | None = None, reference_files: dict | None = None, figures: bool = True) -> Path:
     """report.md: the criteria, the figures, the paper's claims.
 
     Parameters
     ----------
+    figures : bool
+        The comparison drew its figures: the report shows them.
     plant : dict, optional
         What ran as the plant (:func:`hydrostudies.plants.our_provenance` or a foreign plant's provenance); a
         foreign plant's comparison makes no claim of the paper's (they are about its plant).
@@ -568,16 +572,17 @@ def report(t: dict, results: list[dict], out: Path, wall: float, sensed: dict | 
                   "quintic spline (at rest at both ends, held beyond), each run as long as its cycle and at least "
                   f"{T_END:g} s.", "", cycle_markdown(cycles, labels)]
         lines += reference_lines(reference_files or {}, study=False)[1:] + [""]
-        for c in cycles:
+        for c in cycles if figures else ():
             for name in cycles[c]:
                 lines.append(f"### {_label(c, labels)}, duty cycle {name}")
                 lines += [f"![{c}_{name} {kind}](figures/{c}_{name}_{kind}.png)" for kind in ("tracking", "error",
                                                                                            "input")]
                 lines.append("")
-    lines += ["## Figures 11 to 13", ""]
-    lines += [f"![{c.name}]({c.name.lower()}.png)" for c in criteria.CRITERIA.values() if c.figure]
-    lines += ["", "## Figures 5 to 10: tracking, tracking error and valve input", ""]
-    for c in t:
+    if figures:
+        lines += ["## Figures 11 to 13", ""]
+        lines += [f"![{c.name}]({c.name.lower()}.png)" for c in criteria.CRITERIA.values() if c.figure]
+        lines += ["", "## Figures 5 to 10: tracking, tracking error and valve input", ""]
+    for c in t if figures else ():
         for ref in REFERENCES:
             label = f"{c}_{ref}"
             lines.append(f"### {_label(c, labels)}, {REFERENCE_LABELS[ref]} reference")
@@ -725,11 +730,13 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
             controllers=None, engine: str = "fmu", parameters: dict | None = None,
             tuned: dict | None = None, run_timeout: float | None = None, plants: int = 0,
             seed: int = 0, plant=None, reference_tables: dict | None = None,
-            reference_files: dict | None = None) -> tuple[dict, list]:
+            reference_files: dict | None = None, figures: bool = True) -> tuple[dict, list]:
     """Run every job (in ``jobs_count`` processes), write everything; return (table, results).
 
     Parameters
     ----------
+    figures : bool
+        Draw the figures (``--no-figures``: the tables and the report alone, in about half the time).
     parameters : dict, optional
         FMU -> name -> value for every run (``--params``).
     tuned : dict, optional
@@ -754,7 +761,7 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
     if plant is not None and plants:
         raise ValueError("the paired study draws our Plant's parameters; a foreign plant's: cosim robustness --plant")
     work = make_jobs(out, fmu_dir, contenders, engine, parameters, tuned, run_timeout, plant,
-                     cycle_runs(reference_files or {}, reference_tables or {}))
+                     cycle_runs(reference_files or {}, reference_tables or {}), figures)
     if engine == "fmu":
         for job in work:
             Scenario(**job.scenario).participants()  # every FMU present and readable, before anything runs
@@ -789,20 +796,22 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
         plan = Study(Spec.read(None), plants, seed, "core", fmu_dir, controllers=contenders,
                      parameters={k: v for k, v in (parameters or {}).items() if k not in ("Plant", "Reference")},
                      run_timeout=run_timeout)
-        study_summary = study(plan, out / "study", workers=jobs_count, scheduler="none" if jobs_count == 1 else None)
+        study_summary = study(plan, out / "study", workers=jobs_count, scheduler="none" if jobs_count == 1 else None,
+                              figures=figures)
         with open(out / "study" / "samples.csv", newline="") as f:
             import csv
             study_rows = list(csv.DictReader(f))
         found = verdict.verdict(study_rows, [c.key for c in contenders], list(REFERENCES))
         verdict_lines = verdict.lines(found, [c.key for c in contenders], list(REFERENCES), labels,
-                                      REFERENCE_LABELS)
+                                      REFERENCE_LABELS, figures)
     cycles = cycle_table(results)
     write_tables(t, out, sensed, labels, provenance, cycles)
     if tuned:
         (out / "held_out.json").write_text(json.dumps(held_out_table(results), indent=2, allow_nan=True))
-    bar_charts(t, out, labels)
+    if figures:
+        bar_charts(t, out, labels)
     report(t, results, out, time.perf_counter() - wall0, sensed, contenders, provenance, verdict_lines,
-           plant_provenance, cycles, reference_files)
+           plant_provenance, cycles, reference_files, figures)
     summary = {"verdict": study_summary["verdict"] if study_summary else None,
                "plants": plants, "plant": plant_provenance, "reference_files": reference_files or {},
                "controllers": {c.key: {"label": c.label, "description": c.description, "provenance": provenance[c.key]}

@@ -12,6 +12,7 @@ Every random draw is seeded: the same study gives the same figures.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -24,6 +25,9 @@ MIN_SAMPLES = 10
 RESAMPLES = 1000
 
 
+# scipy.stats' quantile functions take some 100 microseconds a call, and a study's spec curves ask for thousands
+# of intervals of a few distinct counts: each is computed once a process
+@functools.lru_cache(maxsize=4096)
 def clopper_pearson(failures: int, runs: int, level: float = LEVEL) -> tuple[float, float]:
     """The exact (Clopper-Pearson) interval of a binomial rate: conservative, never shorter than ``level``.
 
@@ -48,14 +52,19 @@ def wilson(failures: int, runs: int, level: float = LEVEL) -> tuple[float, float
     -------
     tuple of float
     """
-    from scipy.stats import norm
     if runs <= 0:
         return math.nan, math.nan
-    z = float(norm.ppf(0.5 + level / 2))
+    z = _normal_quantile(0.5 + level / 2)
     p = failures / runs
     centre = (p + z * z / (2 * runs)) / (1 + z * z / runs)
     half = z / (1 + z * z / runs) * math.sqrt(p * (1 - p) / runs + z * z / (4 * runs * runs))
     return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@functools.lru_cache(maxsize=64)
+def _normal_quantile(q: float) -> float:
+    from scipy.stats import norm
+    return float(norm.ppf(q))
 
 
 def censored(values, failed) -> np.ndarray:

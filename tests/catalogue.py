@@ -353,8 +353,17 @@ def main(argv) -> None:
     """
     import pickle
     cases, timeout, folders = pickle.loads(Path(argv[0]).read_bytes())
-    if any(isinstance(c, CommandLine) for c in cases):
-        importlib.import_module("hydrostudies.cli")  # imported once, before the forks
+    lines = [c for c in cases if isinstance(c, CommandLine) and not c.prepare]
+    if lines:
+        # one case run here first imports what the command line imports as it goes (the FMI binding, the
+        # stepper, the recording), so that each child finds it imported: a case then costs some 20 ms, not 100
+        import tempfile
+        here = os.getcwd()
+        with tempfile.TemporaryDirectory() as folder:
+            _run_command_line(lines[0], Path(folder))
+            os.chdir(here)
+    import gc
+    gc.freeze()  # the children then copy none of the parent's pages to collect its garbage
     Path(argv[1]).write_bytes(pickle.dumps(run_all(cases, timeout, folders)))
 
 

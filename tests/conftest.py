@@ -73,3 +73,14 @@ def plant_values():
     """The Plant's parameters by name (Table 1 in SI and the rest)."""
     from fmus.plant import default_plant_parameters
     return default_plant_parameters()
+
+
+@pytest.fixture(scope="session")
+def dask_scheduler() -> str:
+    """The address of a local Dask cluster of two worker processes, started once per test worker for the tests
+    that compare a study's rows on a cluster with its rows in process (a cluster's start and its workers' imports
+    are some 4 s of CPU each time).  The tests of the local cluster's own life cycle (``--workers``, a worker
+    killed, Ctrl-C) start their own."""
+    from hydrostudies.cluster import Cluster
+    with Cluster("local", 2) as cluster:
+        yield cluster._cluster.scheduler_address

@@ -209,21 +209,22 @@ def test_compare_puts_foreign_controllers_beside_the_built_in_ones_with_their_pr
                                                      for v in ("", "_reduced_supply", "_sensors")}
 
 
-def test_robustness_runs_foreign_controllers_on_the_same_plants_in_process_and_on_a_cluster(foreign, tmp_path):
+def test_robustness_runs_foreign_controllers_on_the_same_plants_in_process_and_on_a_cluster(foreign, tmp_path,
+                                                                                           dask_scheduler):
     from hydrostudies.contenders import bench
     from hydrostudies.robustness import Spec
     from studies import run_study
     spec = Spec.read(None)
     rows = {}
-    for where, extra in (("none", [str(foreign["python"]), [str(foreign["mapped3"]), foreign["map"]]]),
-                         ("local", [str(foreign["hang"])])):
+    for name, where, extra in (("none", "none", [str(foreign["python"]), [str(foreign["mapped3"]), foreign["map"]]]),
+                               ("cluster", dask_scheduler, [str(foreign["hang"])])):
         contenders = bench(["pi", str(foreign["standard2"]), str(foreign["error3"]), str(foreign["segfault"]), *extra])
-        out = tmp_path / where
+        out = tmp_path / name
         summary = run_study(spec, out, samples=2, seed=3, engine="core", scheduler=where, workers=2, t_end=1.0, batch=1,
                         controllers=contenders, references=("step",), figures=False, run_timeout=3.0)
         with open(out / "samples.csv") as f:
-            rows[where] = list(csv.DictReader(f))
-        by = {(r["controller"], r["sample"]): r for r in rows[where]}
+            rows[name] = list(csv.DictReader(f))
+        by = {(r["controller"], r["sample"]): r for r in rows[name]}
         for sample in ("0", "1"):
             assert by[("PD3_error", sample)]["status"] == "fmu_error"
             assert "injected fault" in by[("PD3_error", sample)]["message"]
@@ -234,7 +235,7 @@ def test_robustness_runs_foreign_controllers_on_the_same_plants_in_process_and_o
             factors = [k for k in by[("pi", sample)] if k.startswith("factor_")]
             assert all(by[(c, sample)][k] == by[("pi", sample)][k] for c in ("PD2_standard", "PD2_segfault")
                        for k in factors)
-            if where == "local":
+            if name == "cluster":
                 assert by[("PD2_hang", sample)]["status"] == "fmu_hung"
             else:  # the same PD through pythonfmu, and in mm and mA through its map: the same run to rounding
                 for other in ("PD", "PD3_mapped"):
@@ -246,7 +247,7 @@ def test_robustness_runs_foreign_controllers_on_the_same_plants_in_process_and_o
         assert "| PD2_standard | a hand-written PD controller" in (out / "report.md").read_text()
     # the same rows whatever runs them (those of the controllers both studies ran)
     both = {"pi", "PD2_standard", "PD3_error", "PD2_segfault"}
-    assert [r for r in rows["local"] if r["controller"] in both] == [r for r in rows["none"] if r["controller"] in both]
+    assert [r for r in rows["cluster"] if r["controller"] in both] == [r for r in rows["none"] if r["controller"] in both]
 
 
 def test_a_foreign_fmus_space_comes_from_its_declared_ranges_or_from_a_space_file(foreign, tmp_path):

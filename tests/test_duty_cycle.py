@@ -150,18 +150,19 @@ def test_the_reference_fmu_refuses_a_table_that_is_no_cycle_by_name(times, value
     assert words in reference.last_message()
 
 
-def test_a_robustness_study_runs_a_duty_cycle_on_the_same_plants_in_process_and_on_a_cluster(tmp_path, capsys):
+def test_a_robustness_study_runs_a_duty_cycle_on_the_same_plants_in_process_and_on_a_cluster(tmp_path, capsys,
+                                                                                            dask_scheduler):
     (tmp_path / "press.csv").write_text(PRESS)
     rows = {}
-    for where in (["--scheduler", "none"], ["--workers", "2"]):
-        out = tmp_path / where[0][2:]
+    for name, where in (("scheduler", "none"), ("cluster", dask_scheduler)):
+        out = tmp_path / name
         status = cli.main(["robustness", "--samples", "3", "--seed", "4", "--t-end", "7", "--controller", "pi",
                            "--controller", "bs2of", "--reference", str(tmp_path / "press.csv"), "--reference", "step",
-                           "--out", str(out), *where])
+                           "--out", str(out), "--scheduler", where])
         assert status == 0, capsys.readouterr().err
-        rows[where[0]] = (out / "samples.csv").read_text()
-    assert rows["--scheduler"] == rows["--workers"]  # the table travels with the tasks
-    lines = rows["--scheduler"].splitlines()
+        rows[name] = (out / "samples.csv").read_text()
+    assert rows["scheduler"] == rows["cluster"]  # the table travels with the tasks
+    lines = rows["scheduler"].splitlines()
     assert len(lines) == 1 + 3 * 2 * 2 and sum(",press," in row for row in lines) == 6
     summary = json.loads((tmp_path / "scheduler" / "summary.json").read_text())
     cycle = duty_cycle.read(tmp_path / "press.csv")

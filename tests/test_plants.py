@@ -125,8 +125,10 @@ def test_a_mapped_plant_runs_as_the_unmapped_one_to_rounding(plants, capsys, tmp
 
 def test_compare_runs_the_nominal_loops_on_a_foreign_plant_and_names_it(plants, capsys, tmp_path):
     status, out, err = run_cli(capsys, "compare", "--controller", "pi", "--controller", "bs1", "--plant",
-                               plants["cylinder"], "--jobs", "2", "--out", tmp_path)
+                               plants["cylinder"], "--jobs", "2", "--out", tmp_path, "--no-figures")
     assert status == 0, err
+    # --no-figures: the tables and the report, no figure and no link to one
+    assert not list(tmp_path.rglob("*.png")) and "![" not in (tmp_path / "report.md").read_text()
     assert "compared PI, BS1 in 4 runs; on the plant LinearCylinder.fmu" in out
     digest = hashlib.sha256(plants["cylinder"].read_bytes()).hexdigest()
     summary = json.loads((tmp_path / "summary.json").read_text())
@@ -140,7 +142,8 @@ def test_compare_runs_the_nominal_loops_on_a_foreign_plant_and_names_it(plants, 
     assert bs1["MPA"] < pi["MPA"] and bs1["SAT"] != bs1["SAT"]  # SAT not measured: NaN
 
 
-def test_robustness_varies_the_foreign_plant_s_own_parameters_on_the_same_plants(plants, capsys, tmp_path):
+def test_robustness_varies_the_foreign_plant_s_own_parameters_on_the_same_plants(plants, capsys, tmp_path,
+                                                                                 dask_scheduler):
     (tmp_path / "spec.toml").write_text("[parameters.M]\nlow = 0.5\nhigh = 2.0\n[parameters.K_q]\nlow = 0.8\n"
                                         "high = 1.2\n")
     status, out, err = run_cli(capsys, "robustness", "--controller", "pi", "--controller", "bs1", "--plant",
@@ -164,7 +167,7 @@ def test_robustness_varies_the_foreign_plant_s_own_parameters_on_the_same_plants
     # on a local cluster the workers get the plant's bytes with their tasks, and give the same rows
     status, _, err = run_cli(capsys, "robustness", "--controller", "pi", "--controller", "bs1", "--plant",
                              plants["cylinder"], "--spec", tmp_path / "spec.toml", "--samples", "3", "--t-end", "1",
-                             "--workers", "2", "--out", tmp_path / "cluster")
+                             "--scheduler", dask_scheduler, "--out", tmp_path / "cluster")
     assert status == 0, err
     assert (tmp_path / "cluster" / "samples.csv").read_bytes() == (tmp_path / "study" / "samples.csv").read_bytes()
 

@@ -7,7 +7,6 @@ import math
 import os
 import shlex
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -20,7 +19,7 @@ from cosim import recording as rec_io
 from fmus.controller import CONTROLLERS
 from fmus.plant import PLANT
 from hydrostudies import cli, criteria, failures, statistics
-from hydrostudies.cluster import Cluster
+from hydrostudies.cluster import QUIET, Cluster
 from hydrostudies.robustness import Spec, StudyError, draw, plants, sample_parameters
 from studies import run_study
 from hydrostudies.robustness_report import RANKING
@@ -125,10 +124,10 @@ def test_a_design_s_bad_size_is_refused_before_its_sampler_is_imported():
     assert out == ["--samples 3: the Sobol design's base size 3 must be a power of 2 (at least 2)", "[]"]
 
 
-def test_rows_are_the_same_to_the_bit_serially_on_two_workers_and_in_any_batch(tmp_path):
+def test_rows_are_the_same_to_the_bit_serially_on_two_workers_and_in_any_batch(tmp_path, dask_scheduler):
     kwargs = dict(spec=Spec.read(None), samples=7, seed=3, t_end=SHORT, figures=False)
     run_study(out=tmp_path / "serial", scheduler="none", batch=3, **kwargs)
-    run_study(out=tmp_path / "dask", workers=2, batch=2, **kwargs)
+    run_study(out=tmp_path / "dask", scheduler=dask_scheduler, batch=2, **kwargs)
     run_study(out=tmp_path / "one", scheduler="none", batch=1, **kwargs)
     serial = (tmp_path / "serial" / "samples.csv").read_bytes()
     assert serial == (tmp_path / "dask" / "samples.csv").read_bytes() == (tmp_path / "one" / "samples.csv").read_bytes()
@@ -286,6 +285,10 @@ def test_the_local_cluster_serves_no_dashboard_and_leaves_malloc_its_thresholds(
         environ = list(cluster.client.run(lambda: dict(os.environ)).values())[0]
         assert environ.get("MALLOC_TRIM_THRESHOLD_") == os.environ.get("MALLOC_TRIM_THRESHOLD_")
         assert environ["OMP_NUM_THREADS"] == "1"
+        # and keeps quiet: no profiler sampling the workers' stacks, Dask's periodic checks spaced out
+        import dask
+        settings = list(cluster.client.run(lambda: {k: dask.config.get(k) for k in QUIET}).values())[0]
+        assert settings == QUIET
 
 
 @pytest.mark.parametrize("number,where", [(signal.SIGINT, ["--scheduler", "none"]), (signal.SIGTERM, ["--workers", "2"])])
@@ -299,47 +302,20 @@ def test_ctrl_c_or_sigterm_on_the_command_line_says_where_the_rows_are(tmp_path,
     process.send_signal(number)
     _, err = process.communicate(timeout=120)
     by = "the user" if number == signal.SIGINT else "SIGTERM"
-    # one line, the same for both; no warning of a process or semaphore left behind (the local cluster shut down)
-    assert process.returncode == 128 + number and err.strip().count("\n") == 0, err
+    # one line, the same for both, after the progress lines a slow start prints; no warning of a process or
+    # semaphore left behind (the local cluster shut down)
+    said = [line for line in err.strip().splitlines() if not line.startswith("progress: ")]
+    assert process.returncode == 128 + number and len(said) == 1, err
     assert f"interrupted by {by}" in err and "--resume" in err and "leaked" not in err
     assert len(_rows(tmp_path / "study")) >= 2 * 2 * len(CONTROLLERS)
 
 
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def test_a_sobol_study_runs_on_a_real_dask_scheduler_and_worker_processes(tmp_path):
-    dask = Path(sys.executable).parent / "dask"
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    scheduler = subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                  "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 60
-    while time.time() < deadline:  # the scheduler listens once it has started
-        try:
-            socket.create_connection(("127.0.0.1", port), timeout=1).close()
-            break
-        except OSError:
-            time.sleep(0.1)
-    # workers without a nanny: one process each, killed at the end (a graceful close of nanny, worker and
-    # scheduler takes some 8 s, and is not what this test is about)
-    workers = [subprocess.Popen([str(dask), "worker", address, "--nthreads", "1", "--no-dashboard", "--no-nanny",
-                                 "--name", f"w{k}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                cwd=tmp_path) for k in range(2)]
-    try:
-        kwargs = dict(spec=Spec.read(None), samples=2, seed=9, t_end=0.5, design="sobol", controllers=("bs1", "bs2of"))
-        status = cli.main(["robustness", "--scheduler", address, "--samples", "2", "--seed", "9", "--t-end", "0.5",
-                           "--design", "sobol", "--out", str(tmp_path / "cluster"), "--batch", "4"])
-        assert status == 0
-        summary = run_study(out=tmp_path / "serial", scheduler="none", figures=False, **kwargs)
-    finally:
-        for p in (*workers, scheduler):
-            p.kill()
-        for p in (*workers, scheduler):
-            p.wait(timeout=30)
+def test_a_sobol_study_runs_on_a_real_dask_scheduler_and_worker_processes(tmp_path, dask_scheduler):
+    kwargs = dict(spec=Spec.read(None), samples=2, seed=9, t_end=0.5, design="sobol", controllers=("bs1", "bs2of"))
+    status = cli.main(["robustness", "--scheduler", dask_scheduler, "--samples", "2", "--seed", "9", "--t-end", "0.5",
+                       "--design", "sobol", "--out", str(tmp_path / "cluster"), "--batch", "4"])
+    assert status == 0
+    summary = run_study(out=tmp_path / "serial", scheduler="none", figures=False, **kwargs)
     assert plants("sobol", 2, kwargs["spec"]) == 1 + 2 * (FACTORS + 2) == summary["plants"]
     cluster = [r for r in _rows(tmp_path / "cluster") if r["controller"] in ("bs1", "bs2of")]
     assert cluster == _rows(tmp_path / "serial")

@@ -62,10 +62,10 @@ def test_a_bad_tuning_is_refused_naming_the_option(kwargs, culprit):
         Tuning(**kwargs)
 
 
-def test_the_same_seed_and_budget_give_the_same_bytes_on_any_number_of_workers(tmp_path):
+def test_the_same_seed_and_budget_give_the_same_bytes_on_any_number_of_workers(tmp_path, dask_scheduler):
     tuning = Tuning("pi", budget_per_dim=10, plants=2, seed=4, seeds=2, t_end=SHORT)
     serial = tune(tuning, tmp_path / "serial", scheduler="none")
-    tune(tuning, tmp_path / "dask", workers=2)
+    tune(tuning, tmp_path / "dask", scheduler=dask_scheduler)
     for name in ("pi.toml", "pi.json", "pi_convergence.png"):
         assert (tmp_path / "serial" / name).read_bytes() == (tmp_path / "dask" / name).read_bytes(), name
     for s in serial["seeds"]:
@@ -212,7 +212,7 @@ def test_compare_tuned_runs_published_and_tuned_and_says_what_changes(tmp_path):
     from hydrostudies.compare import TUNED, compare
     from hydrostudies.tune import HELD_OUT
     t, results = compare(tmp_path, jobs_count=2, controllers=["pi", "bs1", "bs2"], engine="core",
-                         tuned={"pi": {"K_p": 0.154, "K_i": 2.8}})
+                         tuned={"pi": {"K_p": 0.154, "K_i": 2.8}}, figures=False)
     assert f"pi{TUNED}" in t and not any(r["error"] for r in results)
     assert t[f"pi{TUNED}"]["step"]["entire"]["APA"] < t["pi"]["step"]["entire"]["APA"]
     held = json.loads((tmp_path / "held_out.json").read_text())
