@@ -96,7 +96,15 @@ def test_compare_runs_every_controller_on_a_duty_cycle_beside_the_paper_s_refere
     cycle = duty_cycle.read(tmp_path / "press.csv")
     assert "## On the duty cycles from files" in report and f"| press | {tmp_path / 'press.csv'} | " \
         f"{cycle.sha256[:12]} | 7 | 7 s |" in report
-    assert (out / "figures" / "bs1_press_tracking.png").is_file()
+    # the figures (this is the suite's comparison that draws them): bar charts like the paper's figures 11 to 13,
+    # and tracking, error and input of every nominal run, each shown in the report
+    for name in ("apa.png", "mpa.png", "wpa.png"):
+        assert (out / name).stat().st_size > 0 and f"]({name})" in report
+    for c in ("pi", "bs1"):
+        for ref in ("sine", "step", "press"):
+            for kind in ("tracking", "error", "input"):
+                figure = f"figures/{c}_{ref}_{kind}.png"
+                assert (out / figure).stat().st_size > 0 and f"]({figure})" in report
     summary = json.loads((out / "summary.json").read_text())
     assert summary["reference_files"]["press"]["sha256"] == cycle.sha256
     # a built-in name is no file: compare runs those always

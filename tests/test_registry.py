@@ -79,8 +79,9 @@ def recipe(built, tmp_path_factory):
         argv = ["run", "--controller", "pd", "--reference", "step", "--t-end", "3", "--out", str(tmp / engine)]
         argv += ["--engine", "core"] if fmu_dir is None else ["--fmu-dir", str(fmu_dir)]
         out["runs"][engine] = python("-m", "hydrostudies", *argv).returncode
+    # without its figures (half its time): tests/test_duty_cycle.py's comparison checks them
     compared = python("-m", "hydrostudies", "compare", "--out", str(tmp / "compare"), "--jobs", "2", "--fmu-dir",
-                      str(folders["native"]), "--plants", "0")
+                      str(folders["native"]), "--plants", "0", "--no-figures")
     out["compare"] = compared.returncode
     out["compare_stderr"] = compared.stderr
     out["controllers"] = [*CONTROLLERS, "pd"]
@@ -131,7 +132,7 @@ def test_a_new_controller_takes_its_place_in_the_comparison(recipe):
     assert set(values) == set(recipe["controllers"]) and "pd" in values
     assert 0 < values["pd"]["step"]["entire"]["MPA"] < values["pi"]["step"]["entire"]["MPA"] * 20
     report = (out / "report.md").read_text()
-    assert "PD on the measured velocity" in report and "### PD, point-to-point" in report
+    assert "PD on the measured velocity" in report and "| PD |" in report
 
 
 def test_the_comparison_writes_the_report_and_its_parts(recipe):
@@ -147,15 +148,14 @@ def test_the_comparison_writes_the_report_and_its_parts(recipe):
     # every criterion per controller, reference and window; the run criteria again with the sensor models
     assert len(csv_rows) == 1 + len(values) * 2 * 2 * (len(CRITERIA) + len(runs))
     assert any(",entire_sensors,MPA," in row for row in csv_rows)
-    for name in ("apa.png", "mpa.png", "wpa.png", "metrics.md", "report.md"):
+    for name in ("metrics.md", "report.md"):
         assert (out / name).stat().st_size > 0
     for c in values:
         for ref in ("sine", "step"):
-            for kind in ("tracking", "error", "input"):
-                assert (out / "figures" / f"{c}_{ref}_{kind}.png").exists()
             assert (out / "runs" / f"{c}_{ref}_reduced_supply.csv").exists()
     report = (out / "report.md").read_text()
-    assert "reproduced" in report and "![APA](apa.png)" in report
+    # --no-figures: none drawn, none shown (tests/test_duty_cycle.py checks a comparison's figures)
+    assert "reproduced" in report and "![" not in report and not list(out.rglob("*.png"))
     assert values["bs2"]["sine"]["entire"]["MPA"] < values["pi"]["sine"]["entire"]["MPA"]
 
 
