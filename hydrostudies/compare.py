@@ -803,7 +803,7 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
             study_rows = list(csv.DictReader(f))
         found = verdict.verdict(study_rows, [c.key for c in contenders], list(REFERENCES))
         verdict_lines = verdict.lines(found, [c.key for c in contenders], list(REFERENCES), labels,
-                                      REFERENCE_LABELS, figures)
+                                      REFERENCE_LABELS, "study/figures/spec_curves.png" if figures else None)
     cycles = cycle_table(results)
     write_tables(t, out, sensed, labels, provenance, cycles)
     if tuned:

@@ -357,7 +357,8 @@ def report(study, rows: list[dict], summary: dict, out: Path, draw: bool = True)
     if draw:
         verdict.figure(found, controllers, refs, labels, REFERENCE_LABELS, out / "figures" / "spec_curves.png")
     screen = first_screen(study, summary)
-    lines = screen[:2] + verdict.lines(found, controllers, refs, labels, REFERENCE_LABELS, draw) + \
+    lines = screen[:2] + verdict.lines(found, controllers, refs, labels, REFERENCE_LABELS,
+                                       "figures/spec_curves.png" if draw else None) + \
         ["## Failure rates and MPA by controller", ""] + screen[2:]
     lines += ["", "## What this study is, and what it is not", "",
               f"Every controller ran on {', '.join(label(r) for r in refs)} ({study.t_end:g} s at "

@@ -231,9 +231,10 @@ def _mm(x: float) -> str:
     return f"{1e3 * x:g}"
 
 
-def lines(v: dict, controllers, references, labels: dict, reference_labels: dict, figure: bool = True) -> list[str]:
+def lines(v: dict, controllers, references, labels: dict, reference_labels: dict,
+          figure: str | None = "figures/spec_curves.png") -> list[str]:
     """The verdict as the first screen of a report: who is best and how sure, the paired shares, the failures by
-    kind, the spec table (``figure``: and where its curves are drawn).
+    kind, the spec table, and ``figure``, the path of its curves from the report (None: not drawn).
 
     Returns
     -------
@@ -296,7 +297,7 @@ def lines(v: dict, controllers, references, labels: dict, reference_labels: dict
     out += ["", "### Spec curves", "",
             "The share of plants that meet a spec (a failed run meets none) [95 %], at three levels and the study's "
             "own; the ranking at each level; the levels where the ranking changes." +
-            ("  The curves: figures/spec_curves.png." if figure else ""), ""]
+            (f"  The curves: {figure}." if figure else ""), ""]
     for column, what in CRITERIA.items():
         levels = v["levels"][column]
         out += [f"**{what} <= level**", "",

@@ -198,6 +198,7 @@ def test_compare_puts_foreign_controllers_beside_the_built_in_ones_with_their_pr
     first_screen = report[:report.index("## On the nominal plant")]
     assert "## The verdict" in first_screen and "Every controller on the same 2 plants" in first_screen
     assert "### Spec curves" in first_screen and "Failures (losses of control) by kind" in first_screen
+    assert "The curves: study/figures/spec_curves.png." in first_screen  # the path from the report
     assert "| PD2_segfault | 2 `fmu_crashed` | 2 `fmu_crashed` |" in first_screen
     assert "the paper’s criterion" in report and "CI ranks " in report
     summary = json.loads((tmp_path / "summary.json").read_text())
