@@ -9,6 +9,10 @@ Prints, on this machine, in one run:
 * a robustness study's CPU per run in process (``--scheduler none``) and on the local Dask cluster (``--workers``
   processes), each the marginal of a ``--small`` and a ``--large`` study (start-up cancels), the cluster's CPU
   counted over the whole process tree (this process and its reaped children);
+* the same on warm workers: a ``--large`` study in this process after a small one, and on a local cluster
+  already started and warmed by a small study, its CPU each worker's (asked before and after) and this
+  process's (the client and the scheduler).  The marginal of the whole tree carries the noise of two start-ups
+  (some 2 s each way, 8 ms a run at these sizes); this one leaves them out;
 * the ratios the issue sets: the cluster's CPU per run <= 0.5 x the loop's, the cluster <= 1.1 x in process;
 * the default study (1000 plants, 8000 runs) on 2 cores: its bound 8000 x the loop / 2, and its wall from the
   cluster's marginal wall (with ``--full``, the study itself) against the target of 90 s.
@@ -63,6 +67,32 @@ def study(samples: int, **where) -> tuple[float, float, int]:
         return tree_cpu() - cpu, time.perf_counter() - wall, summary["runs"]
 
 
+def own_cpu() -> float:
+    """CPU seconds of the calling process (user and system); a worker's, asked through ``client.run``."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    return own.ru_utime + own.ru_stime
+
+
+def warm(samples: int, workers: int | None) -> tuple[float, int]:
+    """(CPU, runs) of a study of ``samples`` plants after a small one (imports, FMUs and instances ready): in this
+    process (``workers`` None), or on a local cluster of ``workers``, its CPU then each worker's and this
+    process's; the small study there has a task of one plant for each worker and more (a worker's first task
+    imports the study's modules, some 2 s)."""
+    from hydrostudies.cluster import Cluster
+    if workers is None:
+        study(2, scheduler="none")
+        cpu = own_cpu()
+        _, _, runs = study(samples, scheduler="none")
+        return own_cpu() - cpu, runs
+    with Cluster("local", workers) as cluster:
+        address = cluster._cluster.scheduler_address
+        study(4 * workers, scheduler=address, batch=1)
+        before, cpu = cluster.client.run(own_cpu), own_cpu()
+        _, _, runs = study(samples, scheduler=address)
+        after = cluster.client.run(own_cpu)
+        return sum(after[w] - before[w] for w in after) + own_cpu() - cpu, runs
+
+
 def marginal(small: int, large: int, **where) -> tuple[float, float]:
     """CPU and wall per run of the runs a larger study adds."""
     cpu_s, wall_s, runs_s = study(small, **where)
@@ -87,6 +117,16 @@ def main(argv=None) -> None:
     print(f"  study on the local cluster ({args.workers} workers)        {1e3 * cluster_cpu:7.1f} ms of CPU a run "
           f"({cluster_cpu / loop:.2f} x the loop; target <= {TARGET_CLUSTER_TO_LOOP})")
     print(f"  cluster against in process                   {cluster_cpu / process_cpu:7.2f} x "
+          f"(target <= {TARGET_CLUSTER_TO_PROCESS})")
+    here_cpu, here_runs = warm(args.large, None)
+    there_cpu, there_runs = warm(args.large, args.workers)
+    here, there = here_cpu / here_runs, there_cpu / there_runs
+    print(f"on warm workers, a {args.large}-plant study after a small one:")
+    print(f"  study in process                             {1e3 * here:7.1f} ms of CPU a run "
+          f"({here / loop:.2f} x the loop)")
+    print(f"  study on the local cluster ({args.workers} workers)        {1e3 * there:7.1f} ms of CPU a run "
+          f"({there / loop:.2f} x the loop; target <= {TARGET_CLUSTER_TO_LOOP})")
+    print(f"  cluster against in process                   {there / here:7.2f} x "
           f"(target <= {TARGET_CLUSTER_TO_PROCESS})")
     bound = DEFAULT_RUNS * loop / 2
     estimate = DEFAULT_RUNS * cluster_wall
