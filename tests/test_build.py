@@ -29,12 +29,13 @@ def digests_at(root: Path) -> dict:
     return json.loads(out.stdout)
 
 
-def test_the_same_sources_give_byte_identical_fmus_wherever_they_are_built(tmp_path):
+def test_the_same_sources_give_byte_identical_fmus_wherever_they_are_built(built, tmp_path):
+    """PI built alone in a folder of its own gives the bytes of the session's build of every model in build/."""
     spec = CONTROLLERS["pi"].spec
-    first = fmu_build.build(tmp_path / "a", models=[spec], log=None)
-    second = fmu_build.build(tmp_path / "deep" / "elsewhere", models=[spec], log=None)
+    elsewhere = fmu_build.build(tmp_path / "deep" / "elsewhere", models=[spec], log=None)
+    session = {kind: built["python"].parent / name for kind, name in fmu_build.SETS.items()}
     for kind in ("python", "native", "fmi3", "clocked"):
-        a, b = (f[kind] / "PI.fmu" for f in (first, second))
+        a, b = session[kind] / "PI.fmu", elsewhere[kind] / "PI.fmu"
         assert a.read_bytes() == b.read_bytes(), kind
         with zipfile.ZipFile(a) as zf:
             assert {i.date_time for i in zf.infolist()} == {fmu_build.ZIP_TIME}

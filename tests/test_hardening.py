@@ -500,14 +500,33 @@ def test_the_ssp_packages_type_enumerations_as_enumerations(built, tmp_path):
     read_ssd(str(path), validate=True)
 
 
+#: ``fmutool -input FMU -check`` for each FMU named on its command line, in one process (its imports and the FMI
+#: schemas, 0.4 s, once for all): each FMU's log, then a line with its exit status
+FMUTOOL = """
+import sys
+from fmu_manipulation_toolbox.cli.fmutool import fmutool
+for path in sys.argv[1:]:
+    sys.argv = ["fmutool", "-input", path, "-check"]
+    try:
+        fmutool()
+        code = 0
+    except SystemExit as stop:
+        code = stop.code or 0
+    sys.stderr.flush()
+    print(f"=== exit {code}", flush=True)
+"""
+
+
 @pytest.mark.parametrize("kind", ["native", "python", "fmi3"])
 def test_fmutool_finds_every_fmu_compliant(built, kind):
-    """fmu-manipulation-toolbox's checker, independent of fmpy's validation."""
-    fmutool = Path(sys.executable).parent / "fmutool"
-    for spec in specs():
-        out = subprocess.run([str(fmutool), "-input", str(built[kind] / f"{spec.name}.fmu"), "-check"],
-                             capture_output=True, text=True, timeout=120)
-        text = out.stdout + out.stderr
-        standard = "FMI-3.0" if kind == "fmi3" else "FMI-2.0"
-        assert out.returncode == 0 and f"seems to be compliant with {standard}" in text, text
-        assert "No semantic error" in text and "ERROR" not in text and "WARNING" not in text, text
+    """fmu-manipulation-toolbox's checker (its command line's own function), independent of fmpy's validation."""
+    paths = [str(built[kind] / f"{spec.name}.fmu") for spec in specs()]
+    out = subprocess.run([sys.executable, "-c", FMUTOOL, *paths], capture_output=True, text=True, timeout=240)
+    assert out.returncode == 0, out.stderr
+    logs = out.stdout.split("=== exit ")
+    assert len(logs) == len(paths) + 1, out.stdout  # a log for each FMU, and what follows the last
+    standard = "FMI-3.0" if kind == "fmi3" else "FMI-2.0"
+    for path, log, after in zip(paths, logs, logs[1:]):
+        assert after.startswith("0\n") and f"READING Input='{path}'" in log, log
+        assert f"seems to be compliant with {standard}" in log and "No semantic error" in log, log
+        assert "ERROR" not in log and "WARNING" not in log, log
