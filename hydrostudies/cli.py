@@ -299,16 +299,18 @@ def parser() -> Parser:
     return p
 
 
-def progress_bar(stream=sys.stderr, unit: str = "", every: float = 5.0):
+def progress_bar(stream=None, unit: str = "", every: float = 5.0):
     """A progress callback ``show(done, total)``: on a terminal a bar redrawn in place; otherwise one line at most
     every ``every`` seconds with the count, the rate and the time left (none for what ends sooner, and a last line
-    at the end after any other).
+    at the end after any other).  ``stream``: sys.stderr as it is when the callback is made (not when this module
+    was imported: a notebook or a caller's redirect_stderr replaces it).
 
     Returns
     -------
     callable
     """
     import time
+    stream = sys.stderr if stream is None else stream
     tty = stream.isatty()
     first, last = {}, {"t": None, "shown": False}
 
