@@ -355,13 +355,30 @@ def build_python(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELE
         finally:
             sys.path.remove(str(stage))
     guid = md.guid_of(description)
-    shims = {p.name: sources.compile_library(SHIM.parent, [SHIM.name],
+    # the shim's sources beside the model's GUID (shim_guid.c): the shim's object is named by its bytes and flags
+    # alone, so that one build compiles it once per platform for every model (windows.h makes it 1 s with mingw)
+    shim_sources = work / "shim" / spec.name / "sources"
+    shim_sources.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(SHIM, shim_sources / SHIM.name)
+    (shim_sources / "shim_guid.c").write_text(shim_guid_source(guid))
+    shims = {p.name: sources.compile_library(shim_sources, [SHIM.name, "shim_guid.c"],
                                              work / "shim" / spec.name / p.name / f"shim{p.suffix}", _shim_platform(p),
-                                             (f'-DFMU_GUID="{guid}"', *_platform_flags(p, variant)))
+                                             _platform_flags(p, variant), objects)
              for p in _platforms(variant)}
     entries = _patched(built, spec.name, shims)
     entries["documentation/index.html"] = documentation_page(spec, "pythonfmu")
     return write_zip(out / f"{spec.name}.fmu", entries)
+
+
+def shim_guid_source(guid: str) -> str:
+    """The C file that gives the status shim its FMU's GUID.
+
+    Returns
+    -------
+    str
+    """
+    return (f"/* The GUID of the FMU whose status shim (status_shim.c) this is: its modelDescription.xml's. */\n"
+            f'const char hs_shim_guid[] = "{guid}";\n')
 
 
 def _shim_platform(p: sources.Platform) -> sources.Platform:

@@ -240,22 +240,24 @@ static fmi2Status settle(Shim *s, fmi2Status status)
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
+/* this FMU's GUID: shim_guid.c, compiled with each model's; the shim's own object is then one per platform,
+   shared by every model's FMU */
+extern const char hs_shim_guid[];
+
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
     Shim *s;
-#ifdef FMU_GUID
     /* the modelDescription and the binary must be of one build (pythonfmu's library does not check) */
-    if (fmuGUID == NULL || strcmp(fmuGUID, FMU_GUID) != 0) {
+    if (fmuGUID == NULL || strcmp(fmuGUID, hs_shim_guid) != 0) {
         if (functions)
             hs_fmi2_log_text(functions->logger, functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
                      "%s: fmi2Instantiate: the GUID %s is not this FMU's (%s): the modelDescription.xml and the binary "
                      "come from different builds", instanceName ? instanceName : "", fmuGUID ? fmuGUID : "(null)",
-                     FMU_GUID);
+                     hs_shim_guid);
         return NULL;
     }
-#endif
     if (functions == NULL) return NULL;
     if (!open_inner()) {
         if (functions)
