@@ -47,7 +47,7 @@ class Cluster:
             # (docs/studies.md); a run's memory is small and given back when the worker ends.  And the cluster
             # keeps quiet: Dask's defaults sample each worker's stack every 10 ms (its profiler), check every
             # event loop every 20 ms and each worker's memory every 100 ms, so that an idle cluster of two
-            # workers takes 17 % of a core (5.1 s of CPU in 30 s, 0.6 s with these; docs/studies.md), on the
+            # workers takes 17 % of a core (5.1 s of CPU in 30 s, 0.5 s with these; docs/studies.md), on the
             # cores its runs need
             import dask
             environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
