@@ -301,6 +301,40 @@ def _same_unit(theirs: str, ours: str, md) -> bool:
     return a[0] == mine and math.isclose(a[1], 1.0, rel_tol=1e-12) and a[2] == 0.0
 
 
+def read_cosimulation_fmu(path: Path, option: str, role: str, error: type = ContenderError):
+    """The model description of the FMU ``path`` (given by ``option``, the bench's ``role`` in the loop); refused
+    with ``error``, in one line naming the file: not an FMU, an FMI version other than 2.0 and 3.0, no
+    co-simulation interface, no binary for this platform.
+
+    Returns
+    -------
+    fmpy.model_description.ModelDescription
+    """
+    from fmpy import read_model_description
+    name = path.name
+    try:
+        with zipfile.ZipFile(path) as zf:
+            names = zf.namelist()
+        md = read_model_description(str(path))
+    except Exception as err:  # noqa: BLE001 (any unreadable file: one line naming it)
+        text = " ".join(str(err).split())
+        raise error(f"{option} {path}: not an FMU ({type(err).__name__}: "
+                    f"{text[:300] + '...' if len(text) > 300 else text})") from None
+    version = md.fmiVersion or ""
+    fmi3 = version.startswith("3")
+    if not (version.startswith("2") or fmi3):
+        raise error(f"{name}: FMI {version} is neither 2.0 nor 3.0")
+    if md.coSimulation is None:
+        kind = "Model Exchange" if md.modelExchange is not None else "Scheduled Execution"
+        raise error(f"{name}: a {kind} FMU without co-simulation; the bench steps a {role} as a co-simulation FMU")
+    found, platforms = _platform_binary(names, md.coSimulation.modelIdentifier, fmi3)
+    if not found:
+        want = "x86_64-linux" if fmi3 else "linux64"
+        raise error(f"{name}: no binary for this platform ({want}/{md.coSimulation.modelIdentifier}); it has "
+                    f"{', '.join(platforms) or 'no binaries at all'}")
+    return md
+
+
 def _platform_binary(names: list[str], identifier: str, fmi3: bool) -> tuple[bool, list[str]]:
     """Whether the archive has this platform's binary of ``identifier``, and the platforms it has."""
     import sys
@@ -327,32 +361,12 @@ def foreign(path: Path, map_file: Path | None = None, taken=()) -> Contender:
     ------
     ContenderError
     """
-    from fmpy import read_model_description
     path = Path(path)
     name = path.name
     if not path.is_file():
         raise ContenderError(f"--controller {path}: no such file")
-    try:
-        with zipfile.ZipFile(path) as zf:
-            names = zf.namelist()
-        md = read_model_description(str(path))
-    except Exception as err:  # noqa: BLE001 (any unreadable file: one line naming it)
-        text = " ".join(str(err).split())
-        raise ContenderError(f"--controller {path}: not an FMU ({type(err).__name__}: "
-                             f"{text[:300] + '...' if len(text) > 300 else text})") from None
-    version = md.fmiVersion or ""
-    fmi3 = version.startswith("3")
-    if not (version.startswith("2") or fmi3):
-        raise ContenderError(f"{name}: FMI {version} is neither 2.0 nor 3.0")
-    if md.coSimulation is None:
-        kind = "Model Exchange" if md.modelExchange is not None else "Scheduled Execution"
-        raise ContenderError(f"{name}: a {kind} FMU without co-simulation; the bench steps a controller as a "
-                             "co-simulation FMU")
-    found, platforms = _platform_binary(names, md.coSimulation.modelIdentifier, fmi3)
-    if not found:
-        want = "x86_64-linux" if fmi3 else "linux64"
-        raise ContenderError(f"{name}: no binary for this platform ({want}/{md.coSimulation.modelIdentifier}); it "
-                             f"has {', '.join(platforms) or 'no binaries at all'}")
+    md = read_cosimulation_fmu(path, "--controller", "controller", ContenderError)
+    version = md.fmiVersion
     renames = read_map(map_file, md, name) if map_file is not None else {}
     variables = {v.name: v for v in md.modelVariables}
     if not any(v.causality == "output" and renames.get(v.name, (v.name,))[0] == COMMAND for v in md.modelVariables):

@@ -28,13 +28,12 @@ from __future__ import annotations
 
 import hashlib
 import math
-import zipfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from cosim.participant import declared_unit
 
-from .contenders import ContenderError, _platform_binary, _same_unit, _toml, map_entry, shipped
+from .contenders import ContenderError, _same_unit, _toml, map_entry, read_cosimulation_fmu, shipped
 
 #: The instance name of the plant in every loop, ours or foreign.
 INSTANCE = "Plant"
@@ -248,32 +247,12 @@ def resolve(path: Path, map_file: Path | None = None) -> ForeignPlant:
     ------
     PlantError
     """
-    from fmpy import read_model_description
     path = Path(path)
     name = path.name
     if not path.is_file():
         raise PlantError(f"--plant {path}: no such file" if not path.exists() else f"--plant {path}: not a file")
-    try:
-        with zipfile.ZipFile(path) as zf:
-            names = zf.namelist()
-        md = read_model_description(str(path))
-    except Exception as err:  # noqa: BLE001 (any unreadable file: one line naming it)
-        text = " ".join(str(err).split())
-        raise PlantError(f"--plant {path}: not an FMU ({type(err).__name__}: "
-                         f"{text[:300] + '...' if len(text) > 300 else text})") from None
-    version = md.fmiVersion or ""
-    fmi3 = version.startswith("3")
-    if not (version.startswith("2") or fmi3):
-        raise PlantError(f"{name}: FMI {version} is neither 2.0 nor 3.0")
-    if md.coSimulation is None:
-        kind = "Model Exchange" if md.modelExchange is not None else "Scheduled Execution"
-        raise PlantError(f"{name}: a {kind} FMU without co-simulation; the bench steps a plant as a co-simulation "
-                         "FMU")
-    found, platforms = _platform_binary(names, md.coSimulation.modelIdentifier, fmi3)
-    if not found:
-        want = "x86_64-linux" if fmi3 else "linux64"
-        raise PlantError(f"{name}: no binary for this platform ({want}/{md.coSimulation.modelIdentifier}); it has "
-                         f"{', '.join(platforms) or 'no binaries at all'}")
+    md = read_cosimulation_fmu(path, "--plant", "plant", PlantError)
+    version = md.fmiVersion
     renames = read_map(map_file, md, name) if map_file is not None else {}
     signals = ours()
     ports, outputs, held = [], [], []
