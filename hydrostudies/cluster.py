@@ -55,7 +55,11 @@ class Cluster:
             with dask.config.set({"distributed.nanny.pre-spawn-environ": environ, **QUIET}):
                 self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
                                              dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
-                                             silence_logs=logging.ERROR)
+                                             # a worker's errors reach the study as its tasks' exceptions
+                                             # (and a lost worker's tasks run elsewhere): what Dask logs beside
+                                             # them, such as a heartbeat that finds the scheduler gone while a
+                                             # study ends on Ctrl-C, is no line for the user
+                                             silence_logs=logging.CRITICAL)
             server = getattr(self._cluster.scheduler, "http_server", None)
             if server is not None:
                 server.stop()
