@@ -60,6 +60,9 @@ FMI3_PLATFORMS = {"linux64": "x86_64-linux", "win64": "x86_64-windows"}
 #: Every file of a built FMU carries this time: the same sources, the same bytes.
 ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 STAMP = ".source-digest"
+#: The store of compiled objects in a build's folder, and how much of it is kept (a whole build: about 20 MB).
+OBJECTS = ".objects"
+OBJECTS_KEPT = 200 * 2 ** 20
 
 
 def version() -> str:
@@ -133,7 +136,7 @@ def _platform_flags(p: sources.Platform, variant: Variant = RELEASE) -> tuple[st
 
 
 #: A native FMU's binary exports its fmi2 functions only: the core's stay inside it (hs_component.h).
-NATIVE_FLAGS = ("-DHS_FMU",)
+NATIVE_FLAGS = sources.FMU
 
 
 # -- one FMU of each kind ------------------------------------------------------------------------
@@ -203,7 +206,8 @@ def build_native(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELE
     for p in _platforms(variant):
         binaries[p.name] = sources.compile_library(folder / "sources", c_files,
                                                    folder / "binaries" / p.name / f"{spec.name}{p.suffix}", p,
-                                                   NATIVE_FLAGS + _platform_flags(p, variant), objects)
+                                                   NATIVE_FLAGS + _platform_flags(p, variant), objects,
+                                                   glue=("fmi2.c",))
     entries = {"modelDescription.xml": description, "documentation/index.html": documentation_page(spec, "native")}
     entries.update({f"binaries/{p}/{path.name}": path.read_bytes() for p, path in binaries.items()})
     entries.update({f"sources/{name}": sources.file_bytes(content) for name, content in files.items()})
@@ -276,7 +280,7 @@ def build_fmi3(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEAS
     for p in _platforms(variant):
         binary = sources.compile_library(folder / "sources", c_files,
                                          folder / "binaries" / p.name / f"{spec.name}{p.suffix}", p,
-                                         NATIVE_FLAGS + _platform_flags(p, variant), objects)
+                                         NATIVE_FLAGS + _platform_flags(p, variant), objects, glue=("fmi3.c",))
         entries[f"binaries/{FMI3_PLATFORMS[p.name]}/{binary.name}"] = binary.read_bytes()
     entries.update({f"sources/{name}": sources.file_bytes(content) for name, content in files.items()})
     return write_zip(out / f"{spec.name}.fmu", entries)
@@ -465,7 +469,8 @@ BUILDERS = {"native": (build_native, native_digest, None), "python": (build_pyth
             "fmi3": (build_fmi3, fmi3_digest, None), "clocked": (build_clocked, clocked_digest, sampled)}
 
 
-def build(out: Path, force: bool = False, models=None, log=print, variant: Variant = RELEASE, kinds=None) -> dict:
+def build(out: Path, force: bool = False, models=None, log=print, variant: Variant = RELEASE, kinds=None,
+          objects: Path | None = None) -> dict:
     """Build the FMU sets into ``out``, each model's FMUs only where what they are made from changed.
 
     Parameters
@@ -478,6 +483,11 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
         :data:`RELEASE`, or :data:`SANITIZED` for the sanitizers' runs of the tests (in a folder of its own).
     kinds : sequence of str, optional
         The sets to build (:data:`SETS`' keys; all by default).
+    objects : pathlib.Path, optional
+        The store of compiled objects (``out/.objects`` by default): kept between builds and shared by those
+        given the same, so that a change compiles only the files it touched
+        (:func:`hydroservo.sources.compile_library`); it keeps what builds used last, up to
+        :data:`OBJECTS_KEPT` bytes.
 
     Returns
     -------
@@ -513,12 +523,13 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
              or not (folders[kind] / f"{s.name}.fmu").is_file()]
     if not stale:
         return folders
+    objects = out / OBJECTS if objects is None else Path(objects)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
 
         def one(job):
             kind, spec = job
-            return BUILDERS[kind][0](spec, folders[kind], work / kind, variant, objects=work / "objects")
+            return BUILDERS[kind][0](spec, folders[kind], work / kind, variant, objects=objects)
         # the compilers run in parallel: a thread waits for each
         with ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 1)) as pool:
             fmus = list(pool.map(one, stale))
@@ -529,6 +540,7 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
             kind = next(k for k, folder in folders.items() if fmu.parent == folder)
             built[f"{kind}/{fmu.stem}"] = wanted[f"{kind}/{fmu.stem}"]
             stamp.write_text(json.dumps(dict(sorted(built.items())), indent=1))
+    sources.prune_objects(objects, OBJECTS_KEPT)
     return folders
 
 

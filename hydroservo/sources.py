@@ -16,6 +16,7 @@ import hashlib
 import os
 import re
 import shutil
+import struct
 import subprocess
 import threading
 from dataclasses import dataclass
@@ -32,13 +33,18 @@ COMPONENT = CSRC / "src" / "component.c"
 INCLUDE = (CSRC / "include", CSRC / "src")
 #: IEEE arithmetic as written, in every build of the core: no fused multiply-adds, no reassociation (so -O3's
 #: vectoriser changes no bit: the comparison's digests are those of -O2).  Nothing reads errno after a math
-#: function, so none sets it (-fno-math-errno): sqrt is then one instruction, with the same result.
-FLAGS = ("-std=c99", "-O3", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno")
+#: function, so none sets it (-fno-math-errno): sqrt is then one instruction, with the same result.  A call of an
+#: undeclared function is an error, not a warning nobody reads (the build shows the compiler's output only when
+#: it fails): C99 has no implicit declarations, and one guessed wrong would pass the wrong types.
+FLAGS = ("-std=c99", "-O3", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno",
+         "-Werror=implicit-function-declaration")
 #: Only the FMI functions are exported from a library built here (hs_* stay inside it).
 VISIBILITY = ("-fvisibility=hidden",)
 #: A library of the core (the in-process core, a pythonfmu FMU's bundle, one built on demand): its hs_* functions
 #: are its interface, exported (hs_component.h; without it the sources build an FMU's binary, hs_* hidden).
 LIBRARY = ("-DHS_LIBRARY",)
+#: An FMU's binary (the native sets), which exports its FMI functions only.
+FMU = ("-DHS_FMU",)
 
 
 @dataclass(frozen=True)
@@ -219,7 +225,7 @@ def write_sources(folder: Path, files: dict) -> list[str]:
 
 
 def compile_library(sources: Path, c_files: list[str], output: Path, platform: Platform,
-                    flags: tuple[str, ...] = (), objects: Path | None = None) -> Path:
+                    flags: tuple[str, ...] = (), objects: Path | None = None, glue: tuple[str, ...] = ()) -> Path:
     """Compile ``c_files`` of the folder ``sources`` into the shared library ``output``.
 
     Parameters
@@ -229,6 +235,10 @@ def compile_library(sources: Path, c_files: list[str], output: Path, platform: P
         it: the compiler, the flags, and the bytes of the file and of every header of the folder it includes
         (:func:`object_key`).  One build of many models and sets compiles the shared files (the component
         layer, the FMI glue) once per platform so.  Without it the files are compiled and linked in one call.
+        With it, an FMU's binary (``flags`` with :data:`FMU`) takes a library's object of each file but
+        ``glue`` that defines nothing a library exports (:func:`defines_exported`).
+    glue : tuple of str
+        The files of an FMU's binary that define the FMI functions it exports (no library has them).
 
     Returns
     -------
@@ -242,29 +252,109 @@ def compile_library(sources: Path, c_files: list[str], output: Path, platform: P
              output, platform)
         return output
     objects.mkdir(parents=True, exist_ok=True)
+    # an FMU's binary takes a library's object of every file that defines nothing a library exports (the
+    # models' equations, laws and controllers: all but the component layer and the Plant's bindings).  Such a
+    # file compiles to the same instructions either way; only the visibility its references to hs_* carry
+    # differs, and the link gives each symbol the most constraining visibility of any declaration of it: the
+    # component layer's hidden definitions hide them in the FMU's binary as before.  One build of both sets
+    # compiles such a file once per platform so (the Plant's generated equations: 2 s each time).  The command
+    # is a library's of the same flags (FMU's one flag in LIBRARY's place), so that the library's build finds it
+    library_head = [LIBRARY[0] if f == FMU[0] else f for f in head] if FMU[0] in flags else None
     compiled = []
     for c_file in c_files:
-        obj = objects / f"{object_key(sources, c_file, head)}.o"
-        if not obj.is_file():
-            part = objects / f"{obj.stem}.{os.getpid()}.{threading.get_ident()}.part"
-            _run(head + ["-I.", "-c", c_file, "-o", str(part.resolve())], sources, output, platform)
-            os.replace(part, obj)  # whole or absent, whoever compiles the same object beside
+        obj = None
+        if library_head is not None and c_file not in glue:
+            shared = _object(sources, c_file, library_head, objects, output, platform)
+            obj = None if defines_exported(shared.read_bytes()) else shared
+        if obj is None:
+            obj = _object(sources, c_file, head, objects, output, platform)
         compiled.append(str(obj.resolve()))
     _run(head + ["-shared", *compiled, "-o", str(Path(output).resolve()), *platform.libraries], sources, output,
          platform)
     return output
 
 
+def _object(sources: Path, c_file: str, head: list[str], objects: Path, output: Path, platform: Platform) -> Path:
+    """The object of ``c_file`` compiled by ``head``, from the store ``objects`` or compiled into it."""
+    obj = objects / f"{object_key(sources, c_file, head)}.o"
+    with _COMPILING_LOCK:
+        compiling = _COMPILING.setdefault(str(obj), threading.Lock())
+    with compiling:  # a thread that wants an object another is compiling waits for it, instead of compiling it too
+        if obj.is_file():
+            os.utime(obj)  # used: the store keeps what builds use (prune_objects)
+            return obj
+        part = objects / f"{obj.stem}.{os.getpid()}.{threading.get_ident()}.part"
+        _run(head + ["-I.", "-c", c_file, "-o", str(part.resolve())], sources, output, platform)
+        os.replace(part, obj)  # whole or absent, whoever compiles the same object beside
+        return obj
+
+
+_COMPILING: dict[str, threading.Lock] = {}
+_COMPILING_LOCK = threading.Lock()
+
+
+def defines_exported(data: bytes) -> bool:
+    """Whether an object file (ELF64 or COFF) defines a symbol a library exports: an ELF global of default
+    visibility (with -fvisibility=hidden, one declared HS_EXPORT), or a COFF object's export directive (a
+    definition marked dllexport).
+
+    Returns
+    -------
+    bool
+    """
+    if data[:4] == b"\x7fELF":
+        shoff, = struct.unpack_from("<Q", data, 0x28)
+        entsize, count = struct.unpack_from("<HH", data, 0x3A)
+        for at in range(shoff, shoff + entsize * count, entsize):
+            kind, = struct.unpack_from("<I", data, at + 4)
+            if kind != 2:  # SHT_SYMTAB
+                continue
+            offset, size = struct.unpack_from("<QQ", data, at + 0x18)
+            step, = struct.unpack_from("<Q", data, at + 0x38)
+            for sym in range(offset, offset + size, step):
+                info, other, section = struct.unpack_from("<BBH", data, sym + 4)
+                if section != 0 and info >> 4 in (1, 2) and other & 3 == 0:  # defined, global or weak, default
+                    return True
+        return False
+    count, = struct.unpack_from("<H", data, 2)
+    optional, = struct.unpack_from("<H", data, 16)
+    for at in range(20 + optional, 20 + optional + 40 * count, 40):
+        if data[at:at + 8].rstrip(b"\0") == b".drectve":
+            size, pointer = struct.unpack_from("<II", data, at + 16)
+            return b"-export:" in data[pointer:pointer + size].lower()
+    return False
+
+
+def prune_objects(objects: Path, kept: int) -> None:
+    """Remove the objects of the store ``objects`` that builds used longest ago, until at most ``kept`` bytes
+    are left (an object's time is its last use: :func:`compile_library` touches what it takes)."""
+    if not objects.is_dir():
+        return
+    found = []
+    for obj in objects.glob("*.o"):
+        try:
+            info = obj.stat()
+        except FileNotFoundError:  # another build's pruning
+            continue
+        found.append((info.st_mtime_ns, info.st_size, obj))
+    total = sum(size for _, size, _ in found)
+    for _, size, obj in sorted(found, key=lambda f: f[0]):
+        if total <= kept:
+            break
+        obj.unlink(missing_ok=True)
+        total -= size
+
+
 def object_key(sources: Path, c_file: str, command: list[str]) -> str:
     """What an object compiled from ``c_file`` of the folder ``sources`` by ``command`` is made of, as a digest:
-    the command, and the bytes of the file and of each header of the folder it includes, transitively (system
-    headers come with the compiler, whose version the command's name stands for within one build).
+    the command, the compilers' versions (:func:`compiler_versions`: the system headers come with them), and the
+    bytes of the file and of each header of the folder it includes, transitively.
 
     Returns
     -------
     str
     """
-    digest = hashlib.sha256("\0".join(command).encode())
+    digest = hashlib.sha256("\0".join([*command, compiler_versions()]).encode())
     seen, todo = set(), [c_file]
     while todo:
         name = todo.pop()

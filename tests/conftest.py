@@ -46,8 +46,10 @@ def other_build(built) -> dict:
     from fmus.plant import PLANT
     heavier = replace(PLANT, variables=tuple(v.with_start(OTHER_MASS) if v.name == "M" else v for v in PLANT.variables))
     here = fmu_build.Variant("release", platforms=("linux64",))
+    # the build's store of objects: the equations, laws and component layer are those of the build, compiled
     return _locked(lambda: fmu_build.build(ROOT / "build" / "other-plant", models=[heavier], log=None,
-                                           kinds=("python", "native"), variant=here))
+                                           kinds=("python", "native"), variant=here,
+                                           objects=ROOT / "build" / fmu_build.OBJECTS))
 
 
 @pytest.fixture(scope="session")

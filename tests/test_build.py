@@ -55,11 +55,11 @@ def test_a_build_takes_each_shared_object_from_its_store_and_the_library_is_the_
     store = tmp_path / "objects"
     stored = sources.compile_library(tmp_path / "src", c_files, tmp_path / "two" / "libpi.so", linux, objects=store)
     assert stored.read_bytes() == one_call.read_bytes()
-    made = {p.name: p.stat().st_mtime_ns for p in store.iterdir()}
+    made = {p.name: p.stat().st_ino for p in store.iterdir()}  # a compiled object is a new file (os.replace)
     assert sorted(p.suffix for p in store.iterdir()) == [".o"] * len(c_files)  # nothing half-written left
     again = sources.compile_library(tmp_path / "src", c_files, tmp_path / "three" / "libpi.so", linux, objects=store)
     assert again.read_bytes() == one_call.read_bytes()
-    assert {p.name: p.stat().st_mtime_ns for p in store.iterdir()} == made  # every object taken, none compiled
+    assert {p.name: p.stat().st_ino for p in store.iterdir()} == made  # every object taken, none compiled
     head = [linux.compiler, "-O2"]
     key = sources.object_key(tmp_path / "src", "component.c", head)
     assert sources.object_key(tmp_path / "src", "component.c", head + ["-DX"]) != key
@@ -88,3 +88,28 @@ def test_a_moved_checkout_has_the_same_digests_and_one_changed_c_file_changes_it
     changed = digests_at(moved)
     assert {k for k in here if changed[k] != here[k]} == {"native/PI", "python/PI", "fmi3/PI", "clocked/PI"}
     assert len(here) == (len(fmu_build.SETS) - 1) * len(fmus.specs()) + len([s for s in fmus.specs() if fmu_build.sampled(s)])
+
+
+def test_an_fmu_takes_the_library_s_objects_of_the_files_that_export_nothing(tmp_path):
+    """An FMU's binary (-DHS_FMU) and a library of the core (-DHS_LIBRARY) of the same sources share the objects
+    of every file that defines nothing a library exports: of PI's, all but the component layer, which the FMU
+    compiles with its own flag; the FMU's binary still exports nothing of the core.  The store keeps what
+    builds used last, up to its size."""
+    from hydroservo import sources
+    spec = CONTROLLERS["pi"].spec
+    c_files = sources.write_sources(tmp_path / "src", sources.model_sources([spec]))
+    linux = sources.PLATFORMS["linux64"]
+    store = tmp_path / "objects"
+    sources.compile_library(tmp_path / "src", c_files, tmp_path / "lib" / "libpi.so", linux, sources.LIBRARY, store)
+    library = {p.name for p in store.iterdir()}
+    assert len(library) == len(c_files)
+    exporting = [p.name for p in store.iterdir() if sources.defines_exported(p.read_bytes())]
+    assert len(exporting) == 1  # the component layer (hs_*): models.c exports its digests in the in-process core only
+    fmu = sources.compile_library(tmp_path / "src", c_files, tmp_path / "fmu" / "pi.so", linux, sources.FMU, store)
+    assert len({p.name for p in store.iterdir()} - library) == len(exporting)  # it compiled anew, no other
+    dynamic = subprocess.run(["nm", "-D", "--defined-only", str(fmu)], capture_output=True, text=True, check=True)
+    assert not [line for line in dynamic.stdout.splitlines() if " hs_" in line]
+    sizes = sorted((p.stat().st_mtime_ns, p.stat().st_size, p.name) for p in store.iterdir())
+    sources.prune_objects(store, sum(size for _, size, _ in sizes[1:]))  # room for all but the one used longest ago
+    assert sorted(p.name for p in store.iterdir()) == sorted(name for _, _, name in sizes[1:])
+

@@ -149,12 +149,15 @@ SAMPLES = 56  # hs_common.samples within the data block
 
 
 def forged(blob: bytes, offset: int, value: bytes) -> bytes:
-    """A serialised state with ``value`` at ``offset`` of its data block, its checksum written anew (FNV-1a)."""
+    """A serialised state with ``value`` at ``offset`` of its data block, its checksum written anew (the core's:
+    FNV-1a over 8-byte little-endian words, each step followed by h ^= h >> 32)."""
     data = bytearray(blob[HEADER:])
     data[offset:offset + len(value)] = value
     h = 1469598103934665603
-    for byte in data:
-        h = ((h ^ byte) * 1099511628211) % (1 << 64)
+    words = len(data) // 8
+    for item in [*struct.unpack_from(f"<{words}Q", data), *data[8 * words:]]:
+        h = ((h ^ item) * 1099511628211) % (1 << 64)
+        h ^= h >> 32
     return blob[:24] + struct.pack("<Q", h) + bytes(data)
 
 

@@ -1,11 +1,12 @@
 /*
  * The Plant model: the hydraulic-mechanical system of the paper.  Its equations are
- * generated (plant_equations.c, from hydroservo/plant_model.py); this file checks the
+ * generated (plant_equations.c, from fmus/plant/model.py); this file checks the
  * relations between its parameters, sets up the state, and integrates it over each
  * communication step with RODAS.
  */
 #include <float.h>
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "hs_component.h"

@@ -7,7 +7,7 @@
  * It runs the FMU for 20 ms, serialises its state, and then, for every aligned 4-byte word of the state's data,
  * sets it to INT32_MAX, INT32_MIN and all ones; for every aligned 8-byte word, to NaN, infinity, -1e308, all
  * ones and zero (unless WORDS is 0); and FLIPS times (default 2000, seeded) flips 1 to 8 random bits.  Each time it writes the
- * checksum anew (FNV-1a, as anyone can) and asks the FMU to deserialise the bytes, set the state and take a
+ * checksum anew (as anyone can: it is not a secret) and asks the FMU to deserialise the bytes, set the state and take a
  * step.  What is wanted: every call returns (no crash, no hang); a refusal is fmi2Error with a message; a state
  * the FMU takes steps to finite outputs.  It prints one line of counts and exits 1 if any case went wrong.
  */
@@ -31,12 +31,21 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     snprintf(last, sizeof last, "%s", message ? message : "");
 }
 
-static uint64_t fnv1a(const unsigned char *p, size_t n)
+/* the core's checksum of a serialised state (component.c, state_checksum): FNV-1a over 8-byte little-endian
+   words, each step followed by h ^= h >> 32 */
+static uint64_t checksum(const unsigned char *p, size_t n)
 {
     uint64_t h = 1469598103934665603ull;
-    for (size_t i = 0; i < n; i++) {
-        h ^= p[i];
-        h *= 1099511628211ull;
+    size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+        uint64_t w = 0;
+        for (int b = 7; b >= 0; b--) w = (w << 8) | p[i + (size_t)b];
+        h = (h ^ w) * 1099511628211ull;
+        h ^= h >> 32;
+    }
+    for (; i < n; i++) {
+        h = (h ^ p[i]) * 1099511628211ull;
+        h ^= h >> 32;
     }
     return h;
 }
@@ -132,7 +141,7 @@ int main(int argc, char **argv)
                 d[at / 8] ^= (unsigned char)(1u << (at % 8));
             }
         }
-        const uint64_t sum = fnv1a(d, data);
+        const uint64_t sum = checksum(d, data);
         memcpy(forged + 24, &sum, 8);
         cases++;
         errors_logged = 0;
