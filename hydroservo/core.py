@@ -115,6 +115,7 @@ class ModelInfo:
         return [v for v in self.variables if v.causality == causality]
 
 
+@functools.cache  # a process loads the library once: its path is asked per call of the bindings (stat: 10 us)
 def library_path() -> Path:
     """The core library of this package (built by ``pip install``).
 

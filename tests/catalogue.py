@@ -173,9 +173,11 @@ def _execute(case: Case) -> dict:
     md = _description(case.fmu)
     variables = {v.name: v for v in md.modelVariables}
     outputs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
-    unzipped = _UNZIPPED.get(case.fmu) or extract(case.fmu)
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                      instanceName="catalogue")
+    slave = _UNINSTANTIATED.get(case.fmu)  # a forked child's own copy of the parent's
+    if slave is None:
+        unzipped = _UNZIPPED.get(case.fmu) or extract(case.fmu)
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName="catalogue")
     slave.instantiate(callbacks=callbacks, loggingOn=False)
     result = {"status": FMI2_OK, "call": None, "nonfinite": [], "messages": messages}
     for call, *args in case.calls:
@@ -226,6 +228,9 @@ def _execute(case: Case) -> dict:
 
 
 _UNZIPPED: dict[str, str] = {}
+#: per FMU, its binding with every function looked up, not instantiated: fmpy's FMU2Slave() declares 50-odd ctypes
+#: functions, each with inspect.signature (3.6 ms); made once in the parent, each forked child instantiates its copy
+_UNINSTANTIATED: dict = {}
 _DESCRIPTIONS: dict = {}
 _WARM: list = []
 
@@ -237,10 +242,10 @@ def _description(fmu: str):
 
 
 def prepare(cases) -> None:
-    """Extract each FMU once, in the parent, and keep one instance of it stepped there.
+    """Extract each FMU once, in the parent, keep one instance of it stepped there, and its binding to instantiate.
 
     The children share the folder, and find the FMU's library loaded (and a pythonfmu FMU's
-    modules imported): a case then costs milliseconds.
+    modules imported) and its functions declared: a case then costs milliseconds.
     """
     from fmpy import extract
     for case in cases:
@@ -255,6 +260,9 @@ def prepare(cases) -> None:
             slave.exitInitializationMode()
             slave.doStep(0.0, STEP)
             _WARM.append(slave)
+            _UNINSTANTIATED[case.fmu] = FMU2Slave(guid=md.guid, unzipDirectory=_UNZIPPED[case.fmu],
+                                                  modelIdentifier=md.coSimulation.modelIdentifier,
+                                                  instanceName="catalogue")
 
 
 def _run_command_line(case: CommandLine, folder: Path) -> dict:

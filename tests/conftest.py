@@ -77,12 +77,20 @@ def plant_values():
     return default_plant_parameters()
 
 
+def pytest_collection_modifyitems(items):
+    # the tests on the shared local cluster take one test worker, which starts the cluster once (three processes
+    # importing the studies: some 4 s of CPU, and their ticks while the session lasts)
+    for item in items:
+        if "dask_scheduler" in getattr(item, "fixturenames", ()) and item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group("cluster"))
+
+
 @pytest.fixture(scope="session")
 def dask_scheduler() -> str:
-    """The address of a local Dask cluster of two worker processes, started once per test worker for the tests
-    that compare a study's rows on a cluster with its rows in process (a cluster's start and its workers' imports
-    are some 4 s of CPU each time).  The tests of the local cluster's own life cycle (``--workers``, a worker
-    killed, Ctrl-C) start their own."""
+    """The address of a local Dask cluster of two worker processes, started once, by the one test worker that runs
+    the tests that ask for it (``pytest_collection_modifyitems``): the tests that compare a study's rows on a
+    cluster with its rows in process (a cluster's start and its workers' imports are some 4 s of CPU each time).
+    The tests of the local cluster's own life cycle (``--workers``, a worker killed, Ctrl-C) start their own."""
     from hydrostudies.cluster import Cluster
     with Cluster("local", 2) as cluster:
         yield cluster._cluster.scheduler_address

@@ -179,7 +179,7 @@ def test_a_foreign_fmus_fault_fails_its_run_with_its_message_and_keeps_the_rows(
 def test_compare_puts_foreign_controllers_beside_the_built_in_ones_with_their_provenance(foreign, capsys, tmp_path):
     status, out, err = run_cli(capsys, "compare", "--controller", "pi", "--controller", foreign["python"],
                                "--controller", foreign["segfault"], "--engine", "core", "--jobs", "2", "--out",
-                               tmp_path, "--plants", "2")
+                               tmp_path, "--plants", "2", "--no-figures")  # tests/test_duty_cycle.py's draws them
     assert status == 1  # the segfaulting FMU's runs failed; the comparison is whole
     assert "PD2_segfault" in err and "SIGSEGV" in err
     assert "compared PI, PD, PD2_segfault in 18 runs" in out
@@ -198,12 +198,12 @@ def test_compare_puts_foreign_controllers_beside_the_built_in_ones_with_their_pr
     first_screen = report[:report.index("## On the nominal plant")]
     assert "## The verdict" in first_screen and "Every controller on the same 2 plants" in first_screen
     assert "### Spec curves" in first_screen and "Failures (losses of control) by kind" in first_screen
-    assert "The curves: study/figures/spec_curves.png." in first_screen  # the path from the report
+    assert "The curves:" not in first_screen and not (tmp_path / "study" / "figures").exists()  # none drawn
     assert "| PD2_segfault | 2 `fmu_crashed` | 2 `fmu_crashed` |" in first_screen
     assert "the paper’s criterion" in report and "CI ranks " in report
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["controllers"]["PD"]["provenance"]["model"] == "PD"
-    assert summary["plants"] == 2 and (tmp_path / "study" / "figures" / "spec_curves.png").is_file()
+    assert summary["plants"] == 2
     pair = summary["verdict"]["pairs"]["step/entire_MPA/PD/PD2_segfault"]
     assert pair["share"] == 1.0 and pair["plants"] == 2  # a run that kept control beats every crash
     assert {f["job"] for f in summary["failed"]} == {f"PD2_segfault_{r}{v}" for r in ("sine", "step")

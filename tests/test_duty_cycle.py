@@ -80,7 +80,7 @@ def test_a_press_cycle_runs_on_the_fmus_and_in_the_core_to_the_same_bit_and_the_
 def test_compare_runs_every_controller_on_a_duty_cycle_beside_the_paper_s_references(native_dir, tmp_path, capsys):
     (tmp_path / "press.csv").write_text(PRESS)
     argv = ["compare", "--controller", "pi", "--controller", "bs1", "--reference", str(tmp_path / "press.csv"),
-            "--plants", "0", "--jobs", "2", "--fmu-dir", str(native_dir), "--out", str(tmp_path / "compare")]
+            "--plants", "1", "--jobs", "2", "--fmu-dir", str(native_dir), "--out", str(tmp_path / "compare")]
     assert cli.main(argv) == 0, capsys.readouterr().err
     assert "compared PI, BS1 in 14 runs" in capsys.readouterr().out  # 2 x (6 of the paper's + the cycle)
     out = tmp_path / "compare"
@@ -105,8 +105,11 @@ def test_compare_runs_every_controller_on_a_duty_cycle_beside_the_paper_s_refere
             for kind in ("tracking", "error", "input"):
                 figure = f"figures/{c}_{ref}_{kind}.png"
                 assert (out / figure).stat().st_size > 0 and f"]({figure})" in report
+    # and the paired study's spec curves, named in the verdict by their path from the report
+    assert "The curves: study/figures/spec_curves.png." in report
+    assert (out / "study" / "figures" / "spec_curves.png").stat().st_size > 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["reference_files"]["press"]["sha256"] == cycle.sha256
+    assert summary["reference_files"]["press"]["sha256"] == cycle.sha256 and summary["plants"] == 1
     # a built-in name is no file: compare runs those always
     assert cli.main(["compare", "--reference", "sine", "--out", str(tmp_path / "x")]) == 2
     assert "compare runs the paper's sine and step always" in capsys.readouterr().err
