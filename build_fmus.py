@@ -44,7 +44,8 @@ def build(out: Path = DEFAULT_OUT, force: bool = False, quiet: bool = False) -> 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--force", action="store_true", help="rebuild even if the sources did not change")
+    parser.add_argument("--force", action="store_true",
+                        help="rebuild even if the sources did not change, every object compiled anew")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default build/)")
     args = parser.parse_args(argv)
     try:

@@ -11,12 +11,14 @@ import sys
 from pathlib import Path
 
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))  # the declarations and the source lists, importable without the package installed
 
 import fmus  # noqa: E402
 from cosim import shortest  # noqa: E402
+from fmus import build as fmu_build  # noqa: E402
 from hydroservo import sources  # noqa: E402
 
 FOLDER = Path("build") / "core-sources"
@@ -31,13 +33,22 @@ def core_sources() -> list[str]:
     return [str(FOLDER / name) for name in sources.write_sources(ROOT / FOLDER, files)]
 
 
-core = Extension(
-    "hydroservo._core",
-    sources=core_sources(),
-    include_dirs=[str(FOLDER)],
-    extra_compile_args=list(sources.FLAGS + sources.LIBRARY),
-    libraries=["m"],
-)
+class BuildExtensions(build_ext):
+    """The core compiled as the FMU build compiles a library of the core (a pythonfmu FMU's): its command, its
+    flags, and its store of objects (build/.objects), where the build then finds every model's linux64 objects
+    (:func:`hydroservo.sources.compile_library`); the stepper as setuptools compiles an extension."""
+
+    def build_extension(self, ext):
+        if ext.name != "hydroservo._core":
+            return super().build_extension(ext)
+        linux = sources.PLATFORMS["linux64"]
+        output = Path(self.get_ext_fullpath(ext.name)).resolve()
+        sources.compile_library(ROOT / FOLDER, [Path(s).name for s in ext.sources], output, linux,
+                                sources.LIBRARY + fmu_build.platform_flags(linux), ROOT / "build" / fmu_build.OBJECTS,
+                                jobs=os.cpu_count() or 1)
+
+
+core = Extension("hydroservo._core", sources=core_sources())
 shortest.write(ROOT / STEPPER_FOLDER / "cs_pow5.h")
 stepper = Extension(
     "cosim._stepper",
@@ -46,5 +57,5 @@ stepper = Extension(
     extra_compile_args=list(sources.FLAGS),
 )
 
-# the core's files compile in parallel, one process per CPU
-setup(ext_modules=[core, stepper], options={"build_ext": {"parallel": os.cpu_count() or 1}})
+# the core's files compile in parallel, one compiler per CPU
+setup(ext_modules=[core, stepper], cmdclass={"build_ext": BuildExtensions})

@@ -127,7 +127,13 @@ def _platforms(variant: Variant) -> list[sources.Platform]:
     return [p for p in sources.platforms() if variant.platforms is None or p.name in variant.platforms]
 
 
-def _platform_flags(p: sources.Platform, variant: Variant = RELEASE) -> tuple[str, ...]:
+def platform_flags(p: sources.Platform, variant: Variant = RELEASE) -> tuple[str, ...]:
+    """The flags every library of ``variant`` for ``p`` is compiled and linked with here (setup.py's core too).
+
+    Returns
+    -------
+    tuple of str
+    """
     # a PE file carries a link time, and an image base hashed from its path, unless told not to: without them
     # the DLL is the same bytes every build.  An ELF library binds its own calls to itself (-Bsymbolic): a
     # library of another build loaded with RTLD_GLOBAL never stands in for one of its functions
@@ -206,7 +212,7 @@ def build_native(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELE
     for p in _platforms(variant):
         binaries[p.name] = sources.compile_library(folder / "sources", c_files,
                                                    folder / "binaries" / p.name / f"{spec.name}{p.suffix}", p,
-                                                   NATIVE_FLAGS + _platform_flags(p, variant), objects,
+                                                   NATIVE_FLAGS + platform_flags(p, variant), objects,
                                                    glue=("fmi2.c",))
     entries = {"modelDescription.xml": description, "documentation/index.html": documentation_page(spec, "native")}
     entries.update({f"binaries/{p}/{path.name}": path.read_bytes() for p, path in binaries.items()})
@@ -280,7 +286,7 @@ def build_fmi3(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELEAS
     for p in _platforms(variant):
         binary = sources.compile_library(folder / "sources", c_files,
                                          folder / "binaries" / p.name / f"{spec.name}{p.suffix}", p,
-                                         NATIVE_FLAGS + _platform_flags(p, variant), objects, glue=("fmi3.c",))
+                                         NATIVE_FLAGS + platform_flags(p, variant), objects, glue=("fmi3.c",))
         entries[f"binaries/{FMI3_PLATFORMS[p.name]}/{binary.name}"] = binary.read_bytes()
     entries.update({f"sources/{name}": sources.file_bytes(content) for name, content in files.items()})
     return write_zip(out / f"{spec.name}.fmu", entries)
@@ -334,7 +340,7 @@ def build_python(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELE
     for p in _platforms(variant):
         library = "hscore.dll" if p.name == "win64" else "libhscore.so"
         sources.compile_library(work / "python-sources" / spec.name, c_files, bundle / p.name / library, p,
-                                sources.LIBRARY + _platform_flags(p, variant), objects)
+                                sources.LIBRARY + platform_flags(p, variant), objects)
     (bundle / "__init__.py").write_text(f'"""The code the {spec.name} FMU runs (build {build})."""\n')
     shutil.copyfile(PYTHON_GLUE, bundle / "slave.py")
     shutil.copyfile(BINDING, bundle / "core.py")
@@ -367,7 +373,7 @@ def build_python(spec: ModelSpec, out: Path, work: Path, variant: Variant = RELE
     (shim_sources / "shim_guid.c").write_text(shim_guid_source(guid))
     shims = {p.name: sources.compile_library(shim_sources, [SHIM.name, "shim_guid.c"],
                                              work / "shim" / spec.name / p.name / f"shim{p.suffix}", _shim_platform(p),
-                                             _platform_flags(p, variant), objects)
+                                             platform_flags(p, variant), objects)
              for p in _platforms(variant)}
     entries = _patched(built, spec.name, shims)
     entries["documentation/index.html"] = documentation_page(spec, "pythonfmu")
@@ -487,7 +493,7 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
         The store of compiled objects (``out/.objects`` by default): kept between builds and shared by those
         given the same, so that a change compiles only the files it touched
         (:func:`hydroservo.sources.compile_library`); it keeps what builds used last, up to
-        :data:`OBJECTS_KEPT` bytes.
+        :data:`OBJECTS_KEPT` bytes.  ``force`` compiles every object anew, in a store of its own.
 
     Returns
     -------
@@ -523,9 +529,10 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
              or not (folders[kind] / f"{s.name}.fmu").is_file()]
     if not stale:
         return folders
-    objects = out / OBJECTS if objects is None else Path(objects)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
+        # forced: every object compiled anew, in a store of its own
+        objects = work / "objects" if force else out / OBJECTS if objects is None else Path(objects)
 
         def one(job):
             kind, spec = job
@@ -540,7 +547,7 @@ def build(out: Path, force: bool = False, models=None, log=print, variant: Varia
             kind = next(k for k, folder in folders.items() if fmu.parent == folder)
             built[f"{kind}/{fmu.stem}"] = wanted[f"{kind}/{fmu.stem}"]
             stamp.write_text(json.dumps(dict(sorted(built.items())), indent=1))
-    sources.prune_objects(objects, OBJECTS_KEPT)
+        sources.prune_objects(objects, OBJECTS_KEPT)
     return folders
 
 

@@ -225,7 +225,8 @@ def write_sources(folder: Path, files: dict) -> list[str]:
 
 
 def compile_library(sources: Path, c_files: list[str], output: Path, platform: Platform,
-                    flags: tuple[str, ...] = (), objects: Path | None = None, glue: tuple[str, ...] = ()) -> Path:
+                    flags: tuple[str, ...] = (), objects: Path | None = None, glue: tuple[str, ...] = (),
+                    jobs: int = 1) -> Path:
     """Compile ``c_files`` of the folder ``sources`` into the shared library ``output``.
 
     Parameters
@@ -239,6 +240,8 @@ def compile_library(sources: Path, c_files: list[str], output: Path, platform: P
         ``glue`` that defines nothing a library exports (:func:`defines_exported`).
     glue : tuple of str
         The files of an FMU's binary that define the FMI functions it exports (no library has them).
+    jobs : int
+        Compilers run at once (with ``objects``).
 
     Returns
     -------
@@ -260,15 +263,21 @@ def compile_library(sources: Path, c_files: list[str], output: Path, platform: P
     # compiles such a file once per platform so (the Plant's generated equations: 2 s each time).  The command
     # is a library's of the same flags (FMU's one flag in LIBRARY's place), so that the library's build finds it
     library_head = [LIBRARY[0] if f == FMU[0] else f for f in head] if FMU[0] in flags else None
-    compiled = []
-    for c_file in c_files:
+
+    def one(c_file: str) -> str:
         obj = None
         if library_head is not None and c_file not in glue:
             shared = _object(sources, c_file, library_head, objects, output, platform)
             obj = None if defines_exported(shared.read_bytes()) else shared
         if obj is None:
             obj = _object(sources, c_file, head, objects, output, platform)
-        compiled.append(str(obj.resolve()))
+        return str(obj.resolve())
+    if jobs > 1:
+        from concurrent.futures import ThreadPoolExecutor
+        with ThreadPoolExecutor(max_workers=jobs) as pool:  # a thread waits for each compiler
+            compiled = list(pool.map(one, c_files))
+    else:
+        compiled = [one(c_file) for c_file in c_files]
     _run(head + ["-shared", *compiled, "-o", str(Path(output).resolve()), *platform.libraries], sources, output,
          platform)
     return output
