@@ -726,6 +726,24 @@ def tuned_section(t: dict, results: list[dict], labels: dict | None = None) -> l
     return lines + [""]
 
 
+#: What a local cluster of 2 workers costs before its first run (their start and imports), and what a run of the
+#: paired study costs, in s of wall (2026-12-22, 2 cores: a study of 2, 8, 16 and 32 plants of the 4 controllers
+#: on the 2 references took 1.5, 2.5, 4.8 and 9.3 s in process, 2.6, 4.2, 4.3 and 7.0 s on a local cluster)
+CLUSTER_START, STUDY_RUN = 2.0, 0.037
+
+
+def in_process(runs: int, workers: int) -> bool:
+    """Whether a paired study of ``runs`` runs is done sooner in this process than on a local cluster of
+    ``workers``: where the cluster's start costs more than its parallel runs save (some 110 runs on 2 workers).
+    The rows are the same either way.
+
+    Returns
+    -------
+    bool
+    """
+    return workers <= 1 or runs * STUDY_RUN * (1.0 - 1.0 / workers) < CLUSTER_START
+
+
 def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, progress=None,
             controllers=None, engine: str = "fmu", parameters: dict | None = None,
             tuned: dict | None = None, run_timeout: float | None = None, plants: int = 0,
@@ -743,7 +761,9 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
         controller -> its tuned values (``--tuned DIR``): each also runs tuned, and on the held-out references.
     plants : int
         The paired study's plants (``--plants``; 0: the nominal plant alone): the default spec's plants, every
-        controller on each, on the core engine, in ``out/study``; its verdict is the report's first screen.
+        controller on each, on the core engine, in ``out/study``; its verdict is the report's first screen.  It
+        runs on a local cluster of ``jobs_count`` workers, or in this process where that is sooner
+        (:func:`in_process`).
     plant : hydrostudies.plants.ForeignPlant, optional
         A foreign plant in place of ours (its nominal runs; ``plants`` must be 0).
     reference_tables, reference_files : dict, optional
@@ -796,7 +816,9 @@ def compare(out: Path, jobs_count: int | None = None, fmu_dir: Path = DEFAULT_FM
         plan = Study(Spec.read(None), plants, seed, "core", fmu_dir, controllers=contenders,
                      parameters={k: v for k, v in (parameters or {}).items() if k not in ("Plant", "Reference")},
                      run_timeout=run_timeout)
-        study_summary = study(plan, out / "study", workers=jobs_count, scheduler="none" if jobs_count == 1 else None,
+        runs = plants * len(contenders) * len(REFERENCES)
+        study_summary = study(plan, out / "study", workers=jobs_count,
+                              scheduler="none" if in_process(runs, jobs_count) else None,
                               figures=figures)
         with open(out / "study" / "samples.csv", newline="") as f:
             import csv

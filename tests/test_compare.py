@@ -46,3 +46,12 @@ def test_a_failed_run_leaves_nan_not_a_crash():
     results[0] = dict(results[0], error="Plant at t = 1 s: boom")
     t = compare.table(results)
     assert math.isnan(t["pi"]["sine"]["entire"]["MPA"]) and math.isnan(t["bs1"]["sine"]["entire"]["CI"])
+
+
+def test_a_small_paired_study_runs_in_process_and_the_default_one_on_a_cluster():
+    """The comparison's paired study starts a local cluster only where its parallel runs save more than the
+    cluster's start: the default 64 plants of 4 controllers on 2 cores do, 2 plants do not, one worker never."""
+    from hydrostudies.compare import PLANTS, in_process
+    assert not in_process(PLANTS * 4 * 2, 2)
+    assert in_process(2 * 4 * 2, 2) and in_process(PLANTS * 4 * 2, 1)
+    assert not in_process(16 * 4 * 2, 8)  # more workers: a smaller study pays
