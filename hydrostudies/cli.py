@@ -27,6 +27,7 @@ failed (its CSV keeps every row done, the sidecar says why it is incomplete),
 from __future__ import annotations
 
 import argparse
+import functools
 import logging
 import math
 import re
@@ -158,7 +159,9 @@ class BenchController(argparse.Action):
     """A repeated ``--controller``: each one appended as [text, its map or None] to ``controller``."""
 
     def __call__(self, parser, namespace, value, option_string=None):
-        getattr(namespace, self.dest).append([value, None])
+        # a new list each time, as argparse's append does: the default list is the parser's, and the parser is
+        # made once per process
+        setattr(namespace, self.dest, [*(getattr(namespace, self.dest) or []), [value, None]])
 
 
 class BenchMap(argparse.Action):
@@ -173,8 +176,9 @@ class BenchMap(argparse.Action):
         bench[-1][1] = Path(value)
 
 
+@functools.cache  # 70-odd arguments, each help text through gettext: 6 ms a command line, once per process
 def parser() -> Parser:
-    """The command line's parser.
+    """The command line's parser (made once per process; parsing leaves it as it was).
 
     Returns
     -------
@@ -786,6 +790,8 @@ def compare(args) -> int:
     published, tuned_table = split_tuned(table)
     verdicts = claims(published)
     text = f"{sum(v['reproduced'] for v in verdicts)} of {len(verdicts)} claims of the paper reproduced"
+    if not verdicts:  # they compare BS2, BS1 and PI: without one of them there is nothing to judge
+        text = "the paper's claims not judged (they need PI, BS1 and BS2 among the controllers)"
     if plant is not None:
         text = f"on the plant {plant.name} (the paper's claims are about its own plant)"
     elif tuned_table:

@@ -2,6 +2,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -115,3 +116,14 @@ def test_the_core_engine_runs_the_same_loop_as_the_fmus(fmu_dir, tmp_path, here)
         assert result.returncode == 0, result.stderr
     a, b = rec_io.read(tmp_path / "fmu" / "bs2_step.csv"), rec_io.read(tmp_path / "core" / "bs2_step.csv")
     assert np.array_equal(a.data, b.data)
+
+
+def test_the_parser_made_once_per_process_parses_each_command_line_afresh():
+    """cli.parser() is made once per process; a command line's repeated --controller and --map leave nothing
+    behind for the next."""
+    from hydrostudies.cli import parser
+    assert parser() is parser()
+    first = parser().parse_args(["compare", "--controller", "pi", "--controller", "x.fmu", "--map", "m.toml"])
+    assert first.controller == [["pi", None], ["x.fmu", Path("m.toml")]]
+    again = parser().parse_args(["compare", "--controller", "bs1"])
+    assert again.controller == [["bs1", None]] and parser().parse_args(["compare"]).controller == []

@@ -182,7 +182,7 @@ def test_compare_puts_foreign_controllers_beside_the_built_in_ones_with_their_pr
                                tmp_path, "--plants", "2", "--no-figures")  # tests/test_duty_cycle.py's draws them
     assert status == 1  # the segfaulting FMU's runs failed; the comparison is whole
     assert "PD2_segfault" in err and "SIGSEGV" in err
-    assert "compared PI, PD, PD2_segfault in 18 runs" in out
+    assert "compared PI, PD, PD2_segfault in 18 runs; the paper's claims not judged (they need PI, BS1 and BS2" in out
     report = (tmp_path / "report.md").read_text()
     digest = Contender.from_plain(resolve(str(foreign["python"])).plain()).sha256
     assert "| PD.fmu | " + digest[:12] in report and "PythonFMU" in report
