@@ -79,8 +79,9 @@ def recipe(built, tmp_path_factory):
         argv = ["run", "--controller", "pd", "--reference", "step", "--t-end", "3", "--out", str(tmp / engine)]
         argv += ["--engine", "core"] if fmu_dir is None else ["--fmu-dir", str(fmu_dir)]
         out["runs"][engine] = python("-m", "hydrostudies", *argv).returncode
-    # without its figures (half its time): tests/test_duty_cycle.py's comparison checks them
-    compared = python("-m", "hydrostudies", "compare", "--out", str(tmp / "compare"), "--jobs", "2", "--fmu-dir",
+    # without its figures (half its time): tests/test_duty_cycle.py's comparison checks them; in this process (its
+    # 30 runs take less than two workers' start)
+    compared = python("-m", "hydrostudies", "compare", "--out", str(tmp / "compare"), "--jobs", "1", "--fmu-dir",
                       str(folders["native"]), "--plants", "0", "--no-figures")
     out["compare"] = compared.returncode
     out["compare_stderr"] = compared.stderr
