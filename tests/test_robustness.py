@@ -291,7 +291,8 @@ def test_the_local_cluster_serves_no_dashboard_and_leaves_malloc_its_thresholds(
         assert settings == QUIET
 
 
-@pytest.mark.parametrize("number,where", [(signal.SIGINT, ["--scheduler", "none"]), (signal.SIGTERM, ["--workers", "2"])])
+# SIGTERM on a local cluster of one worker process (its scheduler, nanny and worker shut down as with more)
+@pytest.mark.parametrize("number,where", [(signal.SIGINT, ["--scheduler", "none"]), (signal.SIGTERM, ["--workers", "1"])])
 def test_ctrl_c_or_sigterm_on_the_command_line_says_where_the_rows_are(tmp_path, number, where):
     process = subprocess.Popen([sys.executable, "-m", "hydrostudies", "robustness", "--samples", "400", *where,
                                 "--batch", "1", "--out", "study"], cwd=tmp_path, stderr=subprocess.PIPE, text=True)

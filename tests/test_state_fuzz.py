@@ -15,8 +15,8 @@ from fmpy import read_model_description
 import native_hosts
 from fmus import specs
 
-# one worker takes the module, so that the fuzz host (a module fixture) is compiled once
-pytestmark = pytest.mark.xdist_group("state_fuzz")
+# the fuzz host is a module fixture: each test worker compiles it once (0.4 s), and the module's 24 s of cases
+# spread over both
 
 MODELS = [s.name for s in specs()]
 
