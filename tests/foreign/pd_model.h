@@ -5,12 +5,13 @@
  *     i_v = clip(K_p (y_r - y_m) + K_d (y_r_d1 - v_m), -i_max, i_max), sampled every T_s
  *
  * Its parameter "fault" injects what a foreign binary may do at t >= t_fault: 1 an error status with a
- * message, 2 a segmentation fault, 3 a doStep that never returns.
+ * message, 2 a segmentation fault, 3 a doStep that never returns (it sleeps for ever).
  */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 enum { VR_T_S, VR_K_P, VR_K_D, VR_I_MAX, VR_Y_R, VR_Y_R_D1, VR_Y_M, VR_V_M, VR_I_V, VR_T_FAULT, N_REALS };
 enum { VR_FAULT = 100 };
@@ -55,9 +56,10 @@ static int pd_step(pd_model *m, double t, double h)
             *nowhere = 1;
         }
         if (m->fault == 3) {
-            volatile int spin = 1;
-            while (spin) {
-            }
+            /* blocked for good, as on a lock never released: the master's time limit is wall-clock, so it finds this
+               as it finds an endless loop, and the tests' hung runs burn no CPU while it runs out */
+            for (;;)
+                sleep(1);
         }
     }
     if (!(m->r[VR_T_S] > 0.0)) {
