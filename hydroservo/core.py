@@ -163,6 +163,7 @@ class Library:
             "hs_serialized_size": (n, [p]),
             "hs_serialize": (i, [p, p, ctypes.c_char_p, n]),
             "hs_deserialize": (i, [p, ctypes.c_char_p, n, p]),
+            "hs_serialized_checksum": (ctypes.c_uint64, [ctypes.c_char_p, n]),
             "hs_mode": (i, [p]),
             "hs_last_message": (ctypes.c_char_p, [p]),
         }

@@ -17,6 +17,8 @@ HOST_SOURCE = ROOT / "tests" / "hosts" / "fmu_host.c"
 #: the FMI 3.0 host, its twin
 HOST3_SOURCE = ROOT / "tests" / "hosts" / "fmu3_host.c"
 FUZZ_SOURCE = ROOT / "tests" / "hosts" / "state_fuzz.c"
+#: the core's headers (the fuzz host sums the states it forges with hs_component.h's hs_state_checksum)
+CORE_HEADERS = ROOT / "hydroservo" / "csrc" / "include"
 CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
 
 
@@ -100,8 +102,8 @@ def state_fuzz(folder: Path, flags=()) -> Path:
     pathlib.Path
     """
     out = folder / "state_fuzz"
-    subprocess.run(["cc", "-O1", "-g", *flags, f"-I{_fmi_headers()}", str(FUZZ_SOURCE), "-o", str(out), "-ldl", "-lm"],
-                   check=True)
+    subprocess.run(["cc", "-O1", "-g", *flags, f"-I{_fmi_headers()}", f"-I{CORE_HEADERS}", str(FUZZ_SOURCE), "-o",
+                    str(out), "-ldl", "-lm"], check=True)
     return out
 
 

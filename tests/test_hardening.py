@@ -24,7 +24,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from cosim.participant import coerce, enumeration_items
 from fmus import specs
-from hydroservo.core import CoreError, Instance
+from hydroservo.core import CoreError, Instance, library
 
 ROOT = Path(__file__).resolve().parents[1]
 COSIM = [sys.executable, "-m", "hydrostudies"]
@@ -149,15 +149,11 @@ SAMPLES = 56  # hs_common.samples within the data block
 
 
 def forged(blob: bytes, offset: int, value: bytes) -> bytes:
-    """A serialised state with ``value`` at ``offset`` of its data block, its checksum written anew (the core's:
-    FNV-1a over 8-byte little-endian words, each step followed by h ^= h >> 32)."""
+    """A serialised state with ``value`` at ``offset`` of its data block, its checksum written anew (by the core's
+    own hs_serialized_checksum, hs_component.h)."""
     data = bytearray(blob[HEADER:])
     data[offset:offset + len(value)] = value
-    h = 1469598103934665603
-    words = len(data) // 8
-    for item in [*struct.unpack_from(f"<{words}Q", data), *data[8 * words:]]:
-        h = ((h ^ item) * 1099511628211) % (1 << 64)
-        h ^= h >> 32
+    h = library().dll.hs_serialized_checksum(bytes(data), len(data))
     return blob[:24] + struct.pack("<Q", h) + bytes(data)
 
 

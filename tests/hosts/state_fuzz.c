@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "hs_component.h" /* hs_state_checksum: the core's own checksum of a state's data */
 
 static int errors_logged = 0;
 static char last[1024];
@@ -29,25 +30,6 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     (void)env, (void)name, (void)category;
     if (status >= fmi2Error) errors_logged++;
     snprintf(last, sizeof last, "%s", message ? message : "");
-}
-
-/* the core's checksum of a serialised state (component.c, state_checksum): FNV-1a over 8-byte little-endian
-   words, each step followed by h ^= h >> 32 */
-static uint64_t checksum(const unsigned char *p, size_t n)
-{
-    uint64_t h = 1469598103934665603ull;
-    size_t i = 0;
-    for (; i + 8 <= n; i += 8) {
-        uint64_t w = 0;
-        for (int b = 7; b >= 0; b--) w = (w << 8) | p[i + (size_t)b];
-        h = (h ^ w) * 1099511628211ull;
-        h ^= h >> 32;
-    }
-    for (; i < n; i++) {
-        h = (h ^ p[i]) * 1099511628211ull;
-        h ^= h >> 32;
-    }
-    return h;
 }
 
 #define HEADER 32 /* magic, reserved, model id, data size, checksum */
@@ -141,7 +123,7 @@ int main(int argc, char **argv)
                 d[at / 8] ^= (unsigned char)(1u << (at % 8));
             }
         }
-        const uint64_t sum = checksum(d, data);
+        const uint64_t sum = hs_state_checksum(d, data);
         memcpy(forged + 24, &sum, 8);
         cases++;
         errors_logged = 0;

@@ -94,28 +94,6 @@ static uint64_t fnv1a(const void *bytes, size_t n, uint64_t h)
     return h;
 }
 
-/* A serialised state's checksum: FNV-1a over 8-byte little-endian words (the tail bytewise), each step followed
-   by h ^= h >> 32 so that a word's high bits reach the low ones.  Each step is a bijection of h, so a state that
-   differs from the one summed in one word never has its checksum.  Eight bytes a step: a state of the Reference
-   (36 kB, its spline's table) sums in 13 us, not FNV-1a's 47 byte by byte (and the state fuzz runs 1.5x faster). */
-static uint64_t state_checksum(const void *bytes, size_t n)
-{
-    const unsigned char *p = (const unsigned char *)bytes;
-    uint64_t h = 1469598103934665603ull;
-    size_t i = 0;
-    for (; i + 8 <= n; i += 8) {
-        uint64_t w = 0;
-        for (int b = 7; b >= 0; b--) w = (w << 8) | p[i + (size_t)b];
-        h = (h ^ w) * 1099511628211ull;
-        h ^= h >> 32;
-    }
-    for (; i < n; i++) {
-        h = (h ^ p[i]) * 1099511628211ull;
-        h ^= h >> 32;
-    }
-    return h;
-}
-
 /* The model's identity in a serialised state: its name and its variables' names and types. */
 static uint64_t model_identity(const hs_model *m)
 {
@@ -872,6 +850,8 @@ int hs_set_state(hs_instance *c, const void *state)
 
 size_t hs_serialized_size(const hs_instance *c) { return sizeof(serial_header) + c->data_size; }
 
+uint64_t hs_serialized_checksum(const void *data, size_t n) { return hs_state_checksum(data, n); }
+
 int hs_serialize(hs_instance *c, const void *state, char *bytes, size_t size)
 {
     if (state == NULL || bytes == NULL)
@@ -880,7 +860,7 @@ int hs_serialize(hs_instance *c, const void *state, char *bytes, size_t size)
         return hs_error(c, "serialise the state refused: %zu bytes are too few (the state needs %zu)", size,
                         hs_serialized_size(c));
     serial_header header = {SERIAL_MAGIC, 0, ((const hs_common *)state)->model_id, c->data_size, 0};
-    header.checksum = state_checksum(state, c->data_size);
+    header.checksum = hs_state_checksum(state, c->data_size);
     memcpy(bytes, &header, sizeof header);
     memcpy(bytes + sizeof header, state, c->data_size);
     return HS_OK;
@@ -898,7 +878,7 @@ int hs_deserialize(hs_instance *c, const char *bytes, size_t size, void *state)
         return hs_error(c, "deserialise a state refused: the bytes are not a serialised state of this %s model "
                            "(another model, another build, or not a state at all)", c->model->name);
     /* the checksum finds a state damaged in storage; what a state holds is checked below, value by value */
-    if (state_checksum(bytes + sizeof header, c->data_size) != header.checksum)
+    if (hs_state_checksum(bytes + sizeof header, c->data_size) != header.checksum)
         return hs_error(c, "deserialise a state refused: the serialised state is corrupted (checksum mismatch)");
     /* an aligned copy, checked as if it came from the user, before it is handed out */
     memcpy(state, bytes + sizeof header, c->data_size);
