@@ -26,6 +26,13 @@ Beside them, best-of-REPEAT wall times.  One run prints:
   instructions per run in process, counted by callgrind (the marginal of 1 and 2 plants: about
   4 minutes under valgrind), beside the loop's.
 
+With ``--study`` it prints only a study's CPU per run by part (no valgrind: issue 38's breakdown), each part the
+marginal of two study sizes (``--study-sizes``, 10 and 30 plants): in process the loop, recording, criteria and
+failure detection, setup, the rows' formatting, samples.csv's writing and the summary and report, their functions
+timed with a CPU clock; on a local cluster of 2 workers each process's CPU (the workers beside the same batches in
+this process, the scheduler's and client's process) and the pickling of the tasks and rows Dask ships.  The full
+run ends with the same.
+
 The baseline, commit 5d3711e before issue 23 (``--baseline``), is checked out in a git worktree,
 built, and counted and timed beside this tree in the same run; then the issue's targets are printed as
 the ratios they are to its baseline (1.2 of 2.6 us, 1.5 of 3.5 us, 30 of 64 ms), each measured here in
@@ -366,6 +373,125 @@ def dask_split(samples: tuple[int, int] = (10, 30)) -> dict:
             "in_process": 1e3 * here}
 
 
+#: A study's parts (--study): a name and the timed functions whose CPU makes it (a leading "-" subtracts), each
+#: "module:qualified name" as :func:`_timed_study` wraps it.  What a run does in a worker, then what the study does
+#: with its rows; the parts of Dask alone (serialisation, the scheduler, its workers' own work) are measured apart,
+#: on the payloads and on a local cluster.
+STUDY_PARTS = [
+    ("the loop (the compiled stepper, the master's Python around it)",
+     ["cosim.master:CoSimulation._loop", "-cosim.master:_Columns.append"]),
+    ("recording (the kept signals' rows copied, then joined into arrays)",
+     ["cosim.master:_Columns.append", "cosim.master:_Columns.arrays"]),
+    ("criteria and failure detection", ["hydrostudies.robustness:judged"]),
+    ("setup (scenario, participants started or reset, the master)",
+     ["hydrostudies.robustness:run_one", "-cosim.master:CoSimulation._loop", "-cosim.master:_Columns.arrays",
+      "-hydrostudies.robustness:judged"]),
+    ("the client's handling of rows (formatted as text)", ["hydrostudies.robustness:SampleTable.format"]),
+    ("writing samples.csv (appended, then read back and sorted)",
+     ["hydrostudies.robustness:SampleTable.append", "-hydrostudies.robustness:SampleTable.format",
+      "hydrostudies.robustness:SampleTable.start", "hydrostudies.robustness:SampleTable.finish"]),
+    ("the summary and report.md",
+     ["hydrostudies.robustness_report:summarise", "hydrostudies.robustness_report:report"]),
+]
+
+
+def _timed_study(samples: int, folder: Path) -> tuple[dict, float, int]:
+    """A default study of ``samples`` plants in this process (no figures), the functions of STUDY_PARTS wrapped
+    with a CPU clock: (inclusive CPU seconds by function, the study's CPU, runs).  A wrapper costs a microsecond a
+    call, some ten calls a run."""
+    import functools
+    import importlib
+
+    from hydrostudies import robustness as R
+    spent: dict = {}
+    patched = []
+
+    def timed(key, f):
+        @functools.wraps(f)
+        def wrapper(*args, **kwargs):
+            start = time.process_time()
+            try:
+                return f(*args, **kwargs)
+            finally:
+                spent[key] = spent.get(key, 0.0) + time.process_time() - start
+        return wrapper
+    for key in sorted({name.lstrip("-") for _, names in STUDY_PARTS for name in names}):
+        module, qualified = key.split(":")
+        owner = importlib.import_module(module)
+        *path, attribute = qualified.split(".")
+        for part in path:
+            owner = getattr(owner, part)
+        original = owner.__dict__[attribute]
+        patched.append((owner, attribute, original))
+        setattr(owner, attribute, timed(key, original))
+    try:
+        shutil.rmtree(folder, ignore_errors=True)
+        cpu = time.process_time()
+        summary = R.study(R.Study(R.Spec.read(None), samples, 0), folder, scheduler="none", figures=False)
+        total = time.process_time() - cpu
+    finally:
+        for owner, attribute, original in patched:
+            setattr(owner, attribute, original)
+    return spent, total, summary["runs"]
+
+
+def _payloads(samples: int) -> tuple[float, int]:
+    """(CPU of pickling and unpickling each task of a default study of ``samples`` plants and its rows, as Dask
+    ships them between the client, the scheduler and a worker; runs)."""
+    import pickle
+
+    from hydrostudies import robustness as R
+    plan = R.Study(R.Spec.read(None), samples, 0)
+    tasks = plan.tasks(R.draw(plan.spec, samples, 0, "lhs"))
+    rows = [R.run_batch(task) for task in tasks]
+    cpu = time.process_time()
+    for task, result in zip(tasks, rows):
+        pickle.loads(pickle.dumps(task, protocol=5))
+        pickle.loads(pickle.dumps(result, protocol=5))
+    return time.process_time() - cpu, sum(len(r) for r in rows)
+
+
+def study_breakdown(small: int, large: int) -> None:
+    """Print a default study's CPU per run by part, each the marginal of a ``small`` and a ``large`` study, over
+    the whole process tree of a study on the local cluster of 2 workers and in this process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        _timed_study(1, tmp / "warm")  # imports, libraries and the first instances, which cancel no marginal
+        profiles = {n: _timed_study(n, tmp / f"study-{n}") for n in (small, large)}
+        payloads = {n: _payloads(n) for n in (small, large)}
+        on_cluster = {n: study_cpu(n, tmp, None) for n in (small, large)}
+        in_process = {n: study_cpu(n, tmp, "none") for n in (small, large)}
+        split = dask_split((small, large))
+    runs = profiles[large][2] - profiles[small][2]
+
+    def marginal(part: list) -> float:
+        value = {n: sum((-1 if name.startswith("-") else 1) * profiles[n][0].get(name.lstrip("-"), 0.0)
+                        for name in part) for n in (small, large)}
+        return 1e3 * (value[large] - value[small]) / runs
+    per = {name: marginal(part) for name, part in STUDY_PARTS}
+    whole = 1e3 * (profiles[large][1] - profiles[small][1]) / runs
+    ship = 1e3 * (payloads[large][0] - payloads[small][0]) / (payloads[large][1] - payloads[small][1])
+    cluster = 1e3 * (on_cluster[large][0] - on_cluster[small][0]) / (on_cluster[large][1] - on_cluster[small][1])
+    here = 1e3 * (in_process[large][0] - in_process[small][0]) / (in_process[large][1] - in_process[small][1])
+    print(f"a default study's CPU per run by part, the marginal of {small} and {large} plants ({runs} runs more):")
+    print(f"  in this process (--scheduler none), {whole:.1f} ms a run:")
+    for name, _ in STUDY_PARTS:
+        print(f"    {name:68} {per[name]:6.2f} ms  {100 * per[name] / whole:5.1f} %")
+    rest = whole - sum(per.values())
+    label = "the rest (the study's own Python between them)"
+    print(f"    {label:68} {rest:6.2f} ms  {100 * rest / whole:5.1f} %")
+    print("  on the local cluster of 2 workers (each process's CPU, the same batches; hydrostudies.cluster's):")
+    for label, value in (
+            ("the workers (their runs and Dask's work in them)", split["workers"]),
+            ("  of which Dask's, beside the same batches in this process", split["workers"] - split["in_process"]),
+            ("serialisation (each task and its rows pickled and unpickled once)", ship),
+            ("the scheduler and Dask's client (their process)",
+             split["scheduler_and_client"])):
+        print(f"    {label:68} {value:6.2f} ms")
+    print(f"  whole commands (cosim robustness, every process's CPU): {cluster:.1f} ms a run on the local cluster, "
+          f"{here:.1f} ms in process")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=20000, help="communication steps of each counted run")
@@ -380,9 +506,17 @@ def main() -> None:
                         help="turns of this tree and the baseline for the targets' ratios (0: skip them)")
     parser.add_argument("--out", help=argparse.SUPPRESS)
     parser.add_argument("--root", help=argparse.SUPPRESS)
+    parser.add_argument("--study", action="store_true",
+                        help="only a study's CPU per run by part (no valgrind): the loop, recording, criteria, setup, "
+                             "serialisation, the scheduler, the rows' handling, samples.csv")
+    parser.add_argument("--study-sizes", type=int, nargs=2, default=(10, 30), metavar=("SMALL", "LARGE"),
+                        help="the two studies' plants whose difference --study measures")
     args = parser.parse_args()
     if args.child:
         child(args)
+        return
+    if args.study:
+        study_breakdown(*args.study_sizes)
         return
     if shutil.which("valgrind") is None:
         sys.exit("error: valgrind is not installed (tools/system-packages.sh installs it)")
@@ -511,6 +645,7 @@ def main() -> None:
         print(f"  Dask's part, by process (the same batches of runs, marginal of 10 and 30 plants): its 2 workers "
               f"{split['workers']:.1f} ms of CPU per run, its scheduler and the client {split['scheduler_and_client']:.1f}"
               f" ms; the same batches in this process {split['in_process']:.1f} ms per run")
+    study_breakdown(*args.study_sizes)
 
 
 if __name__ == "__main__":

@@ -346,6 +346,19 @@ class Instance:
             self.set(key, value)
         self.exit_initialization_mode()
 
+    def restart(self, parameters: dict, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """Reset the instance (fmi2Reset: its start values, its state built anew at initialisation) and start it
+        with ``parameters`` in place of those it had: a study's next run on the same instance, which gives what a
+        fresh instance gives, to the bit (tests/test_robustness.py)."""
+        for key in parameters:
+            v = self.info.by_name.get(key)
+            if v is None or v.causality != "parameter":
+                raise ValueError(f"{self.name}: {key} is not a parameter of {self.info.name}")
+        self.reset()
+        self.parameters = dict(parameters)
+        self.messages.clear()
+        self.start(start_time, stop_time)
+
     # -- variables -------------------------------------------------------------------------
     def set(self, name: str, value) -> None:
         """Set one variable by name (its type decides the call)."""

@@ -422,15 +422,15 @@ def reference_period(parameters: dict, reference: str) -> float | None:
 
 # -- the work of a task ---------------------------------------------------------------------------
 
-#: FMU participants of this process, instantiated once and reset between runs (engine "fmu", and a foreign
-#: controller's FMU in any engine).
+#: The participants of this process's runs, instantiated once and reset between runs: core instances and FMUs
+#: (ours in engine "fmu", a foreign controller's or plant's in any engine).
 _PARTICIPANTS: dict = {}
 
 
 def _participants(scenario: Scenario) -> list:
-    """The loop's participants, started: (cache key or None, participant) each.  An FMU is instantiated once per
-    process and reset between runs (a fresh one where it refuses fmi2Reset); a core instance is made anew (it costs
-    nothing), its key None."""
+    """The loop's participants, started: (cache key, participant) each.  Each is instantiated once per process and
+    reset between runs (a fresh FMU where one refuses fmi2Reset); a core instance whose start fails fails the run
+    as a fresh one would (its parameters are the run's)."""
     from cosim.participant import CoSimulationError
     sets = scenario.parameter_sets()
     out = []
@@ -438,30 +438,35 @@ def _participants(scenario: Scenario) -> list:
         for name in scenario.names:
             foreign = scenario.foreign_file(name)
             if scenario.engine == "core" and foreign is None:
-                instance = scenario.participant(name)
-                out.append((None, instance))
-                try:
-                    instance.start(0.0, scenario.t_end)
-                except Exception as err:  # noqa: BLE001 (the core's own error type: the master's report)
-                    raise CoSimulationError(name, 0.0, str(getattr(err, "message", err)),
-                                            status=getattr(err, "status", 3)) from None
-                continue
-            path = foreign or scenario.fmu_path(name)
-            ports = scenario.plant.get("ports") if scenario.plant and name == "Plant" else scenario.ports
-            key = (name, str(path.resolve()), path.stat().st_mtime_ns, repr(ports))
+                key = (name, "core", scenario.libraries[name])
+            else:
+                path = foreign or scenario.fmu_path(name)
+                ports = scenario.plant.get("ports") if scenario.plant and name == "Plant" else scenario.ports
+                key = (name, str(path.resolve()), path.stat().st_mtime_ns, repr(ports))
             participant = _PARTICIPANTS.pop(key, None)
-            if participant is not None:
-                try:
+            fresh = participant is None
+            if fresh:
+                participant = scenario.participant(name)
+            out.append((key, participant))
+            try:
+                if fresh:
+                    participant.start(0.0, scenario.t_end)
+                else:
                     participant.restart(sets[name], 0.0, scenario.t_end)
-                except CoSimulationError:  # an FMU that cannot be reset: a fresh instance
-                    participant.free_instance()
-                    participant = None
-            if participant is None:
+            except CoSimulationError:
+                if fresh or key[1] == "core":
+                    raise
+                # an FMU that cannot be reset: a fresh instance
+                out.pop()
+                participant.free_instance()
                 participant = scenario.participant(name)
                 out.append((key, participant))
                 participant.start(0.0, scenario.t_end)
-            else:
-                out.append((key, participant))
+            except Exception as err:  # noqa: BLE001 (the core's own error type: the master's report)
+                if key[1] != "core":
+                    raise
+                raise CoSimulationError(name, 0.0, str(getattr(err, "message", err)),
+                                        status=getattr(err, "status", 3)) from None
     except BaseException:
         _release(out, failed=True)
         raise
@@ -469,10 +474,10 @@ def _participants(scenario: Scenario) -> list:
 
 
 def _release(used, failed: bool) -> None:
-    """After a run: the FMUs back into the cache (not one that failed: the next run starts a fresh one), the core
-    instances freed."""
+    """After a run: its participants back into the cache; those of a run that failed are freed (the next run
+    starts fresh ones)."""
     for key, participant in used:
-        if key is not None and not failed:
+        if not failed:
             _PARTICIPANTS[key] = participant
         else:
             participant.free_instance()
@@ -583,15 +588,12 @@ def simulate(task: dict, sample: int, parameters: dict, controller: dict, refere
     monitor = failures.TrackingMonitor(criteria_.divergence) if task.get("stop_when_lost") else None
     sinks = [monitor] if monitor else []
     try:
-        if task["engine"] == "fmu" or scenario.foreign:
-            used = _participants(scenario)
-            # a foreign plant may give no spool position: SAT is then not measured
-            record = [n for n in RECORDED if n != "x_v" or not scenario.plant or "x_v" in scenario.plant["outputs"]]
-            recording = CoSimulation([s for _, s in used], scenario.step_size, scenario.scheme).run(
-                scenario.t_end, record=record, start=False, free=False, sinks=sinks)
-            _release(used, failed=False)
-        else:
-            recording = scenario.run(record=RECORDED, sinks=sinks)
+        used = _participants(scenario)
+        # a foreign plant may give no spool position: SAT is then not measured
+        record = [n for n in RECORDED if n != "x_v" or not scenario.plant or "x_v" in scenario.plant["outputs"]]
+        recording = CoSimulation([s for _, s in used], scenario.step_size, scenario.scheme).run(
+            scenario.t_end, record=record, start=False, free=False, sinks=sinks)
+        _release(used, failed=False)
     except Interrupted:
         _release(used, failed=True)
         raise KeyboardInterrupt from None  # Ctrl-C stops the study; it is not the plant's failure

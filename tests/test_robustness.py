@@ -150,6 +150,26 @@ def test_the_fmu_engine_gives_the_core_engines_rows_resetting_its_fmus_between_p
     assert _rows(tmp_path / "python") == [r for r in core if r["controller"] == "bs2"]
 
 
+def test_a_worker_resets_its_core_instances_between_runs_and_gets_a_fresh_instances_rows():
+    from hydrostudies import robustness as R
+    study = R.Study(Spec.read(None), 2, 2, t_end=SHORT, controllers=("bs2", "pi"))
+    task = study.tasks(draw(study.spec, 2, 2, "lhs"), batch=2)[0]
+    runs = [(sample, by_reference[reference], controller, reference) for sample, by_reference in task["samples"]
+            for controller in task["controllers"] for reference in task["references"]]
+    fresh = []
+    for run in runs:
+        R._PARTICIPANTS.clear()
+        fresh.append(R.run_one(task, *run))
+    R._PARTICIPANTS.clear()
+    reused, plants_used = [], set()
+    for run in runs:
+        reused.append(R.run_one(task, *run))
+        plants_used.add(id(R._PARTICIPANTS[("Plant", "core", task["libraries"]["Plant"])]))
+    assert len(plants_used) == 1  # one Plant instance served every run
+    assert sorted(k[0] for k in R._PARTICIPANTS) == ["BS2", "PI", "Plant", "Reference"]
+    assert [repr(r) for r in reused] == [repr(r) for r in fresh] and len({r["entire_MPA"] for r in fresh}) == 8
+
+
 def test_failures_count_in_every_statistic_and_the_first_screen_says_so(tmp_path):
     summary = run_study(LOW_SUPPLY, tmp_path, samples=12, seed=3, t_end=SHORT, scheduler="none",
                     controllers=("bs1", "bs2"))
