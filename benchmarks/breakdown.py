@@ -354,6 +354,10 @@ def dask_split(samples: tuple[int, int] = (10, 30)) -> dict:
     with Cluster("local", 2) as cluster:  # the command line's cluster, configured as it is
         client = cluster.client
         workers = set(client.run(os.getpid).values())
+        # a task of one plant for each worker first: a worker's first task imports the study's modules (some 2 s),
+        # which would fall on the smaller study alone
+        warm = Study(spec, 2 * len(workers), 0).tasks(draw(spec, 2 * len(workers), 0, "lhs"), batch=1)
+        client.gather(client.map(run_batch, warm, pure=False))
         for n in samples:
             tasks, runs = batches(n)
             before = cpu_by_process()
@@ -379,13 +383,13 @@ def dask_split(samples: tuple[int, int] = (10, 30)) -> dict:
 #: on the payloads and on a local cluster.
 STUDY_PARTS = [
     ("the loop (the compiled stepper, the master's Python around it)",
-     ["cosim.master:CoSimulation._loop", "-cosim.master:_Columns.append"]),
+     ["cosim.master:CoSimulation._loop", "cosim.master:CoSimulation._lanes_loop", "-cosim.master:_Columns.append"]),
     ("recording (the kept signals' rows copied, then joined into arrays)",
      ["cosim.master:_Columns.append", "cosim.master:_Columns.arrays"]),
     ("criteria and failure detection", ["hydrostudies.robustness:judged"]),
     ("setup (scenario, participants started or reset, the master)",
-     ["hydrostudies.robustness:run_one", "-cosim.master:CoSimulation._loop", "-cosim.master:_Columns.arrays",
-      "-hydrostudies.robustness:judged"]),
+     ["hydrostudies.robustness:run_one", "hydrostudies.robustness:run_lanes", "-cosim.master:CoSimulation._loop",
+      "-cosim.master:CoSimulation._lanes_loop", "-cosim.master:_Columns.arrays", "-hydrostudies.robustness:judged"]),
     ("the client's handling of rows (formatted as text)", ["hydrostudies.robustness:SampleTable.format"]),
     ("writing samples.csv (appended, then read back and sorted)",
      ["hydrostudies.robustness:SampleTable.append", "-hydrostudies.robustness:SampleTable.format",

@@ -1,11 +1,13 @@
 """Study throughput against its loop: the targets of issue 38, as ratios measured in one run (not a test).
 
-    python benchmarks/throughput.py [--small 8] [--large 24] [--workers 2] [--full]
+    python benchmarks/throughput.py [--small 16] [--large 48] [--workers 2] [--full]
 
 Prints, on this machine, in one run:
 
 * the single-run loop: the CPU of one closed loop of 20 s at 1 kHz in this process (the in-process core, no
   recording), averaged over every registered controller and both references;
+* 8 plants of the default spec under every controller on both references, one loop at a time and the 8 at once
+  (``run_lanes``, as a study's batch runs them: the Plant 4 at a time in AVX2's lanes);
 * a robustness study's CPU per run in process (``--scheduler none``) and on the local Dask cluster (``--workers``
   processes), each the marginal of a ``--small`` and a ``--large`` study (start-up cancels), the cluster's CPU
   counted over the whole process tree (this process and its reaped children);
@@ -59,6 +61,47 @@ def loop_cpu(rounds: int = 3) -> float:
     return min(best)
 
 
+def lanes_cpu(lanes: int = 8, rounds: int = 3) -> tuple[float, float]:
+    """CPU seconds a run of ``lanes`` plants of the default spec, every controller on both references, one loop at
+    a time (:meth:`cosim.master.CoSimulation.run`) and all at once (``run_lanes``: the Plant 4 at a time in
+    AVX2's lanes, hs_do_step_lanes); the best of ``rounds`` each, in turns.
+
+    Returns
+    -------
+    (float, float)
+    """
+    from cosim.master import CoSimulation
+    from cosim.participant import CoSimulationError
+    spec = R.Spec.read(None)
+    factors = R.draw(spec, lanes, 0, "lhs")
+    runs = {(c, ref): [Scenario(c, ref, engine="core", parameters={k: v for k, v in R.sample_parameters(
+        spec, factors[i], i, ref, R.T_END).items() if v}) for i in range(lanes)]
+        for c in CONTROLLERS for ref in REFERENCES}
+    alone, together = [], []
+    for _ in range(rounds):
+        start = time.process_time()
+        for scenarios in runs.values():
+            for s in scenarios:
+                try:
+                    s.run(record=list(R.RECORDED))
+                except CoSimulationError:
+                    pass
+        alone.append(time.process_time() - start)
+        start = time.process_time()
+        for scenarios in runs.values():
+            participants = [s.participants() for s in scenarios]
+            for lane in participants:
+                for p in lane:
+                    p.start(0.0, R.T_END)
+            CoSimulation(participants[0], 1e-3).run_lanes(participants, R.T_END, record=list(R.RECORDED))
+            for lane in participants:
+                for p in lane:
+                    p.free_instance()
+        together.append(time.process_time() - start)
+    n = lanes * len(runs)
+    return min(alone) / n, min(together) / n
+
+
 def study(samples: int, **where) -> tuple[float, float, int]:
     """(CPU of the process tree, wall, runs) of a default study of ``samples`` plants, figures left out."""
     with tempfile.TemporaryDirectory() as out:
@@ -102,16 +145,24 @@ def marginal(small: int, large: int, **where) -> tuple[float, float]:
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--small", type=int, default=8)
-    parser.add_argument("--large", type=int, default=24)
+    # both sizes give every worker a task (8 plants a task): a worker's first task imports the study's modules,
+    # some 2 s, which cancels in the marginal only where both studies pay it (at 8 and 24 plants the second
+    # worker's import, some 2 s, fell on the marginal's 128 runs: up to 15 ms a run)
+    parser.add_argument("--small", type=int, default=16)
+    parser.add_argument("--large", type=int, default=48)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--full", action="store_true", help="run the default study of 1000 plants too")
     args = parser.parse_args(argv)
     loop = loop_cpu()
+    alone, together = lanes_cpu()
     process_cpu, process_wall = marginal(args.small, args.large, scheduler="none")
     cluster_cpu, cluster_wall = marginal(args.small, args.large, workers=args.workers)
     print(f"on {os.cpu_count()} CPUs, the marginal of {args.small}- and {args.large}-plant studies:")
     print(f"  single-run loop (in process, no recording)  {1e3 * loop:7.1f} ms of CPU a run")
+    print(f"  8 loops of the default spec, one at a time   {1e3 * alone:7.1f} ms of CPU a run (the study's "
+          "recording)")
+    print(f"  the same 8 at once (run_lanes)               {1e3 * together:7.1f} ms of CPU a run "
+          f"({together / alone:.2f} x; the Plant 4 at a time in AVX2's lanes)")
     print(f"  study in process                             {1e3 * process_cpu:7.1f} ms of CPU a run "
           f"({process_cpu / loop:.2f} x the loop)")
     print(f"  study on the local cluster ({args.workers} workers)        {1e3 * cluster_cpu:7.1f} ms of CPU a run "

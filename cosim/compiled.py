@@ -1,7 +1,7 @@
 """The master's compiled library (``cosim/stepper.c`` and ``cosim/format.c``, built by ``pip install``).
 
-Plain C loaded with ctypes, with no libpython in it: the stepping loop :func:`run_function`
-and the CSV formatter :func:`format_rows`.
+Plain C loaded with ctypes, with no libpython in it: the stepping loop :func:`run_function` (and
+:func:`run_lanes_function`, several loops at once) and the CSV formatter :func:`format_rows`.
 """
 from __future__ import annotations
 
@@ -43,6 +43,8 @@ def library() -> ctypes.CDLL:
     i64, p = ctypes.c_int64, ctypes.c_void_p
     dll.cs_run.restype = i64
     dll.cs_run.argtypes = [p, i64, i64, i64, i64, i64, i64, p, i64, p, ctypes.POINTER(Failure), ctypes.POINTER(i64)]
+    dll.cs_run_lanes.restype = i64
+    dll.cs_run_lanes.argtypes = [p, i64, p, p, i64, i64, i64, i64, i64, i64, p, i64, i64, p, p, p, p]
     dll.cs_format_rows.restype = i64
     dll.cs_format_rows.argtypes = [p, p, i64, i64, p]
     dll.cs_format_double.restype = ctypes.c_int
@@ -58,6 +60,16 @@ def run_function():
     ctypes function
     """
     return library().cs_run
+
+
+def run_lanes_function():
+    """The stepping loop of several loops at once, ``cs_run_lanes``.
+
+    Returns
+    -------
+    ctypes function
+    """
+    return library().cs_run_lanes
 
 
 def format_rows(times, rows) -> memoryview:

@@ -267,6 +267,145 @@ class CoSimulation:
         _close(opened, result.metadata, None)
         return result
 
+    def run_lanes(self, lanes: list, t_end: float, t_start: float = 0.0, record=None, progress=None) -> list:
+        """Run several loops of this co-simulation's structure at once, in lockstep, each on its own instances:
+        what :meth:`run` would give for each, to the bit.
+
+        A participant whose instances offer a batched step (``stepper_lanes()``: the address of a function that
+        steps several of them from one communication point, a core library's ``hs_do_step_lanes``) steps every
+        live lane in one call; the others lane by lane.  A lane that fails stops where it failed; the others go
+        on.  The participants must be started; they are not freed.
+
+        Parameters
+        ----------
+        lanes : list of list
+            Each lane's participants, in this co-simulation's order, with its names and signals (the first may
+            be :attr:`participants` itself).
+        record : list of str, optional
+            The signals each recording keeps (as :meth:`run` takes them; no sinks).
+        progress : callable, optional
+            ``progress(steps done, steps)`` between chunks.
+
+        Returns
+        -------
+        list
+            Per lane, its :class:`Recording`, or the :class:`CoSimulationError` that ended it (its ``recording``
+            the rows before).
+
+        Raises
+        ------
+        KeyboardInterrupt
+            Ctrl-C (between chunks).
+        """
+        n_steps, t0_ns, h_ns = self.grid(t_end, t_start)
+        keep = self._kept_columns(record)
+        names = [s.name for s in self.participants]
+        for lane in lanes:
+            if [s.name for s in lane] != names:
+                raise ValueError(f"a lane's participants {[s.name for s in lane]} are not this co-simulation's {names}")
+        gauss_seidel = self.scheme == "gauss-seidel"
+        n_lanes, n_columns, n_participants = len(lanes), len(self.signals), len(self.participants)
+        read = self._read_columns(keep, ())
+        stepped, arrays, largest = self._stepped(read, gauss_seidel)
+        components = (ctypes.c_void_p * max(n_participants * n_lanes, 1))()
+        batched = (ctypes.c_void_p * n_participants)()
+        for i in range(n_participants):
+            functions = [lane[i].stepper_functions() for lane in lanes]
+            if len({f[1:] for f in functions}) != 1:
+                raise ValueError(f"{names[i]}: its lanes' instances are not of one library (the stepper calls the "
+                                 "same functions for every lane)")
+            for lane, f in enumerate(functions):
+                components[i * n_lanes + lane] = f[0]
+            offered = {getattr(lane[i], "stepper_lanes", lambda: None)() for lane in lanes}
+            batched[i] = offered.pop() if len(offered) == 1 else None
+        metas, kept = [], []
+        rows = np.full((n_lanes, min(64, n_steps) + 1, n_columns), np.nan)
+        for lane_index, lane in enumerate(lanes):
+            metas.append({"step_size": self.step_size, "t_start": t_start, "t_end": t_end, "scheme": self.scheme,
+                          "order": names, "connections": [list(c) for c in self.connections],
+                          "unconnected_inputs": self.unconnected, "fmus": {s.name: s.describe() for s in lane}})
+            kept.append(_Columns(len(keep)))
+            for s in lane:
+                outputs = self._outputs[s.name]
+                first = self._first_column[s.name]
+                rows[lane_index, 0, first:first + len(outputs)] = \
+                    np.asarray(_get_outputs(s, outputs, t_start)) * [getattr(p, "scale", 1.0) for p in outputs]
+        if read is not None:
+            rows[:, 0, [j for j in range(n_columns) if j not in read]] = np.nan
+        wall0 = time.perf_counter()
+        ended, written = self._lanes_loop(lanes, n_steps, t0_ns, h_ns, rows, keep, kept, stepped, components,
+                                          batched, largest, gauss_seidel, progress)
+        out = []
+        for lane in range(n_lanes):
+            times, data = kept[lane].arrays()
+            meta = dict(metas[lane], wall_time=time.perf_counter() - wall0,
+                        completed_steps=max(int(written[lane]) - 1, 0))
+            recording = Recording(times, [self.signals[j] for j in keep], data, meta)
+            if lane in ended:
+                ended[lane].recording = recording
+                out.append(ended[lane])
+            else:
+                out.append(recording)
+        return out
+
+    def _lanes_loop(self, lanes, n_steps, t0_ns, h_ns, rows, keep, kept, stepped, components, batched, largest,
+                    gauss_seidel, progress) -> tuple:
+        """:meth:`run_lanes`'s stepping, chunk by chunk with the compiled stepper, each lane's final rows handed to
+        its ``kept``: (the error of each lane that failed, by lane; the rows written of each lane)."""
+        n_lanes, n_columns, n_participants = len(lanes), rows.shape[2], len(self.participants)
+        buffer = np.zeros(largest)
+        alive = np.ones(n_lanes, dtype=np.int64)
+        done = np.zeros(n_lanes, dtype=np.int64)
+        failures = (compiled.Failure * n_lanes)()
+        ended: dict = {}  # lane -> its error
+        written = np.zeros(n_lanes, dtype=np.int64)
+        stepper = compiled.run_lanes_function()
+
+        def hand_over(lane, block, k0):
+            times = (t0_ns + h_ns * np.arange(k0, k0 + len(block), dtype=np.int64)) / 1e9
+            kept[lane].append(times, block[:, keep])
+            written[lane] = k0 + len(block)
+
+        k, chunk = 0, min(64, MAX_CHUNK)
+        interrupt = _InterruptFlag()
+        with interrupt:
+            while k < n_steps and alive.any():
+                m = min(chunk, n_steps - k)
+                if rows.shape[1] < m + 1:
+                    carry = rows[:, 0].copy()
+                    rows = np.full((n_lanes, m + 1, n_columns), np.nan)
+                    rows[:, 0] = carry
+                wall = time.perf_counter()
+                stepper(ctypes.addressof(stepped), n_participants, ctypes.addressof(components),
+                        ctypes.addressof(batched), n_lanes, int(gauss_seidel), t0_ns, h_ns, k, k + m,
+                        rows.ctypes.data, rows.shape[1], n_columns, buffer.ctypes.data, alive.ctypes.data,
+                        ctypes.addressof(failures), done.ctypes.data)
+                wall = time.perf_counter() - wall
+                for lane in range(n_lanes):
+                    if lane in ended:
+                        continue
+                    finished = int(done[lane])
+                    if finished:
+                        hand_over(lane, rows[lane, :finished], k)
+                    if not alive[lane]:  # it failed in this chunk: its last row reached is its last
+                        hand_over(lane, rows[lane, finished:finished + 1], k + finished)
+                        f = failures[lane]
+                        s = lanes[lane][f.participant]
+                        calls = CALLS_OF[getattr(s, "stepper_abi", ABI_FMI2)]
+                        ended[lane] = _error_of(s, f.status, calls[f.call], (t0_ns + h_ns * f.step) / 1e9)
+                    else:
+                        rows[lane, 0] = rows[lane, finished]
+                k += m
+                if progress is not None:
+                    progress(k, n_steps)
+                if interrupt.raised:
+                    raise KeyboardInterrupt
+                chunk = int(min(MAX_CHUNK, max(16, chunk * min(4.0, CHUNK_SECONDS / max(wall, 1e-6)))))
+        for lane in range(n_lanes):
+            if lane not in ended:
+                hand_over(lane, rows[lane, :1], n_steps)  # the row of the last communication point
+        return ended, written
+
     def _named(self, name: str) -> list[int]:
         """The columns of the signals ``name`` names, as "name" or "FMU.name"."""
         return [j for j, s in enumerate(self.signals) if name in (s.name, f"{s.fmu}.{s.name}")]
@@ -300,20 +439,14 @@ class CoSimulation:
             read.update(j for name in names for j in self._named(name))
         return None if len(read) == len(self.signals) else read
 
-    def _loop(self, n_steps, t0_ns, h_ns, row0, keep, kept, sinks, progress, interrupt) -> None:
-        """Step in chunks with the compiled stepper, handing the final rows to ``kept`` and the sinks.
-
-        The row of t_k is final once step k has run (in Gauss-Seidel that step writes the commands it
-        computes into it), so after each chunk the last row waits for the next chunk; it is handed over
-        when the run ends, fails or is interrupted.
-        """
-        n_columns = len(self.signals)
-        gauss_seidel = self.scheme == "gauss-seidel"
-        stepped = (_Participant * len(self.participants))()
+    def _stepped(self, read, gauss_seidel: bool, participants=None) -> tuple:
+        """The compiled stepper's table of the participants (``participants``, in this co-simulation's order:
+        its own by default): (the table, the ctypes arrays it points into, the buffer's size)."""
+        participants = self.participants if participants is None else participants
+        stepped = (_Participant * len(participants))()
         arrays = []  # keep the ctypes arrays alive while the stepper reads them
-        read = self._read_columns(keep, sinks)
         largest = max([len(v[0]) for v in self._wiring.values()] + [1])
-        for j, s in enumerate(self.participants):
+        for j, s in enumerate(participants):
             component, set_real, get_real, do_step = s.stepper_functions()
             in_vr, in_col, in_scale = self._wiring[s.name]
             first = self._first_column[s.name]
@@ -331,12 +464,25 @@ class CoSimulation:
             scaled_out = any(getattr(p, "scale", 1.0) != 1.0 for _, p in outputs)
             largest = max(largest, 0 if every else len(outputs))
             stepped[j] = _Participant(component, set_real, get_real, do_step, len(in_vr),
-                                           ctypes.addressof(a[0]), ctypes.addressof(a[1]), len(outputs),
-                                           ctypes.addressof(a[2]), first, len(discrete), ctypes.addressof(a[3]),
-                                           getattr(s, "stepper_abi", ABI_FMI2), getattr(s, "stepper_clock", 0),
-                                           None if every else ctypes.addressof(a[4]),
-                                           ctypes.addressof(a[5]) if scaled_in else None,
-                                           ctypes.addressof(a[6]) if scaled_out else None)
+                                      ctypes.addressof(a[0]), ctypes.addressof(a[1]), len(outputs),
+                                      ctypes.addressof(a[2]), first, len(discrete), ctypes.addressof(a[3]),
+                                      getattr(s, "stepper_abi", ABI_FMI2), getattr(s, "stepper_clock", 0),
+                                      None if every else ctypes.addressof(a[4]),
+                                      ctypes.addressof(a[5]) if scaled_in else None,
+                                      ctypes.addressof(a[6]) if scaled_out else None)
+        return stepped, arrays, largest
+
+    def _loop(self, n_steps, t0_ns, h_ns, row0, keep, kept, sinks, progress, interrupt) -> None:
+        """Step in chunks with the compiled stepper, handing the final rows to ``kept`` and the sinks.
+
+        The row of t_k is final once step k has run (in Gauss-Seidel that step writes the commands it
+        computes into it), so after each chunk the last row waits for the next chunk; it is handed over
+        when the run ends, fails or is interrupted.
+        """
+        n_columns = len(self.signals)
+        gauss_seidel = self.scheme == "gauss-seidel"
+        read = self._read_columns(keep, sinks)
+        stepped, arrays, largest = self._stepped(read, gauss_seidel)
         buffer = np.zeros(largest)
         failure, completed = compiled.Failure(), ctypes.c_int64()
         stepper = compiled.run_function()

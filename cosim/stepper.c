@@ -152,3 +152,97 @@ CS_EXPORT int64_t cs_run(const cs_participant *p, int64_t n_participants, int64_
     }
     return 0;
 }
+
+/* A batched step of one participant's instances in several lanes at once: n components from one communication
+   point, status[i] what do_step would return for components[i] (a core library's hs_do_step_lanes). */
+typedef int (*cs_step_lanes)(void *const *components, size_t n, double t, double h, int *status);
+
+/* cs_run of n_lanes loops of the same participants at once, in lockstep: lane l's instance of participant i is
+   components[i * n_lanes + l] (the functions and columns of p[i] serve every lane).  A participant with
+   step_lanes[i] steps its live lanes in one call; the others lane by lane.  rows holds n_lanes tables of
+   lane_rows >= k1 - k0 + 1 rows of n_columns one after another, row 0 of each filled; alive[l] is 1 for a lane that steps,
+   and set to 0 where a call of it fails (failure[l] says where); done[l] counts its completed steps.  A lane
+   that fails stops; the others go on.  Returns the number of lanes alive at the end. */
+CS_EXPORT int64_t cs_run_lanes(const cs_participant *p, int64_t n_participants, void *const *components,
+                               const cs_step_lanes *step_lanes, int64_t n_lanes, int64_t gauss_seidel,
+                               int64_t t0_ns, int64_t h_ns, int64_t k0, int64_t k1, double *rows, int64_t lane_rows,
+                               int64_t n_columns, double *buffer, int64_t *alive, cs_failure *failure, int64_t *done)
+{
+    void *together[n_lanes > 0 ? n_lanes : 1];
+    int64_t lane_of[n_lanes > 0 ? n_lanes : 1];
+    int status_of[n_lanes > 0 ? n_lanes : 1];
+    const int64_t table = lane_rows * n_columns;
+    int64_t live = 0;
+    for (int64_t l = 0; l < n_lanes; l++) {
+        done[l] = 0;
+        live += alive[l] != 0;
+    }
+    for (int64_t k = k0; k < k1 && live > 0; k++) {
+        const double t = (double)(t0_ns + k * h_ns) / 1e9;
+        const double h = (double)(t0_ns + (k + 1) * h_ns) / 1e9 - t;
+        for (int64_t i = 0; i < n_participants; i++) {
+            cs_participant q = p[i];
+            /* its inputs, lane by lane */
+            for (int64_t l = 0; l < n_lanes; l++) {
+                if (!alive[l] || q.n_inputs == 0) continue;
+                const double *now = rows + l * table + (k - k0) * n_columns;
+                q.component = components[i * n_lanes + l];
+                for (int64_t j = 0; j < q.n_inputs; j++) buffer[j] = now[q.input_column[j]];
+                if (q.input_scale != NULL)
+                    for (int64_t j = 0; j < q.n_inputs; j++) buffer[j] *= q.input_scale[j];
+                const int status = set_inputs(&q, buffer);
+                if (status > 1) {
+                    failure[l].step = k, failure[l].participant = i, failure[l].call = 0, failure[l].status = status;
+                    alive[l] = 0, live--;
+                }
+            }
+            /* its step: the live lanes at once, or one by one */
+            int64_t m = 0;
+            for (int64_t l = 0; l < n_lanes; l++)
+                if (alive[l]) together[m] = components[i * n_lanes + l], lane_of[m++] = l;
+            if (step_lanes != NULL && step_lanes[i] != NULL && m > 1) {
+                step_lanes[i](together, (size_t)m, t, h, status_of);
+            } else {
+                for (int64_t j = 0; j < m; j++) {
+                    q.component = together[j];
+                    status_of[j] = do_step(&q, t, h);
+                }
+            }
+            for (int64_t j = 0; j < m; j++) {
+                if (status_of[j] > 1) {
+                    const int64_t l = lane_of[j];
+                    failure[l].step = k, failure[l].participant = i, failure[l].call = 1;
+                    failure[l].status = status_of[j];
+                    alive[l] = 0, live--;
+                }
+            }
+            /* its outputs, lane by lane */
+            for (int64_t l = 0; l < n_lanes; l++) {
+                if (!alive[l]) continue;
+                double *now = rows + l * table + (k - k0) * n_columns;
+                double *next = now + n_columns;
+                q.component = components[i * n_lanes + l];
+                int status;
+                if (q.output_columns == NULL) {
+                    status = get_outputs(&q, next + q.output_column);
+                    if (q.output_scale != NULL)
+                        for (int64_t j = 0; j < q.n_outputs; j++) next[q.output_column + j] *= q.output_scale[j];
+                } else {
+                    status = get_outputs(&q, buffer);
+                    for (int64_t j = 0; j < q.n_outputs; j++)
+                        next[q.output_columns[j]] = q.output_scale != NULL ? buffer[j] * q.output_scale[j] : buffer[j];
+                }
+                if (status > 1) {
+                    failure[l].step = k, failure[l].participant = i, failure[l].call = 2, failure[l].status = status;
+                    alive[l] = 0, live--;
+                    continue;
+                }
+                if (gauss_seidel)
+                    for (int64_t j = 0; j < q.n_discrete; j++)
+                        now[q.discrete_column[j]] = next[q.discrete_column[j]];
+            }
+        }
+        for (int64_t l = 0; l < n_lanes; l++) done[l] += alive[l] != 0;
+    }
+    return live;
+}

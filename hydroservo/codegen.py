@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import re
 from dataclasses import dataclass
 
 import sympy as sp
@@ -243,10 +244,18 @@ class PlantPrinter(C99CodePrinter):
     def _print_Piecewise(self, expr):
         if expr.args[-1].cond != True:  # noqa: E712 (sympy's true)
             raise ValueError("a Piecewise of the plant needs a last branch that always holds")
-        text = self._print(expr.args[-1].expr)
+        text = self._branch(expr.args[-1].expr)
         for branch in reversed(expr.args[:-1]):
-            text = f"(({self._print(branch.cond)}) ? ({self._print(branch.expr)}) : ({text}))"
+            text = self._choice(self._print(branch.cond), self._branch(branch.expr), text)
         return text
+
+    def _branch(self, expr) -> str:
+        """A Piecewise's branch value."""
+        return self._print(expr)
+
+    def _choice(self, condition: str, then: str, otherwise: str) -> str:
+        """``then`` where ``condition`` holds, else ``otherwise``."""
+        return f"(({condition}) ? ({then}) : ({otherwise}))"
 
     def _print_Integer(self, expr):
         return f"{int(expr)}.0"
@@ -290,6 +299,57 @@ class PlantPrinter(C99CodePrinter):
 
     def _print_sign(self, expr):
         return f"hs_sign({self._print(expr.args[0])})"
+
+
+
+class LanesPrinter(PlantPrinter):
+    """:class:`PlantPrinter`'s C for 4 plants at once, in GCC's vector lanes (``hs_v``, ``hs_rodas.h``): each
+    operation the scalar code's, lane by lane, so that a lane's bits are the scalar's.
+
+    A relation is a mask (``hs_m``), a Piecewise a blend of its branches (``hs_v_select``: both computed, the
+    lane's taken), a number a value where it stands alone (``hs_v_of``); the primitives are their lanes twins
+    (``hs_v_<name>``, ``hs_plant.h``).  :meth:`is_mask` says which common subexpressions are relations.
+    """
+
+    #: the scalar code's functions and their lanes twins
+    TWINS = {"sqrt": "hs_v_sqrt", "fabs": "hs_v_fabs", "copysign": "hs_v_copysign", "hs_ssqrt": "hs_v_ssqrt",
+             "hs_ssqrt_slope": "hs_v_ssqrt_slope", "hs_clip": "hs_v_clip", "hs_clip_slope": "hs_v_clip_slope",
+             "hs_exp": "hs_v_exp", "hs_free_air_expansion": "hs_v_free_air_expansion", "hs_sign": "hs_v_sign"}
+
+    @staticmethod
+    def is_mask(expr) -> bool:
+        """Whether ``expr`` is a relation (a mask in lanes, not a value)."""
+        return isinstance(expr, (sp.core.relational.Relational, sp.logic.boolalg.Boolean)) and not expr.is_Number
+
+    def value(self, expr) -> str:
+        """``expr`` as a value in lanes (a number broadcast)."""
+        text = self.doprint(expr)
+        return f"hs_v_of({text})" if expr.is_Number else text
+
+    def doprint(self, expr, assign_to=None):
+        text = super().doprint(expr, assign_to)
+        for scalar, lanes in self.TWINS.items():
+            text = re.sub(rf"\b{scalar}\(", f"{lanes}(", text)
+        unknown = set(re.findall(r"\b(?!hs_v_)([a-z_][a-z0-9_]*)\(", text))
+        if unknown:
+            raise ValueError(f"no lanes twin of {', '.join(sorted(unknown))} (LanesPrinter.TWINS)")
+        return text
+
+    def _branch(self, expr) -> str:
+        text = self._print(expr)
+        return f"hs_v_of({text})" if expr.is_Number else text
+
+    def _choice(self, condition: str, then: str, otherwise: str) -> str:
+        return f"hs_v_select({condition}, {then}, {otherwise})"
+
+    def _print_And(self, expr):
+        return " & ".join(f"({self._print(a)})" for a in expr.args)
+
+    def _print_Or(self, expr):
+        return " | ".join(f"({self._print(a)})" for a in expr.args)
+
+    def _print_Not(self, expr):
+        return f"~({self._print(expr.args[0])})"
 
 
 # -- laws -------------------------------------------------------------------------------------

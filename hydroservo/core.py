@@ -149,6 +149,7 @@ class Library:
             "hs_terminate": (i, [p]),
             "hs_reset": (i, [p]),
             "hs_do_step": (i, [p, d, d, i]),
+            "hs_do_step_lanes": (i, [ctypes.POINTER(p), n, d, d, ctypes.POINTER(i)]),
             "hs_get_real": (i, [p, u, n, ctypes.POINTER(d)]),
             "hs_set_real": (i, [p, u, n, ctypes.POINTER(d)]),
             "hs_get_integer": (i, [p, u, n, ctypes.POINTER(i)]),
@@ -513,6 +514,16 @@ class Instance:
         """
         return (self.handle, self.lib.address("hs_set_real"), self.lib.address("hs_get_real"),
                 self.lib.address("hs_do_step"))
+
+    def stepper_lanes(self) -> int:
+        """The address of the core's batched step (``hs_do_step_lanes``), which steps several instances from one
+        communication point at once, each as ``hs_do_step`` would (the master's :meth:`run_lanes`).
+
+        Returns
+        -------
+        int
+        """
+        return self.lib.address("hs_do_step_lanes")
 
     def note_status(self, status: int) -> None:
         """A call returned ``status``: the core keeps its own mode, nothing to note (the participant contract)."""

@@ -427,10 +427,11 @@ def reference_period(parameters: dict, reference: str) -> float | None:
 _PARTICIPANTS: dict = {}
 
 
-def _participants(scenario: Scenario) -> list:
+def _participants(scenario: Scenario, lane: int = 0) -> list:
     """The loop's participants, started: (cache key, participant) each.  Each is instantiated once per process and
     reset between runs (a fresh FMU where one refuses fmi2Reset); a core instance whose start fails fails the run
-    as a fresh one would (its parameters are the run's)."""
+    as a fresh one would (its parameters are the run's).  Loops that run at once (:func:`run_lanes`) take
+    instances of their own, one set per ``lane``."""
     from cosim.participant import CoSimulationError
     sets = scenario.parameter_sets()
     out = []
@@ -438,11 +439,11 @@ def _participants(scenario: Scenario) -> list:
         for name in scenario.names:
             foreign = scenario.foreign_file(name)
             if scenario.engine == "core" and foreign is None:
-                key = (name, "core", scenario.libraries[name])
+                key = (name, "core", scenario.libraries[name], lane)
             else:
                 path = foreign or scenario.fmu_path(name)
                 ports = scenario.plant.get("ports") if scenario.plant and name == "Plant" else scenario.ports
-                key = (name, str(path.resolve()), path.stat().st_mtime_ns, repr(ports))
+                key = (name, str(path.resolve()), path.stat().st_mtime_ns, repr(ports), lane)
             participant = _PARTICIPANTS.pop(key, None)
             fresh = participant is None
             if fresh:
@@ -560,6 +561,27 @@ def _shipped_plant(entry: dict) -> dict:
     return known
 
 
+def _scenario(task: dict, parameters: dict, controller: dict, reference: str) -> tuple:
+    """The loop of one sample as a :class:`Scenario`, and its parameters (the controller's included).
+
+    Returns
+    -------
+    tuple
+    """
+    parameters = dict(parameters)
+    if controller.get("parameters"):
+        parameters[controller["fmu"]] = dict(controller["parameters"], **parameters.get(controller["fmu"], {}))
+    contender = controller.get("contender") or {}
+    scenario = Scenario(controller["name"], reference, task["t_end"], task["step_size"], task["scheme"],
+                        Path(task["fmu_dir"]), {k: dict(v) for k, v in parameters.items() if v}, task["engine"],
+                        controller["fmu"], task.get("libraries"), controller_file=contender.get("path"),
+                        ports=contender.get("ports") or None,
+                        sample_period=contender.get("sample_period", "T_s") if contender else "T_s",
+                        reference_table=(task.get("reference_tables") or {}).get(reference),
+                        plant=task.get("plant"))
+    return scenario, parameters
+
+
 def simulate(task: dict, sample: int, parameters: dict, controller: dict, reference: str) -> dict:
     """The loop of one sample, recording :data:`RECORDED`.
 
@@ -572,17 +594,7 @@ def simulate(task: dict, sample: int, parameters: dict, controller: dict, refere
     from cosim.master import CoSimulation
     from cosim.participant import CoSimulationError, Interrupted
     criteria_ = failures.Criteria(**task["failure"])
-    parameters = dict(parameters)
-    if controller.get("parameters"):
-        parameters[controller["fmu"]] = dict(controller["parameters"], **parameters.get(controller["fmu"], {}))
-    contender = controller.get("contender") or {}
-    scenario = Scenario(controller["name"], reference, task["t_end"], task["step_size"], task["scheme"],
-                        Path(task["fmu_dir"]), {k: dict(v) for k, v in parameters.items() if v}, task["engine"],
-                        controller["fmu"], task.get("libraries"), controller_file=contender.get("path"),
-                        ports=contender.get("ports") or None,
-                        sample_period=contender.get("sample_period", "T_s") if contender else "T_s",
-                        reference_table=(task.get("reference_tables") or {}).get(reference),
-                        plant=task.get("plant"))
+    scenario, parameters = _scenario(task, parameters, controller, reference)
     used = []
     # a search (the tuning) ends a run once it has lost tracking: a failed run counts only as failed there
     monitor = failures.TrackingMonitor(criteria_.divergence) if task.get("stop_when_lost") else None
@@ -643,17 +655,76 @@ def judged(task: dict, sample: int, parameters: dict, controller: dict, referenc
 def run_batch(task: dict) -> list[dict]:
     """Every controller on every reference for the samples of ``task`` (plain data).
 
+    Our controllers on the core engine run their samples at once (:func:`run_lanes`); the others, and a search's
+    runs, one by one (:func:`run_one`).  The rows are the same either way, to the bit.
+
     Returns
     -------
     list of dict
         One row per sample x controller x reference.
     """
-    rows = []
-    for sample, by_reference in task["samples"]:
-        for controller in task["controllers"]:
-            for reference in task["references"]:
-                rows.append(run_one(task, sample, by_reference[reference], controller, reference))
-    return rows
+    together = (task["engine"] == "core" and not task.get("plant") and not task.get("stop_when_lost")
+                and len(task["samples"]) > 1)
+    rows = {}
+    for controller in task["controllers"]:
+        for reference in task["references"]:
+            if together and controller.get("contender") is None:
+                for sample, row in zip((s for s, _ in task["samples"]), run_lanes(task, [
+                        (sample, by_reference[reference]) for sample, by_reference in task["samples"]],
+                        controller, reference)):
+                    rows[sample, controller["name"], reference] = row
+            else:
+                for sample, by_reference in task["samples"]:
+                    rows[sample, controller["name"], reference] = run_one(task, sample, by_reference[reference],
+                                                                          controller, reference)
+    return [rows[sample, controller["name"], reference] for sample, _ in task["samples"]
+            for controller in task["controllers"] for reference in task["references"]]
+
+
+def run_lanes(task: dict, samples: list, controller: dict, reference: str) -> list[dict]:
+    """The loops of several samples with one controller on one reference, at once: the master's
+    :meth:`~cosim.master.CoSimulation.run_lanes` on each sample's core instances (each lane its own, kept and
+    reset between runs), the Plant stepping 4 samples at a time in AVX2's lanes.  A run's row is
+    :func:`run_one`'s, to the bit (tests/test_lanes.py); a run that fails ends alone.
+
+    Parameters
+    ----------
+    samples : list of (int, dict)
+        Each sample and its parameters (:func:`sample_parameters`).
+
+    Returns
+    -------
+    list of dict
+        The samples' rows, in their order.
+    """
+    from cosim.master import CoSimulation
+    from cosim.participant import CoSimulationError
+    out: dict = {}
+    running = []  # (sample, parameters, participants)
+    try:
+        for lane, (sample, parameters) in enumerate(samples):
+            scenario, parameters = _scenario(task, parameters, controller, reference)
+            try:
+                running.append((sample, parameters, _participants(scenario, lane)))
+            except (CoSimulationError, ValueError, OSError) as err:
+                out[sample] = failed_row(sample, controller, reference,
+                                         failures.crash_kind(str(err), controller["fmu"]), str(err))
+        if running:
+            lanes = [[p for _, p in used] for _, _, used in running]
+            results = CoSimulation(lanes[0], task["step_size"], task["scheme"]).run_lanes(
+                lanes, task["t_end"], record=list(RECORDED))
+            for (sample, parameters, used), result in zip(running, results):
+                failed = isinstance(result, CoSimulationError)
+                _release(used, failed=failed)
+                out[sample] = (failed_row(sample, controller, reference,
+                                          failures.crash_kind(str(result), controller["fmu"]), str(result)) if failed
+                               else judged(task, sample, parameters, controller, reference, result, None))
+            running = []
+    except BaseException:
+        for _, _, used in running:
+            _release(used, failed=True)
+        raise
+    return [out[sample] for sample, _ in samples]
 
 
 # -- the study ------------------------------------------------------------------------------------

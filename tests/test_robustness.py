@@ -164,7 +164,7 @@ def test_a_worker_resets_its_core_instances_between_runs_and_gets_a_fresh_instan
     reused, plants_used = [], set()
     for run in runs:
         reused.append(R.run_one(task, *run))
-        plants_used.add(id(R._PARTICIPANTS[("Plant", "core", task["libraries"]["Plant"])]))
+        plants_used.add(id(R._PARTICIPANTS[("Plant", "core", task["libraries"]["Plant"], 0)]))
     assert len(plants_used) == 1  # one Plant instance served every run
     assert sorted(k[0] for k in R._PARTICIPANTS) == ["BS2", "PI", "Plant", "Reference"]
     assert [repr(r) for r in reused] == [repr(r) for r in fresh] and len({r["entire_MPA"] for r in fresh}) == 8

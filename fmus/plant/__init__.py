@@ -227,7 +227,7 @@ PLANT = ModelSpec(
         *_PHYSICAL_OUTPUTS[-2:],
         *_state_locals(),
     ),
-    sources=(HERE / "plant.c", HERE / "plant_equations.c"),
+    sources=(HERE / "plant.c", HERE / "plant_equations.c", HERE / "plant_lanes.c"),
     stop_time=5.0,
     exchange=_exchange(),
 )

@@ -22,6 +22,7 @@ SIGNATURES = {
     "hs_plant_state": (ctypes.c_int, [ctypes.c_void_p, _DOUBLES, ctypes.POINTER(ctypes.c_int64)]),
     "hs_plant_signed_sqrt": (ctypes.c_double, [ctypes.c_double, ctypes.c_double]),
     "hs_plant_exp": (ctypes.c_double, [ctypes.c_double]),
+    "hs_plant_lanes_done": (ctypes.c_int64, []),
 }
 _DECLARED: dict = {}
 
@@ -138,3 +139,14 @@ def state(instance: core.Instance) -> tuple[np.ndarray, int, int]:
     counters = (ctypes.c_int64 * 2)()
     instance._check(functions(instance.lib)["state"](instance.handle, core.doubles(s), counters))
     return s, counters[0], counters[1]
+
+
+def lanes_done(lib: core.Library | None = None) -> int:
+    """How many plant steps the core's batched step (``hs_do_step_lanes``) took in AVX2's lanes in this process:
+    -1 for a core built without them (not x86-64, or an FMU's).
+
+    Returns
+    -------
+    int
+    """
+    return int(functions(lib)["lanes_done"]())

@@ -8,7 +8,7 @@ from __future__ import annotations
 import functools
 import json
 
-from hydroservo.codegen import NOTICE, PlantPrinter, cse, hoist
+from hydroservo.codegen import NOTICE, LanesPrinter, PlantPrinter, cse, hoist
 from hydroservo.tables import c_number, c_string
 
 import sympy as sp
@@ -16,7 +16,7 @@ import sympy as sp
 from . import HERE, MEASURED_SIGNALS, PLANT, layout, model
 
 #: The generated files of the Plant, in this folder.
-FILES = ("plant_equations.h", "plant_equations.c", "plant_structure.json")
+FILES = ("plant_equations.h", "plant_equations.c", "plant_structure.json", "plant_lanes.c")
 #: The Plant's physical outputs, in the order of the output Jacobians' rows.
 PHYSICAL_OUTPUTS = tuple(o.name for o in PLANT.of("output") if not o.name.endswith("_m"))
 #: The Plant's Real parameters: fixed from initialisation on, so that what depends on them alone is computed once.
@@ -200,7 +200,13 @@ def plant_equations() -> tuple[str, str]:
          "    void (*switches)(const double *s, const double *r, double *z);",
          "} hs_plant_equations;", "",
          "HS_HIDDEN_BEGIN", "extern const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS];",
-         "HS_HIDDEN_END", "", "#endif", ""]
+         "HS_HIDDEN_END", "",
+         "/* the integrator's two for 4 plants at once, in the core library (plant_lanes.c; hs_rodas.h's lanes) */",
+         '#include "hs_rodas.h"', "#if HS_RODAS_LANES",
+         "typedef struct {", "    hs_lanes_rhs_fn rhs;", "    hs_lanes_jacobian_and_rhs_fn jacobian_and_rhs;",
+         "} hs_plant_lanes_equations;", "",
+         "HS_HIDDEN_BEGIN", "extern const hs_plant_lanes_equations hs_plant_lanes_variants[HS_PLANT_N_VARIANTS];",
+         "HS_HIDDEN_END", "#endif", "", "#endif", ""]
     c = [f"/* The plant's right-hand side, Jacobian and outputs, one set per variant.\n * {notice} */",
          '#include "hs_plant.h"', '#include "plant_vars.h"', '#include "plant_equations.h"', ""]
     table = []
@@ -260,6 +266,52 @@ def plant_equations() -> tuple[str, str]:
     return "\n".join(h), "\n".join(c)
 
 
+def plant_lanes() -> str:
+    """``plant_lanes.c``: each variant's ``rhs`` and ``jacobian_and_rhs`` for 4 plants at once, their operations
+    those of ``plant_equations.c`` lane by lane (:class:`hydroservo.codegen.LanesPrinter`), compiled for AVX2 in
+    the core library only (an FMU's sources hold them but compile them to nothing).
+
+    Returns
+    -------
+    str
+    """
+    states = set(model.STATE.values())
+    printer = LanesPrinter(states, model.REAL.values(), PLANT.name)
+    notice = NOTICE.format(source="the symbolic plant in fmus/plant/model.py")
+    n = layout.N_STATES
+    c = [f"/* The plant's right-hand side and Jacobian for 4 plants at once, one set per variant.\n * {notice} */",
+         '#include "hs_plant.h"', '#include "plant_vars.h"', '#include "plant_equations.h"', "",
+         "#if HS_RODAS_LANES", '#pragma GCC target("avx2")', ""]
+    table = []
+    for index, (name, _, _) in enumerate(_variants()):
+        hoisted_rhs, hoisted_jac, _, constants = _hoisted(index)
+        printer.constants = {symbol: i for i, (symbol, _) in enumerate(constants)}
+        for function, targets, exprs, signature in (
+                ("rhs", [f"ds[{i}]" for i in range(n)], hoisted_rhs,
+                 "(const hs_v *s, const hs_v *r, const hs_v *k, hs_v *ds)"),
+                ("jacobian_and_rhs", [f"jac[{i * n + j}]" for i in range(n) for j in range(n)]
+                 + [f"ds[{i}]" for i in range(n)], hoisted_jac,
+                 "(const hs_v *s, const hs_v *r, const hs_v *k, hs_v *jac, hs_v *ds)")):
+            replacements, reduced = cse(exprs)
+            used = set().union(*(e.free_symbols for _, e in replacements), *(e.free_symbols for e in reduced))
+            c += [f"static void {function}_lanes_{name}{signature}", "{"]
+            if function != "rhs" and not (used & states):
+                c.append("    (void)s;")
+            if not (used - states - set(printer.constants)):
+                c.append("    (void)r;")
+            if not (used & set(printer.constants)):
+                c.append("    (void)k;")
+            c += [f"    const {'hs_m' if printer.is_mask(e) else 'hs_v'} {sym} = "
+                  f"{printer.doprint(e) if printer.is_mask(e) else printer.value(e)};" for sym, e in replacements]
+            c += [f"    {target} = {printer.value(e)};" for target, e in zip(targets, reduced)]
+            c += ["}", ""]
+        table.append(f"    {{rhs_lanes_{name}, jacobian_and_rhs_lanes_{name}}},")
+    c += ["const hs_plant_lanes_equations hs_plant_lanes_variants[HS_PLANT_N_VARIANTS] = {", *table, "};",
+          "#else", "typedef int hs_plant_no_lanes; /* an FMU's build: nothing here (ISO C wants a declaration) */",
+          "#endif", ""]
+    return "\n".join(c)
+
+
 def files() -> dict:
     """The Plant's generated files: path -> function returning its text.
 
@@ -268,4 +320,4 @@ def files() -> dict:
     dict
     """
     return {HERE / FILES[0]: lambda: plant_equations()[0], HERE / FILES[1]: lambda: plant_equations()[1],
-            HERE / FILES[2]: plant_structure}
+            HERE / FILES[2]: plant_structure, HERE / FILES[3]: plant_lanes}

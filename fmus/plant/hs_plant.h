@@ -49,6 +49,20 @@ static inline double hs_free_air_expansion(double p, double p_atm, double p_crit
     return exp(m * log(1.0 + q * p));
 }
 
+/* exp(x) by its Taylor polynomial of degree 8 in Horner's form, q holding 1/8! on entry and the value on exit: a
+   double's, or 4 lanes' (the same operations) */
+#define HS_EXP_TAYLOR(q, x)            \
+    do {                               \
+        (q) = (q) * (x) + 1.0 / 5040.0; \
+        (q) = (q) * (x) + 1.0 / 720.0; \
+        (q) = (q) * (x) + 1.0 / 120.0; \
+        (q) = (q) * (x) + 1.0 / 24.0;  \
+        (q) = (q) * (x) + 1.0 / 6.0;   \
+        (q) = (q) * (x) + 0.5;         \
+        (q) = (q) * (x) + 1.0;         \
+        (q) = (q) * (x) + 1.0;         \
+    } while (0)
+
 /* exp(x) within an ulp (at most 0.53 of one, libm's is 0.51), without libm's call where that is cheaper:
    - |x| <= 2^-5: the oil's exp(-p/beta) at every pressure of a run (p/beta < 2^-5 up to 40 MPa at the nominal
      beta), by its Taylor polynomial of degree 8 (remainder below 1e-19) in Horner's form, a third of the call's
@@ -61,14 +75,8 @@ static inline double hs_exp(double x)
 {
     if (fabs(x) <= 0x1p-5) {
         double q = 1.0 / 40320.0;
-        q = q * x + 1.0 / 5040.0;
-        q = q * x + 1.0 / 720.0;
-        q = q * x + 1.0 / 120.0;
-        q = q * x + 1.0 / 24.0;
-        q = q * x + 1.0 / 6.0;
-        q = q * x + 0.5;
-        q = q * x + 1.0;
-        return q * x + 1.0;
+        HS_EXP_TAYLOR(q, x);
+        return q;
     }
     return x < -746.0 ? 0.0 : exp(x);
 }
@@ -77,5 +85,61 @@ static inline double hs_sign(double x)
 {
     return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0);
 }
+
+/* -- the same for 4 plants at once (plant_lanes.c): each lane computes what the scalar function computes, every
+   branch evaluated and the lane's taken; libm's exp and log lane by lane where a lane needs them ----------- */
+#include "hs_rodas.h"
+#if HS_RODAS_LANES
+HS_V_INLINE hs_v hs_v_ssqrt(hs_v dp, hs_v dp_lam)
+{
+    const hs_v s = dp / dp_lam;
+    const hs_v laminar = hs_v_sqrt(dp_lam) * (5.0 * s - s * s * s) * 0.25;
+    return hs_v_select((dp_lam > 0.0) & (hs_v_fabs(dp) < dp_lam), laminar, hs_v_copysign(hs_v_sqrt(hs_v_fabs(dp)), dp));
+}
+
+HS_V_INLINE hs_v hs_v_ssqrt_slope(hs_v dp, hs_v dp_lam)
+{
+    const hs_v s = dp / dp_lam;
+    const hs_v laminar = (5.0 - 3.0 * s * s) * 0.25 / hs_v_sqrt(dp_lam);
+    const hs_v turbulent = hs_v_select(dp != 0.0, 0.5 / hs_v_sqrt(hs_v_fabs(dp)), hs_v_of(HUGE_VAL));
+    return hs_v_select((dp_lam > 0.0) & (hs_v_fabs(dp) < dp_lam), laminar, turbulent);
+}
+
+HS_V_INLINE hs_v hs_v_clip(hs_v x, hs_v limit)
+{
+    return hs_v_select(x < -limit, -limit, hs_v_select(x > limit, limit, x));
+}
+
+HS_V_INLINE hs_v hs_v_clip_slope(hs_v x, hs_v limit)
+{
+    return hs_v_select(hs_v_fabs(x) < limit, hs_v_of(1.0), hs_v_of(0.0));
+}
+
+HS_V_INLINE hs_v hs_v_free_air_expansion(hs_v p, hs_v p_atm, hs_v p_crit, hs_v q, hs_v m)
+{
+    if (!hs_m_any((p <= 0.0) | (p + p_atm < p_crit))) return hs_v_of(0.0);
+    hs_v out;
+    for (int l = 0; l < HS_LANES; l++) out[l] = hs_free_air_expansion(p[l], p_atm[l], p_crit[l], q[l], m[l]);
+    return out;
+}
+
+HS_V_INLINE hs_v hs_v_exp(hs_v x)
+{
+    const hs_m small = hs_v_fabs(x) <= 0x1p-5, under = x < -746.0;
+    if (hs_m_any(~(small | under))) {
+        hs_v out;
+        for (int l = 0; l < HS_LANES; l++) out[l] = hs_exp(x[l]);
+        return out;
+    }
+    hs_v q = hs_v_of(1.0 / 40320.0);
+    HS_EXP_TAYLOR(q, x);
+    return hs_v_select(small, q, hs_v_of(0.0));
+}
+
+HS_V_INLINE hs_v hs_v_sign(hs_v x)
+{
+    return hs_v_select(x > 0.0, hs_v_of(1.0), hs_v_select(x < 0.0, hs_v_of(-1.0), hs_v_of(0.0)));
+}
+#endif
 
 #endif

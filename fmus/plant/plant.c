@@ -203,14 +203,12 @@ static __attribute__((noinline)) int plant_integrate(hs_rodas *w, double *s, dou
                             outside_domain, beyond_stroke, p, HS_N_STATES, HS_PLANT_N_LEAD, hs_plant_solve_order);
 }
 
-static int plant_step(hs_instance *c, double t, double h)
+/* after the integration of a step: the outputs and sensors, and the integrator's status as the step's */
+static int plant_finish(hs_instance *c, int status, double t, double h, int64_t budget)
 {
     double *r = hs_real(c);
     plant_state *p = (plant_state *)hs_model_state(c);
-    const hs_plant_equations *eq = &hs_plant_variants[p->variant];
-    const int64_t budget = (int64_t)fmin(WORK_BUDGET_FIXED + WORK_BUDGET_PER_SECOND * h, WORK_BUDGET_MAX);
-    const int status = plant_integrate(&p->rodas, p->s, h, r, eq, p->atol, budget, p);
-    eq->outputs(p->s, p->k, r);
+    hs_plant_variants[p->variant].outputs(p->s, p->k, r);
     sense(r, &p->sensor, h, 0);
     switch (status) {
     case HS_RODAS_OK: return HS_OK;
@@ -230,6 +228,82 @@ static int plant_step(hs_instance *c, double t, double h)
                            "rtol)", (long long)budget, t, h, state_names[p->rodas.worst]);
     }
 }
+
+static int64_t plant_budget(double h)
+{
+    return (int64_t)fmin(WORK_BUDGET_FIXED + WORK_BUDGET_PER_SECOND * h, WORK_BUDGET_MAX);
+}
+
+static int plant_step(hs_instance *c, double t, double h)
+{
+    double *r = hs_real(c);
+    plant_state *p = (plant_state *)hs_model_state(c);
+    const int64_t budget = plant_budget(h);
+    const int status = plant_integrate(&p->rodas, p->s, h, r, &hs_plant_variants[p->variant], p->atol, budget, p);
+    return plant_finish(c, status, t, h, budget);
+}
+
+#if HS_RODAS_LANES
+/* the plants' steps taken in lanes in this process (hs_plant_lanes_done: the tests' proof that they were) */
+static int64_t lanes_done;
+
+/* Up to 4 plants of one variant at once (the component layer's hs_do_step_lanes, the core library's batched
+   step): each interval's first step in lanes (hs_rodas.h), the plants whose interval it does not end through
+   the scalar integrator, then each plant's outputs, sensors and status as plant_step's.  A plant's results
+   are plant_step's to the bit. */
+__attribute__((target("avx2"))) static void plant_step_group(hs_instance *const *c, int m, double t, double h,
+                                                              int *status)
+{
+    hs_rodas *w[HS_LANES];
+    double *s[HS_LANES], rtol[HS_LANES];
+    const double *atol[HS_LANES];
+    const void *context[HS_LANES];
+    hs_v r[HS_PLANT_N_REAL], k[HS_PLANT_N_CONSTANTS];
+    int take = 0, integrated[HS_LANES];
+    for (int l = 0; l < HS_LANES; l++) {
+        /* a lane beyond the group's plants repeats the first one, and takes no part */
+        hs_instance *cl = c[l < m ? l : 0];
+        plant_state *p = (plant_state *)hs_model_state(cl);
+        const double *rl = hs_real(cl);
+        w[l] = &p->rodas, s[l] = p->s, atol[l] = p->atol, context[l] = p, rtol[l] = rl[HS_PLANT_rtol];
+        for (int i = 0; i < HS_PLANT_N_REAL; i++) r[i][l] = rl[i];
+        for (int i = 0; i < HS_PLANT_N_CONSTANTS; i++) k[i][l] = p->k[i];
+        if (l < m && hs_rodas_lanes_one_step(p->rodas.h, h)) take |= 1 << l;
+    }
+    const plant_state *first = (const plant_state *)hs_model_state(c[0]);
+    const hs_plant_lanes_equations *eq = &hs_plant_lanes_variants[first->variant];
+    const int done = take ? hs_rodas_lanes_step(w, s, take, h, r, k, eq->rhs, eq->jacobian_and_rhs, rtol, atol,
+                                                outside_domain, beyond_stroke, context, integrated, HS_N_STATES,
+                                                HS_PLANT_N_LEAD, hs_plant_solve_order)
+                          : 0;
+    const int64_t budget = plant_budget(h);
+    __atomic_fetch_add(&lanes_done, __builtin_popcount((unsigned)done), __ATOMIC_RELAXED);
+    for (int l = 0; l < m; l++) {
+        plant_state *p = (plant_state *)hs_model_state(c[l]);
+        if (!(done >> l & 1))
+            integrated[l] = plant_integrate(&p->rodas, p->s, h, hs_real(c[l]), &hs_plant_variants[p->variant],
+                                            p->atol, budget, p);
+        status[l] = plant_finish(c[l], integrated[l], t, h, budget);
+    }
+}
+
+static void plant_step_lanes(hs_instance *const *c, int n, double t, double h, int *status)
+{
+    static int avx2 = -1;
+    if (avx2 < 0) avx2 = __builtin_cpu_supports("avx2") ? 1 : 0;
+    for (int i = 0; i < n;) {
+        const int variant = ((const plant_state *)hs_model_state(c[i]))->variant;
+        int m = 1;
+        while (m < HS_LANES && i + m < n && ((const plant_state *)hs_model_state(c[i + m]))->variant == variant) m++;
+        if (m == 1 || !avx2) {
+            for (int l = 0; l < m; l++) status[i + l] = plant_step(c[i + l], t, h);
+        } else {
+            plant_step_group(c + i, m, t, h, status + i);
+        }
+        i += m;
+    }
+}
+#endif
 
 /* A state set from outside: what initialisation derives from the parameters as it derives it, the states
    finite and inside the model's domain, the integrator's proposal and counters sane (its other arrays are
@@ -473,9 +547,22 @@ const hs_model hs_model_plant = {
     .state_size = sizeof(plant_state), .initialize = plant_initialize, .step = plant_step,
     .check_state = plant_check_state, .refresh = plant_refresh, .directional = plant_directional,
     .exchange = &plant_exchange,
+#if HS_RODAS_LANES
+    .step_lanes = plant_step_lanes,
+#endif
 };
 
 /* -- direct access for the tests and the Python binding: the equations of a variant -------------------- */
+
+/* how many plant steps the batched step took in lanes in this process (-1: a core without lanes) */
+HS_EXPORT int64_t hs_plant_lanes_done(void)
+{
+#if HS_RODAS_LANES
+    return __atomic_load_n(&lanes_done, __ATOMIC_RELAXED);
+#else
+    return -1;
+#endif
+}
 
 HS_EXPORT int hs_plant_n_states(void) { return HS_N_STATES; }
 

@@ -49,4 +49,17 @@ HS_HIDDEN_BEGIN
 extern const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS];
 HS_HIDDEN_END
 
+/* the integrator's two for 4 plants at once, in the core library (plant_lanes.c; hs_rodas.h's lanes) */
+#include "hs_rodas.h"
+#if HS_RODAS_LANES
+typedef struct {
+    hs_lanes_rhs_fn rhs;
+    hs_lanes_jacobian_and_rhs_fn jacobian_and_rhs;
+} hs_plant_lanes_equations;
+
+HS_HIDDEN_BEGIN
+extern const hs_plant_lanes_equations hs_plant_lanes_variants[HS_PLANT_N_VARIANTS];
+HS_HIDDEN_END
+#endif
+
 #endif

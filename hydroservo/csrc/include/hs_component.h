@@ -128,6 +128,10 @@ typedef struct hs_model {
     int (*directional)(hs_instance *c, const unsigned int *unknown, size_t n_unknown, const unsigned int *known,
                        size_t n_known, const double *seed, double *out);
     const hs_exchange *exchange;    /* NULL: co-simulation only */
+    /* n instances of this model stepped at once from t by h (the core library's hs_do_step_lanes; their
+       common checks done): status[i] as step would return it for c[i], its results step's to the bit.
+       NULL: each instance by step. */
+    void (*step_lanes)(hs_instance *const *c, int n, double t, double h, int *status);
 } hs_model;
 
 typedef void (*hs_logger)(void *env, const char *instance, int status, const char *category,
@@ -148,6 +152,10 @@ HS_EXPORT int hs_exit_initialization_mode(hs_instance *c);
 HS_EXPORT int hs_terminate(hs_instance *c);
 HS_EXPORT int hs_reset(hs_instance *c);
 HS_EXPORT int hs_do_step(hs_instance *c, double current_time, double step_size, int no_set_state_prior);
+/* hs_do_step of n instances from one communication point: status[i] what hs_do_step(c[i], ...) returns, its
+   results to the bit; instances of a model with step_lanes are stepped together (the Plant: 4 at once, in the
+   lanes of AVX2).  Returns the worst status. */
+HS_EXPORT int hs_do_step_lanes(hs_instance *const *c, size_t n, double current_time, double step_size, int *status);
 
 /* -- variables ---------------------------------------------------------------------------- */
 HS_EXPORT int hs_get_real(hs_instance *c, const unsigned int *vr, size_t n, double *value);

@@ -152,6 +152,42 @@ HS_RODAS_PART int hs_rodas_lu_factor(hs_rodas *w, const int n, const int n_lead,
     return 1;
 }
 
+/* The solves of x (in the solve's order, a T each: a double, or 4 lanes) with the decomposition lu and its
+   reciprocal pivots: the leading block forward with L's unit diagonal and back with U; then the rest, forward
+   (the columns before n_lead holding M_RL, the coupling to the solved x_L) and back.  One text for the scalar
+   integrator and its lanes, so that their operations are the same. */
+#define HS_RODAS_SOLVES(T, x, lu, inv_pivot, n, n_lead)                              \
+    do {                                                                           \
+        HS_UNROLL                                                                  \
+        for (int i = 0; i < (n_lead); i++) {                                       \
+            T acc = (x)[i];                                                        \
+            HS_UNROLL                                                              \
+            for (int j = 0; j < i; j++) acc -= (lu)[i * (n) + j] * (x)[j];         \
+            (x)[i] = acc;                                                          \
+        }                                                                          \
+        HS_UNROLL                                                                  \
+        for (int i = (n_lead) - 1; i >= 0; i--) {                                  \
+            T acc = (x)[i];                                                        \
+            HS_UNROLL                                                              \
+            for (int j = i + 1; j < (n_lead); j++) acc -= (lu)[i * (n) + j] * (x)[j]; \
+            (x)[i] = acc * (inv_pivot)[i];                                         \
+        }                                                                          \
+        HS_UNROLL                                                                  \
+        for (int i = (n_lead); i < (n); i++) {                                     \
+            T acc = (x)[i];                                                        \
+            HS_UNROLL                                                              \
+            for (int j = 0; j < i; j++) acc -= (lu)[i * (n) + j] * (x)[j];         \
+            (x)[i] = acc;                                                          \
+        }                                                                          \
+        HS_UNROLL                                                                  \
+        for (int i = (n) - 1; i >= (n_lead); i--) {                                \
+            T acc = (x)[i];                                                        \
+            HS_UNROLL                                                              \
+            for (int j = i + 1; j < (n); j++) acc -= (lu)[i * (n) + j] * (x)[j];   \
+            (x)[i] = acc * (inv_pivot)[i];                                         \
+        }                                                                          \
+    } while (0)
+
 /* b = M^-1 b, b in the states' order: gathered into the solve's order with the rows' exchanges, the leading
    block solved, its coupling M_RL x_L taken from the rest, the rest solved, scattered back by the order */
 HS_RODAS_PART void hs_rodas_lu_solve(const hs_rodas *w, double *b, const int n, const int n_lead,
@@ -161,36 +197,7 @@ HS_RODAS_PART void hs_rodas_lu_solve(const hs_rodas *w, double *b, const int n, 
     double x[HS_RODAS_MAX_N];
     HS_UNROLL
     for (int p = 0; p < n; p++) x[p] = b[w->gather[p]];
-    /* the leading block: forward with L's unit diagonal, back with U */
-    HS_UNROLL
-    for (int i = 0; i < n_lead; i++) {
-        double acc = x[i];
-        HS_UNROLL
-        for (int j = 0; j < i; j++) acc -= lu[i * n + j] * x[j];
-        x[i] = acc;
-    }
-    HS_UNROLL
-    for (int i = n_lead - 1; i >= 0; i--) {
-        double acc = x[i];
-        HS_UNROLL
-        for (int j = i + 1; j < n_lead; j++) acc -= lu[i * n + j] * x[j];
-        x[i] = acc * w->inv_pivot[i];
-    }
-    /* the rest: forward, the columns before n_lead holding M_RL (the coupling to the solved x_L), then back */
-    HS_UNROLL
-    for (int i = n_lead; i < n; i++) {
-        double acc = x[i];
-        HS_UNROLL
-        for (int j = 0; j < i; j++) acc -= lu[i * n + j] * x[j];
-        x[i] = acc;
-    }
-    HS_UNROLL
-    for (int i = n - 1; i >= n_lead; i--) {
-        double acc = x[i];
-        HS_UNROLL
-        for (int j = i + 1; j < n; j++) acc -= lu[i * n + j] * x[j];
-        x[i] = acc * w->inv_pivot[i];
-    }
+    HS_RODAS_SOLVES(double, x, lu, w->inv_pivot, n, n_lead);
     HS_UNROLL
     for (int p = 0; p < n; p++) b[order[p]] = x[p];
 }
@@ -333,5 +340,205 @@ static inline __attribute__((always_inline)) int hs_rodas_advance(
     w->h = h;
     return HS_RODAS_OK;
 }
+
+/* -- four instances at once ----------------------------------------------------------------------------
+
+   The first step of an interval for 4 instances of one model, in the lanes of GCC's vectors (AVX2 where the
+   machine has it): the core library's batched step (hs_do_step_lanes), never an FMU's.  Each lane's operations
+   are hs_rodas_advance's, in its order (+, -, *, / and sqrt are correctly rounded in a lane as in a scalar; a
+   relation is a mask and a branch a blend of both sides, the lane's side taken), so that a lane's results are
+   the scalar integrator's to the bit (tests/test_lanes.py).
+
+   A lane takes part where the interval is one step (its proposal reaches the interval's end); it is done where
+   that step is accepted.  A lane that is not done (its step rejected, a proposal shorter than the interval, a
+   singular matrix) is left as it was: its caller integrates the interval with
+   hs_rodas_advance, which repeats the same first step to the bit and goes on. */
+#if defined(HS_LIBRARY) && defined(__GNUC__) && defined(__x86_64__) && !defined(_WIN32)
+#define HS_RODAS_LANES 1
+#else
+#define HS_RODAS_LANES 0
+#endif
+
+#if HS_RODAS_LANES
+#pragma GCC diagnostic ignored "-Wpsabi" /* vectors pass between functions of one target only */
+#define HS_LANES 4
+typedef double hs_v __attribute__((vector_size(32)));
+typedef long long hs_m __attribute__((vector_size(32)));
+#define HS_V_INLINE static inline __attribute__((always_inline))
+HS_V_INLINE hs_v hs_v_of(double x) { return (hs_v){x, x, x, x}; }
+/* a where m is set, b elsewhere (m: a relation's lanes, all bits set or none) */
+HS_V_INLINE hs_v hs_v_select(hs_m m, hs_v a, hs_v b) { return (hs_v)((m & (hs_m)a) | (~m & (hs_m)b)); }
+HS_V_INLINE int hs_m_any(hs_m m) { return (m[0] | m[1] | m[2] | m[3]) != 0; }
+HS_V_INLINE hs_v hs_v_fabs(hs_v x) { return (hs_v)((hs_m)x & ~(hs_m)hs_v_of(-0.0)); }
+HS_V_INLINE hs_v hs_v_copysign(hs_v a, hs_v b)
+{
+    const hs_m sign = (hs_m)hs_v_of(-0.0);
+    return (hs_v)(((hs_m)a & ~sign) | ((hs_m)b & sign));
+}
+HS_V_INLINE hs_v hs_v_sqrt(hs_v x)
+{
+    hs_v y;
+    for (int l = 0; l < HS_LANES; l++) y[l] = sqrt(x[l]);
+    return y;
+}
+
+typedef void (*hs_lanes_rhs_fn)(const hs_v *s, const hs_v *r, const hs_v *k, hs_v *ds);
+typedef void (*hs_lanes_jacobian_and_rhs_fn)(const hs_v *s, const hs_v *r, const hs_v *k, hs_v *jac, hs_v *ds);
+
+/* Whether hs_rodas_advance's first step over duration from a proposal h is the whole interval, and a step its
+   error control and budget let it take: where it is, that step is hs_rodas_lanes_step's. */
+HS_V_INLINE int hs_rodas_lanes_one_step(double h, double duration)
+{
+    return duration >= HS_RODAS_NEGLIGIBLE && isfinite(h) && h >= HS_RODAS_H_MIN &&
+           (h > duration || duration - h < 1e-3 * h);
+}
+
+/* The lanes of `take` (bit l: lane l) each take the first step of an interval of `duration` from s[l] (n
+   states, w[l] its integrator), their variables r and constants k in lanes, as hs_rodas_advance would; returns
+   the lanes done: their state, counters, proposal and status[l] as hs_rodas_advance leaves them.  The others
+   are untouched. */
+static inline __attribute__((always_inline)) int hs_rodas_lanes_step(
+    hs_rodas *const *w, double *const *s, int take, double duration, const hs_v *r, const hs_v *k,
+    hs_lanes_rhs_fn rhs, hs_lanes_jacobian_and_rhs_fn jacobian_and_rhs, const double *rtol,
+    const double *const *atol, hs_domain_fn domain, hs_accept_fn accept, const void *const *context, int *status,
+    const int n, const int n_lead, const int32_t *order)
+{
+    hs_v x0[HS_RODAS_MAX_N], jac[HS_RODAS_MAX_N * HS_RODAS_MAX_N], f0[HS_RODAS_MAX_N], f[HS_RODAS_MAX_N];
+    hs_v mat[HS_RODAS_MAX_N * HS_RODAS_MAX_N], inv_pivot[HS_RODAS_MAX_N], kk[6][HS_RODAS_MAX_N];
+    hs_v arg[HS_RODAS_MAX_N], y1[HS_RODAS_MAX_N];
+    HS_UNROLL
+    for (int i = 0; i < n; i++)
+        for (int l = 0; l < HS_LANES; l++) x0[i][l] = s[l][i];
+    const hs_v hs = hs_v_of(duration);  /* duration - t at t = 0 */
+    jacobian_and_rhs(x0, r, k, jac, f0);
+    const hs_v inv_hg = 1.0 / (hs * HS_RODAS_GAMMA);
+    HS_UNROLL
+    for (int i = 0; i < n; i++) {
+        HS_UNROLL
+        for (int j = 0; j < n; j++) mat[i * n + j] = -jac[order[i] * n + order[j]];
+        mat[i * n + i] += inv_hg;
+    }
+    /* the decomposition, hs_rodas_lu_factor's, each lane pivoting as it would alone (its rows exchanged where the
+       others' are kept); a lane whose matrix is singular leaves the step to the scalar integrator */
+    int32_t row[HS_LANES][HS_RODAS_MAX_N], gather[HS_LANES][HS_RODAS_MAX_N];
+    for (int l = 0; l < HS_LANES; l++)
+        for (int p = 0; p < n; p++) row[l][p] = p;
+    HS_UNROLL
+    for (int kc = 0; kc < n; kc++) {
+        const int hi = kc < n_lead ? n_lead : n;
+        int pivot[HS_LANES];
+        for (int l = 0; l < HS_LANES; l++) {
+            pivot[l] = kc;
+            if (!(take >> l & 1)) continue;
+            double big = fabs(mat[kc * n + kc][l]);
+            for (int i = kc + 1; i < hi; i++) {
+                if (fabs(mat[i * n + kc][l]) > big) {
+                    big = fabs(mat[i * n + kc][l]);
+                    pivot[l] = i;
+                }
+            }
+            if (big == 0.0) take &= ~(1 << l);
+        }
+        if (!take) return 0;
+        for (int i = kc + 1; i < hi; i++) {
+            hs_m swap = {0, 0, 0, 0};
+            int any = 0;
+            for (int l = 0; l < HS_LANES; l++) {
+                if (pivot[l] != i) continue;
+                swap[l] = -1, any = 1;
+                const int32_t t = row[l][kc];
+                row[l][kc] = row[l][i];
+                row[l][i] = t;
+            }
+            if (!any) continue;
+            HS_UNROLL
+            for (int j = 0; j < hi; j++) {
+                const hs_v a = mat[kc * n + j], b = mat[i * n + j];
+                mat[kc * n + j] = hs_v_select(swap, b, a);
+                mat[i * n + j] = hs_v_select(swap, a, b);
+            }
+        }
+        const hs_v inv = 1.0 / mat[kc * n + kc];
+        inv_pivot[kc] = inv;
+        HS_UNROLL
+        for (int i = kc + 1; i < hi; i++) {
+            const hs_v fi = mat[i * n + kc] * inv;
+            mat[i * n + kc] = fi;
+            const hs_m zero = fi == 0.0;  /* the scalar skips the row where f = 0: so does the lane */
+            HS_UNROLL
+            for (int j = kc + 1; j < hi; j++)
+                mat[i * n + j] = hs_v_select(zero, mat[i * n + j], mat[i * n + j] - fi * mat[kc * n + j]);
+        }
+    }
+    for (int l = 0; l < HS_LANES; l++)
+        for (int p = 0; p < n; p++) gather[l][p] = order[row[l][p]];
+    const hs_v inv_h = 1.0 / hs;
+    for (int st = 0; st < 6; st++) {
+        const hs_v *fs = f;
+        if (st == 0) {
+            fs = f0;
+        } else if (st == 5) {
+            HS_UNROLL
+            for (int i = 0; i < n; i++) arg[i] += kk[4][i];
+        } else {
+            HS_UNROLL
+            for (int i = 0; i < n; i++) {
+                hs_v acc = x0[i];
+                HS_UNROLL
+                for (int j = 0; j < st; j++) acc += HS_RODAS_A[st][j] * kk[j][i];
+                arg[i] = acc;
+            }
+        }
+        if (st > 0) rhs(arg, r, k, f);
+        hs_v c[5];
+        HS_UNROLL
+        for (int j = 0; j < st; j++) c[j] = HS_RODAS_C[st][j] * inv_h;
+        HS_UNROLL
+        for (int i = 0; i < n; i++) {
+            hs_v acc = fs[i];
+            HS_UNROLL
+            for (int j = 0; j < st; j++) acc += c[j] * kk[j][i];
+            kk[st][i] = acc;
+        }
+        /* the solves, hs_rodas_lu_solve's */
+        hs_v x[HS_RODAS_MAX_N];
+        for (int l = 0; l < HS_LANES; l++)
+            for (int p = 0; p < n; p++) x[p][l] = kk[st][gather[l][p]][l];
+        HS_RODAS_SOLVES(hs_v, x, mat, inv_pivot, n, n_lead);
+        HS_UNROLL
+        for (int p = 0; p < n; p++) kk[st][order[p]] = x[p];
+    }
+    HS_UNROLL
+    for (int i = 0; i < n; i++) y1[i] = arg[i] + kk[5][i];
+    int done = 0;
+    for (int l = 0; l < HS_LANES; l++) {
+        if (!(take >> l & 1)) continue;
+        double ly1[HS_RODAS_MAX_N], error[HS_RODAS_MAX_N];
+        int finite = 1;
+        int32_t worst = 0;
+        for (int i = 0; i < n; i++) {
+            ly1[i] = y1[i][l];
+            error[i] = kk[5][i][l];
+            if (finite && !isfinite(ly1[i])) finite = 0;
+        }
+        if (finite && domain != NULL && domain(ly1, context[l])) finite = 0;
+        const double enorm = finite ? hs_rodas_error_norm(error, s[l], ly1, rtol[l], atol[l], n, &worst) : HUGE_VAL;
+        if (!(enorm <= 1.0)) continue;  /* rejected: the scalar integrator takes the interval from its start */
+        hs_rodas *wl = w[l];
+        const double h = wl->h, step = duration;
+        for (int i = 0; i < n; i++) s[l][i] = ly1[i];
+        wl->accepted += 1;
+        done |= 1 << l;
+        if (accept != NULL && accept(s[l], context[l])) {
+            status[l] = HS_RODAS_STOPPED;  /* its proposal kept, as the scalar leaves it */
+            continue;
+        }
+        const double fac = enorm == 0.0 ? 6.0 : hs_rodas_growth(enorm);
+        wl->h = step < h ? (step < 1e-12 && fac >= 1.0 ? h : fmin(h, step * fac)) : step * fac;
+        status[l] = HS_RODAS_OK;
+    }
+    return done;
+}
+#endif
 
 #endif

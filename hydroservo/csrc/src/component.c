@@ -442,9 +442,9 @@ double hs_start_time(const hs_instance *c) { return c->common->t_start; }
 /* the instance's time: where the next step starts, the start time before the first */
 double hs_time(const hs_instance *c) { return c->common->started ? c->common->t_next : c->common->t_start; }
 
-int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
+/* what a step from t by h must satisfy before the model steps: refused (HS_ERROR, the instance as it was) if not */
+static int step_refused(hs_instance *c, double t, double h)
 {
-    (void)no_set_state_prior;
     hs_common *k = c->common;
     if (c->exchange)
         return hs_error(c, "step refused: the instance was instantiated for Model Exchange, which the importer "
@@ -471,7 +471,13 @@ int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
                  "the experiment was set up with", t, h, k->t_stop);
         return refuse(c, "step", why);
     }
-    int status = c->model->step(c, t, h);
+    return HS_OK;
+}
+
+/* after the model stepped with status: its outputs checked, the instance's time moved on */
+static int step_done(hs_instance *c, double t, double h, int status)
+{
+    hs_common *k = c->common;
     if (status >= HS_ERROR) return fail(c, status);
     status = check_outputs(c, t + h);
     if (status >= HS_ERROR) return fail(c, status);
@@ -479,6 +485,49 @@ int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
     k->started = 1;
     k->steps += 1;
     return HS_OK;
+}
+
+int hs_do_step(hs_instance *c, double t, double h, int no_set_state_prior)
+{
+    (void)no_set_state_prior;
+    const int refused = step_refused(c, t, h);
+    if (refused != HS_OK) return refused;
+    return step_done(c, t, h, c->model->step(c, t, h));
+}
+
+/* the instances a batched step takes at once: at most this many (more go in turns) */
+enum { LANES_AT_ONCE = 64 };
+
+int hs_do_step_lanes(hs_instance *const *c, size_t n, double t, double h, int *status)
+{
+    int worst = HS_OK;
+    for (size_t i0 = 0; i0 < n; i0 += LANES_AT_ONCE) {
+        const size_t m = n - i0 < LANES_AT_ONCE ? n - i0 : LANES_AT_ONCE;
+        hs_instance *together[LANES_AT_ONCE];
+        size_t where[LANES_AT_ONCE];
+        int stepped[LANES_AT_ONCE];
+        int n_together = 0;
+        const hs_model *model = NULL;
+        for (size_t i = i0; i < i0 + m; i++) {
+            status[i] = step_refused(c[i], t, h);
+            if (status[i] != HS_OK) continue;
+            if (c[i]->model->step_lanes != NULL && (model == NULL || c[i]->model == model)) {
+                model = c[i]->model;
+                where[n_together] = i;
+                together[n_together++] = c[i];
+            } else {
+                status[i] = step_done(c[i], t, h, c[i]->model->step(c[i], t, h));
+            }
+        }
+        if (n_together == 1) {
+            status[where[0]] = step_done(together[0], t, h, model->step(together[0], t, h));
+        } else if (n_together > 1) {
+            model->step_lanes(together, n_together, t, h, stepped);
+            for (int j = 0; j < n_together; j++) status[where[j]] = step_done(together[j], t, h, stepped[j]);
+        }
+        for (size_t i = i0; i < i0 + m; i++) worst = status[i] > worst ? status[i] : worst;
+    }
+    return worst;
 }
 
 /* -- variables --------------------------------------------------------------------------------- */
