@@ -117,23 +117,24 @@ HS_V_INLINE hs_v hs_v_clip_slope(hs_v x, hs_v limit)
 
 HS_V_INLINE hs_v hs_v_free_air_expansion(hs_v p, hs_v p_atm, hs_v p_crit, hs_v q, hs_v m)
 {
-    if (!hs_m_any((p <= 0.0) | (p + p_atm < p_crit))) return hs_v_of(0.0);
-    hs_v out;
-    for (int l = 0; l < HS_LANES; l++) out[l] = hs_free_air_expansion(p[l], p_atm[l], p_crit[l], q[l], m[l]);
+    const hs_m some = (p <= 0.0) | (p + p_atm < p_crit);
+    hs_v out = hs_v_of(0.0);
+    if (hs_m_any(some))  /* the exp and log of the lanes where some air is undissolved, each its own */
+        for (int l = 0; l < HS_LANES; l++)
+            if (some[l]) out[l] = exp(m[l] * log(1.0 + q[l] * p[l]));
     return out;
 }
 
 HS_V_INLINE hs_v hs_v_exp(hs_v x)
 {
-    const hs_m small = hs_v_fabs(x) <= 0x1p-5, under = x < -746.0;
-    if (hs_m_any(~(small | under))) {
-        hs_v out;
-        for (int l = 0; l < HS_LANES; l++) out[l] = hs_exp(x[l]);
-        return out;
-    }
+    const hs_m small = hs_v_fabs(x) <= 0x1p-5, under = x < -746.0, other = ~(small | under);
     hs_v q = hs_v_of(1.0 / 40320.0);
     HS_EXP_TAYLOR(q, x);
-    return hs_v_select(small, q, hs_v_of(0.0));
+    hs_v out = hs_v_select(small, q, hs_v_of(0.0));
+    if (hs_m_any(other))  /* libm's, in the lanes that need it alone */
+        for (int l = 0; l < HS_LANES; l++)
+            if (other[l]) out[l] = exp(x[l]);
+    return out;
 }
 
 HS_V_INLINE hs_v hs_v_sign(hs_v x)

@@ -426,18 +426,19 @@ static inline __attribute__((always_inline)) int hs_rodas_lanes_step(
     HS_UNROLL
     for (int kc = 0; kc < n; kc++) {
         const int hi = kc < n_lead ? n_lead : n;
+        /* each lane's pivot, hs_rodas_lu_factor's rule (the first of the largest magnitudes), in lanes */
+        hs_v big = hs_v_fabs(mat[kc * n + kc]), at = hs_v_of((double)kc);
+        HS_UNROLL
+        for (int i = kc + 1; i < hi; i++) {
+            const hs_v a = hs_v_fabs(mat[i * n + kc]);
+            const hs_m larger = a > big;
+            big = hs_v_select(larger, a, big);
+            at = hs_v_select(larger, hs_v_of((double)i), at);
+        }
         int pivot[HS_LANES];
         for (int l = 0; l < HS_LANES; l++) {
-            pivot[l] = kc;
-            if (!(take >> l & 1)) continue;
-            double big = fabs(mat[kc * n + kc][l]);
-            for (int i = kc + 1; i < hi; i++) {
-                if (fabs(mat[i * n + kc][l]) > big) {
-                    big = fabs(mat[i * n + kc][l]);
-                    pivot[l] = i;
-                }
-            }
-            if (big == 0.0) take &= ~(1 << l);
+            pivot[l] = (int)at[l];
+            if ((take >> l & 1) && big[l] == 0.0) take &= ~(1 << l);
         }
         if (!take) return 0;
         for (int i = kc + 1; i < hi; i++) {
@@ -470,8 +471,12 @@ static inline __attribute__((always_inline)) int hs_rodas_lanes_step(
                 mat[i * n + j] = hs_v_select(zero, mat[i * n + j], mat[i * n + j] - fi * mat[kc * n + j]);
         }
     }
+    int alike = 1;  /* every lane's rows in one order (most steps): the solves gather them at once */
     for (int l = 0; l < HS_LANES; l++)
-        for (int p = 0; p < n; p++) gather[l][p] = order[row[l][p]];
+        for (int p = 0; p < n; p++) {
+            gather[l][p] = order[row[l][p]];
+            alike &= gather[l][p] == gather[0][p];
+        }
     const hs_v inv_h = 1.0 / hs;
     for (int st = 0; st < 6; st++) {
         const hs_v *fs = f;
@@ -502,8 +507,13 @@ static inline __attribute__((always_inline)) int hs_rodas_lanes_step(
         }
         /* the solves, hs_rodas_lu_solve's */
         hs_v x[HS_RODAS_MAX_N];
-        for (int l = 0; l < HS_LANES; l++)
-            for (int p = 0; p < n; p++) x[p][l] = kk[st][gather[l][p]][l];
+        if (alike) {
+            HS_UNROLL
+            for (int p = 0; p < n; p++) x[p] = kk[st][gather[0][p]];
+        } else {
+            for (int l = 0; l < HS_LANES; l++)
+                for (int p = 0; p < n; p++) x[p][l] = kk[st][gather[l][p]][l];
+        }
         HS_RODAS_SOLVES(hs_v, x, mat, inv_pivot, n, n_lead);
         HS_UNROLL
         for (int p = 0; p < n; p++) kk[st][order[p]] = x[p];
