@@ -122,13 +122,15 @@ static void sense(double *r, sensor_state *m, double h, int first)
         return;
     }
     const double tau = r[HS_PLANT_tau_sensor];
+    const int lag = !first && tau > 0.0;
+    /* the lag's weights over this step, the same for every sensor: one exp a step */
+    const double a = lag ? h / tau : 0.0, decay = lag ? exp(-a) : 0.0;
+    const double ramp = a > 1e-8 ? 1.0 - (1.0 - decay) / a : 0.5 * a;
     for (int j = 0; j < HS_PLANT_N_SENSED; j++) {
         const double now = r[hs_plant_sensed[j][0]];
-        if (first || tau <= 0.0) {
+        if (!lag) {
             m->lagged[j] = now;
         } else {
-            const double a = h / tau, decay = exp(-a);
-            const double ramp = a > 1e-8 ? 1.0 - (1.0 - decay) / a : 0.5 * a;
             m->lagged[j] = decay * m->lagged[j] + (1.0 - decay) * m->before[j] + ramp * (now - m->before[j]);
         }
         m->before[j] = now;
