@@ -246,13 +246,12 @@ static int plant_step(hs_instance *c, double t, double h)
 }
 
 #if HS_RODAS_LANES
-/* the plants' steps taken in lanes in this process (hs_plant_lanes_done: the tests' proof that they were) */
+/* the plants' steps integrated in lanes in this process (hs_plant_lanes_done: the tests' proof that they were) */
 static int64_t lanes_done;
 
 /* Up to 4 plants of one variant at once (the component layer's hs_do_step_lanes, the core library's batched
-   step): each interval's first step in lanes (hs_rodas.h), the plants whose interval it does not end through
-   the scalar integrator, then each plant's outputs, sensors and status as plant_step's.  A plant's results
-   are plant_step's to the bit. */
+   step): their intervals integrated in lanes (hs_rodas_lanes_advance), then each plant's outputs, sensors and
+   status as plant_step's.  A plant's results are plant_step's to the bit. */
 __attribute__((target("avx2"))) static void plant_step_group(hs_instance *const *c, int m, double t, double h,
                                                               int *status)
 {
@@ -261,7 +260,7 @@ __attribute__((target("avx2"))) static void plant_step_group(hs_instance *const 
     const double *atol[HS_LANES];
     const void *context[HS_LANES];
     hs_v r[HS_PLANT_N_REAL], k[HS_PLANT_N_CONSTANTS];
-    int take = 0, integrated[HS_LANES];
+    int integrated[HS_LANES];
     for (int l = 0; l < HS_LANES; l++) {
         /* a lane beyond the group's plants repeats the first one, and takes no part */
         hs_instance *cl = c[l < m ? l : 0];
@@ -270,23 +269,15 @@ __attribute__((target("avx2"))) static void plant_step_group(hs_instance *const 
         w[l] = &p->rodas, s[l] = p->s, atol[l] = p->atol, context[l] = p, rtol[l] = rl[HS_PLANT_rtol];
         for (int i = 0; i < HS_PLANT_N_REAL; i++) r[i][l] = rl[i];
         for (int i = 0; i < HS_PLANT_N_CONSTANTS; i++) k[i][l] = p->k[i];
-        if (l < m && hs_rodas_lanes_one_step(p->rodas.h, h)) take |= 1 << l;
     }
     const plant_state *first = (const plant_state *)hs_model_state(c[0]);
     const hs_plant_lanes_equations *eq = &hs_plant_lanes_variants[first->variant];
-    const int done = take ? hs_rodas_lanes_step(w, s, take, h, r, k, eq->rhs, eq->jacobian_and_rhs, rtol, atol,
-                                                outside_domain, beyond_stroke, context, integrated, HS_N_STATES,
-                                                HS_PLANT_N_LEAD, hs_plant_solve_order)
-                          : 0;
     const int64_t budget = plant_budget(h);
-    __atomic_fetch_add(&lanes_done, __builtin_popcount((unsigned)done), __ATOMIC_RELAXED);
-    for (int l = 0; l < m; l++) {
-        plant_state *p = (plant_state *)hs_model_state(c[l]);
-        if (!(done >> l & 1))
-            integrated[l] = plant_integrate(&p->rodas, p->s, h, hs_real(c[l]), &hs_plant_variants[p->variant],
-                                            p->atol, budget, p);
-        status[l] = plant_finish(c[l], integrated[l], t, h, budget);
-    }
+    hs_rodas_lanes_advance(w, s, (1 << m) - 1, h, r, k, eq->rhs, eq->jacobian_and_rhs, rtol, atol, budget,
+                           outside_domain, beyond_stroke, context, integrated, HS_N_STATES, HS_PLANT_N_LEAD,
+                           hs_plant_solve_order);
+    __atomic_fetch_add(&lanes_done, m, __ATOMIC_RELAXED);
+    for (int l = 0; l < m; l++) status[l] = plant_finish(c[l], integrated[l], t, h, budget);
 }
 
 static void plant_step_lanes(hs_instance *const *c, int n, double t, double h, int *status)

@@ -343,16 +343,15 @@ static inline __attribute__((always_inline)) int hs_rodas_advance(
 
 /* -- four instances at once ----------------------------------------------------------------------------
 
-   The first step of an interval for 4 instances of one model, in the lanes of GCC's vectors (AVX2 where the
-   machine has it): the core library's batched step (hs_do_step_lanes), never an FMU's.  Each lane's operations
+   An interval of 4 instances of one model at once, in the lanes of GCC's vectors (AVX2 where the machine has
+   it): the core library's batched step (hs_do_step_lanes), never an FMU's.  Each lane's operations
    are hs_rodas_advance's, in its order (+, -, *, / and sqrt are correctly rounded in a lane as in a scalar; a
    relation is a mask and a branch a blend of both sides, the lane's side taken), so that a lane's results are
    the scalar integrator's to the bit (tests/test_lanes.py).
 
-   A lane takes part where the interval is one step (its proposal reaches the interval's end); it is done where
-   that step is accepted.  A lane that is not done (its step rejected, a proposal shorter than the interval, a
-   singular matrix) is left as it was: its caller integrates the interval with
-   hs_rodas_advance, which repeats the same first step to the bit and goes on. */
+   Each lane keeps its own time, proposal, work and decisions (hs_rodas_lanes_advance): the lanes attempt their
+   steps together, each of its own length, and a lane that has reached the end of its interval idles while the
+   others go on. */
 #if defined(HS_LIBRARY) && defined(__GNUC__) && defined(__x86_64__) && !defined(_WIN32)
 #define HS_RODAS_LANES 1
 #else
@@ -385,31 +384,19 @@ HS_V_INLINE hs_v hs_v_sqrt(hs_v x)
 typedef void (*hs_lanes_rhs_fn)(const hs_v *s, const hs_v *r, const hs_v *k, hs_v *ds);
 typedef void (*hs_lanes_jacobian_and_rhs_fn)(const hs_v *s, const hs_v *r, const hs_v *k, hs_v *jac, hs_v *ds);
 
-/* Whether hs_rodas_advance's first step over duration from a proposal h is the whole interval, and a step its
-   error control and budget let it take: where it is, that step is hs_rodas_lanes_step's. */
-HS_V_INLINE int hs_rodas_lanes_one_step(double h, double duration)
+/* One attempted step of each lane, of hs[l] from x0 (the lanes' states), as hs_rodas_advance's body takes it:
+   the Jacobian and the first right-hand side at x0, the iteration matrix decomposed (each lane pivoting as it
+   would alone), the six stages.  Out: each lane's end state y1 and error estimate e (the last stage); returns
+   the lanes whose matrix is singular (their y1 and e are not to be read). */
+static inline __attribute__((always_inline)) int hs_rodas_lanes_attempt(
+    const hs_v *x0, hs_v hs, const hs_v *r, const hs_v *k, hs_lanes_rhs_fn rhs,
+    hs_lanes_jacobian_and_rhs_fn jacobian_and_rhs, hs_v *y1, hs_v *e, const int n, const int n_lead,
+    const int32_t *order)
 {
-    return duration >= HS_RODAS_NEGLIGIBLE && isfinite(h) && h >= HS_RODAS_H_MIN &&
-           (h > duration || duration - h < 1e-3 * h);
-}
-
-/* The lanes of `take` (bit l: lane l) each take the first step of an interval of `duration` from s[l] (n
-   states, w[l] its integrator), their variables r and constants k in lanes, as hs_rodas_advance would; returns
-   the lanes done: their state, counters, proposal and status[l] as hs_rodas_advance leaves them.  The others
-   are untouched. */
-static inline __attribute__((always_inline)) int hs_rodas_lanes_step(
-    hs_rodas *const *w, double *const *s, int take, double duration, const hs_v *r, const hs_v *k,
-    hs_lanes_rhs_fn rhs, hs_lanes_jacobian_and_rhs_fn jacobian_and_rhs, const double *rtol,
-    const double *const *atol, hs_domain_fn domain, hs_accept_fn accept, const void *const *context, int *status,
-    const int n, const int n_lead, const int32_t *order)
-{
-    hs_v x0[HS_RODAS_MAX_N], jac[HS_RODAS_MAX_N * HS_RODAS_MAX_N], f0[HS_RODAS_MAX_N], f[HS_RODAS_MAX_N];
+    int singular = 0;
+    hs_v jac[HS_RODAS_MAX_N * HS_RODAS_MAX_N], f0[HS_RODAS_MAX_N], f[HS_RODAS_MAX_N];
     hs_v mat[HS_RODAS_MAX_N * HS_RODAS_MAX_N], inv_pivot[HS_RODAS_MAX_N], kk[6][HS_RODAS_MAX_N];
-    hs_v arg[HS_RODAS_MAX_N], y1[HS_RODAS_MAX_N];
-    HS_UNROLL
-    for (int i = 0; i < n; i++)
-        for (int l = 0; l < HS_LANES; l++) x0[i][l] = s[l][i];
-    const hs_v hs = hs_v_of(duration);  /* duration - t at t = 0 */
+    hs_v arg[HS_RODAS_MAX_N];
     jacobian_and_rhs(x0, r, k, jac, f0);
     const hs_v inv_hg = 1.0 / (hs * HS_RODAS_GAMMA);
     HS_UNROLL
@@ -419,7 +406,7 @@ static inline __attribute__((always_inline)) int hs_rodas_lanes_step(
         mat[i * n + i] += inv_hg;
     }
     /* the decomposition, hs_rodas_lu_factor's, each lane pivoting as it would alone (its rows exchanged where the
-       others' are kept); a lane whose matrix is singular leaves the step to the scalar integrator */
+       others' are kept); a lane whose matrix is singular is said so (its step then as the scalar's) */
     int32_t row[HS_LANES][HS_RODAS_MAX_N], gather[HS_LANES][HS_RODAS_MAX_N];
     for (int l = 0; l < HS_LANES; l++)
         for (int p = 0; p < n; p++) row[l][p] = p;
@@ -438,9 +425,8 @@ static inline __attribute__((always_inline)) int hs_rodas_lanes_step(
         int pivot[HS_LANES];
         for (int l = 0; l < HS_LANES; l++) {
             pivot[l] = (int)at[l];
-            if ((take >> l & 1) && big[l] == 0.0) take &= ~(1 << l);
+            if (big[l] == 0.0) singular |= 1 << l;
         }
-        if (!take) return 0;
         for (int i = kc + 1; i < hi; i++) {
             hs_m swap = {0, 0, 0, 0};
             int any = 0;
@@ -519,35 +505,112 @@ static inline __attribute__((always_inline)) int hs_rodas_lanes_step(
         for (int p = 0; p < n; p++) kk[st][order[p]] = x[p];
     }
     HS_UNROLL
-    for (int i = 0; i < n; i++) y1[i] = arg[i] + kk[5][i];
-    int done = 0;
+    for (int i = 0; i < n; i++) {
+        y1[i] = arg[i] + kk[5][i];
+        e[i] = kk[5][i];
+    }
+    return singular;
+}
+
+/* hs_rodas_advance for the lanes of `take` (bit l: lane l) at once: each lane integrates s[l] (n states, w[l]
+   its integrator, rtol[l] and atol[l] its tolerances, context[l] its domain's and acceptance's) over
+   duration, its variables r and constants k in lanes, within budget steps; status[l] is what hs_rodas_advance
+   returns, and s[l] and w[l] are as it leaves them (but for the workspace arrays of w[l], which it writes
+   before it reads them).  Each lane keeps its own time, proposal and work: a lane attempts a step while
+   others do, the lanes that have finished idle, and a lane's decisions are the scalar loop's, in its order. */
+static inline __attribute__((always_inline)) void hs_rodas_lanes_advance(
+    hs_rodas *const *w, double *const *s, int take, double duration, const hs_v *r, const hs_v *k,
+    hs_lanes_rhs_fn rhs, hs_lanes_jacobian_and_rhs_fn jacobian_and_rhs, const double *rtol,
+    const double *const *atol, int64_t budget, hs_domain_fn domain, hs_accept_fn accept,
+    const void *const *context, int *status, const int n, const int n_lead, const int32_t *order)
+{
+    double t[HS_LANES] = {0.0}, h[HS_LANES] = {0.0}, hs[HS_LANES] = {0.0};
+    int64_t work[HS_LANES] = {0};
+    int active = 0;
     for (int l = 0; l < HS_LANES; l++) {
         if (!(take >> l & 1)) continue;
-        double ly1[HS_RODAS_MAX_N], error[HS_RODAS_MAX_N];
-        int finite = 1;
-        int32_t worst = 0;
-        for (int i = 0; i < n; i++) {
-            ly1[i] = y1[i][l];
-            error[i] = kk[5][i][l];
-            if (finite && !isfinite(ly1[i])) finite = 0;
-        }
-        if (finite && domain != NULL && domain(ly1, context[l])) finite = 0;
-        const double enorm = finite ? hs_rodas_error_norm(error, s[l], ly1, rtol[l], atol[l], n, &worst) : HUGE_VAL;
-        if (!(enorm <= 1.0)) continue;  /* rejected: the scalar integrator takes the interval from its start */
-        hs_rodas *wl = w[l];
-        const double h = wl->h, step = duration;
-        for (int i = 0; i < n; i++) s[l][i] = ly1[i];
-        wl->accepted += 1;
-        done |= 1 << l;
-        if (accept != NULL && accept(s[l], context[l])) {
-            status[l] = HS_RODAS_STOPPED;  /* its proposal kept, as the scalar leaves it */
-            continue;
-        }
-        const double fac = enorm == 0.0 ? 6.0 : hs_rodas_growth(enorm);
-        wl->h = step < h ? (step < 1e-12 && fac >= 1.0 ? h : fmin(h, step * fac)) : step * fac;
         status[l] = HS_RODAS_OK;
+        if (duration < HS_RODAS_NEGLIGIBLE) continue;  /* the state as it is, the proposal too */
+        h[l] = w[l]->h;
+        if (!(isfinite(h[l]) && h[l] > 0.0)) h[l] = fmin(duration, 1e-4);
+        active |= 1 << l;
     }
-    return done;
+    while (active) {
+        int attempt = 0;
+        for (int l = 0; l < HS_LANES; l++) {
+            if (!(active >> l & 1)) continue;
+            int ended = -1;
+            if (!(duration - t[l] > 1e-12 * duration)) ended = HS_RODAS_OK;
+            else if (h[l] < HS_RODAS_H_MIN && duration - t[l] > h[l]) ended = HS_RODAS_STEP_UNDERFLOW;
+            else if (++work[l] > budget) ended = HS_RODAS_WORK_BUDGET;
+            if (ended >= 0) {
+                w[l]->h = h[l];
+                status[l] = ended;
+                active &= ~(1 << l);
+                continue;
+            }
+            hs[l] = h[l];
+            if (t[l] + hs[l] > duration || duration - (t[l] + hs[l]) < 1e-3 * hs[l]) hs[l] = duration - t[l];
+            attempt |= 1 << l;
+        }
+        if (!attempt) break;
+        /* a lane that attempts nothing lends the step an attempting lane's state and step: its results unread */
+        int lend = 0;
+        while (!(attempt >> lend & 1)) lend++;
+        hs_v x0[HS_RODAS_MAX_N], y1[HS_RODAS_MAX_N], e[HS_RODAS_MAX_N], step;
+        for (int l = 0; l < HS_LANES; l++) {
+            const int from = attempt >> l & 1 ? l : lend;
+            step[l] = hs[from];
+            for (int i = 0; i < n; i++) x0[i][l] = s[from][i];
+        }
+        const int singular = hs_rodas_lanes_attempt(x0, step, r, k, rhs, jacobian_and_rhs, y1, e, n, n_lead, order);
+        for (int l = 0; l < HS_LANES; l++) {
+            if (!(attempt >> l & 1)) continue;
+            hs_rodas *wl = w[l];
+            if (singular >> l & 1) {
+                h[l] = 0.25 * hs[l];
+                wl->rejected += 1;
+                continue;
+            }
+            double ly1[HS_RODAS_MAX_N], error[HS_RODAS_MAX_N];
+            int finite = 1;
+            int32_t worst = 0;
+            for (int i = 0; i < n; i++) {
+                ly1[i] = y1[i][l];
+                error[i] = e[i][l];
+                if (finite && !isfinite(ly1[i])) {
+                    finite = 0;
+                    worst = i;
+                }
+            }
+            if (finite && domain != NULL) {
+                const int outside = domain(ly1, context[l]);
+                if (outside) {
+                    finite = 0;
+                    worst = outside - 1;
+                }
+            }
+            const double enorm = finite ? hs_rodas_error_norm(error, s[l], ly1, rtol[l], atol[l], n, &worst)
+                                        : HUGE_VAL;
+            if (enorm <= 1.0) {
+                t[l] += hs[l];
+                for (int i = 0; i < n; i++) s[l][i] = ly1[i];
+                wl->accepted += 1;
+                if (accept != NULL && accept(s[l], context[l])) {
+                    wl->h = h[l];
+                    status[l] = HS_RODAS_STOPPED;
+                    active &= ~(1 << l);
+                    continue;
+                }
+                const double fac = enorm == 0.0 ? 6.0 : hs_rodas_growth(enorm);
+                h[l] = hs[l] < h[l] ? (hs[l] < 1e-12 && fac >= 1.0 ? h[l] : fmin(h[l], hs[l] * fac)) : hs[l] * fac;
+            } else {
+                wl->rejected += 1;
+                wl->worst = worst;
+                h[l] = hs[l] * (!finite ? 0.2 : hs_rodas_growth(enorm));
+            }
+        }
+    }
 }
 #endif
 
