@@ -206,10 +206,7 @@ class CoSimulation:
         """
         n_steps, t0_ns, h_ns = self.grid(t_end, t_start)
         keep = self._kept_columns(record)
-        meta = {"step_size": self.step_size, "t_start": t_start, "t_end": t_end, "scheme": self.scheme,
-                "order": [s.name for s in self.participants], "connections": [list(c) for c in self.connections],
-                "unconnected_inputs": self.unconnected,
-                "fmus": {s.name: s.describe() for s in self.participants}}
+        meta = self._metadata(self.participants, t_start, t_end)
         # only what is kept grows with the run: the sinks take every row as it comes
         kept = _Columns(len(keep))
         self._written = 0  # rows final and handed to the sinks
@@ -232,16 +229,8 @@ class CoSimulation:
             if start:
                 for s in self.participants:
                     _start(s, t_start, t_end)
-            for s in self.participants:  # a participant a periodic clock drives ticks once per step
-                interval = getattr(s, "clock_interval", None)
-                if interval is not None and abs(interval - self.step_size) > 1e-9 * interval:
-                    raise CoSimulationError(s.name, t_start, f"its clock ticks every {interval:g} s; the master, which "
-                                                             f"ticks it once per step, steps {self.step_size:g} s")
-            row0 = np.zeros(len(self.signals))
-            for s in self.participants:
-                outputs = self._outputs[s.name]
-                row0[self._first_column[s.name]:self._first_column[s.name] + len(outputs)] = \
-                    np.asarray(_get_outputs(s, outputs, t_start)) * [getattr(p, "scale", 1.0) for p in outputs]
+            self._check_clocks(self.participants, t_start)
+            row0 = self._first_row(self.participants, t_start)
             with interrupt:
                 self._loop(n_steps, t0_ns, h_ns, row0, keep, kept, opened, progress, interrupt)
         except CoSimulationError as err:
@@ -318,18 +307,12 @@ class CoSimulation:
                 components[i * n_lanes + lane] = f[0]
             offered = {getattr(lane[i], "stepper_lanes", lambda: None)() for lane in lanes}
             batched[i] = offered.pop() if len(offered) == 1 else None
-        metas, kept = [], []
+        metas = [self._metadata(lane, t_start, t_end) for lane in lanes]
+        kept = [_Columns(len(keep)) for _ in lanes]
         rows = np.full((n_lanes, min(64, n_steps) + 1, n_columns), np.nan)
         for lane_index, lane in enumerate(lanes):
-            metas.append({"step_size": self.step_size, "t_start": t_start, "t_end": t_end, "scheme": self.scheme,
-                          "order": names, "connections": [list(c) for c in self.connections],
-                          "unconnected_inputs": self.unconnected, "fmus": {s.name: s.describe() for s in lane}})
-            kept.append(_Columns(len(keep)))
-            for s in lane:
-                outputs = self._outputs[s.name]
-                first = self._first_column[s.name]
-                rows[lane_index, 0, first:first + len(outputs)] = \
-                    np.asarray(_get_outputs(s, outputs, t_start)) * [getattr(p, "scale", 1.0) for p in outputs]
+            self._check_clocks(lane, t_start)
+            rows[lane_index, 0] = self._first_row(lane, t_start)
         if read is not None:
             rows[:, 0, [j for j in range(n_columns) if j not in read]] = np.nan
         wall0 = time.perf_counter()
@@ -400,11 +383,34 @@ class CoSimulation:
                     progress(k, n_steps)
                 if interrupt.raised:
                     raise KeyboardInterrupt
-                chunk = int(min(MAX_CHUNK, max(16, chunk * min(4.0, CHUNK_SECONDS / max(wall, 1e-6)))))
+                chunk = _next_chunk(chunk, wall, MAX_CHUNK)
         for lane in range(n_lanes):
             if lane not in ended:
                 hand_over(lane, rows[lane, :1], n_steps)  # the row of the last communication point
         return ended, written
+
+    def _metadata(self, participants, t_start: float, t_end: float) -> dict:
+        """What a recording of a run of ``participants`` says of it."""
+        return {"step_size": self.step_size, "t_start": t_start, "t_end": t_end, "scheme": self.scheme,
+                "order": [s.name for s in participants], "connections": [list(c) for c in self.connections],
+                "unconnected_inputs": self.unconnected, "fmus": {s.name: s.describe() for s in participants}}
+
+    def _check_clocks(self, participants, t_start: float) -> None:
+        """Refuse a participant whose periodic clock does not tick at the step (the master ticks it once a step)."""
+        for s in participants:
+            interval = getattr(s, "clock_interval", None)
+            if interval is not None and abs(interval - self.step_size) > 1e-9 * interval:
+                raise CoSimulationError(s.name, t_start, f"its clock ticks every {interval:g} s; the master, which "
+                                                         f"ticks it once per step, steps {self.step_size:g} s")
+
+    def _first_row(self, participants, t_start: float) -> np.ndarray:
+        """The row of the start point: every output of ``participants``, in the connections' units."""
+        row0 = np.zeros(len(self.signals))
+        for s in participants:
+            outputs = self._outputs[s.name]
+            row0[self._first_column[s.name]:self._first_column[s.name] + len(outputs)] = \
+                np.asarray(_get_outputs(s, outputs, t_start)) * [getattr(p, "scale", 1.0) for p in outputs]
+        return row0
 
     def _named(self, name: str) -> list[int]:
         """The columns of the signals ``name`` names, as "name" or "FMU.name"."""
@@ -529,7 +535,7 @@ class CoSimulation:
                     raise KeyboardInterrupt
                 if self._stopped:
                     break
-                chunk = int(min(largest_chunk, max(16, chunk * min(4.0, CHUNK_SECONDS / max(wall, 1e-6)))))
+                chunk = _next_chunk(chunk, wall, largest_chunk)
         finally:
             hand_over(rows[:1], k)  # the row of the last communication point reached
 
@@ -587,6 +593,11 @@ class _InterruptFlag:
         for number, previous in self._previous.items():
             signal.signal(number, previous)
         return False
+
+
+def _next_chunk(chunk: int, wall: float, largest: int) -> int:
+    """The steps of the next chunk, from this one's and its wall time: about CHUNK_SECONDS, at most ``largest``."""
+    return int(min(largest, max(16, chunk * min(4.0, CHUNK_SECONDS / max(wall, 1e-6)))))
 
 
 def _start(participant, t_start: float, t_end: float) -> None:

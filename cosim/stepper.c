@@ -65,31 +65,62 @@ typedef struct {
                                      NULL: every output as it comes */
 } cs_participant;
 
-static int set_inputs(const cs_participant *q, const double *values)
+/* the calls of participant q on one of its instances, component (q->component, or a lane's: cs_run_lanes) */
+static int set_inputs(const cs_participant *q, void *component, const double *values)
 {
     if (q->abi != CS_ABI_FMI2)
-        return ((cs_set_float64)(void *)q->set_real)(q->component, q->input_vr, (size_t)q->n_inputs, values,
+        return ((cs_set_float64)(void *)q->set_real)(component, q->input_vr, (size_t)q->n_inputs, values,
                                                     (size_t)q->n_inputs);
-    return q->set_real(q->component, q->input_vr, (size_t)q->n_inputs, values);
+    return q->set_real(component, q->input_vr, (size_t)q->n_inputs, values);
 }
 
-static int do_step(const cs_participant *q, double t, double h)
+static int do_step(const cs_participant *q, void *component, double t, double h)
 {
-    if (q->abi == CS_ABI_CLOCKED) return ((cs_activate)(void *)q->do_step)(q->component, (unsigned int)q->clock, t);
+    if (q->abi == CS_ABI_CLOCKED) return ((cs_activate)(void *)q->do_step)(component, (unsigned int)q->clock, t);
     if (q->abi == CS_ABI_FMI3) {
         _Bool event, terminate, early;
         double last;
-        return ((cs_do_step3)(void *)q->do_step)(q->component, t, h, 1, &event, &terminate, &early, &last);
+        return ((cs_do_step3)(void *)q->do_step)(component, t, h, 1, &event, &terminate, &early, &last);
     }
-    return q->do_step(q->component, t, h, 1);
+    return q->do_step(component, t, h, 1);
 }
 
-static int get_outputs(const cs_participant *q, double *values)
+static int get_outputs(const cs_participant *q, void *component, double *values)
 {
     if (q->abi != CS_ABI_FMI2)
-        return ((cs_get_float64)(void *)q->get_real)(q->component, q->output_vr, (size_t)q->n_outputs, values,
+        return ((cs_get_float64)(void *)q->get_real)(component, q->output_vr, (size_t)q->n_outputs, values,
                                                     (size_t)q->n_outputs);
-    return q->get_real(q->component, q->output_vr, (size_t)q->n_outputs, values);
+    return q->get_real(component, q->output_vr, (size_t)q->n_outputs, values);
+}
+
+/* an instance's inputs from the row now, scaled: its set call's status (0 where it has no inputs) */
+static inline int inputs_from(const cs_participant *q, void *component, const double *now, double *buffer)
+{
+    if (q->n_inputs == 0) return 0;
+    for (int64_t j = 0; j < q->n_inputs; j++) buffer[j] = now[q->input_column[j]];
+    if (q->input_scale != NULL)
+        for (int64_t j = 0; j < q->n_inputs; j++) buffer[j] *= q->input_scale[j];
+    return set_inputs(q, component, buffer);
+}
+
+/* an instance's outputs into the row next, scaled, and in Gauss-Seidel its discrete ones back into now: its get
+   call's status */
+static inline int outputs_into(const cs_participant *q, void *component, double *now, double *next, double *buffer,
+                               int64_t gauss_seidel)
+{
+    int status;
+    if (q->output_columns == NULL) {
+        status = get_outputs(q, component, next + q->output_column);
+        if (q->output_scale != NULL)
+            for (int64_t j = 0; j < q->n_outputs; j++) next[q->output_column + j] *= q->output_scale[j];
+    } else {
+        status = get_outputs(q, component, buffer);
+        for (int64_t j = 0; j < q->n_outputs; j++)
+            next[q->output_columns[j]] = q->output_scale != NULL ? buffer[j] * q->output_scale[j] : buffer[j];
+    }
+    if (status <= 1 && gauss_seidel)
+        for (int64_t j = 0; j < q->n_discrete; j++) now[q->discrete_column[j]] = next[q->discrete_column[j]];
+    return status;
 }
 
 /* where a run stopped: the step, the participant, the call (0 fmi2SetReal, 1 fmi2DoStep, 2 fmi2GetReal) */
@@ -116,37 +147,21 @@ CS_EXPORT int64_t cs_run(const cs_participant *p, int64_t n_participants, int64_
         double *next = now + n_columns;
         for (int64_t i = 0; i < n_participants; i++) {
             const cs_participant *q = &p[i];
-            int status;
-            if (q->n_inputs > 0) {
-                for (int64_t j = 0; j < q->n_inputs; j++) buffer[j] = now[q->input_column[j]];
-                if (q->input_scale != NULL)
-                    for (int64_t j = 0; j < q->n_inputs; j++) buffer[j] *= q->input_scale[j];
-                status = set_inputs(q, buffer);
-                if (status > 1) {
-                    failure->step = k, failure->participant = i, failure->call = 0, failure->status = status;
-                    return status;
-                }
+            int status = inputs_from(q, q->component, now, buffer);
+            if (status > 1) {
+                failure->step = k, failure->participant = i, failure->call = 0, failure->status = status;
+                return status;
             }
-            status = do_step(q, t, h);
+            status = do_step(q, q->component, t, h);
             if (status > 1) {
                 failure->step = k, failure->participant = i, failure->call = 1, failure->status = status;
                 return status;
             }
-            if (q->output_columns == NULL) {
-                status = get_outputs(q, next + q->output_column);
-                if (q->output_scale != NULL)
-                    for (int64_t j = 0; j < q->n_outputs; j++) next[q->output_column + j] *= q->output_scale[j];
-            } else {
-                status = get_outputs(q, buffer);
-                for (int64_t j = 0; j < q->n_outputs; j++)
-                    next[q->output_columns[j]] = q->output_scale != NULL ? buffer[j] * q->output_scale[j] : buffer[j];
-            }
+            status = outputs_into(q, q->component, now, next, buffer, gauss_seidel);
             if (status > 1) {
                 failure->step = k, failure->participant = i, failure->call = 2, failure->status = status;
                 return status;
             }
-            if (gauss_seidel)
-                for (int64_t j = 0; j < q->n_discrete; j++) now[q->discrete_column[j]] = next[q->discrete_column[j]];
         }
         *done += 1;
     }
@@ -156,6 +171,15 @@ CS_EXPORT int64_t cs_run(const cs_participant *p, int64_t n_participants, int64_
 /* A batched step of one participant's instances in several lanes at once: n components from one communication
    point, status[i] what do_step would return for components[i] (a core library's hs_do_step_lanes). */
 typedef int (*cs_step_lanes)(void *const *components, size_t n, double t, double h, int *status);
+
+/* lane l failed at step k in participant i's call (0 set, 1 step, 2 get) with status: it stops */
+static void fail_lane(cs_failure *failure, int64_t *alive, int64_t *live, int64_t k, int64_t i, int64_t call,
+                      int64_t status)
+{
+    failure->step = k, failure->participant = i, failure->call = call, failure->status = status;
+    *alive = 0;
+    *live -= 1;
+}
 
 /* cs_run of n_lanes loops of the same participants at once, in lockstep: lane l's instance of participant i is
    components[i * n_lanes + l] (the functions and columns of p[i] serve every lane).  A participant with
@@ -181,65 +205,29 @@ CS_EXPORT int64_t cs_run_lanes(const cs_participant *p, int64_t n_participants, 
         const double t = (double)(t0_ns + k * h_ns) / 1e9;
         const double h = (double)(t0_ns + (k + 1) * h_ns) / 1e9 - t;
         for (int64_t i = 0; i < n_participants; i++) {
-            cs_participant q = p[i];
-            /* its inputs, lane by lane */
+            const cs_participant *q = &p[i];
+            void *const *instance = components + i * n_lanes;
+            /* its inputs, lane by lane; its step, the live lanes at once or one by one; its outputs */
             for (int64_t l = 0; l < n_lanes; l++) {
-                if (!alive[l] || q.n_inputs == 0) continue;
-                const double *now = rows + l * table + (k - k0) * n_columns;
-                q.component = components[i * n_lanes + l];
-                for (int64_t j = 0; j < q.n_inputs; j++) buffer[j] = now[q.input_column[j]];
-                if (q.input_scale != NULL)
-                    for (int64_t j = 0; j < q.n_inputs; j++) buffer[j] *= q.input_scale[j];
-                const int status = set_inputs(&q, buffer);
-                if (status > 1) {
-                    failure[l].step = k, failure[l].participant = i, failure[l].call = 0, failure[l].status = status;
-                    alive[l] = 0, live--;
-                }
+                if (!alive[l]) continue;
+                const int status = inputs_from(q, instance[l], rows + l * table + (k - k0) * n_columns, buffer);
+                if (status > 1) fail_lane(&failure[l], &alive[l], &live, k, i, 0, status);
             }
-            /* its step: the live lanes at once, or one by one */
             int64_t m = 0;
             for (int64_t l = 0; l < n_lanes; l++)
-                if (alive[l]) together[m] = components[i * n_lanes + l], lane_of[m++] = l;
-            if (step_lanes != NULL && step_lanes[i] != NULL && m > 1) {
-                step_lanes[i](together, (size_t)m, t, h, status_of);
+                if (alive[l]) together[m] = instance[l], lane_of[m++] = l;
+            if (step_lanes != NULL && step_lanes[i] != NULL) {
+                if (m > 0) step_lanes[i](together, (size_t)m, t, h, status_of);
             } else {
-                for (int64_t j = 0; j < m; j++) {
-                    q.component = together[j];
-                    status_of[j] = do_step(&q, t, h);
-                }
+                for (int64_t j = 0; j < m; j++) status_of[j] = do_step(q, together[j], t, h);
             }
-            for (int64_t j = 0; j < m; j++) {
-                if (status_of[j] > 1) {
-                    const int64_t l = lane_of[j];
-                    failure[l].step = k, failure[l].participant = i, failure[l].call = 1;
-                    failure[l].status = status_of[j];
-                    alive[l] = 0, live--;
-                }
-            }
-            /* its outputs, lane by lane */
+            for (int64_t j = 0; j < m; j++)
+                if (status_of[j] > 1) fail_lane(&failure[lane_of[j]], &alive[lane_of[j]], &live, k, i, 1, status_of[j]);
             for (int64_t l = 0; l < n_lanes; l++) {
                 if (!alive[l]) continue;
                 double *now = rows + l * table + (k - k0) * n_columns;
-                double *next = now + n_columns;
-                q.component = components[i * n_lanes + l];
-                int status;
-                if (q.output_columns == NULL) {
-                    status = get_outputs(&q, next + q.output_column);
-                    if (q.output_scale != NULL)
-                        for (int64_t j = 0; j < q.n_outputs; j++) next[q.output_column + j] *= q.output_scale[j];
-                } else {
-                    status = get_outputs(&q, buffer);
-                    for (int64_t j = 0; j < q.n_outputs; j++)
-                        next[q.output_columns[j]] = q.output_scale != NULL ? buffer[j] * q.output_scale[j] : buffer[j];
-                }
-                if (status > 1) {
-                    failure[l].step = k, failure[l].participant = i, failure[l].call = 2, failure[l].status = status;
-                    alive[l] = 0, live--;
-                    continue;
-                }
-                if (gauss_seidel)
-                    for (int64_t j = 0; j < q.n_discrete; j++)
-                        now[q.discrete_column[j]] = next[q.discrete_column[j]];
+                const int status = outputs_into(q, instance[l], now, now + n_columns, buffer, gauss_seidel);
+                if (status > 1) fail_lane(&failure[l], &alive[l], &live, k, i, 2, status);
             }
         }
         for (int64_t l = 0; l < n_lanes; l++) done[l] += alive[l] != 0;

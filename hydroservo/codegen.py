@@ -257,6 +257,14 @@ class PlantPrinter(C99CodePrinter):
         """``then`` where ``condition`` holds, else ``otherwise``."""
         return f"(({condition}) ? ({then}) : ({otherwise}))"
 
+    def declaration(self, symbol, expr) -> str:
+        """A common subexpression's line: ``const double t = ...;``."""
+        return f"    const double {symbol} = {self.doprint(expr)};"
+
+    def assignment(self, target: str, expr) -> str:
+        """An output's line: ``target = ...;``."""
+        return f"    {target} = {self.doprint(expr)};"
+
     def _print_Integer(self, expr):
         return f"{int(expr)}.0"
 
@@ -325,6 +333,14 @@ class LanesPrinter(PlantPrinter):
         """``expr`` as a value in lanes (a number broadcast)."""
         text = self.doprint(expr)
         return f"hs_v_of({text})" if expr.is_Number else text
+
+    def declaration(self, symbol, expr) -> str:
+        if self.is_mask(expr):
+            return f"    const hs_m {symbol} = {self.doprint(expr)};"
+        return f"    const hs_v {symbol} = {self.value(expr)};"
+
+    def assignment(self, target: str, expr) -> str:
+        return f"    {target} = {self.value(expr)};"
 
     def doprint(self, expr, assign_to=None):
         text = super().doprint(expr, assign_to)

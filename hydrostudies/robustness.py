@@ -495,6 +495,16 @@ def failed_row(sample: int, controller: dict, reference: str, status: str, messa
             "figure": math.nan, "message": message}
 
 
+def crashed_row(sample: int, controller: dict, reference: str, error: Exception) -> dict:
+    """The row of a run that a participant's error ended, its status the kind of that error.
+
+    Returns
+    -------
+    dict
+    """
+    return failed_row(sample, controller, reference, failures.crash_kind(str(error), controller["fmu"]), str(error))
+
+
 def run_one(task: dict, sample: int, parameters: dict, controller: dict, reference: str) -> dict:
     """One closed loop of one sample: its criteria per window, its oscillation figure and its status.
 
@@ -611,8 +621,7 @@ def simulate(task: dict, sample: int, parameters: dict, controller: dict, refere
         raise KeyboardInterrupt from None  # Ctrl-C stops the study; it is not the plant's failure
     except (CoSimulationError, ValueError, OSError) as err:
         _release(used, failed=True)  # a participant that failed is not reused: the next run starts a fresh one
-        return {"row": failed_row(sample, controller, reference, failures.crash_kind(str(err), controller["fmu"]),
-                                  str(err))}
+        return {"row": crashed_row(sample, controller, reference, err)}
     return {"recording": recording, "parameters": parameters,
             "monitor": None if monitor is None else (monitor.worst, monitor.at)}
 
@@ -707,8 +716,7 @@ def run_lanes(task: dict, samples: list, controller: dict, reference: str) -> li
             try:
                 running.append((sample, parameters, _participants(scenario, lane)))
             except (CoSimulationError, ValueError, OSError) as err:
-                out[sample] = failed_row(sample, controller, reference,
-                                         failures.crash_kind(str(err), controller["fmu"]), str(err))
+                out[sample] = crashed_row(sample, controller, reference, err)
         if running:
             lanes = [[p for _, p in used] for _, _, used in running]
             results = CoSimulation(lanes[0], task["step_size"], task["scheme"]).run_lanes(
@@ -716,8 +724,7 @@ def run_lanes(task: dict, samples: list, controller: dict, reference: str) -> li
             for (sample, parameters, used), result in zip(running, results):
                 failed = isinstance(result, CoSimulationError)
                 _release(used, failed=failed)
-                out[sample] = (failed_row(sample, controller, reference,
-                                          failures.crash_kind(str(result), controller["fmu"]), str(result)) if failed
+                out[sample] = (crashed_row(sample, controller, reference, result) if failed
                                else judged(task, sample, parameters, controller, reference, result, None))
             running = []
     except BaseException:

@@ -244,22 +244,11 @@ def plant_equations() -> tuple[str, str]:
                  [e for row in jac_y for e in row], "(const double *s, const double *r, double *jac)"),
                 ("switches", [f"z[{i}]" for i in range(n_switches())], switches,
                  "(const double *s, const double *r, double *z)")):
-            replacements, reduced = cse(exprs)
-            used = set().union(*(e.free_symbols for _, e in replacements), *(e.free_symbols for e in reduced))
             # the integrator's three take the parameters' parts from k; Model Exchange's take the parameters from r
             hoisted = function in ("rhs", "jacobian_and_rhs", "outputs")
             printer.constants = in_k if hoisted else {}
-            c.append(f"static void {function}_{name}{signature}")
-            c.append("{")
-            if function != "rhs" and not (used & states):
-                c.append("    (void)s;")
-            if function != "outputs" and not (used - states - set(in_k)):
-                c.append("    (void)r;")
-            if hoisted and not (used & set(in_k)):
-                c.append("    (void)k;")
-            c += [f"    const double {sym} = {printer.doprint(e)};" for sym, e in replacements]
-            c += [f"    {target} = {printer.doprint(e)};" for target, e in zip(targets, reduced)]
-            c += ["}", ""]
+            c += _c_function(printer, f"static void {function}_{name}{signature}", targets, exprs, states, in_k,
+                             void_s=function != "rhs", void_r=function != "outputs", void_k=hoisted)
         table.append(f"    {{{c_string(name)}, constants_{name}, rhs_{name}, jacobian_and_rhs_{name}, outputs_{name}, "
                      f"input_jacobian_{name}, output_jacobian_{name}, switches_{name}}},")
     c += ["const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS] = {", *table, "};", ""]
@@ -292,24 +281,36 @@ def plant_lanes() -> str:
                 ("jacobian_and_rhs", [f"jac[{i * n + j}]" for i in range(n) for j in range(n)]
                  + [f"ds[{i}]" for i in range(n)], hoisted_jac,
                  "(const hs_v *s, const hs_v *r, const hs_v *k, hs_v *jac, hs_v *ds)")):
-            replacements, reduced = cse(exprs)
-            used = set().union(*(e.free_symbols for _, e in replacements), *(e.free_symbols for e in reduced))
-            c += [f"static void {function}_lanes_{name}{signature}", "{"]
-            if function != "rhs" and not (used & states):
-                c.append("    (void)s;")
-            if not (used - states - set(printer.constants)):
-                c.append("    (void)r;")
-            if not (used & set(printer.constants)):
-                c.append("    (void)k;")
-            c += [f"    const {'hs_m' if printer.is_mask(e) else 'hs_v'} {sym} = "
-                  f"{printer.doprint(e) if printer.is_mask(e) else printer.value(e)};" for sym, e in replacements]
-            c += [f"    {target} = {printer.value(e)};" for target, e in zip(targets, reduced)]
-            c += ["}", ""]
+            c += _c_function(printer, f"static void {function}_lanes_{name}{signature}", targets, exprs, states,
+                             printer.constants, void_s=function != "rhs", void_r=True, void_k=True)
         table.append(f"    {{rhs_lanes_{name}, jacobian_and_rhs_lanes_{name}}},")
     c += ["const hs_plant_lanes_equations hs_plant_lanes_variants[HS_PLANT_N_VARIANTS] = {", *table, "};",
           "#else", "typedef int hs_plant_no_lanes; /* an FMU's build: nothing here (ISO C wants a declaration) */",
           "#endif", ""]
     return "\n".join(c)
+
+
+def _c_function(printer, header: str, targets: list, exprs: list, states: set, constants, void_s: bool,
+                void_r: bool, void_k: bool) -> list:
+    """A generated function's lines: its common subexpressions, then each target's expression, in the printer's
+    C (``double``, or lanes); an argument that its expressions leave unread is cast to void where asked.
+
+    Returns
+    -------
+    list of str
+    """
+    replacements, reduced = cse(exprs)
+    used = set().union(*(e.free_symbols for _, e in replacements), *(e.free_symbols for e in reduced))
+    lines = [header, "{"]
+    if void_s and not (used & states):
+        lines.append("    (void)s;")
+    if void_r and not (used - states - set(constants)):
+        lines.append("    (void)r;")
+    if void_k and not (used & set(constants)):
+        lines.append("    (void)k;")
+    lines += [printer.declaration(symbol, e) for symbol, e in replacements]
+    lines += [printer.assignment(target, e) for target, e in zip(targets, reduced)]
+    return lines + ["}", ""]
 
 
 def files() -> dict:

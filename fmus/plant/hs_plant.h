@@ -7,12 +7,16 @@
 
 #include <math.h>
 
+/* the laminar region's cubic of hs_ssqrt and its slope, s = dp / dp_lam (SQRT: sqrt, or its lanes twin) */
+#define HS_SSQRT_LAMINAR(s, dp_lam, SQRT) (SQRT(dp_lam) * (5.0 * (s) - (s) * (s) * (s)) * 0.25)
+#define HS_SSQRT_SLOPE_LAMINAR(s, dp_lam, SQRT) ((5.0 - 3.0 * (s) * (s)) * 0.25 / SQRT(dp_lam))
+
 /* sign(dp) sqrt(|dp|), laminar (a C1 cubic in dp) for |dp| < dp_lam */
 static inline double hs_ssqrt(double dp, double dp_lam)
 {
     if (dp_lam > 0.0 && fabs(dp) < dp_lam) {
         const double s = dp / dp_lam;
-        return sqrt(dp_lam) * (5.0 * s - s * s * s) * 0.25;
+        return HS_SSQRT_LAMINAR(s, dp_lam, sqrt);
     }
     return copysign(sqrt(fabs(dp)), dp);
 }
@@ -22,7 +26,7 @@ static inline double hs_ssqrt_slope(double dp, double dp_lam)
 {
     if (dp_lam > 0.0 && fabs(dp) < dp_lam) {
         const double s = dp / dp_lam;
-        return (5.0 - 3.0 * s * s) * 0.25 / sqrt(dp_lam);
+        return HS_SSQRT_SLOPE_LAMINAR(s, dp_lam, sqrt);
     }
     return dp != 0.0 ? 0.5 / sqrt(fabs(dp)) : HUGE_VAL;
 }
@@ -93,14 +97,14 @@ static inline double hs_sign(double x)
 HS_V_INLINE hs_v hs_v_ssqrt(hs_v dp, hs_v dp_lam)
 {
     const hs_v s = dp / dp_lam;
-    const hs_v laminar = hs_v_sqrt(dp_lam) * (5.0 * s - s * s * s) * 0.25;
+    const hs_v laminar = HS_SSQRT_LAMINAR(s, dp_lam, hs_v_sqrt);
     return hs_v_select((dp_lam > 0.0) & (hs_v_fabs(dp) < dp_lam), laminar, hs_v_copysign(hs_v_sqrt(hs_v_fabs(dp)), dp));
 }
 
 HS_V_INLINE hs_v hs_v_ssqrt_slope(hs_v dp, hs_v dp_lam)
 {
     const hs_v s = dp / dp_lam;
-    const hs_v laminar = (5.0 - 3.0 * s * s) * 0.25 / hs_v_sqrt(dp_lam);
+    const hs_v laminar = HS_SSQRT_SLOPE_LAMINAR(s, dp_lam, hs_v_sqrt);
     const hs_v turbulent = hs_v_select(dp != 0.0, 0.5 / hs_v_sqrt(hs_v_fabs(dp)), hs_v_of(HUGE_VAL));
     return hs_v_select((dp_lam > 0.0) & (hs_v_fabs(dp) < dp_lam), laminar, turbulent);
 }
@@ -121,7 +125,7 @@ HS_V_INLINE hs_v hs_v_free_air_expansion(hs_v p, hs_v p_atm, hs_v p_crit, hs_v q
     hs_v out = hs_v_of(0.0);
     if (hs_m_any(some))  /* the exp and log of the lanes where some air is undissolved, each its own */
         for (int l = 0; l < HS_LANES; l++)
-            if (some[l]) out[l] = exp(m[l] * log(1.0 + q[l] * p[l]));
+            if (some[l]) out[l] = hs_free_air_expansion(p[l], p_atm[l], p_crit[l], q[l], m[l]);
     return out;
 }
 
@@ -133,7 +137,7 @@ HS_V_INLINE hs_v hs_v_exp(hs_v x)
     hs_v out = hs_v_select(small, q, hs_v_of(0.0));
     if (hs_m_any(other))  /* libm's, in the lanes that need it alone */
         for (int l = 0; l < HS_LANES; l++)
-            if (other[l]) out[l] = exp(x[l]);
+            if (other[l]) out[l] = hs_exp(x[l]);
     return out;
 }
 

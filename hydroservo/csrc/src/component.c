@@ -519,9 +519,7 @@ int hs_do_step_lanes(hs_instance *const *c, size_t n, double t, double h, int *s
                 status[i] = step_done(c[i], t, h, c[i]->model->step(c[i], t, h));
             }
         }
-        if (n_together == 1) {
-            status[where[0]] = step_done(together[0], t, h, model->step(together[0], t, h));
-        } else if (n_together > 1) {
+        if (n_together > 0) {
             model->step_lanes(together, n_together, t, h, stepped);
             for (int j = 0; j < n_together; j++) status[where[j]] = step_done(together[j], t, h, stepped[j]);
         }
