@@ -509,6 +509,7 @@ def law_c(law: Law) -> tuple[str, str]:
         c += [f"    const double {s} = {p.doprint(e)};" for s, e in replacements]
         c += [f"    out[{i}] = {p.doprint(e)};  /* {name} */" for i, (name, e) in enumerate(zip(names, reduced))]
         c += ["}", ""]
+    c += _lanes_c(law, definitions, functions, constant_index)
     for function, (names, _, _) in functions.items():
         c.append(f"static const char *const {function}_gains[] = {{{', '.join(c_string(str(g)) for g in law.gains)}}};")
         c.append(f"static const char *const {function}_inputs[] = "
@@ -516,9 +517,34 @@ def law_c(law: Law) -> tuple[str, str]:
         c.append(f"static const char *const {function}_outputs[] = {{{', '.join(c_string(n) for n in names)}}};")
         c.append(f"const hs_law hs_law_{function} = {{{c_string(function)}, {len(law.gains)}, {function}_gains, "
                  f"{len(law.inputs)}, {function}_inputs, {len(names)}, {function}_outputs, {len(definitions)}, "
-                 f"hs_{law.name}_constants, hs_{function}}};")
+                 f"hs_{law.name}_constants, hs_{function}, HS_LAW_LANES(hs_{function}_lanes)}};")
         c.append("")
     return "\n".join(h), "\n".join(c)
+
+
+def _lanes_c(law: Law, definitions, functions, constant_index) -> list[str]:
+    """Each of the law's functions for 4 instances at once (``hs_<function>_lanes``, where the build has lanes,
+    hs_lanes.h): the scalar function's statements, their text the same, on ``hs_v`` (a number that stands
+    alone broadcast), so that each lane performs the scalar function's operations in its order."""
+    p = LawPrinter()
+
+    def value(e) -> str:
+        return f"hs_v_of({p.doprint(e)})" if e.is_Number else p.doprint(e)
+
+    c = ["#if HS_VECTOR_LANES"]
+    for function, (names, replacements, reduced) in functions.items():
+        used = set().union(*(e.free_symbols for _, e in replacements), *(e.free_symbols for e in reduced))
+        c.append(f"HS_LANES_TARGET static void hs_{function}_lanes(const double *in_lanes, const double *c_lanes, "
+                 f"double *out_lanes)")
+        c.append("{")
+        c.append("    const hs_v *in = (const hs_v *)in_lanes, *c = (const hs_v *)c_lanes;")
+        c.append("    hs_v *out = (hs_v *)out_lanes;")
+        c += [f"    const hs_v {a} = in[{i}];" for i, a in enumerate(law.inputs) if a in used]
+        c += [f"    const hs_v {s} = c[{constant_index[s]}];" for s, _ in definitions if s in used]
+        c += [f"    const hs_v {s} = {value(e)};" for s, e in replacements]
+        c += [f"    out[{i}] = {value(e)};  /* {name} */" for i, (name, e) in enumerate(zip(names, reduced))]
+        c += ["}", ""]
+    return c + ["#endif", ""]
 
 
 def _copies(law: Law) -> list[tuple[str, list[str]]]:

@@ -62,7 +62,8 @@ class _Law(ctypes.Structure):
     _fields_ = [("name", ctypes.c_char_p), ("n_gains", ctypes.c_int), ("gains", ctypes.POINTER(ctypes.c_char_p)),
                 ("n_inputs", ctypes.c_int), ("inputs", ctypes.POINTER(ctypes.c_char_p)),
                 ("n_outputs", ctypes.c_int), ("outputs", ctypes.POINTER(ctypes.c_char_p)),
-                ("n_constants", ctypes.c_int), ("constants", ctypes.c_void_p), ("evaluate", ctypes.c_void_p)]
+                ("n_constants", ctypes.c_int), ("constants", ctypes.c_void_p), ("evaluate", ctypes.c_void_p),
+                ("evaluate_lanes", ctypes.c_void_p)]
 
 
 LOGGER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
@@ -140,6 +141,7 @@ class Library:
         declarations = {
             "hs_model_at": (ctypes.POINTER(_Model), [i]),
             "hs_law_at": (ctypes.POINTER(_Law), [i]),
+            "hs_law_lanes_done": (ctypes.c_int64, []),
             "hs_instantiate": (p, [ctypes.c_char_p, ctypes.c_char_p, LOGGER, p, i]),
             "hs_free_instance": (None, [p]),
             "hs_set_debug_logging": (i, [p, i]),
@@ -556,6 +558,31 @@ class Instance:
             raise CoreError(f"{self.name}: {self.last_message()}", status)
 
 
+#: the instances a batched step takes in the lanes of one vector (hs_lanes.h)
+LANES = 4
+
+
+def _aligned(values) -> np.ndarray:
+    """A C-contiguous copy of ``values`` whose first element is on a 32-byte boundary (a vector of the lanes)."""
+    values = np.asarray(values, dtype=float)
+    store = np.empty(values.size + 4)
+    start = (-store.ctypes.data % 32) // 8
+    out = store[start:start + values.size].reshape(values.shape)
+    out[...] = values
+    return out
+
+
+def law_lanes_done(lib: Library | None = None) -> int:
+    """How many samples the core's batched step took with their law in lanes in this process (-1: a core
+    without lanes): the tests' proof that the controllers' laws were evaluated in lanes.
+
+    Returns
+    -------
+    int
+    """
+    return int((lib or library()).dll.hs_law_lanes_done())
+
+
 class Law:
     """A generated control law of the core: named gains, inputs and outputs over arrays.
 
@@ -583,6 +610,7 @@ class Law:
         self.n_constants = law.n_constants
         self._constants = _LAW_CONSTANTS(law.constants)
         self._evaluate = _LAW_EVALUATE(law.evaluate)
+        self._evaluate_lanes = _LAW_EVALUATE(law.evaluate_lanes) if law.evaluate_lanes else None
 
     def constants(self, *gains: float) -> np.ndarray:
         """The hoisted constants from the gains (in :attr:`gains` order).
@@ -612,6 +640,28 @@ class Law:
         out = np.zeros(len(self.output_names))
         self._evaluate(doubles(x), doubles(c), doubles(out))
         return out
+
+    def evaluate_lanes(self, inputs, constants) -> np.ndarray:
+        """:meth:`evaluate` of 4 points at once, in the core's lanes (the batched step's): row l of the result is
+        the outputs of row l of ``inputs`` with row l of ``constants``.
+
+        Raises
+        ------
+        RuntimeError
+            where the core has no lanes (a build without them, a machine without AVX2)
+        """
+        if self._evaluate_lanes is None:
+            raise RuntimeError(f"{self.name}: this core evaluates no law in lanes")
+        x = np.asarray(inputs, dtype=float)
+        c = np.asarray(constants, dtype=float)
+        if x.shape != (LANES, len(self.inputs)) or c.shape != (LANES, self.n_constants):
+            raise TypeError(f"{self.name} in lanes takes {LANES} rows of the inputs {self.inputs} and of its "
+                            f"{self.n_constants} constants")
+        # lane-minor ([value][lane]) and 32-byte aligned, as the lanes' vectors are
+        vin, vc = _aligned(x.T), _aligned(c.T)
+        out = _aligned(np.zeros((len(self.output_names), LANES)))
+        self._evaluate_lanes(doubles(vin), doubles(vc), doubles(out))
+        return out.T.copy()
 
     def __call__(self, inputs: dict, constants) -> dict:
         """The outputs by name, for inputs by name.

@@ -1,5 +1,6 @@
-"""Several loops at once: the core's batched step (the Plant 4 at a time in AVX2's lanes, hs_rodas.h) and the
-master's run_lanes give each plant, each loop and each study row what it gets alone, to the bit."""
+"""Several loops at once: the core's batched step (the Plant 4 at a time in AVX2's lanes, hs_rodas.h; the
+controllers' laws 4 at a time, hs_law.h) and the master's run_lanes give each plant, each law, each loop and each
+study row what it gets alone, to the bit."""
 import ctypes
 
 import numpy as np
@@ -124,11 +125,13 @@ def test_run_lanes_gives_every_loop_what_run_gives_it_failures_included(controll
         return (str(result) if isinstance(result, CoSimulationError) else "ok", _bits(recording.time),
                 [_bits(recording[n]) for n in record], meta)
     alone = []
+    before = core.law_lanes_done()
     for s in scenarios:
         try:
             alone.append(outcome(s.run(record=record)))
         except CoSimulationError as err:
             alone.append(outcome(err))
+    between = core.law_lanes_done()
     lanes = []
     for s in scenarios:
         participants = s.participants()
@@ -138,6 +141,14 @@ def test_run_lanes_gives_every_loop_what_run_gives_it_failures_included(controll
     together = [outcome(r) for r in CoSimulation(lanes[0], 1e-3).run_lanes(lanes, T, record=record)]
     assert together == alone
     assert alone[0][0] == "ok" and "end of the stroke" in alone[1][0]
+    # a backstepping controller's samples evaluate its law 4 at a time in lanes (PI's have no generated law); a
+    # loop alone takes none.  Every sample of the 5 loops but the fifth's is in lanes until the first loop fails,
+    # and at least 2 of every 3 after it
+    steps = round(T / 1e-3)
+    assert between == before
+    assert core.law_lanes_done() - between >= (0 if controller == "pi" else 2 * steps)
+    if controller == "pi":
+        assert core.law_lanes_done() == between
 
 
 def test_run_lanes_refuses_lanes_of_another_loop():
@@ -145,3 +156,23 @@ def test_run_lanes_refuses_lanes_of_another_loop():
     b = Scenario("bs1", "step", t_end=0.1, engine="core").participants()
     with pytest.raises(ValueError, match="not this co-simulation's"):
         CoSimulation(a, 1e-3).run_lanes([a, b], 0.1)
+
+
+@pytest.mark.parametrize("name", ["bs1_law", "bs2_law", "bs2_law_branch", "bs2of_law", "bs2of_law_branch"])
+def test_every_law_in_lanes_gives_each_lane_the_scalar_law_s_bits(name):
+    law = core.Law(name)
+    rng = np.random.default_rng(3)
+    n_in, n_c = len(law.inputs), law.n_constants
+    # ordinary points, magnitudes from 1e-8 to 1e8, and the values where IEEE arithmetic has its corner cases
+    special = np.array([0.0, -0.0, 1e-310, -1e-310, 1e300, -1e300, np.inf, -np.inf, np.nan, 1.0])
+    cases = [(rng.normal(size=(4, n_in)), rng.normal(size=(4, n_c))),
+             (rng.normal(size=(4, n_in)) * 10.0 ** rng.integers(-8, 9, (4, n_in)),
+              rng.normal(size=(4, n_c)) * 10.0 ** rng.integers(-8, 9, (4, n_c)))]
+    cases += [(rng.choice(special, (4, n_in)), rng.normal(size=(4, n_c))) for _ in range(3)]
+    for inputs, constants in cases:
+        got = law.evaluate_lanes(inputs, constants)
+        want = np.array([law.evaluate(inputs[k], constants[k]) for k in range(4)])
+        # a NaN's sign and payload are the compiler's choice of operand order (a sample makes every NaN the
+        # one quiet NaN, hs_sample_law): NaN where the scalar law gives NaN, every other value its bits
+        assert np.array_equal(np.isnan(got), np.isnan(want))
+        assert np.where(np.isnan(got), 0.0, got).tobytes() == np.where(np.isnan(want), 0.0, want).tobytes()

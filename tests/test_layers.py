@@ -60,11 +60,11 @@ def test_a_part_imports_nothing_of_the_layers_above_it(layer):
 
 
 def test_a_model_folder_holds_the_models_own_files_and_the_core_none():
-    # each model's C file lies in its folder; the shared core holds the component layer and the integrator only
-    # (the integrator as a header, compiled by the Plant for its own states)
+    # each model's C file lies in its folder; the shared core holds the component layer, the laws' interface, the
+    # integrator and the lanes' vectors only (the integrator as a header, compiled by the Plant for its own states)
     core = ROOT / "hydroservo" / "csrc"
     assert sorted(p.name for p in core.rglob("*.c")) == ["component.c"]
-    assert sorted(p.name for p in core.rglob("*.h")) == ["hs_component.h", "hs_law.h", "hs_rodas.h"]
+    assert sorted(p.name for p in core.rglob("*.h")) == ["hs_component.h", "hs_lanes.h", "hs_law.h", "hs_rodas.h"]
     import fmus
     for spec in fmus.specs():
         assert spec.sources[0].parent.parent.name in ("fmus", "controller"), spec.sources[0]

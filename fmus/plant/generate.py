@@ -202,7 +202,7 @@ def plant_equations() -> tuple[str, str]:
          "HS_HIDDEN_BEGIN", "extern const hs_plant_equations hs_plant_variants[HS_PLANT_N_VARIANTS];",
          "HS_HIDDEN_END", "",
          "/* the integrator's two for 4 plants at once, in the core library (plant_lanes.c; hs_rodas.h's lanes) */",
-         '#include "hs_rodas.h"', "#if HS_RODAS_LANES",
+         '#include "hs_rodas.h"', "#if HS_VECTOR_LANES",
          "typedef struct {", "    hs_lanes_rhs_fn rhs;", "    hs_lanes_jacobian_and_rhs_fn jacobian_and_rhs;",
          "} hs_plant_lanes_equations;", "",
          "HS_HIDDEN_BEGIN", "extern const hs_plant_lanes_equations hs_plant_lanes_variants[HS_PLANT_N_VARIANTS];",
@@ -270,7 +270,7 @@ def plant_lanes() -> str:
     n = layout.N_STATES
     c = [f"/* The plant's right-hand side and Jacobian for 4 plants at once, one set per variant.\n * {notice} */",
          '#include "hs_plant.h"', '#include "plant_vars.h"', '#include "plant_equations.h"', "",
-         "#if HS_RODAS_LANES", '#pragma GCC target("avx2")', ""]
+         "#if HS_VECTOR_LANES", '#pragma GCC target("avx2")', ""]
     table = []
     for index, (name, _, _) in enumerate(_variants()):
         hoisted_rhs, hoisted_jac, _, constants = _hoisted(index)

@@ -93,7 +93,7 @@ static inline double hs_sign(double x)
 /* -- the same for 4 plants at once (plant_lanes.c): each lane computes what the scalar function computes, every
    branch evaluated and the lane's taken; libm's exp and log lane by lane where a lane needs them ----------- */
 #include "hs_rodas.h"
-#if HS_RODAS_LANES
+#if HS_VECTOR_LANES
 HS_V_INLINE hs_v hs_v_ssqrt(hs_v dp, hs_v dp_lam)
 {
     const hs_v s = dp / dp_lam;

@@ -245,15 +245,14 @@ static int plant_step(hs_instance *c, double t, double h)
     return plant_finish(c, status, t, h, budget);
 }
 
-#if HS_RODAS_LANES
+#if HS_VECTOR_LANES
 /* the plants' steps integrated in lanes in this process (hs_plant_lanes_done: the tests' proof that they were) */
 static int64_t lanes_done;
 
 /* Up to 4 plants of one variant at once (the component layer's hs_do_step_lanes, the core library's batched
    step): their intervals integrated in lanes (hs_rodas_lanes_advance), then each plant's outputs, sensors and
    status as plant_step's.  A plant's results are plant_step's to the bit. */
-__attribute__((target("avx2"))) static void plant_step_group(hs_instance *const *c, int m, double t, double h,
-                                                              int *status)
+HS_LANES_TARGET static void plant_step_group(hs_instance *const *c, int m, double t, double h, int *status)
 {
     hs_rodas *w[HS_LANES];
     double *s[HS_LANES], rtol[HS_LANES];
@@ -282,13 +281,11 @@ __attribute__((target("avx2"))) static void plant_step_group(hs_instance *const 
 
 static void plant_step_lanes(hs_instance *const *c, int n, double t, double h, int *status)
 {
-    static int avx2 = -1;
-    if (avx2 < 0) avx2 = __builtin_cpu_supports("avx2") ? 1 : 0;
     for (int i = 0; i < n;) {
         const int variant = ((const plant_state *)hs_model_state(c[i]))->variant;
         int m = 1;
         while (m < HS_LANES && i + m < n && ((const plant_state *)hs_model_state(c[i + m]))->variant == variant) m++;
-        if (m == 1 || !avx2) {
+        if (m == 1 || !hs_lanes_have_avx2()) {
             for (int l = 0; l < m; l++) status[i + l] = plant_step(c[i + l], t, h);
         } else {
             plant_step_group(c + i, m, t, h, status + i);
@@ -540,7 +537,7 @@ const hs_model hs_model_plant = {
     .state_size = sizeof(plant_state), .initialize = plant_initialize, .step = plant_step,
     .check_state = plant_check_state, .refresh = plant_refresh, .directional = plant_directional,
     .exchange = &plant_exchange,
-#if HS_RODAS_LANES
+#if HS_VECTOR_LANES
     .step_lanes = plant_step_lanes,
 #endif
 };
@@ -550,7 +547,7 @@ const hs_model hs_model_plant = {
 /* how many plant steps the batched step took in lanes in this process (-1: a core without lanes) */
 HS_EXPORT int64_t hs_plant_lanes_done(void)
 {
-#if HS_RODAS_LANES
+#if HS_VECTOR_LANES
     return __atomic_load_n(&lanes_done, __ATOMIC_RELAXED);
 #else
     return -1;

@@ -51,7 +51,7 @@ HS_HIDDEN_END
 
 /* the integrator's two for 4 plants at once, in the core library (plant_lanes.c; hs_rodas.h's lanes) */
 #include "hs_rodas.h"
-#if HS_RODAS_LANES
+#if HS_VECTOR_LANES
 typedef struct {
     hs_lanes_rhs_fn rhs;
     hs_lanes_jacobian_and_rhs_fn jacobian_and_rhs;

@@ -4,7 +4,7 @@
 #include "plant_vars.h"
 #include "plant_equations.h"
 
-#if HS_RODAS_LANES
+#if HS_VECTOR_LANES
 #pragma GCC target("avx2")
 
 static void rhs_lanes_linear_load_pressure_proportional(const hs_v *s, const hs_v *r, const hs_v *k, hs_v *ds)

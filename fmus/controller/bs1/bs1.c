@@ -40,11 +40,11 @@ static int bs1_initialize(hs_instance *c)
     return HS_OK;
 }
 
-static int bs1_sample(hs_instance *c)
+/* the sample up to the law: its inputs */
+static int bs1_before(hs_instance *c, double *in, const double **constants)
 {
-    double *r = hs_real(c);
+    const double *r = hs_real(c);
     hs_bs_state *p = (hs_bs_state *)hs_model_state(c);
-    double in[HS_BS1_LAW_N_INPUTS], out[HS_BS1_LAW_N_OUTPUTS];
     const double p_l = r[HS_BS1_p_L_m];
     in[HS_BS1_LAW_IN_x1] = r[HS_BS1_y_m];
     in[HS_BS1_LAW_IN_x2] = r[HS_BS1_v_m];
@@ -58,7 +58,17 @@ static int bs1_sample(hs_instance *c)
     in[HS_BS1_LAW_IN_yr1] = r[HS_BS1_y_r_d1];
     in[HS_BS1_LAW_IN_yr2] = r[HS_BS1_y_r_d2];
     in[HS_BS1_LAW_IN_yr3] = r[HS_BS1_y_r_d3];
-    hs_bs1_law(in, p->constants, out);
+    *constants = p->constants;
+    return HS_OK;
+}
+
+/* the sample after the law: the branch of f, the errors, V, the estimates and the command */
+static int bs1_after(hs_instance *c, const double *in, const double *out)
+{
+    (void)in;
+    double *r = hs_real(c);
+    hs_bs_state *p = (hs_bs_state *)hs_model_state(c);
+    const double p_l = r[HS_BS1_p_L_m];
     const double v = out[HS_BS1_LAW_OUT_v];
     /* the branch of f: the sign of the command lambda_hat v / f */
     const double s = p->lambda_hat * v >= 0.0 ? 1.0 : -1.0;
@@ -78,6 +88,10 @@ static int bs1_sample(hs_instance *c)
     return HS_OK;
 }
 
+static const hs_sampled_law bs1_law = {.law = &hs_law_bs1_law, .before = bs1_before, .after = bs1_after};
+
+static int bs1_sample(hs_instance *c) { return hs_sample_law(c, &bs1_law); }
+
 static int bs1_check_state(hs_instance *c, hs_instance *fresh)
 {
     return hs_bs_check_state(c, fresh, (const hs_bs_state *)hs_model_state(c),
@@ -88,4 +102,5 @@ const hs_model hs_model_bs1 = {
     .name = "BS1", .n_variables = HS_BS1_N_VARIABLES, .variables = hs_bs1_variables, .n_real = HS_BS1_N_REAL,
     .n_integer = HS_BS1_N_INTEGER, .n_string = HS_BS1_N_STRING, .state_size = sizeof(hs_bs_state),
     .initialize = bs1_initialize, .step = hs_sampled_step, .sample = bs1_sample, .check_state = bs1_check_state,
+    .step_lanes = hs_sampled_step_lanes, .law = &bs1_law,
 };

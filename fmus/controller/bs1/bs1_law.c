@@ -129,7 +129,58 @@ void hs_bs1_law(const double *in, const double *c, double *out)
     out[8] = c19*t3*t6;  /* lambda_hat_dot */
 }
 
+#if HS_VECTOR_LANES
+HS_LANES_TARGET static void hs_bs1_law_lanes(const double *in_lanes, const double *c_lanes, double *out_lanes)
+{
+    const hs_v *in = (const hs_v *)in_lanes, *c = (const hs_v *)c_lanes;
+    hs_v *out = (hs_v *)out_lanes;
+    const hs_v x1 = in[0];
+    const hs_v x2 = in[1];
+    const hs_v x3 = in[2];
+    const hs_v theta_hat1 = in[3];
+    const hs_v theta_hat2 = in[4];
+    const hs_v theta_hat3 = in[5];
+    const hs_v theta_hat4 = in[6];
+    const hs_v yr0 = in[8];
+    const hs_v yr1 = in[9];
+    const hs_v yr2 = in[10];
+    const hs_v yr3 = in[11];
+    const hs_v c1 = c[1];
+    const hs_v c3 = c[3];
+    const hs_v c5 = c[5];
+    const hs_v c6 = c[6];
+    const hs_v c7 = c[7];
+    const hs_v c9 = c[9];
+    const hs_v c10 = c[10];
+    const hs_v c11 = c[11];
+    const hs_v c12 = c[12];
+    const hs_v c13 = c[13];
+    const hs_v c14 = c[14];
+    const hs_v c15 = c[15];
+    const hs_v c16 = c[16];
+    const hs_v c17 = c[17];
+    const hs_v c19 = c[19];
+    const hs_v t0 = x1 - yr0;
+    const hs_v t1 = c6*t0 + x2 - yr1;
+    const hs_v t2 = theta_hat1*x1 + theta_hat2*x2 + x3;
+    const hs_v t3 = c6*x2 + c7*yr1 + c9*t1 + t0 + t2 - yr2;
+    const hs_v t4 = c11 + theta_hat2;
+    const hs_v t5 = t1 + t3*t4;
+    const hs_v t6 = c10*t3 + c13*t5*(x1*x1) + c15*t5*(x2*x2) + c3*yr1 + c5*yr2 + c7*t0 - t2*t4 - theta_hat3*x2 - theta_hat4*x3 - x2*(c1 + theta_hat1) - x2 + yr1 + yr3;
+    out[0] = t6;  /* v */
+    out[1] = t0;  /* z1 */
+    out[2] = t1;  /* z2 */
+    out[3] = t3;  /* z3 */
+    out[4] = c12*t5*x1;  /* theta_hat_dot1 */
+    out[5] = c14*t5*x2;  /* theta_hat_dot2 */
+    out[6] = c16*t3*x2;  /* theta_hat_dot3 */
+    out[7] = c17*t3*x3;  /* theta_hat_dot4 */
+    out[8] = c19*t3*t6;  /* lambda_hat_dot */
+}
+
+#endif
+
 static const char *const bs1_law_gains[] = {"L1", "L2", "L3", "Gamma1", "Gamma2", "Gamma3", "Gamma4", "gamma"};
 static const char *const bs1_law_inputs[] = {"x1", "x2", "x3", "theta_hat1", "theta_hat2", "theta_hat3", "theta_hat4", "lambda_hat", "yr0", "yr1", "yr2", "yr3"};
 static const char *const bs1_law_outputs[] = {"v", "z1", "z2", "z3", "theta_hat_dot1", "theta_hat_dot2", "theta_hat_dot3", "theta_hat_dot4", "lambda_hat_dot"};
-const hs_law hs_law_bs1_law = {"bs1_law", 8, bs1_law_gains, 12, bs1_law_inputs, 9, bs1_law_outputs, 20, hs_bs1_law_constants, hs_bs1_law};
+const hs_law hs_law_bs1_law = {"bs1_law", 8, bs1_law_gains, 12, bs1_law_inputs, 9, bs1_law_outputs, 20, hs_bs1_law_constants, hs_bs1_law, HS_LAW_LANES(hs_bs1_law_lanes)};

@@ -69,12 +69,13 @@ static int bs2_initialize(hs_instance *c)
     return HS_OK;
 }
 
-static int bs2_sample(hs_instance *c)
+/* the sample up to the law: its inputs, the branch of f chosen */
+static int bs2_before(hs_instance *c, double *in, const double **constants)
 {
-    double *r = hs_real(c);
+    const double *r = hs_real(c);
     bs2_state *q = (bs2_state *)hs_model_state(c);
     hs_bs_state *p = &q->bs;
-    double in[HS_BS2_LAW_N_INPUTS], out[HS_BS2_LAW_N_OUTPUTS], branch[HS_BS2_LAW_BRANCH_N_OUTPUTS];
+    double branch[HS_BS2_LAW_BRANCH_N_OUTPUTS];
     const double p_l = r[HS_BS2_p_L_m];
     in[HS_BS2_LAW_IN_x1] = r[HS_BS2_y_m];
     in[HS_BS2_LAW_IN_x2] = r[HS_BS2_v_m];
@@ -97,7 +98,17 @@ static int bs2_sample(hs_instance *c)
     if (fabs(w) > BRANCH_BAND) p->s = p->lambda_hat * w > 0.0 ? 1.0 : -1.0;
     in[HS_BS2_LAW_IN_f] = hs_bs_f(p, p_l, p->s);
     in[HS_BS2_LAW_IN_s] = p->s;
-    hs_bs2_law(in, p->constants, out);
+    *constants = p->constants;
+    return HS_OK;
+}
+
+/* the sample after the law: the errors, V, the estimates and the command */
+static int bs2_after(hs_instance *c, const double *in, const double *out)
+{
+    (void)in;
+    double *r = hs_real(c);
+    bs2_state *q = (bs2_state *)hs_model_state(c);
+    hs_bs_state *p = &q->bs;
     for (int j = 0; j < 5; j++) p->z[j] = out[HS_BS2_LAW_OUT_z1 + j];
     /* V of eq. (86) with the estimates of this sample, before they move */
     double v = 0.5 * (p->z[0] * p->z[0] + p->z[1] * p->z[1] + p->z[2] * p->z[2] + p->z[3] * p->z[3] +
@@ -117,6 +128,10 @@ static int bs2_sample(hs_instance *c)
     return HS_OK;
 }
 
+static const hs_sampled_law bs2_law = {.law = &hs_law_bs2_law, .before = bs2_before, .after = bs2_after};
+
+static int bs2_sample(hs_instance *c) { return hs_sample_law(c, &bs2_law); }
+
 static int bs2_check_state(hs_instance *c, hs_instance *fresh)
 {
     const bs2_state *q = (const bs2_state *)hs_model_state(c), *f = (const bs2_state *)hs_model_state(fresh);
@@ -131,4 +146,5 @@ const hs_model hs_model_bs2 = {
     .name = "BS2", .n_variables = HS_BS2_N_VARIABLES, .variables = hs_bs2_variables, .n_real = HS_BS2_N_REAL,
     .n_integer = HS_BS2_N_INTEGER, .n_string = HS_BS2_N_STRING, .state_size = sizeof(bs2_state),
     .initialize = bs2_initialize, .step = hs_sampled_step, .sample = bs2_sample, .check_state = bs2_check_state,
+    .step_lanes = hs_sampled_step_lanes, .law = &bs2_law,
 };

@@ -268,12 +268,12 @@ static int bs2of_initialize(hs_instance *c)
     return HS_OK;
 }
 
-static int bs2of_sample(hs_instance *c)
+/* the sample up to the law: 1. and 2. the estimates, 3. the law's inputs on them */
+static int bs2of_before(hs_instance *c, double *in, const double **constants)
 {
-    double *r = hs_real(c);
+    const double *r = hs_real(c);
     bs2of_state *q = (bs2of_state *)hs_model_state(c);
     hs_bs_state *p = &q->bs;
-    const double T = r[HS_BS2OF_T_s];
     const double y = r[HS_BS2OF_y_m], x3_m = r[HS_BS2OF_p_L_m] / p->m_over_a;
     /* 1. the estimates over the last sample period, then 2. the corrections: by the measured position (velocity,
        disturbance acceleration) and by the measured pressure (the spool, the flow the model does not explain) */
@@ -301,7 +301,7 @@ static int bs2of_sample(hs_instance *c)
     }
     const double x3 = q->valve[0], p_l = x3 * p->m_over_a;
     /* 3. the law on the estimates */
-    double in[HS_BS2OF_LAW_N_INPUTS], out[HS_BS2OF_LAW_N_OUTPUTS], branch[HS_BS2OF_LAW_BRANCH_N_OUTPUTS];
+    double branch[HS_BS2OF_LAW_BRANCH_N_OUTPUTS];
     in[HS_BS2OF_LAW_IN_x1] = q->obs[0];
     in[HS_BS2OF_LAW_IN_x2] = q->obs[1];
     in[HS_BS2OF_LAW_IN_x3] = x3;
@@ -325,7 +325,19 @@ static int bs2of_sample(hs_instance *c)
     in[HS_BS2OF_LAW_IN_S] = smooth;
     q->branch = smooth;
     in[HS_BS2OF_LAW_IN_f] = sqrt(fmax(p->p_s - smooth * p_l, p->p_min));
-    hs_bs2of_law(in, p->constants, out);
+    *constants = p->constants;
+    return HS_OK;
+}
+
+/* the sample after the law: 4. the adaptation, 5. the command */
+static int bs2of_after(hs_instance *c, const double *in, const double *out)
+{
+    (void)in;
+    double *r = hs_real(c);
+    bs2of_state *q = (bs2of_state *)hs_model_state(c);
+    hs_bs_state *p = &q->bs;
+    const double T = r[HS_BS2OF_T_s];
+    const double x3_m = r[HS_BS2OF_p_L_m] / p->m_over_a;
     for (int j = 0; j < 5; j++) p->z[j] = out[HS_BS2OF_LAW_OUT_z1 + j];
     /* V: the error part z'z/2 only, the part the law governs; the realistic plant has no true theta for the rest */
     double v = 0.0;
@@ -352,6 +364,10 @@ static int bs2of_sample(hs_instance *c)
     publish(r, q);
     return HS_OK;
 }
+
+static const hs_sampled_law bs2of_law = {.law = &hs_law_bs2of_law, .before = bs2of_before, .after = bs2of_after};
+
+static int bs2of_sample(hs_instance *c) { return hs_sample_law(c, &bs2of_law); }
 
 static int bs2of_check_state(hs_instance *c, hs_instance *fresh)
 {
@@ -387,5 +403,5 @@ const hs_model hs_model_bs2of = {
     .name = "BS2OF", .n_variables = HS_BS2OF_N_VARIABLES, .variables = hs_bs2of_variables,
     .n_real = HS_BS2OF_N_REAL, .n_integer = HS_BS2OF_N_INTEGER, .n_string = HS_BS2OF_N_STRING,
     .state_size = sizeof(bs2of_state), .initialize = bs2of_initialize, .step = hs_sampled_step,
-    .sample = bs2of_sample, .check_state = bs2of_check_state,
+    .sample = bs2of_sample, .check_state = bs2of_check_state, .step_lanes = hs_sampled_step_lanes, .law = &bs2of_law,
 };

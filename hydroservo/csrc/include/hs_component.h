@@ -132,6 +132,10 @@ typedef struct hs_model {
        common checks done): status[i] as step would return it for c[i], its results step's to the bit.
        NULL: each instance by step. */
     void (*step_lanes)(hs_instance *const *c, int n, double t, double h, int *status);
+    /* a sampled model whose sample is a generated law between two parts of its own (hs_law.h; sample is then
+       hs_sample_law of it): with step_lanes = hs_sampled_step_lanes, several instances sampled at the same
+       instant evaluate the law at once, in lanes.  NULL: each instance by sample. */
+    const struct hs_sampled_law *law;
 } hs_model;
 
 typedef void (*hs_logger)(void *env, const char *instance, int status, const char *category,
@@ -250,6 +254,10 @@ int hs_check_derived(hs_instance *c, hs_instance *fresh, const char *field, cons
 int hs_refuse_field(hs_instance *c, const char *field, const char *why);
 /* the sample clock of every sampled controller (model.step of a model with a sample function) */
 int hs_sampled_step(hs_instance *c, double t, double h);
+/* hs_sampled_step of n instances of one sampled model (its step_lanes): the instances that sample at one
+   instant sample together, their law evaluated at once (the model's law), status[i] and every result
+   hs_sampled_step's for c[i] */
+void hs_sampled_step_lanes(hs_instance *const *c, int n, double t, double h, int *status);
 
 HS_HIDDEN_END
 

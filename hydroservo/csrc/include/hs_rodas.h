@@ -343,44 +343,15 @@ static inline __attribute__((always_inline)) int hs_rodas_advance(
 
 /* -- four instances at once ----------------------------------------------------------------------------
 
-   An interval of 4 instances of one model at once, in the lanes of GCC's vectors (AVX2 where the machine has
-   it): the core library's batched step (hs_do_step_lanes), never an FMU's.  Each lane's operations
-   are hs_rodas_advance's, in its order (+, -, *, / and sqrt are correctly rounded in a lane as in a scalar; a
-   relation is a mask and a branch a blend of both sides, the lane's side taken), so that a lane's results are
-   the scalar integrator's to the bit (tests/test_lanes.py).
+   An interval of 4 instances of one model at once, in the lanes of hs_lanes.h.  Each lane's operations are
+   hs_rodas_advance's, in its order, so that a lane's results are the scalar integrator's to the bit.
 
    Each lane keeps its own time, proposal, work and decisions (hs_rodas_lanes_advance): the lanes attempt their
    steps together, each of its own length, and a lane that has reached the end of its interval idles while the
    others go on. */
-#if defined(HS_LIBRARY) && defined(__GNUC__) && defined(__x86_64__) && !defined(_WIN32)
-#define HS_RODAS_LANES 1
-#else
-#define HS_RODAS_LANES 0
-#endif
+#include "hs_lanes.h"
 
-#if HS_RODAS_LANES
-#pragma GCC diagnostic ignored "-Wpsabi" /* vectors pass between functions of one target only */
-#define HS_LANES 4
-typedef double hs_v __attribute__((vector_size(32)));
-typedef long long hs_m __attribute__((vector_size(32)));
-#define HS_V_INLINE static inline __attribute__((always_inline))
-HS_V_INLINE hs_v hs_v_of(double x) { return (hs_v){x, x, x, x}; }
-/* a where m is set, b elsewhere (m: a relation's lanes, all bits set or none) */
-HS_V_INLINE hs_v hs_v_select(hs_m m, hs_v a, hs_v b) { return (hs_v)((m & (hs_m)a) | (~m & (hs_m)b)); }
-HS_V_INLINE int hs_m_any(hs_m m) { return (m[0] | m[1] | m[2] | m[3]) != 0; }
-HS_V_INLINE hs_v hs_v_fabs(hs_v x) { return (hs_v)((hs_m)x & ~(hs_m)hs_v_of(-0.0)); }
-HS_V_INLINE hs_v hs_v_copysign(hs_v a, hs_v b)
-{
-    const hs_m sign = (hs_m)hs_v_of(-0.0);
-    return (hs_v)(((hs_m)a & ~sign) | ((hs_m)b & sign));
-}
-HS_V_INLINE hs_v hs_v_sqrt(hs_v x)
-{
-    hs_v y;
-    for (int l = 0; l < HS_LANES; l++) y[l] = sqrt(x[l]);
-    return y;
-}
-
+#if HS_VECTOR_LANES
 typedef void (*hs_lanes_rhs_fn)(const hs_v *s, const hs_v *r, const hs_v *k, hs_v *ds);
 typedef void (*hs_lanes_jacobian_and_rhs_fn)(const hs_v *s, const hs_v *r, const hs_v *k, hs_v *jac, hs_v *ds);
 

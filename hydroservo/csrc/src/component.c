@@ -947,36 +947,168 @@ void *hs_model_state(hs_instance *c) { return c->state; }
 /* A sampled model samples at its own clock, t_start + k T_s: every sample instant in [t, t + h) is
    taken, each on the inputs held over the step; the outputs are those of the last sample.  A step
    shorter than T_s that holds no instant leaves the outputs held.  T_s is the model's first Real. */
-int hs_sampled_step(hs_instance *c, double t, double h)
+
+/* the instants a step from t by h takes: refused (the instance as it was) if it holds more than the budget or
+   the clock cannot count to it (the instants' numbers are 64-bit integers); else *end (an instant before it is
+   this step's) and *first (the first instant this step may take) */
+static int sample_window(hs_instance *c, double t, double h, double *end, double *first)
 {
-    hs_common *k = c->common;
+    const hs_common *k = c->common;
     const double period = c->real[0];
-    const double end = t + h - 1e-9 * period;  /* an instant within rounding of t + h belongs to the next step */
-    /* the instants this step takes, counted before any is: a step that holds more than the budget is refused,
-       and so is a clock that cannot count to the step (the instants' numbers are 64-bit integers) */
-    const double span = (end - k->t_start) / period;
+    *end = t + h - 1e-9 * period;  /* an instant within rounding of t + h belongs to the next step */
+    const double span = (*end - k->t_start) / period;
     if (!(span < 9e18))
         return hs_error(c, "step refused: the step to t = %.9g s comes %.3g sample instants of T_s = %g s after "
                            "the start time %.9g s, more than the sample clock counts", t + h, span, period, k->t_start);
-    const double first = fmax((double)k->samples, ceil((t - k->t_start) / period - 1e-9));
-    const double count = ceil(span) - first;
+    *first = fmax((double)k->samples, ceil((t - k->t_start) / period - 1e-9));
+    const double count = ceil(span) - *first;
     if (count > HS_SAMPLE_BUDGET)
         return hs_error(c, "step refused: the step from t = %.9g s over %g s holds %.3g sample instants of "
                            "T_s = %g s, more than the %d one step may take: take shorter communication steps",
                         t, h, count, period, HS_SAMPLE_BUDGET);
+    return HS_OK;
+}
+
+/* whether the step from t has an instant left to take before end (instants missed, the host having skipped
+   time: the clock resumes at first, the first one in this step) */
+static int instant_due(hs_instance *c, double t, double end, double first)
+{
+    hs_common *k = c->common;
+    const double period = c->real[0];
     for (;;) {
         const double instant = k->t_start + (double)k->samples * period;
-        if (!(instant < end)) break;
-        if (instant < t - 1e-9 * period) {
-            /* instants missed (the host skipped time): the clock resumes at the first one in this step */
-            k->samples = (int64_t)first;
-            continue;
-        }
+        if (!(instant < end)) return 0;
+        if (!(instant < t - 1e-9 * period)) return 1;
+        k->samples = (int64_t)first;
+    }
+}
+
+int hs_sampled_step(hs_instance *c, double t, double h)
+{
+    double end, first;
+    const int window = sample_window(c, t, h, &end, &first);
+    if (window != HS_OK) return window;
+    while (instant_due(c, t, end, first)) {
         const int status = c->model->sample(c);
         if (status >= HS_ERROR) return status;
-        k->samples += 1;
+        c->common->samples += 1;
     }
     return HS_OK;
+}
+
+/* a law's outputs with every NaN one NaN, the one an invalid operation gives on x86-64 (its sign set: "-nan" in a
+   message, as before): which operand's NaN an operation passes on is the compiler's choice of operand order,
+   which the lanes' code need not share with the scalar's */
+static void one_nan(double *out, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (isnan(out[i])) out[i] = -NAN;
+}
+
+int hs_sample_law(hs_instance *c, const hs_sampled_law *s)
+{
+    double in[HS_LAW_MAX_INPUTS], out[HS_LAW_MAX_OUTPUTS];
+    const double *constants;
+    const int status = s->before(c, in, &constants);
+    if (status >= HS_ERROR) return status;
+    s->law->evaluate(in, constants, out);
+    one_nan(out, s->law->n_outputs);
+    return s->after(c, in, out);
+}
+
+#if HS_VECTOR_LANES
+/* the samples taken in lanes in this process (hs_law_lanes_done: the tests' proof that they were) */
+static int64_t law_lanes_done;
+
+/* one sample of 2 to 4 instances of one model, its law evaluated in lanes: each instance's before and after its
+   own, status[l] hs_sample_law's (an instance whose before fails takes no part in the law) */
+HS_LANES_TARGET static void sample_law_group(hs_instance *const *c, int m, const hs_sampled_law *s, int *status)
+{
+    const hs_law *law = s->law;
+    double in[HS_LANES][HS_LAW_MAX_INPUTS], out[HS_LANES][HS_LAW_MAX_OUTPUTS];
+    const double *constants[HS_LANES];
+    hs_v vin[HS_LAW_MAX_INPUTS], vc[HS_LAW_MAX_CONSTANTS], vout[HS_LAW_MAX_OUTPUTS];
+    int from = -1;  /* what a lane that takes no part repeats: an instance whose before succeeded */
+    for (int l = 0; l < m; l++) {
+        status[l] = s->before(c[l], in[l], &constants[l]);
+        if (status[l] < HS_ERROR && from < 0) from = l;
+    }
+    if (from < 0) return;
+    const double *x[HS_LANES], *k[HS_LANES];
+    for (int l = 0; l < HS_LANES; l++) {
+        const int j = l < m && status[l] < HS_ERROR ? l : from;
+        x[l] = in[j], k[l] = constants[j];
+    }
+    /* each value's 4 lanes in one vector, value by value (the constants are most of it) */
+    for (int i = 0; i < law->n_inputs; i++) vin[i] = (hs_v){x[0][i], x[1][i], x[2][i], x[3][i]};
+    for (int i = 0; i < law->n_constants; i++) vc[i] = (hs_v){k[0][i], k[1][i], k[2][i], k[3][i]};
+    law->evaluate_lanes((const double *)vin, (const double *)vc, (double *)vout);
+    for (int i = 0; i < law->n_outputs; i++) {
+        const hs_v v = vout[i];
+        out[0][i] = v[0], out[1][i] = v[1], out[2][i] = v[2], out[3][i] = v[3];
+    }
+    for (int l = 0; l < m; l++) {
+        if (status[l] >= HS_ERROR) continue;
+        one_nan(out[l], law->n_outputs);
+        status[l] = s->after(c[l], in[l], out[l]);
+    }
+    __atomic_fetch_add(&law_lanes_done, m, __ATOMIC_RELAXED);
+}
+#endif
+
+HS_EXPORT int64_t hs_law_lanes_done(void)
+{
+#if HS_VECTOR_LANES
+    return __atomic_load_n(&law_lanes_done, __ATOMIC_RELAXED);
+#else
+    return -1;
+#endif
+}
+
+/* one sample of each of n instances of one model: 4 at a time in lanes where the model's law and the machine
+   have them, else each by the model's sample */
+static void sample_together(hs_instance *const *c, int n, int *status)
+{
+    const hs_sampled_law *s = c[0]->model->law;
+    for (int i = 0; i < n;) {
+        int m = n - i < 4 ? n - i : 4;
+#if HS_VECTOR_LANES
+        const hs_law *law = s != NULL ? s->law : NULL;
+        if (m > 1 && law != NULL && law->evaluate_lanes != NULL && law->n_inputs <= HS_LAW_MAX_INPUTS &&
+            law->n_outputs <= HS_LAW_MAX_OUTPUTS && law->n_constants <= HS_LAW_MAX_CONSTANTS &&
+            hs_lanes_have_avx2()) {
+            sample_law_group(c + i, m, s, status + i);
+            i += m;
+            continue;
+        }
+#endif
+        (void)s;
+        for (m += i; i < m; i++) status[i] = c[i]->model->sample(c[i]);
+    }
+}
+
+void hs_sampled_step_lanes(hs_instance *const *c, int n, double t, double h, int *status)
+{
+    /* each instance's clock as hs_sampled_step's; then, instant by instant, the instances due sample together */
+    enum { AT_ONCE = 64 };
+    for (int i0 = 0; i0 < n; i0 += AT_ONCE) {
+        const int n0 = n - i0 < AT_ONCE ? n - i0 : AT_ONCE;
+        double end[AT_ONCE], first[AT_ONCE];
+        for (int i = 0; i < n0; i++) status[i0 + i] = sample_window(c[i0 + i], t, h, &end[i], &first[i]);
+        for (;;) {
+            hs_instance *due[AT_ONCE];
+            int where[AT_ONCE], sampled[AT_ONCE], m = 0;
+            for (int i = 0; i < n0; i++)
+                if (status[i0 + i] == HS_OK && instant_due(c[i0 + i], t, end[i], first[i]))
+                    where[m] = i0 + i, due[m++] = c[i0 + i];
+            if (m == 0) break;
+            sample_together(due, m, sampled);
+            for (int j = 0; j < m; j++) {
+                if (sampled[j] >= HS_ERROR) status[where[j]] = sampled[j];
+                else c[where[j]]->common->samples += 1;
+            }
+        }
+    }
 }
 
 /* -- Model Exchange ------------------------------------------------------------------------------ */
