@@ -17,7 +17,7 @@ depend on the sampling (beyond its accuracy) and hold for non-uniform grids.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -26,22 +26,59 @@ import numpy as np
 WINDOWS = {"entire": 0.0, "steady": 10.0}
 
 
-def _window(t, x, t_s):
+def _check_record(t, signals) -> tuple:
+    """``t`` and each of ``signals`` as float arrays, refused unless 1-d, of one length, ``t`` strictly
+    increasing."""
     t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
-    if t.ndim != 1 or t.shape != x.shape:
+    signals = [np.asarray(x, dtype=float) for x in signals]
+    if t.ndim != 1 or any(x.shape != t.shape for x in signals):
         raise ValueError("time and signal must be 1-d arrays of the same length")
     if not np.all(np.diff(t) > 0):
         raise ValueError("time must increase strictly")
+    return t, signals
+
+
+def _cut(t, signals, t_s) -> tuple:
+    """The window t_s <= t of a checked record: its times and each signal's values there."""
     if not t[0] <= t_s < t[-1]:
         raise ValueError(f"window start t_s = {t_s} s lies outside the record [{t[0]}, {t[-1]}] s")
     inside = t >= t_s
     # the window begins exactly at t_s: interpolate the first point where t_s falls between samples
     if t_s not in t:
         k = np.searchsorted(t, t_s)
-        x_s = x[k - 1] + (x[k] - x[k - 1]) * (t_s - t[k - 1]) / (t[k] - t[k - 1])
-        return np.concatenate(([t_s], t[inside])), np.concatenate(([x_s], x[inside]))
-    return t[inside], x[inside]
+        return (np.concatenate(([t_s], t[inside])),
+                *(np.concatenate(([x[k - 1] + (x[k] - x[k - 1]) * (t_s - t[k - 1]) / (t[k] - t[k - 1])], x[inside]))
+                  for x in signals))
+    return (t[inside], *(x[inside] for x in signals))
+
+
+def _window(t, x, t_s):
+    t, (x,) = _check_record(t, [x])
+    return _cut(t, [x], t_s)
+
+
+def _apa(w) -> float:
+    return float(np.max(np.abs(w)))
+
+
+def _mpa(tw, w) -> float:
+    return float(np.trapezoid(np.abs(w), tw) / (tw[-1] - tw[0]))
+
+
+def _wpa(tw, w, t_s) -> float:
+    weight = tw - t_s
+    return float(np.trapezoid(weight * np.abs(w), tw) / np.trapezoid(weight, tw))
+
+
+def _sat(tw, w, x_max, rtol) -> float:
+    at_limit = (np.abs(w) >= x_max * (1.0 - rtol)).astype(float)
+    # each sample interval counts as saturated by the mean of its ends
+    return float(np.trapezoid(at_limit, tw) / (tw[-1] - tw[0]))
+
+
+def _check_limit(x_max: float) -> None:
+    if not x_max > 0:
+        raise ValueError(f"spool limit x_max = {x_max} m must be > 0")
 
 
 def apa(t, e, t_s: float = 0.0) -> float:
@@ -51,8 +88,7 @@ def apa(t, e, t_s: float = 0.0) -> float:
     -------
     float
     """
-    _, w = _window(t, e, t_s)
-    return float(np.max(np.abs(w)))
+    return _apa(_window(t, e, t_s)[1])
 
 
 def mpa(t, e, t_s: float = 0.0) -> float:
@@ -62,8 +98,7 @@ def mpa(t, e, t_s: float = 0.0) -> float:
     -------
     float
     """
-    tw, w = _window(t, e, t_s)
-    return float(np.trapezoid(np.abs(w), tw) / (tw[-1] - tw[0]))
+    return _mpa(*_window(t, e, t_s))
 
 
 def wpa(t, e, t_s: float = 0.0) -> float:
@@ -73,9 +108,7 @@ def wpa(t, e, t_s: float = 0.0) -> float:
     -------
     float
     """
-    tw, w = _window(t, e, t_s)
-    weight = tw - t_s
-    return float(np.trapezoid(weight * np.abs(w), tw) / np.trapezoid(weight, tw))
+    return _wpa(*_window(t, e, t_s), t_s)
 
 
 def sat(t, x_v, x_max: float, t_s: float = 0.0, rtol: float = 1e-6) -> float:
@@ -88,12 +121,8 @@ def sat(t, x_v, x_max: float, t_s: float = 0.0, rtol: float = 1e-6) -> float:
     """
     if math.isnan(x_max):
         return math.nan
-    if not x_max > 0:
-        raise ValueError(f"spool limit x_max = {x_max} m must be > 0")
-    tw, w = _window(t, x_v, t_s)
-    at_limit = (np.abs(w) >= x_max * (1.0 - rtol)).astype(float)
-    # each sample interval counts as saturated by the mean of its ends
-    return float(np.trapezoid(at_limit, tw) / (tw[-1] - tw[0]))
+    _check_limit(x_max)
+    return _sat(*_window(t, x_v, t_s), x_max, rtol)
 
 
 def ri(mpa_nominal: float, mpa_reduced: float) -> float:
@@ -125,12 +154,31 @@ def ci(values: dict, reference: dict) -> float:
 
 @dataclass(frozen=True)
 class Run:
-    """What the run criteria read: the sample times, the tracking error, the spool opening and its limit."""
+    """What the run criteria read: the sample times, the tracking error, the spool opening and its limit.
+
+    :meth:`window` cuts the record once per window for every criterion of it (the record checked once).
+    """
 
     t: np.ndarray
     e: np.ndarray
     x_v: np.ndarray
     x_max: float
+    _windows: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def window(self, t_s: float) -> tuple:
+        """The window t_s <= t: its times, the error and the spool opening there (as :func:`apa` and the others
+        cut it, the same values).
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        """
+        if t_s not in self._windows:
+            if "record" not in self._windows:
+                self._windows["record"] = _check_record(self.t, [self.e, self.x_v])
+            t, signals = self._windows["record"]
+            self._windows[t_s] = _cut(t, signals, t_s)
+        return self._windows[t_s]
 
 
 @dataclass(frozen=True)
@@ -186,14 +234,23 @@ class Criterion:
         return f"{self.name} [{self.shown[0]}]" if self.shown[0] else self.name
 
 
+def _run_sat(run: Run, t_s: float, rtol: float = 1e-6) -> float:
+    """:func:`sat` of a run's window."""
+    if math.isnan(run.x_max):
+        return math.nan
+    _check_limit(run.x_max)
+    tw, _, x_v = run.window(t_s)
+    return _sat(tw, x_v, run.x_max, rtol)
+
+
 CRITERIA: dict[str, Criterion] = {c.name: c for c in (
-    Criterion("APA", "absolute positioning accuracy", "m", "run", lambda r, t_s: apa(r.t, r.e, t_s),
+    Criterion("APA", "absolute positioning accuracy", "m", "run", lambda r, t_s: _apa(r.window(t_s)[1]),
               "max over the window of |e(t)|", ("mm", 1e3), figure=True),
-    Criterion("MPA", "mean positioning accuracy", "m", "run", lambda r, t_s: mpa(r.t, r.e, t_s),
+    Criterion("MPA", "mean positioning accuracy", "m", "run", lambda r, t_s: _mpa(*r.window(t_s)[:2]),
               "(1/(T - t_s)) ∫ |e| dt", ("mm", 1e3), figure=True),
-    Criterion("WPA", "weighted positioning accuracy", "m", "run", lambda r, t_s: wpa(r.t, r.e, t_s),
+    Criterion("WPA", "weighted positioning accuracy", "m", "run", lambda r, t_s: _wpa(*r.window(t_s)[:2], t_s),
               "∫ (t - t_s) |e| dt / ∫ (t - t_s) dt", ("mm", 1e3), figure=True),
-    Criterion("SAT", "saturation index", "1", "run", lambda r, t_s: sat(r.t, r.x_v, r.x_max, t_s),
+    Criterion("SAT", "saturation index", "1", "run", lambda r, t_s: _run_sat(r, t_s),
               "fraction of the window with |x_v| at the spool limit (within 1e-6 relative)", ("", 1.0)),
     Criterion("RI", "robustness index", "1", "robustness", lambda nominal, reduced: ri(nominal["MPA"], reduced["MPA"]),
               "(MPA with the supply pressure halved - MPA) / MPA", ("", 1.0)),

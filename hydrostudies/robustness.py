@@ -650,9 +650,8 @@ def judged(task: dict, sample: int, parameters: dict, controller: dict, referenc
         for name, value in values.items():
             row[f"{window}_{name}"] = value
     # the APA after the start-up, the verdict's headline APA (hydrostudies.verdict says why)
-    row["settled_APA"] = criteria.apa(t, recording["y_r"] - recording["y"], STARTUP) if STARTUP < t[-1] else math.nan
-    found = failures.oscillation(t, recording["y_r"] - recording["y"], recording["y_r_d1"], criteria_,
-                                 reference_period(parameters, reference))
+    row["settled_APA"] = criteria.CRITERIA["APA"].compute(run, STARTUP) if STARTUP < t[-1] else math.nan
+    found = failures.oscillation(t, run.e, recording["y_r_d1"], criteria_, reference_period(parameters, reference))
     row["oscillation"], row["oscillation_frequency"] = found.amplitude, found.frequency
     row["status"], row["figure"] = failures.judge({"APA": row["entire_APA"], "SAT": row["entire_SAT"],
                                                    "oscillation": found.amplitude}, criteria_)
