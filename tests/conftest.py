@@ -77,12 +77,23 @@ def plant_values():
     return default_plant_parameters()
 
 
+#: the groups of whole modules that one test worker takes at once, longest first (some 50 and 25 s): handed out
+#: first, so that neither is the last thing a worker does while the other has finished
+FIRST = ("derivations", "registry")
+
+
 def pytest_collection_modifyitems(items):
     # the tests on the shared local cluster take one test worker, which starts the cluster once (three processes
     # importing the studies: some 4 s of CPU, and their ticks while the session lasts)
     for item in items:
         if "dask_scheduler" in getattr(item, "fixturenames", ()) and item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group("cluster"))
+
+    def rank(item) -> int:
+        group = item.get_closest_marker("xdist_group")
+        name = (group.args[0] if group.args else group.kwargs.get("name")) if group is not None else None
+        return FIRST.index(name) if name in FIRST else len(FIRST)
+    items.sort(key=rank)  # stable: each module's tests in their order
 
 
 @pytest.fixture(scope="session")
@@ -94,3 +105,4 @@ def dask_scheduler() -> str:
     from hydrostudies.cluster import Cluster
     with Cluster("local", 2) as cluster:
         yield cluster._cluster.scheduler_address
+

@@ -15,7 +15,7 @@ from fmpy import read_model_description
 import native_hosts
 from fmus import specs
 
-# the fuzz host is a module fixture: each test worker compiles it once (0.4 s), and the module's 24 s of cases
+# the fuzz host is a module fixture: each test worker compiles it once (0.4 s), and the module's 10 s of cases
 # spread over both
 
 MODELS = [s.name for s in specs()]

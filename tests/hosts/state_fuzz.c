@@ -92,9 +92,15 @@ int main(int argc, char **argv)
     if (fmi2GetFMUstate(c, &good) || fmi2SerializedFMUstateSize(c, good, &size) || size <= HEADER) return 2;
     unsigned char *bytes = malloc(size), *forged = malloc(size);
     if (fmi2SerializeFMUstate(c, good, (fmi2Byte *)bytes, size)) return 2;
-    /* outputs to read after a step (value references 0 .. 255: those that are not Reals are refused, harmlessly) */
+    /* the values to read after a step: those of value references 0 .. 255 that are Reals (a variable's type is the
+       model's, whatever a state holds: asked once here, where the others are refused, harmlessly) */
     fmi2ValueReference vr[256];
-    for (unsigned i = 0; i < 256; i++) vr[i] = i;
+    unsigned n_vr = 0;
+    for (unsigned i = 0; i < 256; i++) {
+        double x;
+        const fmi2ValueReference one = i;
+        if (fmi2GetReal(c, &one, 1, &x) == fmi2OK) vr[n_vr++] = i;
+    }
 
     long cases = 0, refused = 0, taken = 0, wrong = 0;
     const size_t data = size - HEADER;
@@ -134,9 +140,9 @@ int main(int argc, char **argv)
             status = fmi2DoStep(c, t, h, fmi2True);
             if (status == fmi2OK) {
                 double out[256];
-                for (unsigned i = 0; i < 256; i++)
+                for (unsigned i = 0; i < n_vr; i++)
                     if (fmi2GetReal(c, &vr[i], 1, &out[i]) == fmi2OK && !isfinite(out[i])) {
-                        fprintf(stderr, "%s: case %ld: output %u = %g after fmi2OK\n", argv[2], n, i, out[i]);
+                        fprintf(stderr, "%s: case %ld: output %u = %g after fmi2OK\n", argv[2], n, vr[i], out[i]);
                         wrong++;
                         break;
                     }
