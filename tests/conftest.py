@@ -78,7 +78,9 @@ def plant_values():
 
 
 #: the groups of whole modules that one test worker takes at once, longest first (some 50 and 25 s): handed out
-#: first, so that neither is the last thing a worker does while the other has finished
+#: first, so that neither is the last thing a worker does while the other has finished.  In each, the tests that
+#: need no FMUs go first: on a fresh tree the other worker builds them meanwhile (the build's lock), where a test
+#: that needs them would wait
 FIRST = ("derivations", "registry")
 
 
@@ -89,10 +91,12 @@ def pytest_collection_modifyitems(items):
         if "dask_scheduler" in getattr(item, "fixturenames", ()) and item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group("cluster"))
 
-    def rank(item) -> int:
+    def rank(item) -> tuple:
         group = item.get_closest_marker("xdist_group")
         name = (group.args[0] if group.args else group.kwargs.get("name")) if group is not None else None
-        return FIRST.index(name) if name in FIRST else len(FIRST)
+        if name not in FIRST:
+            return len(FIRST), 0
+        return FIRST.index(name), "built" in getattr(item, "fixturenames", ())
     items.sort(key=rank)  # stable: each module's tests in their order
 
 

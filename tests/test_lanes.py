@@ -141,13 +141,14 @@ def test_run_lanes_gives_every_loop_what_run_gives_it_failures_included(controll
     together = [outcome(r) for r in CoSimulation(lanes[0], 1e-3).run_lanes(lanes, T, record=record)]
     assert together == alone
     assert alone[0][0] == "ok" and "end of the stroke" in alone[1][0]
-    # a backstepping controller's samples evaluate its law 4 at a time in lanes (PI's have no generated law); a
-    # loop alone takes none.  Every sample of the 5 loops but the fifth's is in lanes until the first loop fails,
-    # and at least 2 of every 3 after it
+    # BS2's and BS2OF's samples evaluate their laws 4 at a time in lanes (PI has no generated law, BS1's is too
+    # small to pay for the lanes: fmus/controller/bs1/bs1.c); a loop alone takes none.  Every sample of the 5
+    # loops but the fifth's is in lanes until the first loop fails, and at least 2 of every 3 after it
     steps = round(T / 1e-3)
     assert between == before
-    assert core.law_lanes_done() - between >= (0 if controller == "pi" else 2 * steps)
-    if controller == "pi":
+    if controller in ("bs2", "bs2of"):
+        assert core.law_lanes_done() - between >= 2 * steps
+    else:
         assert core.law_lanes_done() == between
 
 

@@ -88,6 +88,9 @@ static int bs1_after(hs_instance *c, const double *in, const double *out)
     return HS_OK;
 }
 
+/* Its law is some 180 instructions: to gather four instances' inputs and constants into lanes costs more than it
+   saves (callgrind, 8 plants 3 s on the step: 210.8 M one at a time, 211.7 M with the laws in lanes), so BS1's
+   instances sample one by one (no step_lanes). */
 static const hs_sampled_law bs1_law = {.law = &hs_law_bs1_law, .before = bs1_before, .after = bs1_after};
 
 static int bs1_sample(hs_instance *c) { return hs_sample_law(c, &bs1_law); }
@@ -102,5 +105,4 @@ const hs_model hs_model_bs1 = {
     .name = "BS1", .n_variables = HS_BS1_N_VARIABLES, .variables = hs_bs1_variables, .n_real = HS_BS1_N_REAL,
     .n_integer = HS_BS1_N_INTEGER, .n_string = HS_BS1_N_STRING, .state_size = sizeof(hs_bs_state),
     .initialize = bs1_initialize, .step = hs_sampled_step, .sample = bs1_sample, .check_state = bs1_check_state,
-    .step_lanes = hs_sampled_step_lanes, .law = &bs1_law,
 };
