@@ -500,6 +500,11 @@ def law_c(law: Law) -> tuple[str, str]:
     c += [f"    c[{i}] = {s};" for i, (s, _) in enumerate(definitions)]
     c += ["}", ""]
     constant_index = {s: i for i, (s, _) in enumerate(definitions)}
+    widest = max(len(names) for names, _, _ in functions.values())
+    c.append("/* what a sample's arrays hold (hs_sample_law and its lanes, hs_law.h): this law's sizes, checked here */")
+    c.append(f"typedef char hs_{law.name}_fits[({len(law.inputs)} <= HS_LAW_MAX_INPUTS && {widest} <= "
+             f"HS_LAW_MAX_OUTPUTS && {len(definitions)} <= HS_LAW_MAX_CONSTANTS) ? 1 : -1];")
+    c.append("")
     for function, (names, replacements, reduced) in functions.items():
         used = set().union(*(e.free_symbols for _, e in replacements), *(e.free_symbols for e in reduced))
         c.append(f"void hs_{function}(const double *in, const double *c, double *out)")

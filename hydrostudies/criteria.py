@@ -16,6 +16,7 @@ depend on the sampling (beyond its accuracy) and hold for non-uniform grids.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Callable
@@ -76,9 +77,13 @@ def _sat(tw, w, x_max, rtol) -> float:
     return float(np.trapezoid(at_limit, tw) / (tw[-1] - tw[0]))
 
 
-def _check_limit(x_max: float) -> None:
+def _has_limit(x_max: float) -> bool:
+    """False where the spool limit is NaN (a plant that gives none: no SAT); refused where it is not positive."""
+    if math.isnan(x_max):
+        return False
     if not x_max > 0:
         raise ValueError(f"spool limit x_max = {x_max} m must be > 0")
+    return True
 
 
 def apa(t, e, t_s: float = 0.0) -> float:
@@ -119,10 +124,7 @@ def sat(t, x_v, x_max: float, t_s: float = 0.0, rtol: float = 1e-6) -> float:
     float
         NaN where the limit is NaN: a plant that gives no spool position or limit (a foreign one) has no SAT.
     """
-    if math.isnan(x_max):
-        return math.nan
-    _check_limit(x_max)
-    return _sat(*_window(t, x_v, t_s), x_max, rtol)
+    return _sat(*_window(t, x_v, t_s), x_max, rtol) if _has_limit(x_max) else math.nan
 
 
 def ri(mpa_nominal: float, mpa_reduced: float) -> float:
@@ -165,6 +167,11 @@ class Run:
     x_max: float
     _windows: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
+    @functools.cached_property
+    def _record(self) -> tuple:
+        """The times, error and spool opening as checked arrays (once)."""
+        return _check_record(self.t, [self.e, self.x_v])
+
     def window(self, t_s: float) -> tuple:
         """The window t_s <= t: its times, the error and the spool opening there (as :func:`apa` and the others
         cut it, the same values).
@@ -174,10 +181,7 @@ class Run:
         (numpy.ndarray, numpy.ndarray, numpy.ndarray)
         """
         if t_s not in self._windows:
-            if "record" not in self._windows:
-                self._windows["record"] = _check_record(self.t, [self.e, self.x_v])
-            t, signals = self._windows["record"]
-            self._windows[t_s] = _cut(t, signals, t_s)
+            self._windows[t_s] = _cut(*self._record, t_s)
         return self._windows[t_s]
 
 
@@ -236,9 +240,8 @@ class Criterion:
 
 def _run_sat(run: Run, t_s: float, rtol: float = 1e-6) -> float:
     """:func:`sat` of a run's window."""
-    if math.isnan(run.x_max):
+    if not _has_limit(run.x_max):
         return math.nan
-    _check_limit(run.x_max)
     tw, _, x_v = run.window(t_s)
     return _sat(tw, x_v, run.x_max, rtol)
 

@@ -83,6 +83,9 @@ void hs_bs1_law_constants(const double *gains, double *c)
     c[19] = c19;
 }
 
+/* what a sample's arrays hold (hs_sample_law and its lanes, hs_law.h): this law's sizes, checked here */
+typedef char hs_bs1_law_fits[(12 <= HS_LAW_MAX_INPUTS && 9 <= HS_LAW_MAX_OUTPUTS && 20 <= HS_LAW_MAX_CONSTANTS) ? 1 : -1];
+
 void hs_bs1_law(const double *in, const double *c, double *out)
 {
     const double x1 = in[0];

@@ -268,6 +268,9 @@ void hs_bs2of_law_constants(const double *gains, double *c)
     c[103] = c103;
 }
 
+/* what a sample's arrays hold (hs_sample_law and its lanes, hs_law.h): this law's sizes, checked here */
+typedef char hs_bs2of_law_fits[(23 <= HS_LAW_MAX_INPUTS && 14 <= HS_LAW_MAX_OUTPUTS && 104 <= HS_LAW_MAX_CONSTANTS) ? 1 : -1];
+
 void hs_bs2of_law(const double *in, const double *c, double *out)
 {
     const double x1 = in[0];

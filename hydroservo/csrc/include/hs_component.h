@@ -66,6 +66,8 @@ enum { HS_MODE_INSTANTIATED = 0, HS_MODE_INITIALIZATION = 1, HS_MODE_STEP = 2, H
 /* most sample instants a sampled model takes in one fmi2DoStep: a longer step is refused, naming it, so that
    no legal step keeps the host waiting (about a second of work) */
 #define HS_SAMPLE_BUDGET 1000000
+/* the instances hs_do_step_lanes hands a model's step_lanes at once, at most (more go in turns) */
+#define HS_LANES_AT_ONCE 64
 
 typedef struct {
     const char *name;
@@ -128,9 +130,9 @@ typedef struct hs_model {
     int (*directional)(hs_instance *c, const unsigned int *unknown, size_t n_unknown, const unsigned int *known,
                        size_t n_known, const double *seed, double *out);
     const hs_exchange *exchange;    /* NULL: co-simulation only */
-    /* n instances of this model stepped at once from t by h (the core library's hs_do_step_lanes; their
-       common checks done): status[i] as step would return it for c[i], its results step's to the bit.
-       NULL: each instance by step. */
+    /* n <= HS_LANES_AT_ONCE instances of this model stepped at once from t by h (the core library's
+       hs_do_step_lanes; their common checks done): status[i] as step would return it for c[i], its results
+       step's to the bit.  NULL: each instance by step. */
     void (*step_lanes)(hs_instance *const *c, int n, double t, double h, int *status);
     /* a sampled model whose sample is a generated law between two parts of its own (hs_law.h; sample is then
        hs_sample_law of it): with step_lanes = hs_sampled_step_lanes, several instances sampled at the same
@@ -254,9 +256,8 @@ int hs_check_derived(hs_instance *c, hs_instance *fresh, const char *field, cons
 int hs_refuse_field(hs_instance *c, const char *field, const char *why);
 /* the sample clock of every sampled controller (model.step of a model with a sample function) */
 int hs_sampled_step(hs_instance *c, double t, double h);
-/* hs_sampled_step of n instances of one sampled model (its step_lanes): the instances that sample at one
-   instant sample together, their law evaluated at once (the model's law), status[i] and every result
-   hs_sampled_step's for c[i] */
+/* the sample clock of n <= HS_LANES_AT_ONCE instances of one sampled model (its step_lanes): the instances that sample at one instant sample together, their law evaluated at once where the
+   model has one (its law), status[i] and every result as for c[i] alone */
 void hs_sampled_step_lanes(hs_instance *const *c, int n, double t, double h, int *status);
 
 HS_HIDDEN_END

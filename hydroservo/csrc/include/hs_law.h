@@ -33,7 +33,8 @@ typedef struct {
 #define HS_LAW_LANES(function) NULL
 #endif
 
-/* the most inputs, outputs and constants a law of a sampled model has (hs_sample_law's arrays) */
+/* the most inputs, outputs and constants a law has (hs_sample_law's arrays; each generated law checks its own
+   sizes against them when it is compiled) */
 enum { HS_LAW_MAX_INPUTS = 32, HS_LAW_MAX_OUTPUTS = 32, HS_LAW_MAX_CONSTANTS = 160 };
 
 /* A sampled model's sample that evaluates one generated law between two parts of its own: before, from the
